@@ -1,0 +1,376 @@
+"""Hierarchical generation (Sec. II-B, Fig. 5) and the robot command.
+
+The chain, for one letter and one touch:
+1. the VAE_point decoder, with z_point (0 unless seeded), gives each stroke's start and end
+   point with force;
+2. the end point is offset by the start: x^end' = x^end - x^start;
+3. the CVAE_traj decoder, given x^end' and z_traj, gives the offset trajectory;
+4. the start is added back.
+
+Any letter model combines with any touch model. A stroke longer than the touch model's
+demonstrations is drawn as several touches end to end ("the repetition of this motion
+makes one long line", Sec. II), because a CVAE cannot extrapolate to lengths it has never
+seen, and stretching a touch changes its size and frequency (Sec. II-C).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import torch
+from scipy.interpolate import CubicSpline
+
+from hcvae.checkpoint import Checkpoint, CheckpointError, load_checkpoint
+
+PRETRAINED_DIR = Path(__file__).parent / "pretrained"
+TOUCH_ALIASES = {"short": "pen-short", "long": "pen-long"}
+
+
+class UnknownModelError(ValueError):
+    """A letter or touch with no model. The message lists the available ones."""
+
+
+# ----------------------------------------------------------------------------- adapters
+
+
+class StrokeOrderModel:
+    """Inference adapter of VAE_point: latent -> (M, 6) stroke points in SI units.
+
+    Latents are centred: z = 0 is the mean of the training encodings. With the small KL
+    weight that avoids posterior collapse, the encodings do not centre on the network's
+    own origin, and decoding that origin gives a letter off the demonstrations' mean.
+    """
+
+    def __init__(self, ckpt: Checkpoint):
+        if ckpt.kind != "stroke_order":
+            raise CheckpointError(f"{ckpt.path}: a {ckpt.kind} checkpoint, not a stroke-order one")
+        self.name = ckpt.name
+        self.net = ckpt.model
+        self.mean = np.asarray(ckpt.normalization["mean"])
+        self.scale = np.asarray(ckpt.normalization["scale"])
+        self.latent_mean = np.asarray(ckpt.latent["mean"])
+        self.latent_cov = np.asarray(ckpt.latent["cov"])
+        self.checkpoint = ckpt
+
+    @property
+    def num_strokes(self) -> int:
+        return self.net.config.num_strokes
+
+    def sample_latent(self, rng: np.random.Generator) -> np.ndarray:
+        """A centred z from the Gaussian fitted to the training encodings (not N(0, I),
+        which a weakly regularised latent does not fill)."""
+        return rng.multivariate_normal(np.zeros_like(self.latent_mean), self.latent_cov)
+
+    @torch.no_grad()
+    def decode(self, z: np.ndarray | None = None) -> np.ndarray:
+        """(M, 6) rows (x_s, y_s, fz_s, x_e, y_e, fz_e) in m and N, for a centred z."""
+        z = self.latent_mean + (0.0 if z is None else np.asarray(z))
+        out = self.net.decode(torch.as_tensor(z, dtype=torch.float32)[None])[0].numpy()
+        return out * self.scale + self.mean
+
+
+class TouchModel:
+    """Inference adapter of CVAE_traj: (end offset, z) -> offset trajectory in SI units."""
+
+    def __init__(self, ckpt: Checkpoint):
+        if ckpt.kind != "touch":
+            raise CheckpointError(f"{ckpt.path}: a {ckpt.kind} checkpoint, not a touch one")
+        self.name = ckpt.name
+        self.net = ckpt.model
+        self.scale = np.asarray(ckpt.normalization["scale"])
+        self.duration_fit = ckpt.normalization["duration_fit"]
+        self.length_range_m = tuple(ckpt.normalization["length_range_m"])
+        self.latent_mean = np.asarray(ckpt.latent["mean"])
+        self.latent_cov = np.asarray(ckpt.latent["cov"])
+        self.checkpoint = ckpt
+
+    @property
+    def seq_len(self) -> int:
+        return self.net.config.seq_len
+
+    def sample_latent(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """n centred z from the Gaussian fitted to the training encodings."""
+        return rng.multivariate_normal(np.zeros_like(self.latent_mean), self.latent_cov, size=n)
+
+    def duration(self, length_m: float) -> float:
+        """Stroke duration [s] for a line of this length, fitted on the demonstrations."""
+        a, b = self.duration_fit
+        return float(max(0.2, a + b * length_m))
+
+    @torch.no_grad()
+    def decode(self, end_offsets: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:
+        """end_offsets (B, 3) of (dx, dy, dfz) -> (B, N, 3) offset trajectories (eq. 4).
+
+        z: (B, J) centred latents (z = 0 is the training encodings' mean), or None for 0.
+        """
+        end_offsets = np.atleast_2d(end_offsets)
+        b = len(end_offsets)
+        z = self.latent_mean + (np.zeros((b, len(self.latent_mean))) if z is None else np.atleast_2d(z))
+        label = torch.as_tensor(end_offsets / self.scale, dtype=torch.float32)
+        out = self.net.decode(torch.as_tensor(z, dtype=torch.float32), label).numpy()
+        return out * self.scale
+
+
+def _names(folder: Path, prefix: str) -> list[str]:
+    return sorted(p.stem.removeprefix(prefix) for p in folder.glob(f"{prefix}*.pt"))
+
+
+def available_letters(model_dir: str | os.PathLike | None = None) -> list[str]:
+    return _names(Path(model_dir or PRETRAINED_DIR), "point_")
+
+
+def available_touches(model_dir: str | os.PathLike | None = None) -> list[str]:
+    return _names(Path(model_dir or PRETRAINED_DIR), "touch_")
+
+
+def resolve_touch(touch: str) -> str:
+    return TOUCH_ALIASES.get(touch, touch)
+
+
+@lru_cache(maxsize=64)
+def _load_cached(path: str, mtime: float) -> Checkpoint:
+    return load_checkpoint(path)
+
+
+def _load(path: Path) -> Checkpoint:
+    return _load_cached(str(path), path.stat().st_mtime)
+
+
+def stroke_order_model(char: str, model_dir: str | os.PathLike | None = None) -> StrokeOrderModel:
+    folder = Path(model_dir or PRETRAINED_DIR)
+    path = folder / f"point_{char}.pt"
+    if not path.is_file():
+        raise UnknownModelError(
+            f"no stroke-order model for letter {char!r}; available: "
+            + (", ".join(available_letters(folder)) or f"none in {folder}")
+        )
+    return StrokeOrderModel(_load(path))
+
+
+def touch_model(touch: str, model_dir: str | os.PathLike | None = None) -> TouchModel:
+    folder = Path(model_dir or PRETRAINED_DIR)
+    name = resolve_touch(touch)
+    path = folder / f"touch_{name}.pt"
+    if not path.is_file():
+        names = available_touches(folder)
+        aliases = [f"{a} (= {n})" for a, n in TOUCH_ALIASES.items() if n in names]
+        raise UnknownModelError(
+            f"no touch model {touch!r}; available: "
+            + (", ".join(names + aliases) or f"none in {folder}")
+        )
+    return TouchModel(_load(path))
+
+
+# ----------------------------------------------------------------------------- generation
+
+
+@dataclass
+class Stroke:
+    """One generated stroke, in drawing order.
+
+    Attributes:
+        t: (N,) times [s] from the stroke's first contact.
+        xyf: (N, 3) rows (x [m], y [m], fz [N]), pressing force positive.
+        start, end: the VAE_point start and end points (x, y, fz).
+        pieces: how many touches make up the stroke.
+    """
+
+    t: np.ndarray
+    xyf: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    pieces: int = 1
+
+
+@dataclass
+class GeneratedLetter:
+    char: str
+    touch: str
+    strokes: list[Stroke]
+    points: np.ndarray  # (M, 6) VAE_point output
+    seed: int | None = None
+    meta: dict = field(default_factory=dict)
+
+
+def hierarchical_decode(
+    points: np.ndarray,
+    touch: TouchModel,
+    *,
+    rng: np.random.Generator | None = None,
+) -> list[Stroke]:
+    """Steps 2-4 of the chain for (M, 6) stroke points: one batched CVAE_traj decode."""
+    lo, hi = touch.length_range_m
+    pieces_per_stroke, starts, offsets = [], [], []
+    for p in points:
+        start, end = p[:3], p[3:]
+        length = float(np.linalg.norm(end[:2] - start[:2]))
+        k = max(1, math.ceil(length / (hi * 1.02)))
+        pieces_per_stroke.append(k)
+        for i in range(k):
+            a = start + (end - start) * i / k
+            b = start + (end - start) * (i + 1) / k
+            starts.append(a)
+            offsets.append(b - a)  # step 2: x^end' = x^end - x^start
+    z = touch.sample_latent(rng, len(offsets)) if rng is not None else None
+    trajs = touch.decode(np.asarray(offsets), z) + np.asarray(starts)[:, None]  # steps 3-4
+    strokes, cursor = [], 0
+    n = touch.seq_len
+    for p, k in zip(points, pieces_per_stroke, strict=True):
+        parts, times, t0 = [], [], 0.0
+        for i in range(k):
+            traj = trajs[cursor + i]
+            dur = touch.duration(float(np.linalg.norm(offsets[cursor + i][:2])))
+            t = t0 + np.linspace(0.0, dur, n)
+            if i:  # the pieces share their joint sample
+                traj, t = traj[1:], t[1:]
+            parts.append(traj)
+            times.append(t)
+            t0 = float(t[-1])
+        cursor += k
+        strokes.append(
+            Stroke(t=np.concatenate(times), xyf=np.concatenate(parts), start=p[:3].copy(),
+                   end=p[3:].copy(), pieces=k)
+        )  # fmt: skip
+    return strokes
+
+
+def generate_letter(
+    char: str,
+    touch: str,
+    seed: int | None = None,
+    *,
+    model_dir: str | os.PathLike | None = None,
+    touch_dir: str | os.PathLike | None = None,
+) -> GeneratedLetter:
+    """Writes letter `char` with touch `touch` (e.g. "pen-short", or "short").
+
+    Args:
+        seed: None decodes z_point = 0 and z_traj = 0; a seed samples both from the
+            Gaussians fitted to the training encodings, reproducibly.
+        model_dir: folder of ``point_<char>.pt`` (default: the shipped models).
+        touch_dir: folder of ``touch_<name>.pt`` (default: `model_dir`).
+
+    Raises:
+        UnknownModelError: no model for the letter or touch; the message lists them.
+    """
+    letter = stroke_order_model(char, model_dir)
+    tm = touch_model(touch, touch_dir or model_dir)
+    rng = np.random.default_rng(seed) if seed is not None else None
+    z_point = letter.sample_latent(rng) if rng is not None else None
+    points = letter.decode(z_point)  # step 1
+    strokes = hierarchical_decode(points, tm, rng=rng)
+    return GeneratedLetter(char=char, touch=tm.name, strokes=strokes, points=points, seed=seed)
+
+
+# ----------------------------------------------------------------------------- robot command
+
+
+@dataclass
+class RobotCommand:
+    """A continuous command at period `dt`, the paper's channels (x, y, fz, vx, vy) plus
+    the pen height z and its velocity, accelerations for feed-forward, and bookkeeping.
+
+    Attributes:
+        t: (T,) times [s].
+        position: (T, 3) x, y, z [m] in the work-surface frame (surface at z = 0).
+        velocity: (T, 3) [m/s].
+        acceleration: (T, 3) [m/s^2].
+        force: (T,) fz reference [N], pressing positive.
+        stroke: (T,) index of the stroke being drawn, -1 while the pen is up.
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    force: np.ndarray
+    stroke: np.ndarray
+    dt: float
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+    def paper_channels(self) -> np.ndarray:
+        """(T, 5): x, y, fz, vx, vy, the commands of Sec. III-E."""
+        return np.c_[self.position[:, :2], self.force, self.velocity[:, :2]]
+
+
+def _quintic(p0: np.ndarray, p1: np.ndarray, duration: float, dt: float):
+    """Rest-to-rest minimum-jerk move sampled at dt (excluding t = 0)."""
+    n = max(1, int(round(duration / dt)))
+    s = np.arange(1, n + 1) / n
+    T = n * dt
+    pos = 10 * s**3 - 15 * s**4 + 6 * s**5
+    vel = (30 * s**2 - 60 * s**3 + 30 * s**4) / T
+    acc = (60 * s - 180 * s**2 + 120 * s**3) / T**2
+    d = (p1 - p0)[None]
+    return p0 + pos[:, None] * d, vel[:, None] * d, acc[:, None] * d
+
+
+def to_robot_command(
+    strokes: list[Stroke],
+    *,
+    dt: float = 1e-3,
+    lift_m: float = 0.005,
+    travel_speed: float = 0.08,
+    lower_s: float = 0.25,
+    settle_s: float = 0.3,
+) -> RobotCommand:
+    """Joins strokes into one continuous command at `dt` (the paper's 1 ms).
+
+    Each stroke is interpolated with a clamped cubic spline (zero velocity at its ends, as
+    a tool at rest on the surface); between strokes the tool lifts by `lift_m`, moves at
+    `travel_speed` with a minimum-jerk profile, and lowers, the force reference ramping
+    along. The command starts hovering above the first stroke for `settle_s`.
+    """
+    if not strokes:
+        raise ValueError("no strokes to command")
+    ps, vs, as_, fs, ks = [], [], [], [], []
+
+    def push(p, v, a, f, k):
+        ps.append(p)
+        vs.append(v)
+        as_.append(a)
+        fs.append(f)
+        ks.append(np.full(len(p), k))
+
+    first = np.r_[strokes[0].xyf[0, :2], lift_m]
+    n0 = max(1, int(round(settle_s / dt)))
+    push(np.tile(first, (n0, 1)), np.zeros((n0, 3)), np.zeros((n0, 3)), np.zeros(n0), -1)
+    here = first
+    for k, s in enumerate(strokes):
+        start = np.r_[s.xyf[0, :2], lift_m]
+        dist = float(np.linalg.norm(start[:2] - here[:2]))
+        if dist > 1e-6:
+            p, v, a = _quintic(here, start, max(0.2, 1.5 * dist / travel_speed), dt)
+            push(p, v, a, np.zeros(len(p)), -1)
+        on_surface = np.r_[s.xyf[0, :2], 0.0]
+        p, v, a = _quintic(start, on_surface, lower_s, dt)
+        ramp = np.clip(2 * np.arange(1, len(p) + 1) / len(p) - 1, 0, 1)  # second half
+        push(p, v, a, ramp * max(s.xyf[0, 2], 0.0), -1)
+        # the stroke: a clamped cubic spline through the decoder's samples
+        spline = CubicSpline(s.t, s.xyf, bc_type="clamped")
+        n = max(1, int(round(s.t[-1] / dt)))
+        tt = np.arange(1, n + 1) * (s.t[-1] / n)
+        xyf, dxyf, ddxyf = spline(tt), spline(tt, 1), spline(tt, 2)
+        zeros = np.zeros((n, 1))
+        push(np.c_[xyf[:, :2], zeros], np.c_[dxyf[:, :2], zeros], np.c_[ddxyf[:, :2], zeros],
+             np.maximum(xyf[:, 2], 0.0), k)  # fmt: skip
+        end = np.r_[xyf[-1, :2], 0.0]
+        up = np.r_[xyf[-1, :2], lift_m]
+        p, v, a = _quintic(end, up, lower_s, dt)
+        ramp = np.clip(1 - 2 * np.arange(1, len(p) + 1) / len(p), 0, 1)  # first half
+        push(p, v, a, ramp * max(xyf[-1, 2], 0.0), -1)
+        here = up
+    position = np.concatenate(ps)
+    t = np.arange(len(position)) * dt
+    return RobotCommand(
+        t=t, position=position, velocity=np.concatenate(vs), acceleration=np.concatenate(as_),
+        force=np.concatenate(fs), stroke=np.concatenate(ks).astype(int), dt=dt,
+    )  # fmt: skip

@@ -1,0 +1,185 @@
+"""The two networks of the paper (Table I), as pure `nn.Module`s that know nothing of
+recordings, normalisation or Drake.
+
+- `StrokeOrderVAE` is the paper's VAE_point: a letter's sequence of M stroke (start, end)
+  points with force, x^p_m of eq. (1), through a 1 x 64 LSTM encoder and decoder and a
+  6-dimensional z.
+- `TouchCVAE` is the paper's CVAE_traj: one stroke's offset trajectory x^traj'_n, n = 1..N
+  (eq. 4), conditioned on its offset end point x^traj'_N, which both the encoder and the
+  decoder receive; 2 x 256 LSTMs and a 3-dimensional z.
+
+Both follow the usual VAE vocabulary: `encode`, `reparameterize`, `decode`, `forward`;
+`kl_divergence` is eq. (3).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+from torch import nn
+
+
+@dataclass(frozen=True)
+class StrokeOrderVAEConfig:
+    """Args:
+    num_strokes: M, the letter's number of strokes.
+    point_dim: channels of one stroke: (x, y, fz) at start and end.
+    hidden: LSTM units (Table I: 64).
+    layers: LSTM layers (Table I: 1).
+    latent_dim: dimension of z_point (Table I: 6).
+    fnn_hidden: width of the tanh FNN between the LSTM and z.
+    """
+
+    num_strokes: int
+    point_dim: int = 6  # (x, y, fz) start + (x, y, fz) end
+    hidden: int = 64  # Table I
+    layers: int = 1  # Table I
+    latent_dim: int = 6  # Table I
+    fnn_hidden: int = 64  # tanh FNN (Table I: "FNN2 activation function tanh")
+
+    def __post_init__(self):
+        for name in ("num_strokes", "point_dim", "hidden", "layers", "latent_dim", "fnn_hidden"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class TouchCVAEConfig:
+    """Args:
+    seq_len: N, samples per stroke (the paper's 100).
+    channels: (x, y, fz) of the offset trajectory.
+    hidden: LSTM units (Table I: 256).
+    layers: LSTM layers (Table I: 2).
+    latent_dim: dimension of z_traj (Table I: 3).
+    fnn_hidden: width of the tanh FNNs.
+    chord_residual: the decoder predicts the deviation from the straight chord
+        label * n / (N - 1), so that the end point follows the label exactly where the
+        network predicts zero deviation. It changes no layer of Table I.
+    time_features: the decoder sees the time index tau = n / (N - 1) and, for k up to
+        this number, sin and cos of 2 pi k tau (a positional encoding, so that the LSTM
+        need not build the touch's oscillation from a ramp). 0 gives tau alone.
+    """
+
+    seq_len: int = 100  # N
+    channels: int = 3  # x, y, fz
+    hidden: int = 256  # Table I
+    layers: int = 2  # Table I
+    latent_dim: int = 3  # Table I
+    fnn_hidden: int = 128
+    chord_residual: bool = True
+    time_features: int = 8  # sin/cos of 2*pi*k*tau, k = 1..8, beside tau in the decoder input
+
+    def __post_init__(self):
+        for name in ("seq_len", "channels", "hidden", "layers", "latent_dim", "fnn_hidden"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.time_features < 0:
+            raise ValueError(f"time_features must be >= 0, got {self.time_features}")
+        if self.seq_len < 2:
+            raise ValueError("seq_len must be >= 2")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def kl_divergence(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
+    """Eq. (3) with the sign that makes it a loss: KL(q(z|x) || N(0, I)) per sample, (B,).
+
+    The paper writes L_KL = 1/2 sum_j (1 + ln sigma^2 - mu^2 - sigma^2) and subtracts it;
+    this returns -L_KL, so that losses add it.
+    """
+    return -0.5 * torch.sum(1 + logvar - mu.pow(2) - logvar.exp(), dim=-1)
+
+
+def reparameterize(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
+    return mu + torch.randn_like(mu) * torch.exp(0.5 * logvar)
+
+
+def _fnn(inp: int, hidden: int, out: int) -> nn.Sequential:
+    return nn.Sequential(nn.Linear(inp, hidden), nn.Tanh(), nn.Linear(hidden, out))
+
+
+class StrokeOrderVAE(nn.Module):
+    """VAE_point: a letter's stroke order as a sequence of M (start, end) points."""
+
+    def __init__(self, config: StrokeOrderVAEConfig):
+        super().__init__()
+        self.config = c = config
+        self.encoder = nn.LSTM(c.point_dim, c.hidden, c.layers, batch_first=True)
+        self.to_latent = _fnn(c.hidden, c.fnn_hidden, 2 * c.latent_dim)
+        self.from_latent = _fnn(c.latent_dim, c.fnn_hidden, 2 * c.layers * c.hidden)
+        self.decoder = nn.LSTM(c.latent_dim + 1, c.hidden, c.layers, batch_first=True)
+        self.head = nn.Linear(c.hidden, c.point_dim)
+
+    def encode(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """x: (B, M, 6) -> mu, logvar: (B, J)."""
+        _, (h, _) = self.encoder(x)
+        mu, logvar = self.to_latent(h[-1]).chunk(2, dim=-1)
+        return mu, logvar
+
+    def decode(self, z: torch.Tensor) -> torch.Tensor:
+        """z: (B, J) -> (B, M, 6)."""
+        c = self.config
+        b = z.shape[0]
+        h0, c0 = self.from_latent(z).view(b, 2, c.layers, c.hidden).permute(1, 2, 0, 3)
+        step = torch.linspace(0, 1, c.num_strokes, device=z.device)
+        inp = torch.cat([z[:, None].expand(b, c.num_strokes, -1), step.expand(b, -1)[..., None]], -1)
+        out, _ = self.decoder(inp, (h0.contiguous(), c0.contiguous()))  # (B, M, H)
+        return self.head(out)
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        mu, logvar = self.encode(x)
+        return self.decode(reparameterize(mu, logvar) if self.training else mu), mu, logvar
+
+
+class TouchCVAE(nn.Module):
+    """CVAE_traj: a stroke's touch, conditioned on its offset end point (the label)."""
+
+    def __init__(self, config: TouchCVAEConfig):
+        super().__init__()
+        self.config = c = config
+        self.encoder = nn.LSTM(2 * c.channels, c.hidden, c.layers, batch_first=True)
+        self.to_latent = _fnn(c.hidden + c.channels, c.fnn_hidden, 2 * c.latent_dim)
+        self.from_latent = _fnn(c.latent_dim + c.channels, c.fnn_hidden, 2 * c.layers * c.hidden)
+        n_time = 1 + 2 * c.time_features
+        self.decoder = nn.LSTM(c.latent_dim + c.channels + n_time, c.hidden, c.layers, batch_first=True)
+        self.head = nn.Linear(c.hidden, c.channels)
+        tau = torch.linspace(0, 1, c.seq_len)
+        k = torch.arange(1, c.time_features + 1, dtype=torch.float32)
+        angle = 2 * torch.pi * tau[:, None] * k  # (N, K)
+        time = torch.cat([tau[:, None], torch.sin(angle), torch.cos(angle)], dim=-1)  # (N, 1+2K)
+        self.register_buffer("tau", tau, persistent=False)
+        self.register_buffer("time", time, persistent=False)
+
+    def encode(self, x: torch.Tensor, label: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """x: (B, N, C), label: (B, C) -> mu, logvar: (B, J)."""
+        b, n, _ = x.shape
+        inp = torch.cat([x, label[:, None].expand(b, n, -1)], dim=-1)  # (B, N, 2C)
+        _, (h, _) = self.encoder(inp)
+        mu, logvar = self.to_latent(torch.cat([h[-1], label], -1)).float().chunk(2, dim=-1)
+        return mu, logvar
+
+    def decode(self, z: torch.Tensor, label: torch.Tensor) -> torch.Tensor:
+        """z: (B, J), label: (B, C) -> (B, N, C)."""
+        c = self.config
+        b = z.shape[0]
+        zl = torch.cat([z, label], dim=-1)
+        h0, c0 = self.from_latent(zl).view(b, 2, c.layers, c.hidden).permute(1, 2, 0, 3)
+        time = self.time.expand(b, -1, -1)  # (B, N, 1 + 2K)
+        inp = torch.cat([zl[:, None].expand(b, c.seq_len, -1), time], dim=-1)
+        out, _ = self.decoder(inp, (h0.contiguous(), c0.contiguous()))  # (B, N, H)
+        y = self.head(out).float()
+        if c.chord_residual:
+            y = y + self.tau[None, :, None] * label[:, None].float()
+        return y
+
+    def forward(
+        self, x: torch.Tensor, label: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        mu, logvar = self.encode(x, label)
+        z = reparameterize(mu, logvar) if self.training else mu
+        return self.decode(z, label), mu, logvar

@@ -1,0 +1,79 @@
+"""Matplotlib figures: loss curves (Figs. 6-7) and generated letters with their force."""
+
+from __future__ import annotations
+
+import io
+import os
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from hcvae.atomic import atomic_write_bytes  # noqa: E402
+
+
+def save_figure(fig, path: str | os.PathLike, dpi: int = 110) -> None:
+    """Saves a figure atomically (format from the suffix) and closes it."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format=str(path).rsplit(".", 1)[-1], dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def plot_loss_curves(history: dict, title: str):
+    """Training loss, reconstruction and KL terms against step, like Figs. 6-7."""
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.2))
+    step = np.asarray(history["step"])
+    ax[0].semilogy(step, history["loss"], lw=0.8, label="total")
+    ax[0].semilogy(step, history["recon"], lw=0.8, label="reconstruction")
+    ax[0].semilogy(step, np.maximum(history["kl"], 1e-6), lw=0.8, label="KL")
+    ax[0].set_xlabel("step")
+    ax[0].set_ylabel("loss (normalised units)")
+    ax[0].legend(fontsize=8)
+    ax[0].set_title(title)
+    if history.get("eval"):
+        ax[1].plot(history["eval_step"], np.asarray(history["eval"]) * 1e3, "o-", ms=3)
+        ax[1].set_xlabel("step")
+        ax[1].set_ylabel("held-out position RMSE [mm]")
+        ax[1].set_title("held-out error (early stopping)")
+    fig.tight_layout()
+    return fig
+
+
+def plot_letter(letter, command=None):
+    """The generated letter (path coloured by force) and its force profile per stroke."""
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4.2), gridspec_kw={"width_ratios": [1, 1.4]})
+    fmax = max(float(np.max(s.xyf[:, 2])) for s in letter.strokes)
+    for i, s in enumerate(letter.strokes):
+        sc = ax[0].scatter(s.xyf[:, 0] * 1e3, s.xyf[:, 1] * 1e3, c=s.xyf[:, 2], s=4,
+                           cmap="viridis", vmin=0, vmax=fmax)  # fmt: skip
+        ax[0].plot(s.xyf[:, 0] * 1e3, s.xyf[:, 1] * 1e3, lw=0.6, color="0.4")
+        ax[0].annotate(str(i + 1), s.start[:2] * 1e3, fontsize=9, color="C3")
+    ax[0].plot(letter.points[:, [0, 3]].T * 1e3, letter.points[:, [1, 4]].T * 1e3, "o--",
+               color="C3", ms=4, lw=0.7, alpha=0.6)  # fmt: skip
+    ax[0].set_aspect("equal")
+    ax[0].set_xlabel("x [mm]")
+    ax[0].set_ylabel("y [mm]")
+    ax[0].set_title(f"'{letter.char}' written with {letter.touch}")
+    fig.colorbar(sc, ax=ax[0], label="fz [N]", shrink=0.8)
+    if command is not None:
+        ax[1].plot(command.t, command.force, lw=0.8, color="k")
+        for k in range(len(letter.strokes)):
+            on = command.stroke == k
+            ax[1].fill_between(command.t, 0, command.force.max() * 1.05, where=on, alpha=0.12,
+                               color=f"C{k % 10}", label=f"stroke {k + 1}")  # fmt: skip
+        ax[1].set_xlabel("t [s]")
+        ax[1].legend(fontsize=7, ncol=2)
+    else:
+        t0 = 0.0
+        for k, s in enumerate(letter.strokes):
+            ax[1].plot(t0 + s.t, s.xyf[:, 2], lw=0.9, label=f"stroke {k + 1}")
+            t0 += s.t[-1] + 0.5
+        ax[1].set_xlabel("t [s] (strokes laid end to end)")
+        ax[1].legend(fontsize=7)
+    ax[1].set_ylabel("force reference fz [N]")
+    ax[1].set_title("generated force")
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,352 @@
+"""Training of `StrokeOrderVAE` (VAE_point) and `TouchCVAE` (CVAE_traj).
+
+Two schedules per model:
+- ``paper``: Table I exactly: Adam, batch 4 / 10, 10 000 / 50 000 epochs, lr 1e-3, the
+  losses of eqs. (2) and (5) with the KL term at full weight. On 2 CPU cores this takes
+  about 20 min for VAE_point and 20-40 h for CVAE_traj.
+- ``fast`` (the default): the same networks and losses, trained in minutes: a warm-up and
+  cosine-decayed learning rate, gradient clipping, a small KL weight ramped up from zero
+  (the literal recipe collapses the posterior at once, see docs/), bf16 autocast for the
+  2 x 256 LSTMs, and early stopping on held-out data (for CVAE_traj: the demonstrations
+  rotated by angles between the 20 degree training steps).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from hcvae.models import (
+    StrokeOrderVAE,
+    StrokeOrderVAEConfig,
+    TouchCVAE,
+    TouchCVAEConfig,
+    kl_divergence,
+)
+from hcvae.preprocess import TouchDemos, rotation_augment, translate
+
+POSITION_SCALE_M = 0.01  # touch positions are learned in units of 10 mm
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """Args:
+    name: "fast" or "paper" (or your own).
+    batch_size: samples per step; 0 means the whole training set.
+    steps: optimizer steps; when 0, `epochs` passes over the training set are run.
+    epochs: passes over the training set (used when steps == 0).
+    lr: peak Adam learning rate.
+    warmup_steps: linear warm-up; then cosine decay to 5 % (constant lr when cosine=False).
+    cosine: decay the learning rate.
+    beta: weight of the KL term (the paper's eqs. (2) and (5): 1).
+    beta_ramp: fraction of the steps over which beta ramps up from 0.
+    grad_clip: max gradient norm (0: none).
+    bf16: bf16 autocast on the CPU.
+    derivative_weight: weight of eq. (5)'s derivative term, on d/dtau with tau in [0, 1].
+    eval_every: steps between held-out evaluations (early stopping keeps the best).
+    free_bits: per-dimension floor (nats) of the batch-mean KL that training minimises,
+        so that the KL term stops pushing a dimension once it carries this little
+        information (Kingma et al. 2016); 0 is the paper's plain eq. (3).
+    """
+
+    name: str
+    batch_size: int
+    steps: int = 0
+    epochs: int = 0
+    lr: float = 1e-3
+    warmup_steps: int = 0
+    cosine: bool = False
+    beta: float = 1.0
+    beta_ramp: float = 0.0
+    grad_clip: float = 0.0
+    bf16: bool = False
+    derivative_weight: float = 0.01
+    eval_every: int = 100
+    free_bits: float = 0.0
+
+    def __post_init__(self):
+        if self.steps <= 0 and self.epochs <= 0:
+            raise ValueError("a schedule needs steps > 0 or epochs > 0")
+        if self.batch_size < 0 or self.lr <= 0 or self.beta < 0:
+            raise ValueError("batch_size >= 0, lr > 0 and beta >= 0 are required")
+
+    def total_steps(self, num_samples: int) -> int:
+        if self.steps > 0:
+            return self.steps
+        batch = self.batch_size or num_samples
+        return self.epochs * math.ceil(num_samples / batch)
+
+
+POINT_SCHEDULES = {
+    "fast": Schedule("fast", batch_size=0, steps=2000, lr=3e-3, warmup_steps=50, cosine=True,
+                     beta=1e-2, beta_ramp=0.2, grad_clip=1.0, eval_every=100),
+    "paper": Schedule("paper", batch_size=4, epochs=10_000, lr=1e-3, beta=1.0, eval_every=1000),
+}  # fmt: skip
+TOUCH_SCHEDULES = {
+    "fast": Schedule("fast", batch_size=16, steps=1800, lr=2e-3, warmup_steps=50, cosine=True,
+                     beta=1e-4, beta_ramp=0.2, grad_clip=1.0, bf16=True, derivative_weight=0.002, eval_every=100,
+                     free_bits=0.25),
+    "paper": Schedule("paper", batch_size=10, epochs=50_000, lr=1e-3, beta=1.0, eval_every=2000),
+}  # fmt: skip
+
+
+@dataclass
+class TrainResult:
+    model: torch.nn.Module
+    normalization: dict  # plain lists, saved in the checkpoint
+    latent: dict  # mean and covariance of the training encodings
+    history: dict = field(default_factory=dict)  # loss curves
+    metrics: dict = field(default_factory=dict)
+    wall_time_s: float = 0.0
+
+
+def _lr_at(step: int, total: int, s: Schedule) -> float:
+    if s.warmup_steps and step < s.warmup_steps:
+        return s.lr * (step + 1) / s.warmup_steps
+    if not s.cosine:
+        return s.lr
+    p = (step - s.warmup_steps) / max(1, total - s.warmup_steps)
+    return s.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(1.0, p))))
+
+
+def _beta_at(step: int, total: int, s: Schedule) -> float:
+    ramp = s.beta_ramp * total
+    return s.beta * min(1.0, step / ramp) if ramp > 0 else s.beta
+
+
+def active_units(mu: np.ndarray, threshold: float = 0.01) -> int:
+    """Latent dimensions whose posterior mean varies across the data (Burda et al.)."""
+    return int(np.sum(np.var(mu, axis=0) > threshold))
+
+
+def _latent_stats(mu: np.ndarray) -> dict:
+    cov = np.atleast_2d(np.cov(mu, rowvar=False)) if len(mu) > 1 else np.eye(mu.shape[1])
+    return {"mean": mu.mean(axis=0).tolist(), "cov": cov.tolist()}
+
+
+def _kl_term(mu: torch.Tensor, logvar: torch.Tensor, free_bits: float) -> torch.Tensor:
+    """Batch-mean KL of eq. (3), each dimension floored at `free_bits` nats."""
+    per_dim = -0.5 * (1 + logvar - mu.pow(2) - logvar.exp()).mean(0)  # (J,)
+    if free_bits > 0:
+        per_dim = torch.clamp(per_dim, min=free_bits)
+    return per_dim.sum()
+
+
+def _train_loop(model, *, loss_fn, evaluate, n_train, schedule, seed, desc, progress):
+    """The shared loop: Adam, lr/beta schedules, clipping, autocast, early stopping."""
+    gen = torch.Generator().manual_seed(seed)
+    total = schedule.total_steps(n_train)
+    batch = schedule.batch_size or n_train
+    opt = torch.optim.Adam(model.parameters(), lr=schedule.lr)
+    history = {"step": [], "loss": [], "recon": [], "kl": [], "eval_step": [], "eval": []}
+    best = (math.inf, copy.deepcopy(model.state_dict()), 0)
+    perm, cursor = torch.randperm(n_train, generator=gen), 0
+    autocast = (
+        torch.autocast("cpu", dtype=torch.bfloat16) if schedule.bf16 else contextlib.nullcontext()
+    )
+    bar = tqdm(range(total), desc=desc, disable=not progress, leave=False, mininterval=1.0)
+    for step in bar:
+        if cursor + batch > n_train:
+            perm, cursor = torch.randperm(n_train, generator=gen), 0
+        idx = perm[cursor : cursor + batch]
+        cursor += batch
+        for g in opt.param_groups:
+            g["lr"] = _lr_at(step, total, schedule)
+        model.train()
+        with autocast:
+            recon, kl = loss_fn(idx, gen)
+        loss = recon + _beta_at(step, total, schedule) * kl
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        if schedule.grad_clip:
+            torch.nn.utils.clip_grad_norm_(model.parameters(), schedule.grad_clip)
+        opt.step()
+        history["step"].append(step)
+        history["loss"].append(loss.item())
+        history["recon"].append(recon.item())
+        history["kl"].append(kl.item())
+        if (step + 1) % schedule.eval_every == 0 or step + 1 == total:
+            score = evaluate()
+            history["eval_step"].append(step + 1)
+            history["eval"].append(score)
+            bar.set_postfix(loss=f"{loss.item():.4f}", heldout=f"{score:.3g}")
+            if score < best[0]:
+                best = (score, copy.deepcopy(model.state_dict()), step + 1)
+    model.load_state_dict(best[1])
+    model.eval()
+    return history, best[2]
+
+
+# ----------------------------------------------------------------------------- VAE_point
+
+
+def train_stroke_order(
+    points: np.ndarray,
+    *,
+    schedule: Schedule = POINT_SCHEDULES["fast"],
+    seed: int = 0,
+    translation_copies: int = 5,
+    translation_m: float = 0.005,
+    heldout_fraction: float = 0.2,
+    progress: bool = True,
+    desc: str = "VAE_point",
+) -> TrainResult:
+    """Trains VAE_point on (R, M, 6) stroke points of one letter (metres, newtons).
+
+    A fifth of the demonstrations is held out for early stopping; all are used for the
+    normalisation statistics. The training set is translation-augmented (Sec. II-C).
+    """
+    t0 = time.perf_counter()
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    r, m, _ = points.shape
+    order = rng.permutation(r)
+    n_held = max(1, int(round(heldout_fraction * r))) if r >= 5 else 0
+    held, train = points[order[:n_held]], points[order[n_held:]]
+    train = translate(train, translation_copies, translation_m, rng)
+    mean = points.reshape(-1, 6).mean(axis=0)
+    scale = np.maximum(points.reshape(-1, 6).std(axis=0), [1e-3, 1e-3, 0.05] * 2)
+    to_t = lambda a: torch.as_tensor((a - mean) / scale, dtype=torch.float32)  # noqa: E731
+    x_train, x_held = to_t(train), to_t(held if n_held else train)
+    model = StrokeOrderVAE(StrokeOrderVAEConfig(num_strokes=m))
+    scale_t = torch.as_tensor(scale, dtype=torch.float32)
+
+    def loss_fn(idx, gen):
+        x = x_train[idx]
+        x_hat, mu, logvar = model(x)
+        recon = (x_hat - x).pow(2).sum(-1).mean()  # eq. (2): 1/M sum_m |x^ - x|^2
+        return recon, _kl_term(mu, logvar, schedule.free_bits)  # eq. (3)
+
+    def evaluate():  # held-out endpoint RMSE in metres
+        model.eval()
+        with torch.no_grad():
+            x_hat, _, _ = model(x_held)
+        err = ((x_hat - x_held) * scale_t).view(-1, 2, 3)[..., :2]
+        return float(err.pow(2).sum(-1).mean().sqrt())
+
+    history, best_step = _train_loop(
+        model, loss_fn=loss_fn, evaluate=evaluate, n_train=len(x_train), schedule=schedule,
+        seed=seed, desc=desc, progress=progress,
+    )  # fmt: skip
+    with torch.no_grad():
+        mu, _ = model.encode(to_t(points))
+        centre = mu.mean(0, keepdim=True)  # the adapter's z_point = 0 (centred latent)
+        zero = model.decode(centre)[0].numpy() * scale + mean
+    mu = mu.numpy()
+    demo_mean = points.mean(axis=0)
+    endpoint_err = np.linalg.norm((zero - demo_mean).reshape(-1, 2, 3)[..., :2], axis=-1)
+    metrics = {
+        "heldout_point_rmse_m": float(min(history["eval"])),
+        "best_step": best_step,
+        "zero_latent_max_endpoint_error_m": float(endpoint_err.max()),
+        "active_units": active_units(mu),
+        "latent_dim": model.config.latent_dim,
+        "final_loss": history["loss"][-1],
+    }
+    norm = {"mean": mean.tolist(), "scale": scale.tolist()}
+    return TrainResult(
+        model, norm, _latent_stats(mu), history, metrics, time.perf_counter() - t0
+    )
+
+
+# ----------------------------------------------------------------------------- CVAE_traj
+
+
+def duration_fit(demos: TouchDemos) -> list[float]:
+    """Least-squares stroke duration [s] = a + b * length [m] over the demonstrations."""
+    if len(demos.durations_s) < 2 or np.ptp(demos.lengths_m) < 1e-6:
+        return [float(np.mean(demos.durations_s)), 0.0]
+    b, a = np.polyfit(demos.lengths_m, demos.durations_s, 1)
+    return [float(a), float(b)]
+
+
+def touch_errors(model: TouchCVAE, x: torch.Tensor, scale: np.ndarray) -> dict:
+    """Reconstruction errors in SI units of normalised trajectories x (B, N, 3)."""
+    model.eval()
+    with torch.no_grad():
+        x_hat, _, _ = model(x, x[:, -1])
+    err = (x_hat - x).numpy() * scale
+    return {
+        "position_rmse_m": float(np.sqrt(np.mean(np.sum(err[..., :2] ** 2, -1)))),
+        "force_rmse_n": float(np.sqrt(np.mean(err[..., 2] ** 2))),
+        "endpoint_error_m": float(np.mean(np.linalg.norm(err[:, -1, :2], axis=-1))),
+    }
+
+
+def train_touch(
+    demos: TouchDemos,
+    *,
+    schedule: Schedule = TOUCH_SCHEDULES["fast"],
+    seed: int = 0,
+    rotation_step_deg: float = 20.0,
+    config: TouchCVAEConfig | None = None,
+    progress: bool = True,
+    desc: str = "CVAE_traj",
+) -> TrainResult:
+    """Trains CVAE_traj on one touch's demonstrations.
+
+    Training set: the demonstrations rotated in `rotation_step_deg` steps. Held-out set
+    (early stopping and the reported RMSE): the same demonstrations rotated half a step
+    further, at directions the training set never shows them in.
+    """
+    t0 = time.perf_counter()
+    torch.manual_seed(seed)
+    config = config or TouchCVAEConfig(seq_len=demos.trajectories.shape[1])
+    train = rotation_augment(demos.trajectories, rotation_step_deg)
+    held = rotation_augment(demos.trajectories, rotation_step_deg, phase_deg=rotation_step_deg / 2)
+    force_scale = max(float(np.std(train[..., 2])), 0.05)
+    scale = np.array([POSITION_SCALE_M, POSITION_SCALE_M, force_scale])
+    x_train = torch.as_tensor(train / scale, dtype=torch.float32)
+    x_held = torch.as_tensor(held / scale, dtype=torch.float32)
+    model = TouchCVAE(config)
+    n = config.seq_len
+    w_d = schedule.derivative_weight
+
+    def loss_fn(idx, gen):
+        x = x_train[idx]
+        label = x[:, -1]  # x^traj'_N, given to the encoder and the decoder
+        x_hat, mu, logvar = model(x, label)
+        recon = (x_hat - x).pow(2).sum(-1).mean()  # eq. (5), first term
+        dx_hat, dx = (n - 1) * x_hat.diff(dim=1), (n - 1) * x.diff(dim=1)
+        recon = recon + w_d * (dx_hat - dx).pow(2).sum(-1).mean()  # eq. (5), derivative term
+        return recon, _kl_term(mu, logvar, schedule.free_bits)
+
+    x_eval = x_held[torch.randperm(len(x_held), generator=torch.Generator().manual_seed(seed))[:128]]
+
+    def evaluate():  # a fixed subset keeps evaluation cheap
+        return touch_errors(model, x_eval, scale)["position_rmse_m"]
+
+    history, best_step = _train_loop(
+        model, loss_fn=loss_fn, evaluate=evaluate, n_train=len(x_train), schedule=schedule,
+        seed=seed, desc=desc, progress=progress,
+    )  # fmt: skip
+    with torch.no_grad():
+        mu, _ = model.encode(x_train, x_train[:, -1])
+    mu = mu.numpy()
+    metrics = {
+        "train": touch_errors(model, x_train, scale),
+        "heldout_rotations": touch_errors(model, x_held, scale),
+        "best_step": best_step,
+        "active_units": active_units(mu),
+        "latent_dim": config.latent_dim,
+        "final_loss": history["loss"][-1],
+    }
+    lengths = demos.lengths_m
+    norm = {
+        "scale": scale.tolist(),
+        "duration_fit": duration_fit(demos),
+        "length_range_m": [float(lengths.min()), float(lengths.max())],
+        "force_start_n": float(np.mean([0.0])),
+    }
+    return TrainResult(model, norm, _latent_stats(mu), history, metrics, time.perf_counter() - t0)
+
+
+def schedule_dict(s: Schedule) -> dict:
+    return asdict(s)

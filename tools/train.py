@@ -1,0 +1,55 @@
+"""Train VAE_point (stroke order) and CVAE_traj (touch) models.
+
+Without --data, the seeded synthetic demonstrator writes the recordings first, and the
+result is the shipped models. With --data DIR, every letters/<name>/ and touch/<name>/
+folder of recordings in DIR is a model that can be trained.
+
+Examples:
+    python tools/train.py --model all --out hcvae/pretrained
+    python tools/train.py --data my_recordings --model pen-short --out my_models
+    python tools/train.py --model A --schedule paper --out runs/paper_A
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from hcvae.cli import fail, run_cli  # noqa: E402
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--model", nargs="+", default=["all"],
+                        help="all, letters, touches, or model names (A, pen-short, ...)")  # fmt: skip
+    parser.add_argument("--data", type=Path, default=None, help="folder of recordings")
+    parser.add_argument("--out", type=Path, default=Path("runs/models"), help="output folder")
+    parser.add_argument("--schedule", default="fast", help="fast (minutes) or paper (Table I)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--fp32", action="store_true", help="store weights in fp32, not fp16")
+    parser.add_argument("--threads", type=int, default=0, help="torch threads (0: all cores)")
+    args = parser.parse_args(argv)
+
+    def run():
+        import torch
+
+        from hcvae.pipeline import train_models
+
+        if args.threads:
+            torch.set_num_threads(args.threads)
+        summary = train_models(out_dir=args.out, data_dir=args.data, models=args.model,
+                               schedule=args.schedule, seed=args.seed, half=not args.fp32)  # fmt: skip
+        for m in summary["models"]:
+            print(f"{m['kind']:>12} {m['name']:<16} {m['wall_time_s']:7.1f} s  "
+                  f"active latent dims {m['active_units']}/{m['latent_dim']}")  # fmt: skip
+        print(f"trained {len(summary['models'])} model(s) in {summary['total_wall_time_s']:.0f} s "
+              f"-> {args.out}")  # fmt: skip
+
+    return run_cli(run)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
