@@ -1,0 +1,83 @@
+"""Pictures of a run: the diagram, the plate's mark and the force profile."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pydot  # noqa: E402
+
+
+def diagram_svg(diagram, max_depth: int = 1) -> bytes:
+    """The Diagram as SVG, via GetGraphvizString and pydot (needs Graphviz's `dot`)."""
+    (graph,) = pydot.graph_from_dot_data(diagram.GetGraphvizString(max_depth=max_depth))
+    return graph.create_svg()
+
+
+def plot_plate(result, ax=None, title: str | None = None):
+    """The plate's mark map: ink coverage (pen) or removed depth (grinding tool)."""
+    fig = None
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(5, 5))
+    x0, x1, y0, y1 = (v * 1e3 for v in result.mark_extent_m)
+    if result.mark_mode == "ink":
+        ax.imshow(result.mark_image, origin="lower", extent=(x0, x1, y0, y1), cmap="Blues", vmin=0, vmax=1.2)
+        label = "ink"
+    else:
+        depth_um = result.mark_image * 1e6
+        im = ax.imshow(depth_um, origin="lower", extent=(x0, x1, y0, y1), cmap="copper_r",
+                       vmin=0, vmax=max(float(depth_um.max()), 1e-9))  # fmt: skip
+        if fig is not None:
+            fig.colorbar(im, ax=ax, label="removed depth [µm]", shrink=0.8)
+        label = "wear"
+    ax.set_xlabel("x on plate [mm]")
+    ax.set_ylabel("y on plate [mm]")
+    s = result.summary
+    ax.set_title(title or f"'{s['scenario']['char']}' {s['touch_model']}, {s['scenario']['tool']} ({label})")
+    return fig if fig is not None else ax
+
+
+def plot_forces(result, ax=None):
+    """Measured normal force against its reference over time, strokes shaded."""
+    fig = None
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(10, 3.5))
+    col = {c: i + 1 for i, c in enumerate(result.columns)}
+    t, log = result.log[:, 0], result.log
+    stroke = log[:, col["stroke"]]
+    top = max(float(np.max(log[:, col["fz"]])), float(np.max(log[:, col["fz_cmd"]])), 0.5) * 1.1
+    for k in range(int(stroke.max()) + 1 if stroke.size else 0):
+        ax.fill_between(t, 0, top, where=stroke == k, color=f"C{k % 10}", alpha=0.1, lw=0)
+        on = np.flatnonzero(stroke == k)
+        if on.size:
+            ax.text(t[on[0]], top * 0.97, f"stroke {k + 1}", fontsize=7, va="top")
+    ax.plot(t, log[:, col["fz_cmd"]], color="k", lw=0.9, label="reference fz_cmd")
+    ax.plot(t, log[:, col["fz"]], color="C3", lw=0.7, label="measured fz (contact)")
+    ax.plot(t, log[:, col["fz_sensor"]], color="C0", lw=0.5, alpha=0.6, label="wrist sensor")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("normal force [N]")
+    ax.set_ylim(min(0, float(np.min(log[:, col["fz_sensor"]]))) - 0.1, top)
+    ax.legend(fontsize=7, loc="lower right")
+    s = result.summary
+    if "force_rmse_n" in s:
+        ax.set_title(f"force RMSE {s['force_rmse_n']:.3f} N, contact fraction {s['contact_fraction']:.2f}")
+    return fig if fig is not None else ax
+
+
+def write_diagram_picture(scenario, path, max_depth: int = 1):
+    """Builds the diagram for `scenario` and writes its picture (.svg or .png) to `path`."""
+    from pathlib import Path
+
+    from drake_systems.diagram import build_diagram
+    from hcvae.atomic import atomic_write_bytes
+
+    path = Path(path)
+    if path.suffix not in (".svg", ".png"):
+        raise ValueError(f"{path}: the picture must be .svg or .png")
+    diagram, _ = build_diagram(scenario)
+    (graph,) = pydot.graph_from_dot_data(diagram.GetGraphvizString(max_depth=max_depth))
+    data = graph.create_svg() if path.suffix == ".svg" else graph.create_png()
+    atomic_write_bytes(path, data)
+    return path

@@ -1,0 +1,116 @@
+"""Configuration of one simulated run: the scenario and the controller gains.
+
+Both are frozen dataclasses, saved into every run's summary.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+TOOLS = ("pen", "grinder")
+CONTACT_SOLVERS = ("tamsi", "sap")
+# The tool a touch model was learned with, for the default --tool.
+TOOL_OF_TOUCH = {"pen": "pen", "grinding": "grinder"}
+
+
+@dataclass(frozen=True)
+class ControllerGains:
+    """Task-space impedance control with force feedback and a joint-space DOB (Table II).
+
+    Args:
+        kp: proportional gains (x, y, z, rx, ry, rz) [1/s^2].
+        kd: derivative gains [1/s].
+        kf: force gains [m/(N s^2)]; only z (the surface normal) is used.
+        nominal_inertia: the DOB's nominal joint inertias I [kg m^2].
+        velocity_filter_hz: g, the cut-off of the pseudo-derivative velocity filter.
+        dob_cutoff_hz: cut-off of the disturbance observer's low-pass filter (Table II
+            gives none; 10 Hz, the same g, was too slow for the stiff plate contact).
+        acceleration_feedforward: add the command's acceleration to the reference.
+        gravity_feedforward: add the model's gravity torque, so that the DOB only has to
+            estimate what the model does not know.
+    """
+
+    kp: tuple[float, ...] = (500.0, 500.0, 100.0, 600.0, 600.0, 600.0)  # Table II
+    kd: tuple[float, ...] = (35.0, 35.0, 200.0, 60.0, 60.0, 60.0)  # Table II
+    kf: tuple[float, ...] = (0.0, 0.0, 0.15, 0.0, 0.0, 0.0)  # Table II
+    nominal_inertia: tuple[float, ...] = (1.6, 0.72, 0.32, 0.3, 0.3, 0.04)  # Table II
+    velocity_filter_hz: float = 10.0  # Table II, g
+    dob_cutoff_hz: float = 40.0
+    acceleration_feedforward: bool = True
+    gravity_feedforward: bool = True
+
+    def __post_init__(self):
+        for name in ("kp", "kd", "kf", "nominal_inertia"):
+            v = getattr(self, name)
+            if len(v) != 6:
+                raise ValueError(f"{name} needs 6 values, got {len(v)}")
+            if any(x < 0 for x in v):
+                raise ValueError(f"{name} must be non-negative")
+        if min(self.nominal_inertia) <= 0:
+            raise ValueError("nominal_inertia must be positive")
+        if self.velocity_filter_hz <= 0 or self.dob_cutoff_hz <= 0:
+            raise ValueError("filter cut-offs must be positive")
+
+    def without_force_feedback(self) -> ControllerGains:
+        return ControllerGains(**{**asdict(self), "kf": (0.0,) * 6})
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One run of the letter-writing station.
+
+    Args:
+        char: the letter (a VAE_point model).
+        touch: the touch (a CVAE_traj model), e.g. "pen-short" or "short".
+        tool: "pen" or "grinder"; None takes the tool the touch was learned with.
+        height_offset_mm: the plate's real height minus where the commands expect it
+            (Fig. 17's -1, 0, +1, +2 mm are offsets of the commanded height: a positive
+            value commands the tool that much higher above the plate).
+        force_control: use the force reference (Kf of Table II); False gives the paper's
+            "control without force information".
+        contact_solver: "tamsi" or "sap".
+        seed: None decodes z = 0 at both levels; a seed samples them.
+        gains: the controller gains.
+        safety_force_n: the run stops when the contact force exceeds this.
+        model_dir: folder of the checkpoints (None: the shipped ones).
+    """
+
+    char: str = "A"
+    touch: str = "pen-short"
+    tool: str | None = None
+    height_offset_mm: float = 0.0
+    force_control: bool = True
+    contact_solver: str = "tamsi"
+    seed: int | None = None
+    gains: ControllerGains = field(default_factory=ControllerGains)
+    safety_force_n: float = 60.0
+    model_dir: str | None = None
+    time_step_s: float = 1e-3  # the plant and every system, as in Table II's Ts
+
+    def __post_init__(self):
+        if self.tool is not None and self.tool not in TOOLS:
+            raise ValueError(f"unknown tool {self.tool!r}; available: {', '.join(TOOLS)}")
+        if self.contact_solver not in CONTACT_SOLVERS:
+            raise ValueError(
+                f"unknown contact solver {self.contact_solver!r}; available: {', '.join(CONTACT_SOLVERS)}"
+            )
+        if self.safety_force_n <= 0:
+            raise ValueError("safety_force_n must be positive")
+        if self.time_step_s <= 0:
+            raise ValueError("time_step_s must be positive")
+
+    @property
+    def resolved_tool(self) -> str:
+        if self.tool is not None:
+            return self.tool
+        from hcvae.generate import resolve_touch
+
+        return TOOL_OF_TOUCH.get(resolve_touch(self.touch).split("-")[0], "pen")
+
+    def effective_gains(self) -> ControllerGains:
+        return self.gains if self.force_control else self.gains.without_force_feedback()
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["tool"] = self.resolved_tool
+        return d

@@ -1,0 +1,74 @@
+"""The station's models: arm, wrist force sensor, tool and plate, from `models_urdf/`.
+
+Everything is loaded through our own ``package://hcvae_models/...`` URIs, so nothing is
+downloaded at run time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+
+PACKAGE_XML = Path(__file__).resolve().parents[1] / "models_urdf" / "package.xml"
+ARM_URL = "package://hcvae_models/arm6.urdf"
+TOOL_URLS = {"pen": "package://hcvae_models/tools/pen.urdf",
+             "grinder": "package://hcvae_models/tools/grinder.urdf"}  # fmt: skip
+PLATE_URL = "package://hcvae_models/plate.urdf"
+
+# Where the plate's top surface centre sits in the world, in front of the arm.
+p_WPlate = np.array([0.45, 0.0, 0.10])
+# How far below the surface the position command presses in contact, per tool, so that
+# position control alone (no force information) gives about the demonstrated force.
+PRESS_DEPTH_M = {"pen": 1.8e-4, "grinder": 3.3e-4}
+LIFT_M = 0.005  # pen-up height above the surface
+
+
+@dataclass
+class StationModels:
+    """Handles to what `add_station_models` put in the plant."""
+
+    arm: object
+    tool: object
+    plate: object
+    sensor_joint: object  # the flange-tool weld: its reaction is the measured wrench
+    tip_frame: object
+    tool_body: object
+    tool_mass_kg: float
+
+
+def make_parser(plant: MultibodyPlant) -> Parser:
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(PACKAGE_XML))
+    return parser
+
+
+def add_station_models(plant: MultibodyPlant, tool: str) -> StationModels:
+    """Adds the arm welded to the world, `tool` welded to the flange, and the plate."""
+    parser = make_parser(plant)
+    (arm,) = parser.AddModelsFromUrl(ARM_URL)
+    (tool_instance,) = parser.AddModelsFromUrl(TOOL_URLS[tool])
+    (plate,) = parser.AddModelsFromUrl(PLATE_URL)
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base_link", arm))
+    sensor_joint = plant.WeldFrames(
+        plant.GetFrameByName("flange", arm), plant.GetFrameByName("tool_base", tool_instance)
+    )
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("plate", plate), RigidTransform(p_WPlate))
+    tool_body = plant.GetBodyByName("tool_base", tool_instance)
+    return StationModels(
+        arm=arm, tool=tool_instance, plate=plate, sensor_joint=sensor_joint,
+        tip_frame=plant.GetFrameByName("tip", tool_instance), tool_body=tool_body,
+        tool_mass_kg=tool_body.default_mass(),
+    )  # fmt: skip
+
+
+def make_control_plant(tool: str, time_step: float = 0.0) -> tuple[MultibodyPlant, StationModels]:
+    """A finalized plant of the arm and tool alone, for the controller's kinematics."""
+    plant = MultibodyPlant(time_step)
+    models = add_station_models(plant, tool)
+    plant.Finalize()
+    return plant, models

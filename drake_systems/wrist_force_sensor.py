@@ -1,0 +1,38 @@
+"""WristForceSensor: the 6-axis force sensor between the flange and the tool."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.math import SpatialForce
+from pydrake.systems.framework import LeafSystem
+
+
+class WristForceSensor(LeafSystem):
+    """Reads the flange-tool weld's reaction as a 6-axis sensor does.
+
+    .. pydrake_system::
+
+        name: WristForceSensor
+        input_ports:
+        - reaction_forces
+        output_ports:
+        - wrench
+
+    ``reaction_forces`` is the plant's reaction-forces port. ``wrench`` (6) is
+    (torque, force) that the flange applies to the tool, at the sensor frame (the weld's
+    child frame) and expressed in it. Like a real sensor it includes the tool's weight and
+    inertia; the controller removes the weight.
+    """
+
+    def __init__(self, *, sensor_joint_index: int):
+        super().__init__()
+        self._joint = int(sensor_joint_index)
+        self.reaction_forces_input = self.DeclareAbstractInputPort(
+            "reaction_forces", AbstractValue.Make([SpatialForce()])
+        )
+        self.wrench_output = self.DeclareVectorOutputPort("wrench", 6, self._calc_wrench)
+
+    def _calc_wrench(self, context, output):
+        F = self.reaction_forces_input.Eval(context)[self._joint]
+        output.SetFromVector(np.r_[F.rotational(), F.translational()])

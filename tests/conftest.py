@@ -1,0 +1,19 @@
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+@pytest.fixture(scope="session")
+def dataset(tmp_path_factory):
+    """A small seeded synthetic dataset: letters A and I, two touches."""
+    from hcvae.demonstrator import write_dataset
+
+    out = tmp_path_factory.mktemp("demos")
+    return write_dataset(out, seed=7, letters=("A", "I"), touches=("pen-short", "grinding-short"),
+                         letter_repetitions=6, touch_repetitions=3)  # fmt: skip

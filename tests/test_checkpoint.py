@@ -1,0 +1,109 @@
+"""Checkpoints: exact round trip, half precision, and refusal of unsafe or broken files."""
+
+
+import numpy as np
+import pytest
+import torch
+
+from hcvae.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from hcvae.generate import PRETRAINED_DIR, TouchModel
+from hcvae.models import StrokeOrderVAE, StrokeOrderVAEConfig, TouchCVAE, TouchCVAEConfig
+
+META = dict(normalization={"mean": [0.0] * 6, "scale": [1.0] * 6}, latent={"mean": [0.0] * 6, "cov": np.eye(6).tolist()},
+            provenance={"seed": 0})  # fmt: skip
+
+
+def _model():
+    torch.manual_seed(3)
+    return StrokeOrderVAE(StrokeOrderVAEConfig(num_strokes=3))
+
+
+def test_round_trip_is_bit_exact(tmp_path):
+    dut = _model()
+    save_checkpoint(tmp_path / "m.pt", model=dut, kind="stroke_order", name="A", **META)
+    ck = load_checkpoint(tmp_path / "m.pt")
+    assert ck.model.config == dut.config and ck.name == "A"
+    for (k, a), (_, b) in zip(dut.state_dict().items(), ck.model.state_dict().items(), strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=0, msg=k)
+
+
+class Payload:
+    def __reduce__(self):
+        return (print, ("this would run",))
+
+
+def test_a_pickled_object_is_refused(tmp_path):
+    path = tmp_path / "evil.pt"
+    torch.save({"format_version": 1, "kind": "stroke_order", "state_dict": {}, "x": Payload()}, path)
+    with pytest.raises(CheckpointError, match="refused"):
+        load_checkpoint(path)
+
+
+def test_corrupt_truncated_and_mismatched(tmp_path):
+    dut = _model()
+    good = tmp_path / "good.pt"
+    save_checkpoint(good, model=dut, kind="stroke_order", name="A", **META)
+    data = good.read_bytes()
+    (tmp_path / "trunc.pt").write_bytes(data[: len(data) // 2])
+    with pytest.raises(CheckpointError, match="corrupt or truncated"):
+        load_checkpoint(tmp_path / "trunc.pt")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint at all")
+    with pytest.raises(CheckpointError):
+        load_checkpoint(tmp_path / "junk.pt")
+    payload = torch.load(good, weights_only=True)
+    payload["config"]["hidden"] = 32  # weights of 64 units, config of 32
+    torch.save(payload, tmp_path / "mismatch.pt")
+    with pytest.raises(CheckpointError, match="do not match"):
+        load_checkpoint(tmp_path / "mismatch.pt")
+    payload["format_version"] = 99
+    torch.save(payload, tmp_path / "future.pt")
+    with pytest.raises(CheckpointError, match="format version 99"):
+        load_checkpoint(tmp_path / "future.pt")
+    with pytest.raises(CheckpointError, match="no such"):
+        load_checkpoint(tmp_path / "missing.pt")
+
+
+def test_an_interrupted_save_keeps_the_old_file(tmp_path, monkeypatch):
+    path = tmp_path / "m.pt"
+    save_checkpoint(path, model=_model(), kind="stroke_order", name="A", **META)
+    before = path.read_bytes()
+
+    def boom(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("hcvae.atomic.os.replace", boom)
+    with pytest.raises(KeyboardInterrupt):
+        save_checkpoint(path, model=_model(), kind="stroke_order", name="B", **META)
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["m.pt"]
+
+
+def test_half_precision_storage_keeps_the_outputs(tmp_path):
+    """fp32 weights stored in fp16 decode the same touch within 0.05 mm and 0.01 N."""
+    shipped = TouchModel(load_checkpoint(PRETRAINED_DIR / "touch_pen-short.pt"))
+    net = TouchCVAE(TouchCVAEConfig(**shipped.net.config.to_dict()))
+    gen = torch.Generator().manual_seed(0)
+    with torch.no_grad():  # full fp32 weights: the shipped ones plus sub-fp16 detail
+        for (_, p), (_, q) in zip(net.named_parameters(), shipped.net.named_parameters(), strict=True):
+            p.copy_(q * (1 + 1e-3 * torch.randn(q.shape, generator=gen)))
+    net.eval()
+    ck = shipped.checkpoint
+    save_checkpoint(tmp_path / "h.pt", model=net, kind="touch", name="x", normalization=ck.normalization,
+                    latent=ck.latent, provenance={}, half=True)  # fmt: skip
+    half = TouchModel(load_checkpoint(tmp_path / "h.pt"))
+    full = TouchModel(ck)
+    full.net = net
+    labels = np.array([[0.02, 0.0, 0.0], [0.0, -0.015, 0.05], [0.01, 0.012, -0.02]])
+    err = half.decode(labels) - full.decode(labels)
+    assert np.abs(err[..., :2]).max() < 5e-5
+    assert np.abs(err[..., 2]).max() < 0.01
+
+
+def test_checkpoint_stores_plain_data_only(tmp_path):
+    save_checkpoint(tmp_path / "m.pt", model=_model(), kind="stroke_order", name="A",
+                    normalization={"mean": np.zeros(6), "scale": np.ones(6)},
+                    latent={"mean": np.zeros(6), "cov": np.eye(6)}, provenance={"n": np.int64(3)})  # fmt: skip
+    with open(tmp_path / "m.pt", "rb") as f:
+        assert f.read(2) == b"PK"  # torch's zip format
+    ck = load_checkpoint(tmp_path / "m.pt")
+    assert ck.provenance == {"n": 3} and isinstance(ck.normalization["mean"], list)
