@@ -37,7 +37,8 @@ class ImpedanceDobController(LeafSystem):
       tool into the plate), and a rotational part holding the initial tool orientation;
     - the joint acceleration q''_ref = J^-1 (x''_ref - J' q'), and the torque
       tau = I q''_ref + tau^_dis (+ gravity), clamped to the effort limits;
-    - the disturbance torque estimate tau^_dis = g_d / (s + g_d) (tau - I s v^).
+    - the disturbance torque estimate tau^_dis = g_d / (s + g_d) (tau - I s q), whose
+      own low-pass makes its velocity a pseudo-derivative at g_d.
 
     Inputs:
     - ``estimated_state`` (12): q, v of the arm (only q is used, as from encoders).
@@ -93,10 +94,17 @@ class ImpedanceDobController(LeafSystem):
         self.command_input = self.DeclareVectorInputPort("command", COMMAND_SIZE)
         # discrete state: filters (q_prev, v_hat, dob) and the torque
         gravity0 = self._gravity(q0) if gains.gravity_feedforward else np.zeros(n)
-        self._filter_index = self.DeclareDiscreteState(np.r_[q0, np.zeros(n), np.zeros(n)])
+        # (q_prev, v^ at g, v^ at g_d, w of the DOB)
+        self._filter_index = self.DeclareDiscreteState(np.r_[q0, np.zeros(3 * n)])
         self._torque_index = self.DeclareDiscreteState(BasicVector(np.clip(gravity0, -self._effort, self._effort)))
         self.torque_output = self.DeclareStateOutputPort("joint_torque", self._torque_index)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=0.0, update=self._update)
+
+    def disturbance_estimate(self, context) -> np.ndarray:
+        """The DOB's current estimate of the disturbance torque, tau^_dis [N m]."""
+        n = self._n
+        x = context.get_discrete_state(self._filter_index).get_value()
+        return x[3 * n :] - self._g_d * self._inertia * x[2 * n : 3 * n]
 
     def _gravity(self, q):
         self._plant.SetPositions(self._plant_context, q)
@@ -110,7 +118,7 @@ class ImpedanceDobController(LeafSystem):
     def _update(self, context, discrete_state):
         n = self._n
         x = context.get_discrete_state(self._filter_index).get_value()
-        q_prev, v_hat, w = x[:n], x[n : 2 * n], x[2 * n :]
+        q_prev, v_hat, v_dob, w = x[:n], x[n : 2 * n], x[2 * n : 3 * n], x[3 * n :]
         q = self.state_input.Eval(context)[:n]
         wrench = self.wrench_input.Eval(context)
         cmd = self.command_input.Eval(context)
@@ -118,6 +126,8 @@ class ImpedanceDobController(LeafSystem):
         # pseudo-derivative velocity (g of Table II), backward Euler
         a = self._g_v * dt
         v_hat = (v_hat + a * (q - q_prev) / dt) / (1 + a)
+        b = self._g_d * dt
+        v_dob = (v_dob + b * (q - q_prev) / dt) / (1 + b)
         # kinematics through the plant: tip pose, Jacobian [w; v], bias acceleration
         plant, pc = self._plant, self._plant_context
         plant.SetPositionsAndVelocities(pc, np.r_[q, v_hat])
@@ -146,12 +156,11 @@ class ImpedanceDobController(LeafSystem):
         qdd_ref = np.linalg.solve(J, a_ref)
         # torque with disturbance compensation
         tau_gravity = plant.CalcGravityGeneralizedForces(pc) if self.gains.gravity_feedforward else 0.0
-        tau = self._inertia * qdd_ref + (w - self._g_d * self._inertia * v_hat) - tau_gravity
+        tau = self._inertia * qdd_ref + (w - self._g_d * self._inertia * v_dob) - tau_gravity
         tau = np.clip(tau, -self._effort, self._effort)
         # DOB: w = g_d / (s + g_d) (tau_m + g_d I v^), tau^_dis = w - g_d I v^, where tau_m is
         # the torque less the model's gravity compensation (backward Euler)
         tau_model = tau + tau_gravity
-        b = self._g_d * dt
-        w = (w + b * (tau_model + self._g_d * self._inertia * v_hat)) / (1 + b)
-        discrete_state.get_mutable_vector(self._filter_index).SetFromVector(np.r_[q, v_hat, w])
+        w = (w + b * (tau_model + self._g_d * self._inertia * v_dob)) / (1 + b)
+        discrete_state.get_mutable_vector(self._filter_index).SetFromVector(np.r_[q, v_hat, v_dob, w])
         discrete_state.get_mutable_vector(self._torque_index).SetFromVector(tau)

@@ -1,0 +1,89 @@
+"""Hierarchical generation with the shipped models, and the robot command."""
+
+import numpy as np
+import pytest
+
+from hcvae.demonstrator import TOUCH_STYLES
+from hcvae.generate import (
+    UnknownModelError,
+    available_letters,
+    available_touches,
+    generate_letter,
+    stroke_order_model,
+    to_robot_command,
+    touch_model,
+)
+from hcvae.letters import LETTERS, glyph
+from hcvae.preprocess import count_cycles
+
+TOUCHES = ["pen-short", "pen-long", "grinding-short", "grinding-long"]
+
+
+def test_every_letter_and_touch_is_shipped():
+    assert available_letters() == sorted(LETTERS)
+    assert available_touches() == sorted(TOUCHES)
+
+
+@pytest.mark.parametrize("touch", TOUCHES)
+@pytest.mark.parametrize("char", LETTERS)
+def test_generation_of_every_shipped_letter_and_touch(char, touch):
+    letter = generate_letter(char, touch)
+    ref = glyph(char)
+    assert len(letter.strokes) == len(ref)
+    for s, (a, b) in zip(letter.strokes, ref, strict=True):
+        assert np.all(np.isfinite(s.xyf)) and np.all(np.diff(s.t) > 0)
+        # the stroke starts at VAE_point's start, ends near its end, near the glyph's
+        np.testing.assert_allclose(s.xyf[0, :2], s.start[:2], atol=1e-3)
+        assert np.linalg.norm(s.xyf[-1, :2] - s.end[:2]) < 3e-3
+        assert np.linalg.norm(s.start[:2] - a) < 5e-3 and np.linalg.norm(s.end[:2] - b) < 5e-3
+        assert 0.1 < np.median(s.xyf[:, 2]) < 10.0
+
+
+def test_grinding_presses_harder_than_the_pen():
+    pen = np.concatenate([s.xyf[:, 2] for s in generate_letter("W", "pen-short").strokes])
+    grind = np.concatenate([s.xyf[:, 2] for s in generate_letter("W", "grinding-short").strokes])
+    assert np.median(grind) > 2.0 * np.median(pen)
+
+
+@pytest.mark.parametrize("touch", TOUCHES)
+def test_the_touch_reciprocates(touch):
+    tm = touch_model(touch)
+    lo, hi = tm.length_range_m
+    labels = np.array([[np.cos(a) * (lo + hi) / 2, np.sin(a) * (lo + hi) / 2, 0.0] for a in (0.2, 1.3, 2.9)])
+    cycles = [count_cycles(t) for t in tm.decode(labels)]
+    want = TOUCH_STYLES[touch].cycles
+    assert all(abs(c - want) <= 2 for c in cycles), cycles
+
+
+def test_seeded_generation_is_reproducible_and_varies():
+    a, b = generate_letter("A", "short", seed=4), generate_letter("A", "short", seed=4)
+    c = generate_letter("A", "short", seed=5)
+    np.testing.assert_array_equal(a.points, b.points)
+    assert not np.allclose(a.points, c.points)
+    z0 = generate_letter("A", "short")
+    np.testing.assert_array_equal(z0.points, stroke_order_model("A").decode())
+
+
+def test_unknown_names_list_the_available_ones():
+    with pytest.raises(UnknownModelError, match=r"letter 'Q'; available: A, E, F"):
+        generate_letter("Q", "short")
+    with pytest.raises(UnknownModelError, match=r"touch 'soft'; available: grinding-long.*short \(= pen-short\)"):
+        generate_letter("A", "soft")
+
+
+def test_robot_command_is_continuous_at_1ms():
+    letter = generate_letter("A", "pen-short")
+    cmd = to_robot_command(letter.strokes)
+    np.testing.assert_allclose(np.diff(cmd.t), 1e-3)
+    assert cmd.paper_channels().shape == (len(cmd.t), 5)
+    step = np.linalg.norm(np.diff(cmd.position, axis=0), axis=1)
+    assert step.max() < 2e-4  # under 0.2 m/s for 1 ms
+    drawing = cmd.stroke >= 0
+    assert set(np.unique(cmd.stroke)) == {-1, 0, 1, 2}
+    np.testing.assert_array_equal(cmd.position[drawing, 2], 0.0)  # on the surface
+    assert cmd.position[~drawing, 2].max() == pytest.approx(0.005)  # pen-up lift
+    assert np.all(cmd.force[~drawing] <= cmd.force[drawing].max())
+    assert np.all(cmd.force >= 0) and cmd.force[0] == 0.0 and cmd.force[-1] == 0.0
+    # the velocity is the position's derivative
+    v_fd = np.gradient(cmd.position[:, 0], cmd.t)
+    assert np.sqrt(np.mean((v_fd - cmd.velocity[:, 0]) ** 2)) < 0.05 * np.abs(cmd.velocity[:, 0]).max()

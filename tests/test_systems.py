@@ -1,0 +1,214 @@
+"""System level: each LeafSystem with fixed input ports on a context."""
+
+import numpy as np
+import pytest
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.analysis import Simulator
+
+from drake_systems.contact_force_reader import CONTACT_SIZE
+from drake_systems.force_logger import ForceLogger
+from drake_systems.impedance_dob_controller import ImpedanceDobController
+from drake_systems.plate_mark_map import PlateMarkMap
+from drake_systems.reach import Q_SEED, solve_tip_ik
+from drake_systems.scenario import ControllerGains
+from drake_systems.station import make_control_plant, p_WPlate
+from drake_systems.stroke_order_source import StrokeOrderSource
+from drake_systems.touch_trajectory_source import TouchTrajectorySource
+from drake_systems.wrist_force_sensor import WristForceSensor
+from hcvae.generate import hierarchical_decode, stroke_order_model, to_robot_command, touch_model
+
+
+@pytest.fixture(scope="module")
+def arm():
+    plant, models = make_control_plant("pen")
+    q0 = solve_tip_ik(plant, models.tip_frame, p_WPlate + [0, 0, 0.005], Q_SEED)
+    return plant, models, q0
+
+
+def _controller(arm, gains=ControllerGains()):
+    plant, models, q0 = arm
+    return ImpedanceDobController(control_plant=plant, tip_frame=models.tip_frame,
+                                  sensor_frame=plant.GetFrameByName("tool_base"),
+                                  tool_mass_kg=models.tool_mass_kg, gains=gains, q0=q0)  # fmt: skip
+
+
+def test_controller_torque_for_a_known_error(arm):
+    plant, models, q0 = arm
+    gains = ControllerGains(kf=(0,) * 6, acceleration_feedforward=False)
+    dut = _controller(arm, gains)
+    context = dut.CreateDefaultContext()
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q0)
+    p_WTip = plant.CalcRelativeTransform(ctx, plant.world_frame(), models.tip_frame).translation()
+    error = np.array([1e-3, -2e-3, 0.5e-3])
+    dut.state_input.FixValue(context, np.r_[q0, np.zeros(6)])
+    dut.wrench_input.FixValue(context, np.zeros(6))
+    dut.command_input.FixValue(context, np.r_[p_WTip + error, np.zeros(6), 0.0])
+    tau = dut.EvalUniquePeriodicDiscreteUpdate(context).get_vector(1).get_value()
+    # by hand: at rest, DOB at zero, tau = I J^-1 [0; Kp e] - gravity
+    J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, models.tip_frame, [0, 0, 0],
+                                          plant.world_frame(), plant.world_frame())  # fmt: skip
+    a_ref = np.r_[np.zeros(3), np.array(gains.kp[:3]) * error]
+    expected = np.array(gains.nominal_inertia) * np.linalg.solve(J, a_ref) - plant.CalcGravityGeneralizedForces(ctx)
+    np.testing.assert_allclose(tau, expected, rtol=1e-6, atol=1e-9)
+
+
+def test_controller_force_feedback_pushes_into_the_plate(arm):
+    plant, models, q0 = arm
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q0)
+    p = plant.CalcRelativeTransform(ctx, plant.world_frame(), models.tip_frame).translation()
+    taus = {}
+    for kf in (0.0, 0.15):
+        dut = _controller(arm, ControllerGains(kf=(0, 0, kf, 0, 0, 0)))
+        c = dut.CreateDefaultContext()
+        dut.state_input.FixValue(c, np.r_[q0, np.zeros(6)])
+        # a zero wrench reads as m g of contact force once the weight is removed; 2 N wanted
+        dut.wrench_input.FixValue(c, np.zeros(6))
+        dut.command_input.FixValue(c, np.r_[p, np.zeros(6), 2.0])
+        taus[kf] = dut.EvalUniquePeriodicDiscreteUpdate(c).get_vector(1).get_value()
+    # the difference is I J^-1 [0; 0, 0, -Kf (2 - f)]: a downward acceleration
+    J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, models.tip_frame, [0, 0, 0],
+                                          plant.world_frame(), plant.world_frame())  # fmt: skip
+    dq = np.linalg.solve(np.diag(ControllerGains().nominal_inertia), taus[0.15] - taus[0.0])
+    a = J @ dq
+    assert a[5] < 0 and abs(a[3]) < 1e-9 and abs(a[4]) < 1e-9
+
+
+def test_dob_converges_to_a_constant_disturbance(arm):
+    """In free space, a constant external joint torque is estimated and cancelled."""
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from drake_systems.station import add_station_models
+
+    cplant, cmodels, q0 = arm
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap"), builder)
+    models = add_station_models(plant, "pen")
+    plant.Finalize()
+    plant.SetDefaultPositions(models.arm, q0)
+    dut = builder.AddSystem(_controller(arm, ControllerGains(kf=(0,) * 6)))
+    ctx = cplant.CreateDefaultContext()
+    cplant.SetPositions(ctx, q0)
+    p = cplant.CalcRelativeTransform(ctx, cplant.world_frame(), cmodels.tip_frame).translation()
+    cmd = builder.AddSystem(ConstantVectorSource(np.r_[p, np.zeros(6), 0.0]))
+    disturbance = np.array([3.0, -2.0, 1.5, 0.4, -0.3, 0.05])
+    dist = builder.AddSystem(ConstantVectorSource(disturbance))
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(6)))
+    builder.Connect(plant.get_state_output_port(models.arm), dut.state_input)
+    builder.Connect(zero.get_output_port(), dut.wrench_input)
+    builder.Connect(cmd.get_output_port(), dut.command_input)
+    builder.Connect(dut.torque_output, plant.get_actuation_input_port(models.arm))
+    builder.Connect(dist.get_output_port(), plant.get_applied_generalized_force_input_port())
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    sim.AdvanceTo(1.5)
+    estimate = dut.disturbance_estimate(dut.GetMyContextFromRoot(sim.get_context()))
+    # the model's damping (0.5 N m s/rad) is part of the disturbance too, but at rest it is 0
+    np.testing.assert_allclose(estimate, -disturbance, atol=0.05 * np.abs(disturbance).max())
+    q = plant.GetPositions(plant.GetMyContextFromRoot(sim.get_context()), models.arm)
+    np.testing.assert_allclose(q, q0, atol=2e-3)
+
+
+def test_stroke_order_source_emits_the_decoder_output():
+    model = stroke_order_model("A")
+    dut = StrokeOrderSource(model=model)
+    context = dut.CreateDefaultContext()
+    np.testing.assert_allclose(dut.stroke_points_output.Eval(context), model.decode().reshape(-1))
+    z = np.full(6, 0.5)
+    context.get_mutable_numeric_parameter(0).SetFromVector(z)
+    np.testing.assert_allclose(dut.stroke_points_output.Eval(context), model.decode(z).reshape(-1))
+
+
+def test_touch_source_emits_the_decoder_trajectory():
+    touch = touch_model("pen-short")
+    points = stroke_order_model("T").decode()
+    dut = TouchTrajectorySource(touch=touch, num_strokes=2, p_WLetter=p_WPlate, contact_z_offset_m=-1e-4)
+    context = dut.CreateDefaultContext()
+    dut.stroke_points_input.FixValue(context, points.reshape(-1))
+    sim = Simulator(dut, context)
+    sim.Initialize()  # runs the decode
+    expected = to_robot_command(hierarchical_decode(points, touch))
+    for k in (0, 700, 1500, len(expected.t) - 1):
+        context.SetTime(expected.t[k])
+        cmd = dut.command_output.Eval(context)
+        want = expected.position[k] + p_WPlate + [0, 0, -1e-4]
+        np.testing.assert_allclose(cmd[:3], want, atol=1e-12)
+        np.testing.assert_allclose(cmd[3:6], expected.velocity[k], atol=1e-12)
+        np.testing.assert_allclose(cmd[9], expected.force[k], atol=1e-12)
+        assert dut.stroke_index_output.Eval(context)[0] == expected.stroke[k]
+
+
+def test_wrist_force_sensor_reads_its_joint():
+    dut = WristForceSensor(sensor_joint_index=1)
+    context = dut.CreateDefaultContext()
+    forces = [SpatialForce([9, 9, 9], [9, 9, 9]), SpatialForce([0.1, 0.2, 0.3], [1, 2, 3])]
+    dut.reaction_forces_input.FixValue(context, forces)
+    np.testing.assert_allclose(dut.wrench_output.Eval(context), [0.1, 0.2, 0.3, 1, 2, 3])
+
+
+def test_logger_columns_and_row(arm):
+    plant, models, q0 = arm
+    dut = ForceLogger(control_plant=plant, tip_frame=models.tip_frame,
+                      sensor_frame=plant.GetFrameByName("tool_base"), tool_mass_kg=models.tool_mass_kg)  # fmt: skip
+    for name in ("x", "y", "z", "x_cmd", "y_cmd", "z_cmd", "fz", "fz_cmd", "q1", "q6", "tau1", "tau6"):
+        assert name in dut.columns
+    context = dut.CreateDefaultContext()
+    dut.state_input.FixValue(context, np.r_[q0, np.zeros(6)])
+    dut.wrench_input.FixValue(context, np.zeros(6))
+    contact = np.zeros(CONTACT_SIZE)
+    contact[2] = 1.25
+    dut.contact_input.FixValue(context, contact)
+    dut.command_input.FixValue(context, np.r_[0.4, 0.01, 0.1, 0.02, -0.03, 0, 0, 0, 0, 1.5])
+    dut.stroke_input.FixValue(context, [2.0])
+    dut.torque_input.FixValue(context, np.arange(6.0))
+    row = dict(zip(dut.columns, dut.row_output.Eval(context), strict=True))
+    assert row["fz"] == 1.25 and row["fz_cmd"] == 1.5 and row["x_cmd"] == 0.4 and row["vy_cmd"] == -0.03
+    assert row["stroke"] == 2 and row["tau6"] == 5.0 and row["q2"] == q0[1]
+    np.testing.assert_allclose([row["x"], row["y"], row["z"]], p_WPlate + [0, 0, 0.005], atol=2e-5)
+    # a zero wrench, less the tool's weight, reads as m g of contact force
+    assert row["fz_sensor"] == pytest.approx(models.tool_mass_kg * 9.81)
+
+
+def _contact(xy, force=1.0, area=4e-7):
+    c = np.zeros(CONTACT_SIZE)
+    c[2] = force
+    c[3:6] = [p_WPlate[0] + xy[0], p_WPlate[1] + xy[1], p_WPlate[2]]
+    c[6] = area
+    c[7] = 1
+    return c
+
+
+def test_mark_map_inks_a_known_contact():
+    dut = PlateMarkMap(p_WCenter=p_WPlate, size_m=0.02, pixels=100, mode="ink")
+    context = dut.CreateDefaultContext()
+    dut.contact_input.FixValue(context, _contact([0.005, -0.003]))
+    context.SetDiscreteState(dut.EvalUniquePeriodicDiscreteUpdate(context))
+    img = dut.image(context)
+    rows, cols = np.nonzero(img)
+    x = (cols + 0.5) * dut.pixel_m - 0.01
+    y = (rows + 0.5) * dut.pixel_m - 0.01
+    assert img.max() == 1.0
+    assert np.allclose([x.mean(), y.mean()], [0.005, -0.003], atol=dut.pixel_m)
+    assert len(rows) * dut.pixel_m**2 == pytest.approx(4e-7, rel=0.5)  # the patch's area
+    # a light touch (under the ink pressure) leaves nothing
+    light = PlateMarkMap(p_WCenter=p_WPlate, size_m=0.02, pixels=100, mode="ink")
+    lc = light.CreateDefaultContext()
+    light.contact_input.FixValue(lc, _contact([0.0, 0.0], force=0.01, area=4e-7))
+    lc.SetDiscreteState(light.EvalUniquePeriodicDiscreteUpdate(lc))
+    assert light.image(lc).max() == 0.0
+
+
+def test_mark_map_wear_follows_archard():
+    k = 1e-9
+    dut = PlateMarkMap(p_WCenter=p_WPlate, size_m=0.02, pixels=100, mode="wear", wear_coefficient_per_pa=k)
+    context = dut.CreateDefaultContext()
+    for x in (0.0, 1e-4, 2e-4):  # slides 0.1 mm per update at 2 N over 1 mm^2
+        dut.contact_input.FixValue(context, _contact([x, 0.0], force=2.0, area=1e-6))
+        context.SetDiscreteState(dut.EvalUniquePeriodicDiscreteUpdate(context))
+    img = dut.image(context)
+    # the pixel under all three patches: two sliding steps of dh = k p ds
+    assert img.max() == pytest.approx(2 * k * (2.0 / 1e-6) * 1e-4, rel=1e-9)

@@ -1,0 +1,65 @@
+"""Model level: short training runs lower the loss; the pipeline trains from a data folder."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from hcvae.checkpoint import load_checkpoint
+from hcvae.models import TouchCVAEConfig
+from hcvae.pipeline import train_models
+from hcvae.preprocess import letter_points, touch_demos
+from hcvae.recording import RecordingError, load_folder
+from hcvae.training import POINT_SCHEDULES, TOUCH_SCHEDULES, train_stroke_order, train_touch
+
+
+def test_stroke_order_training_lowers_the_loss(dataset):
+    points = letter_points(load_folder(dataset / "letters" / "A"))
+    sched = dataclasses.replace(POINT_SCHEDULES["fast"], steps=300, eval_every=50)
+    r = train_stroke_order(points, schedule=sched, seed=0, progress=False)
+    recon = r.history["recon"]
+    assert np.mean(recon[-20:]) < 0.2 * np.mean(recon[:20])
+    assert r.history["eval"][-1] < r.history["eval"][0]
+    assert r.metrics["active_units"] >= 1  # not collapsed
+
+
+def test_touch_training_lowers_the_loss(dataset):
+    demos = touch_demos(load_folder(dataset / "touch" / "pen-short"))
+    sched = dataclasses.replace(TOUCH_SCHEDULES["fast"], steps=60, batch_size=16, eval_every=20)
+    r = train_touch(demos, schedule=sched, seed=0, progress=False, config=TouchCVAEConfig(hidden=32))
+    recon = r.history["recon"]
+    assert np.mean(recon[-10:]) < 0.5 * np.mean(recon[:10])
+    assert r.normalization["length_range_m"][0] < r.normalization["length_range_m"][1]
+
+
+def test_training_is_seeded(dataset):
+    points = letter_points(load_folder(dataset / "letters" / "I"))
+    sched = dataclasses.replace(POINT_SCHEDULES["fast"], steps=40, eval_every=20)
+    a = train_stroke_order(points, schedule=sched, seed=5, progress=False)
+    b = train_stroke_order(points, schedule=sched, seed=5, progress=False)
+    assert a.history["loss"] == b.history["loss"]
+
+
+def test_pipeline_trains_on_a_users_folder(dataset, tmp_path, monkeypatch):
+    monkeypatch.setitem(POINT_SCHEDULES, "fast", dataclasses.replace(POINT_SCHEDULES["fast"], steps=30))
+    summary = train_models(out_dir=tmp_path, data_dir=dataset, models=["I"], progress=False)
+    assert [m["name"] for m in summary["models"]] == ["I"]
+    ck = load_checkpoint(tmp_path / "point_I.pt")
+    assert ck.provenance["data"] == str(dataset.resolve()) and ck.provenance["seed"] == 0
+    assert ck.provenance["schedule"]["steps"] == 30
+    assert (tmp_path / "curves" / "loss_point_I.png").stat().st_size > 1000
+    assert json.loads((tmp_path / "training_summary.json").read_text())["models"][0]["name"] == "I"
+
+
+def test_pipeline_errors(dataset, tmp_path):
+    with pytest.raises(ValueError, match="unknown model 'Q'.*available: all, letters, touches, A, I"):
+        train_models(out_dir=tmp_path, data_dir=dataset, models=["Q"], progress=False)
+    with pytest.raises(RecordingError, match="no recordings found"):
+        train_models(out_dir=tmp_path, data_dir=tmp_path, progress=False)
+
+
+def test_paper_schedule_is_table_one():
+    p, t = POINT_SCHEDULES["paper"], TOUCH_SCHEDULES["paper"]
+    assert (p.batch_size, p.epochs, t.batch_size, t.epochs) == (4, 10_000, 10, 50_000)
+    assert p.beta == t.beta == 1.0
