@@ -52,6 +52,8 @@ class ForceLogger(LeafSystem):
         self._sensor = sensor_frame
         self._world = control_plant.world_frame()
         self._tool_weight = tool_mass_kg * _GRAVITY_W
+        # the tip is rigid in the sensor frame: one forward-kinematics call per row
+        self._p_STip = control_plant.CalcRelativeTransform(self._pc, sensor_frame, tip_frame).translation()
         n = control_plant.num_positions()
         self._n = n
         self.columns = log_columns(n)
@@ -70,8 +72,9 @@ class ForceLogger(LeafSystem):
         contact = self.contact_input.Eval(context)
         cmd = self.command_input.Eval(context)
         self._plant.SetPositions(self._pc, q)
-        p_WTip = self._plant.CalcRelativeTransform(self._pc, self._world, self._tip).translation()
-        R_WS = self._plant.CalcRelativeTransform(self._pc, self._world, self._sensor).rotation()
+        X_WS = self._plant.CalcRelativeTransform(self._pc, self._world, self._sensor)
+        p_WTip = X_WS.multiply(self._p_STip)
+        R_WS = X_WS.rotation()
         f_sensor = -(R_WS.multiply(wrench[3:])) - self._tool_weight
         output.SetFromVector(np.r_[
             p_WTip, cmd[0:3], cmd[3:5], contact[2], cmd[9], f_sensor[2], contact[0:2],

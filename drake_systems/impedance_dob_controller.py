@@ -88,6 +88,8 @@ class ImpedanceDobController(LeafSystem):
                 self._plant_context, self._world, tip_frame
             ).rotation()
         self._R_desired = R_WTool_desired
+        # the sensor is rigid in the tip frame
+        self._R_TS = self._plant.CalcRelativeTransform(self._plant_context, tip_frame, sensor_frame).rotation()
         # input ports, in data-flow order
         self.state_input = self.DeclareVectorInputPort("estimated_state", 2 * n)
         self.wrench_input = self.DeclareVectorInputPort("sensor_wrench", 6)
@@ -146,7 +148,7 @@ class ImpedanceDobController(LeafSystem):
         if self.gains.acceleration_feedforward:
             a_trans = a_trans + cmd[6:9]
         if self._kf_z:
-            R_WS = plant.CalcRelativeTransform(pc, self._world, self._sensor).rotation()
+            R_WS = X_WT.rotation() @ self._R_TS
             f_z = self.measured_force(R_WS, wrench)[2]
             a_trans[2] -= self._kf_z * (cmd[9] - f_z)
         rot_err = AngleAxis((self._R_desired @ X_WT.rotation().inverse()).matrix())

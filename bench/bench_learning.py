@@ -1,0 +1,129 @@
+"""Quality and speed of the shipped learned models (issue: learning side).
+
+Measures, on the shipped checkpoints and the seeded demonstrator that trained them:
+- stroke order: each letter's z = 0 stroke endpoints against the demonstrations' mean;
+- touch generalisation: end-point error for labels at angles and lengths never
+  demonstrated, and reconstruction RMSE on held-out rotations (10 deg between the 20 deg
+  training steps);
+- touch character: back-and-forth cycles of generated strokes against the demonstrations;
+- decoding time of a whole letter;
+- training time, from the shipped models' training_summary.json.
+
+Usage: python bench/bench_learning.py [--out bench/results/learning.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from hcvae.atomic import atomic_write_text  # noqa: E402
+from hcvae.demonstrator import write_dataset  # noqa: E402
+from hcvae.generate import PRETRAINED_DIR, generate_letter, stroke_order_model, touch_model  # noqa: E402
+from hcvae.letters import LETTERS  # noqa: E402
+from hcvae.preprocess import count_cycles, letter_points, rotation_augment, touch_demos  # noqa: E402
+from hcvae.recording import load_folder  # noqa: E402
+from hcvae.training import POSITION_SCALE_M, touch_errors  # noqa: E402
+
+TOUCHES = ("pen-short", "pen-long", "grinding-short", "grinding-long")
+
+
+def stroke_order(data: Path) -> dict:
+    out = {}
+    for char in LETTERS:
+        demos = letter_points(load_folder(data / "letters" / char))
+        gen = stroke_order_model(char).decode()
+        err = np.linalg.norm((gen - demos.mean(axis=0)).reshape(-1, 2, 3)[..., :2], axis=-1)
+        out[char] = {"max_endpoint_error_m": float(err.max()), "mean_endpoint_error_m": float(err.mean())}
+    return out
+
+
+def touch(data: Path, name: str) -> dict:
+    tm = touch_model(name)
+    demos = touch_demos(load_folder(data / "touch" / name))
+    lo, hi = tm.length_range_m
+    # labels never demonstrated: angles between the training directions, lengths between
+    angles = np.deg2rad(np.arange(2.5, 360, 15.0))
+    lengths = np.linspace(lo, hi, 7)[1:-1]
+    labels = np.array([[L * np.cos(a), L * np.sin(a), 0.0] for a in angles for L in lengths])
+    gen = tm.decode(labels)
+    end_err = np.linalg.norm(gen[:, -1, :2] - labels[:, :2], axis=1)
+    held = rotation_augment(demos.trajectories, 20.0, phase_deg=10.0)
+    scale = tm.scale
+    x = torch.as_tensor(held / scale, dtype=torch.float32)
+    recon = touch_errors(tm.net, x, scale)
+    demo_cycles = [count_cycles(t) for t in demos.trajectories]
+    gen_cycles = [count_cycles(t) for t in gen]
+    median_demo = float(np.median(demo_cycles))
+    return {
+        "unseen_labels": len(labels),
+        "unseen_endpoint_error_mean_m": float(end_err.mean()),
+        "unseen_endpoint_error_max_m": float(end_err.max()),
+        "heldout_rotation_position_rmse_m": recon["position_rmse_m"],
+        "heldout_rotation_force_rmse_n": recon["force_rmse_n"],
+        "demo_cycles_median": median_demo,
+        "generated_cycles_within_1": float(np.mean(np.abs(np.array(gen_cycles) - median_demo) <= 1)),
+        "generated_cycles_median": float(np.median(gen_cycles)),
+        "active_latent_dims": tm.checkpoint.provenance.get("metrics", {}).get("active_units"),
+        "position_scale_m": POSITION_SCALE_M,
+    }
+
+
+def decode_time(repeats: int = 20) -> dict:
+    times = {}
+    for char in ("A", "W", "I"):
+        generate_letter(char, "pen-short")  # load and warm up
+        t = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            generate_letter(char, "pen-short")
+            t.append(time.perf_counter() - t0)
+        times[char] = float(np.median(t))
+    return times
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, default=Path("bench/results/learning.json"))
+    args = parser.parse_args()
+    summary_path = PRETRAINED_DIR / "training_summary.json"
+    training = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    seed = training.get("seed", 0)
+    with tempfile.TemporaryDirectory() as tmp:
+        data = write_dataset(tmp, seed=seed)
+        result = {
+            "stroke_order": stroke_order(data),
+            "touch": {name: touch(data, name) for name in TOUCHES},
+        }
+    result["decode_time_s"] = decode_time()
+    result["training"] = {
+        "total_wall_time_s": training.get("total_wall_time_s"),
+        "threads": training.get("threads"),
+        "per_model_s": {m["name"]: m["wall_time_s"] for m in training.get("models", [])},
+    }
+    so = result["stroke_order"]
+    print(f"stroke order: worst letter endpoint error {max(v['max_endpoint_error_m'] for v in so.values()) * 1e3:.2f} mm")
+    for name, t in result["touch"].items():
+        print(f"{name:>15}: unseen end-point error mean {t['unseen_endpoint_error_mean_m'] * 1e3:.2f} mm "
+              f"(max {t['unseen_endpoint_error_max_m'] * 1e3:.2f}), held-out RMSE "
+              f"{t['heldout_rotation_position_rmse_m'] * 1e3:.2f} mm / {t['heldout_rotation_force_rmse_n']:.3f} N, "
+              f"cycles {t['generated_cycles_median']:.0f} vs {t['demo_cycles_median']:.0f} "
+              f"({t['generated_cycles_within_1']:.0%} within 1)")  # fmt: skip
+    print("decode time per letter [ms]:", {k: round(v * 1e3, 2) for k, v in result["decode_time_s"].items()})
+    print(f"training: {result['training']['total_wall_time_s']} s on {result['training']['threads']} threads")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(args.out, json.dumps(result, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,126 @@
+"""Quality and speed of the simulated station (issue: Drake side).
+
+- tracking: the pen, force control on, height offset 0: force RMSE while drawing, tip
+  position RMSE in x and y, maximum force against the safety limit;
+- speed: the whole diagram's real-time factor, and the share of wall time spent inside
+  our Python systems' callbacks (timed by wrapping them);
+- Fig. 17: "W" with the grinding tool at height offsets -1, 0, +1, +2 mm, with and
+  without force control: contact fraction, mean and max force.
+
+Usage: python bench/bench_sim.py [--skip-fig17] [--out bench/results/sim.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from drake_systems import (  # noqa: E402
+    contact_force_reader,
+    force_logger,
+    impedance_dob_controller,
+    plate_mark_map,
+    touch_trajectory_source,
+    wrist_force_sensor,
+)
+from drake_systems.run import simulate  # noqa: E402
+from drake_systems.scenario import Scenario  # noqa: E402
+from hcvae.atomic import atomic_write_text  # noqa: E402
+
+CALLBACKS = [
+    (impedance_dob_controller.ImpedanceDobController, "_update"),
+    (force_logger.ForceLogger, "_calc_row"),
+    (contact_force_reader.ContactForceReader, "_calc_contact"),
+    (plate_mark_map.PlateMarkMap, "_update"),
+    (wrist_force_sensor.WristForceSensor, "_calc_wrench"),
+    (touch_trajectory_source.TouchTrajectorySource, "_calc_command"),
+    (touch_trajectory_source.TouchTrajectorySource, "_calc_stroke_index"),
+]
+SPENT: dict[str, float] = defaultdict(float)
+
+
+def _timed(name, fn):
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            SPENT[name] += time.perf_counter() - t0
+
+    return wrapper
+
+
+def tracking_and_speed(char: str) -> dict:
+    SPENT.clear()
+    originals = [(cls, name, getattr(cls, name)) for cls, name in CALLBACKS]
+    for cls, name, fn in originals:
+        setattr(cls, name, _timed(f"{cls.__name__}.{name}", fn))
+    try:
+        r = simulate(Scenario(char=char, touch="pen-short", tool="pen"), progress=False, record_html=False)
+    finally:
+        for cls, name, fn in originals:
+            setattr(cls, name, fn)
+    s = r.summary
+    python_s = sum(SPENT.values())
+    return {
+        "char": char,
+        "force_rmse_n": s["force_rmse_n"],
+        "position_rmse_x_m": s["position_rmse_x_m"],
+        "position_rmse_y_m": s["position_rmse_y_m"],
+        "max_force_n": s["max_force_n"],
+        "safety_force_n": s["safety_force_n"],
+        "contact_fraction": s["contact_fraction"],
+        "simulated_time_s": s["simulated_time_s"],
+        "wall_time_s": s["wall_time_s"],
+        "real_time_factor": s["real_time_factor"],
+        "python_share": python_s / s["wall_time_s"],
+        "python_us_per_step": {k: v / s["samples"] * 1e6 for k, v in sorted(SPENT.items())},
+    }
+
+
+def fig17(touch: str) -> list[dict]:
+    rows = []
+    for force_control in (True, False):
+        for offset in (-1.0, 0.0, 1.0, 2.0):
+            sc = Scenario(char="W", touch=touch, tool="grinder", height_offset_mm=offset,
+                          force_control=force_control)  # fmt: skip
+            try:
+                s = simulate(sc, progress=False, record_html=False).summary
+            except Exception as e:  # a run over the safety limit is a result here
+                s = {"failure": str(e)}
+            rows.append({"force_control": force_control, "height_offset_mm": offset,
+                         **{k: s.get(k) for k in ("contact_fraction", "mean_force_n", "max_force_n",
+                                                  "force_rmse_n", "completed", "failure")}})  # fmt: skip
+            print(rows[-1], flush=True)
+    return rows
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, default=Path("bench/results/sim.json"))
+    parser.add_argument("--skip-fig17", action="store_true")
+    parser.add_argument("--fig17-touch", default="grinding-long")
+    args = parser.parse_args()
+    result = {"tracking": [tracking_and_speed(c) for c in ("A", "W")]}
+    for t in result["tracking"]:
+        print(f"{t['char']}: force RMSE {t['force_rmse_n']:.3f} N, position RMSE x {t['position_rmse_x_m'] * 1e3:.3f} mm "
+              f"y {t['position_rmse_y_m'] * 1e3:.3f} mm, max force {t['max_force_n']:.2f} N, RTF {t['real_time_factor']:.2f}, "
+              f"Python share {t['python_share']:.0%}", flush=True)  # fmt: skip
+        print("   us/step:", {k: round(v, 1) for k, v in t["python_us_per_step"].items()})
+    if not args.skip_fig17:
+        result["fig17"] = fig17(args.fig17_touch)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(args.out, json.dumps(result, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,153 @@
+"""Regenerates the paper's figures from our code, with measured numbers: the library
+function under tools/reproduce_paper.py.
+
+Writes ``<out>/reproduction/*.png``, ``<out>/reproduction/metrics.json`` and
+``<out>/REPRODUCTION.md``. Every number on the page is read from the metrics this run wrote.
+Simulations run in parallel worker processes; a failed run is reported and the others go on.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import traceback
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from hcvae.atomic import atomic_write_text
+
+LETTERS_ALL = ("A", "E", "F", "H", "I", "K", "L", "M", "N", "T", "V", "W", "X", "Y", "Z")
+TOUCHES = ("pen-short", "pen-long", "grinding-short", "grinding-long")
+TOOL = {"pen-short": "pen", "pen-long": "pen", "grinding-short": "grinder", "grinding-long": "grinder"}
+FIG17_OFFSETS = (-1.0, 0.0, 1.0, 2.0)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What to draw: `quick` is a subset that finishes in minutes."""
+
+    fig11_letters: tuple[str, ...]
+    fig11_touch: str
+    fig12_letters: tuple[str, ...]
+    fig12_touches: tuple[str, ...]
+    fig17_touch: str
+    fig17_offsets: tuple[float, ...]
+    generalisation_grid: tuple[int, int]  # (lengths, angles)
+
+    @staticmethod
+    def full() -> Plan:
+        return Plan(LETTERS_ALL, "pen-short", ("A", "E", "K", "W", "Z"), TOUCHES, "grinding-short",
+                    FIG17_OFFSETS, (12, 36))  # fmt: skip
+
+    @staticmethod
+    def quick() -> Plan:
+        return Plan(("I", "L", "T"), "pen-short", ("I", "L"), ("pen-short", "grinding-short"), "grinding-short",
+                    (0.0, 2.0), (5, 12))  # fmt: skip
+
+
+@dataclass
+class Job:
+    key: str
+    char: str
+    touch: str
+    tool: str
+    height_offset_mm: float = 0.0
+    force_control: bool = True
+
+
+@dataclass
+class JobResult:
+    key: str
+    ok: bool
+    summary: dict = field(default_factory=dict)
+    mark: np.ndarray | None = None
+    mark_extent_m: tuple = ()
+    mark_mode: str = ""
+    t: np.ndarray | None = None
+    series: dict = field(default_factory=dict)
+    error: str = ""
+
+
+def _run_job(job: Job) -> JobResult:
+    """Runs in a worker process: one simulation, returning what the figures need."""
+    import torch
+
+    torch.set_num_threads(1)
+    from drake_systems.run import SimulationFailure, simulate
+    from drake_systems.scenario import Scenario
+
+    sc = Scenario(char=job.char, touch=job.touch, tool=job.tool, height_offset_mm=job.height_offset_mm,
+                  force_control=job.force_control)  # fmt: skip
+    try:
+        r = simulate(sc, progress=False, record_html=False)
+    except SimulationFailure as e:
+        return JobResult(job.key, False, error=str(e))
+    except Exception as e:  # reported, and the other runs go on
+        return JobResult(job.key, False, error=f"{type(e).__name__}: {e} | {traceback.format_exc(limit=2)[-300:]}")
+    col = {c: i + 1 for i, c in enumerate(r.columns)}
+    keep = ("x", "y", "x_cmd", "y_cmd", "fz", "fz_cmd", "stroke")
+    every = 5  # 5 ms is plenty for the figures
+    return JobResult(job.key, True, summary=r.summary, mark=r.mark_image.astype(np.float32),
+                     mark_extent_m=r.mark_extent_m, mark_mode=r.mark_mode, t=r.log[::every, 0],
+                     series={k: r.log[::every, col[k]].astype(np.float32) for k in keep})  # fmt: skip
+
+
+def plan_jobs(plan: Plan) -> list[Job]:
+    jobs: dict[str, Job] = {}
+    for c in plan.fig11_letters:
+        jobs[f"{c}|{plan.fig11_touch}"] = Job(f"{c}|{plan.fig11_touch}", c, plan.fig11_touch, TOOL[plan.fig11_touch])
+    for t in plan.fig12_touches:
+        for c in plan.fig12_letters:
+            jobs.setdefault(f"{c}|{t}", Job(f"{c}|{t}", c, t, TOOL[t]))
+    for t in ("pen-short", "grinding-short"):  # Figs. 13-14
+        jobs.setdefault(f"W|{t}", Job(f"W|{t}", "W", t, TOOL[t]))
+    for fc in (True, False):
+        for h in plan.fig17_offsets:
+            key = f"fig17|{h:+.0f}|{'force' if fc else 'position'}"
+            jobs[key] = Job(key, "W", plan.fig17_touch, "grinder", h, fc)
+    return list(jobs.values())
+
+
+def run_jobs(jobs: list[Job], n_jobs: int, progress: bool = True) -> dict[str, JobResult]:
+    results: dict[str, JobResult] = {}
+    with ProcessPoolExecutor(max_workers=n_jobs, mp_context=get_context("spawn")) as pool:
+        futures = {pool.submit(_run_job, j): j for j in jobs}
+        for f in tqdm(as_completed(futures), total=len(futures), desc="simulations", disable=not progress):
+            job = futures[f]
+            try:
+                results[job.key] = f.result()
+            except Exception as e:  # a worker that died
+                results[job.key] = JobResult(job.key, False, error=f"worker failed: {e}")
+            if not results[job.key].ok and progress:
+                tqdm.write(f"run {job.key} failed: {results[job.key].error.splitlines()[0][:200]}")
+    return results
+
+
+def reproduce(*, out_dir: str | os.PathLike = "docs", quick: bool = False, n_jobs: int | None = None,
+              progress: bool = True) -> dict:  # fmt: skip
+    """Writes the figures, metrics.json and REPRODUCTION.md; returns the metrics."""
+    from drake_systems import report
+
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    fig_dir = out / "reproduction"
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    plan = Plan.quick() if quick else Plan.full()
+    n_jobs = n_jobs or os.cpu_count() or 1
+    metrics: dict = {"quick": quick, "jobs": n_jobs, "plan": {k: list(v) if isinstance(v, tuple) else v
+                                                              for k, v in plan.__dict__.items()}}  # fmt: skip
+    metrics["learning"] = report.learning_figures(fig_dir, plan)
+    jobs = plan_jobs(plan)
+    results = run_jobs(jobs, n_jobs, progress)
+    metrics["simulation"] = report.simulation_figures(fig_dir, plan, results)
+    metrics["failed_runs"] = {k: r.error for k, r in results.items() if not r.ok}
+    metrics["wall_time_s"] = time.perf_counter() - t0
+    atomic_write_text(fig_dir / "metrics.json", json.dumps(metrics, indent=2) + "\n")
+    atomic_write_text(out / "REPRODUCTION.md", report.render_markdown(metrics))
+    return metrics
