@@ -212,15 +212,16 @@ def simulation_figures(fig_dir, plan, results) -> dict:
                                    if results.get(f"{c}|{t}") and results[f"{c}|{t}"].ok),
                   "total": len(plan.fig12_touches) * len(plan.fig12_letters)}  # fmt: skip
     # Figs. 13-14: W with the pen's and the grinder's touch
+    w = plan.pair_letter
     fig, axes = plt.subplots(2, 2, figsize=(11, 6), gridspec_kw={"width_ratios": [1, 2.4]})
     f1314 = {}
     for row, t in enumerate(("pen-short", "grinding-short")):
-        r = results.get(f"W|{t}")
+        r = results.get(f"{w}|{t}")
         if r is None or not r.ok:
-            _failed(axes[row, 0], f"W|{t}", r)
+            _failed(axes[row, 0], f"{w}|{t}", r)
             axes[row, 1].axis("off")
             continue
-        _mark(axes[row, 0], r, f"'W' {t}")
+        _mark(axes[row, 0], r, f"'{w}' {t}")
         axes[row, 1].plot(r.t, r.series["fz_cmd"], "k", lw=0.8, label="generated fz")
         axes[row, 1].plot(r.t, r.series["fz"], "C3", lw=0.6, label="measured fz")
         axes[row, 1].set_ylabel("fz [N]")
@@ -231,7 +232,7 @@ def simulation_figures(fig_dir, plan, results) -> dict:
     axes[1, 1].set_xlabel("t [s]")
     fig.tight_layout()
     save_figure(fig, fig_dir / "fig13_14_pen_vs_grinder.png", dpi=90)
-    m["fig13_14"] = f1314
+    m["fig13_14"] = {"letter": w, **f1314}
     # Fig. 17: with and without force information
     offs = plan.fig17_offsets
     fig, axes = plt.subplots(3, len(offs), figsize=(2.6 * len(offs), 7.4), squeeze=False,
@@ -258,7 +259,7 @@ def simulation_figures(fig_dir, plan, results) -> dict:
         axes[2, j].set_xlabel("t [s]")
     fig.tight_layout()
     save_figure(fig, fig_dir / "fig17_force_information.png", dpi=90)
-    m["fig17"] = {"touch": plan.fig17_touch, "table": table}
+    m["fig17"] = {"letter": w, "touch": plan.fig17_touch, "table": table}
     return m
 
 
@@ -342,12 +343,13 @@ def render_markdown(m: dict) -> str:
             "swapping the lower model gives new combinations without retraining.",
             f"{f12['completed']} of {f12['total']} combinations completed in simulation.",
             "agrees." if f12["completed"] == f12["total"] else "partly: some runs failed.")
-    f1314 = S["fig13_14"]
+    f1314 = {k: v for k, v in S["fig13_14"].items() if k != "letter"}
+    w = S["fig13_14"]["letter"]
     ours = "; ".join(f"{k}: generated mean {_n(v['mean_force_cmd_n'], digits=2)}, measured {_n(v['mean_force_n'], digits=2)}"
                      for k, v in f1314.items())  # fmt: skip
     differs = len(f1314) == 2 and f1314["grinding-short"]["mean_force_cmd_n"] > 2 * f1314["pen-short"]["mean_force_cmd_n"]
     section("Pen versus grinding tool (Figs. 13-14)", "fig13_14_pen_vs_grinder.png",
-            "'W' with the pen's touch and with the grinding tool's: marks, generated and measured force.",
+            f"'{w}' with the pen's touch and with the grinding tool's: marks, generated and measured force.",
             "the same letter's output changes with the learned touch; the force profiles differ by tool.",
             ours, "agrees: the grinder's touch presses harder and reciprocates along the stroke." if differs else "differs.")
     rows = S["fig17"]["table"]
@@ -373,7 +375,7 @@ def render_markdown(m: dict) -> str:
     if -1.0 in pc:
         verdict.append("and -1 mm presses much harder (the paper did not run it)" if harder else "and -1 mm does not press much harder (differs)")
     section("With and without force information (Fig. 17)", "fig17_force_information.png",
-            f"'W' with the grinding tool ({S['fig17']['touch']}), commanded height offsets from the plate; top: with "
+            f"'{S['fig17']['letter']}' with the grinding tool ({S['fig17']['touch']}), commanded height offsets; top: with "
             "force information, middle: without, bottom: measured force.",
             "with force information the ground result is complete at every height; without it, +1 and +2 mm lose "
             "contact; -1 mm was not run without force information because the force became excessive.",

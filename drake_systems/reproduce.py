@@ -38,17 +38,18 @@ class Plan:
     fig12_touches: tuple[str, ...]
     fig17_touch: str
     fig17_offsets: tuple[float, ...]
+    pair_letter: str  # the letter of Figs. 13-14 and 17 (the paper's "W")
     generalisation_grid: tuple[int, int]  # (lengths, angles)
 
     @staticmethod
     def full() -> Plan:
         return Plan(LETTERS_ALL, "pen-short", ("A", "E", "K", "W", "Z"), TOUCHES, "grinding-short",
-                    FIG17_OFFSETS, (12, 36))  # fmt: skip
+                    FIG17_OFFSETS, "W", (12, 36))  # fmt: skip
 
     @staticmethod
     def quick() -> Plan:
         return Plan(("I", "L", "T"), "pen-short", ("I", "L"), ("pen-short", "grinding-short"), "grinding-short",
-                    (0.0, 2.0), (5, 12))  # fmt: skip
+                    (0.0, 2.0), "L", (5, 12))  # fmt: skip
 
 
 @dataclass
@@ -105,12 +106,13 @@ def plan_jobs(plan: Plan) -> list[Job]:
     for t in plan.fig12_touches:
         for c in plan.fig12_letters:
             jobs.setdefault(f"{c}|{t}", Job(f"{c}|{t}", c, t, TOOL[t]))
+    w = plan.pair_letter
     for t in ("pen-short", "grinding-short"):  # Figs. 13-14
-        jobs.setdefault(f"W|{t}", Job(f"W|{t}", "W", t, TOOL[t]))
+        jobs.setdefault(f"{w}|{t}", Job(f"{w}|{t}", w, t, TOOL[t]))
     for fc in (True, False):
         for h in plan.fig17_offsets:
             key = f"fig17|{h:+.0f}|{'force' if fc else 'position'}"
-            jobs[key] = Job(key, "W", plan.fig17_touch, "grinder", h, fc)
+            jobs[key] = Job(key, w, plan.fig17_touch, "grinder", h, fc)
     return list(jobs.values())
 
 
