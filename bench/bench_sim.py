@@ -24,7 +24,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from drake_systems import (  # noqa: E402
     contact_force_reader,
-    force_logger,
     impedance_dob_controller,
     plate_mark_map,
     touch_trajectory_source,
@@ -36,12 +35,10 @@ from hcvae.atomic import atomic_write_text  # noqa: E402
 
 CALLBACKS = [
     (impedance_dob_controller.ImpedanceDobController, "_update"),
-    (force_logger.ForceLogger, "_calc_row"),
     (contact_force_reader.ContactForceReader, "_calc_contact"),
     (plate_mark_map.PlateMarkMap, "_update"),
     (wrist_force_sensor.WristForceSensor, "_calc_wrench"),
     (touch_trajectory_source.TouchTrajectorySource, "_calc_command"),
-    (touch_trajectory_source.TouchTrajectorySource, "_calc_stroke_index"),
 ]
 SPENT: dict[str, float] = defaultdict(float)
 

@@ -59,4 +59,4 @@ class ContactForceReader(LeafSystem):
             centroid = info.contact_point()
         if area > 0:
             centroid /= area
-        output.SetFromVector(np.r_[force, centroid, area, n_hydro, n_point])
+        output.SetFromVector(np.concatenate((force, centroid, (area, n_hydro, n_point))))

@@ -36,7 +36,6 @@ class DiagramHandles:
     contact_reader: ContactForceReader
     mark_map: PlateMarkMap
     logger: ForceLogger
-    log_sink: object
     control_plant: object
     q0: np.ndarray
     trajectory: object  # the command PiecewisePolynomial for the default context
@@ -102,20 +101,16 @@ def build_diagram(scenario: Scenario, *, meshcat=None):
     tool_ids = inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(models.tool_body.index()), Role.kProximity)
     reader = builder.AddNamedSystem("contact_force_reader", ContactForceReader(tool_geometry_ids=tool_ids))
     builder.Connect(plant.get_contact_results_output_port(), reader.contact_results_input)
-    mark_map = builder.AddNamedSystem("plate_mark_map", PlateMarkMap(
-        p_WCenter=p_WPlate, mode="ink" if tool == "pen" else "wear", period=scenario.time_step_s))  # fmt: skip
-    builder.Connect(reader.contact_output, mark_map.contact_input)
-    logger = builder.AddNamedSystem("force_logger", ForceLogger(
-        control_plant=control_plant, tip_frame=control_models.tip_frame,
-        sensor_frame=control_plant.GetFrameByName("tool_base"), tool_mass_kg=models.tool_mass_kg))  # fmt: skip
-    builder.Connect(plant.get_state_output_port(models.arm), logger.state_input)
-    builder.Connect(sensor.wrench_output, logger.wrench_input)
-    builder.Connect(reader.contact_output, logger.contact_input)
-    builder.Connect(touch_source.command_output, logger.command_input)
-    builder.Connect(touch_source.stroke_index_output, logger.stroke_input)
-    builder.Connect(controller.torque_output, logger.torque_input)
-    log_sink = ForceLogger.AddToBuilder(builder=builder, logger=logger, publish_period=scenario.time_step_s)
-    log_sink.set_name("log_sink")
+    mark_map = PlateMarkMap.AddToBuilder(builder=builder, contact_port=reader.contact_output,
+                                         p_WCenter=p_WPlate, mode="ink" if tool == "pen" else "wear",
+                                         period=scenario.time_step_s)  # fmt: skip
+    logger = ForceLogger.AddToBuilder(
+        builder=builder, state_port=plant.get_state_output_port(models.arm), wrench_port=sensor.wrench_output,
+        contact_port=reader.contact_output, command_port=touch_source.command_output,
+        torque_port=controller.torque_output, control_plant=control_plant, tip_frame=control_models.tip_frame,
+        sensor_frame=control_plant.GetFrameByName("tool_base"), tool_mass_kg=models.tool_mass_kg,
+        publish_period=scenario.time_step_s,
+    )  # fmt: skip
     # visualization
     visualizer = None
     if meshcat is not None:
@@ -127,7 +122,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None):
     handles = DiagramHandles(
         plant=plant, scene_graph=scene_graph, models=models, stroke_order=stroke_order,
         touch=touch_source, sensor=sensor, controller=controller, contact_reader=reader,
-        mark_map=mark_map, logger=logger, log_sink=log_sink, control_plant=control_plant,
+        mark_map=mark_map, logger=logger, control_plant=control_plant,
         q0=q0, trajectory=trajectory, meshcat_visualizer=visualizer, z_point=z_point,
     )  # fmt: skip
     return diagram, handles

@@ -1,18 +1,23 @@
-"""ForceLogger: one row of everything worth plotting, logged every 1 ms by a VectorLogSink."""
+"""The force logger: Drake VectorLogSinks at 1 ms on every signal worth plotting, and the
+table they make.
+
+No Python runs per step: the sinks are C++ systems, and the derived columns (the tip
+position, the sensor's force estimate) are computed from the logged joint positions
+after the run.
+"""
 
 from __future__ import annotations
 
-import numpy as np
-from pydrake.systems.framework import LeafSystem
-from pydrake.systems.primitives import LogVectorOutput
+from dataclasses import dataclass
 
-from drake_systems.contact_force_reader import CONTACT_SIZE
-from drake_systems.touch_trajectory_source import COMMAND_SIZE
+import numpy as np
+from pydrake.systems.primitives import LogVectorOutput
 
 _GRAVITY_W = np.array([0.0, 0.0, -9.81])
 
 
 def log_columns(num_joints: int) -> list[str]:
+    """The columns of the log table after `t` (SI units, world frame)."""
     return (
         ["x", "y", "z", "x_cmd", "y_cmd", "z_cmd", "vx_cmd", "vy_cmd", "fz", "fz_cmd",
          "fz_sensor", "fx", "fy", "contact_area", "stroke",
@@ -22,66 +27,63 @@ def log_columns(num_joints: int) -> list[str]:
     )  # fmt: skip
 
 
-class ForceLogger(LeafSystem):
-    """Assembles the log row; `AddToBuilder` attaches a VectorLogSink at 1 ms.
+@dataclass
+class ForceLogger:
+    """The sinks of one diagram, and how to turn their logs into one table.
 
-    .. pydrake_system::
-
-        name: ForceLogger
-        input_ports:
-        - estimated_state
-        - sensor_wrench
-        - contact
-        - command
-        - stroke_index
-        - joint_torque
-        output_ports:
-        - row
-
-    The row's columns are `log_columns` (SI units, world frame): the tip position and its
-    command, the measured normal contact force ``fz`` (from the contact results, positive
-    when pressing) and its reference, the force estimated from the sensor (weight
-    removed), the sensor's raw wrench in the sensor frame, the joint positions and torques.
+    Columns (`log_columns`): the tip position and its command, the measured normal
+    contact force ``fz`` (from the contact results, positive when pressing) and its
+    reference, the force estimated from the wrist sensor (the tool's weight removed), the
+    tangential contact force, the patch area, the stroke index, the sensor's raw wrench
+    (torque, force) in the sensor frame, and the joint positions and torques.
     """
 
-    def __init__(self, *, control_plant, tip_frame, sensor_frame, tool_mass_kg: float):
-        super().__init__()
-        self._plant = control_plant
-        self._pc = control_plant.CreateDefaultContext()
-        self._tip = tip_frame
-        self._sensor = sensor_frame
-        self._world = control_plant.world_frame()
-        self._tool_weight = tool_mass_kg * _GRAVITY_W
-        # the tip is rigid in the sensor frame: one forward-kinematics call per row
-        self._p_STip = control_plant.CalcRelativeTransform(self._pc, sensor_frame, tip_frame).translation()
-        n = control_plant.num_positions()
-        self._n = n
-        self.columns = log_columns(n)
-        self.state_input = self.DeclareVectorInputPort("estimated_state", 2 * n)
-        self.wrench_input = self.DeclareVectorInputPort("sensor_wrench", 6)
-        self.contact_input = self.DeclareVectorInputPort("contact", CONTACT_SIZE)
-        self.command_input = self.DeclareVectorInputPort("command", COMMAND_SIZE)
-        self.stroke_input = self.DeclareVectorInputPort("stroke_index", 1)
-        self.torque_input = self.DeclareVectorInputPort("joint_torque", n)
-        self.row_output = self.DeclareVectorOutputPort("row", len(self.columns), self._calc_row)
-
-    def _calc_row(self, context, output):
-        n = self._n
-        q = self.state_input.Eval(context)[:n]
-        wrench = self.wrench_input.Eval(context)
-        contact = self.contact_input.Eval(context)
-        cmd = self.command_input.Eval(context)
-        self._plant.SetPositions(self._pc, q)
-        X_WS = self._plant.CalcRelativeTransform(self._pc, self._world, self._sensor)
-        p_WTip = X_WS.multiply(self._p_STip)
-        R_WS = X_WS.rotation()
-        f_sensor = -(R_WS.multiply(wrench[3:])) - self._tool_weight
-        output.SetFromVector(np.r_[
-            p_WTip, cmd[0:3], cmd[3:5], contact[2], cmd[9], f_sensor[2], contact[0:2],
-            contact[6], self.stroke_input.Eval(context)[0], wrench, q, self.torque_input.Eval(context),
-        ])  # fmt: skip
+    sinks: dict
+    control_plant: object
+    tip_frame: object
+    sensor_frame: object
+    tool_mass_kg: float
 
     @staticmethod
-    def AddToBuilder(*, builder, logger: ForceLogger, publish_period: float = 1e-3):
-        """Adds a VectorLogSink that records `logger`'s row every `publish_period`."""
-        return LogVectorOutput(logger.row_output, builder, publish_period)
+    def AddToBuilder(*, builder, state_port, wrench_port, contact_port, command_port, torque_port,
+                     control_plant, tip_frame, sensor_frame, tool_mass_kg: float,
+                     publish_period: float = 1e-3) -> ForceLogger:  # fmt: skip
+        """Adds one VectorLogSink per signal, each recording every `publish_period`."""
+        ports = {"state": state_port, "wrench": wrench_port, "contact": contact_port,
+                 "command": command_port, "torque": torque_port}  # fmt: skip
+        sinks = {}
+        for name, port in ports.items():
+            sinks[name] = LogVectorOutput(port, builder, publish_period)
+            sinks[name].set_name(f"log_{name}")
+        return ForceLogger(sinks, control_plant, tip_frame, sensor_frame, tool_mass_kg)
+
+    @property
+    def columns(self) -> list[str]:
+        return log_columns(self.control_plant.num_positions())
+
+    def table(self, root_context) -> np.ndarray:
+        """(T, 1 + columns): t then `columns`, from the sinks' logs in `root_context`."""
+        logs = {k: s.FindLog(root_context) for k, s in self.sinks.items()}
+        t = logs["state"].sample_times()
+        n = min(len(log.sample_times()) for log in logs.values())
+        data = {k: log.data()[:, :n].T for k, log in logs.items()}
+        return self.assemble(t[:n], **data)
+
+    def assemble(self, t, *, state, wrench, contact, command, torque) -> np.ndarray:
+        """The table from logged signals (rows are samples)."""
+        plant, nq = self.control_plant, self.control_plant.num_positions()
+        ctx = plant.CreateDefaultContext()
+        world = plant.world_frame()
+        p_STip = plant.CalcRelativeTransform(ctx, self.sensor_frame, self.tip_frame).translation()
+        weight = self.tool_mass_kg * _GRAVITY_W
+        tip = np.empty((len(t), 3))
+        f_sensor = np.empty(len(t))
+        for k, q in enumerate(state[:, :nq]):
+            plant.SetPositions(ctx, q)
+            X_WS = plant.CalcRelativeTransform(ctx, world, self.sensor_frame)
+            tip[k] = X_WS.multiply(p_STip)
+            f_sensor[k] = (-(X_WS.rotation().multiply(wrench[k, 3:])) - weight)[2]
+        return np.column_stack([
+            t, tip, command[:, 0:3], command[:, 3:5], contact[:, 2], command[:, 9], f_sensor,
+            contact[:, 0:2], contact[:, 6], command[:, 10], wrench, state[:, :nq], torque,
+        ])  # fmt: skip

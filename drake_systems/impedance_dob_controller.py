@@ -132,7 +132,7 @@ class ImpedanceDobController(LeafSystem):
         v_dob = (v_dob + b * (q - q_prev) / dt) / (1 + b)
         # kinematics through the plant: tip pose, Jacobian [w; v], bias acceleration
         plant, pc = self._plant, self._plant_context
-        plant.SetPositionsAndVelocities(pc, np.r_[q, v_hat])
+        plant.SetPositionsAndVelocities(pc, np.concatenate((q, v_hat)))
         X_WT = plant.CalcRelativeTransform(pc, self._world, self._tip)
         J = plant.CalcJacobianSpatialVelocity(
             pc, JacobianWrtVariable.kV, self._tip, [0, 0, 0], self._world, self._world
@@ -154,7 +154,7 @@ class ImpedanceDobController(LeafSystem):
         rot_err = AngleAxis((self._R_desired @ X_WT.rotation().inverse()).matrix())
         e_rot = rot_err.axis() * rot_err.angle()
         a_rot = self._kp[3:] * e_rot - self._kd[3:] * V[:3]
-        a_ref = np.r_[a_rot, a_trans] - np.r_[bias.rotational(), bias.translational()]
+        a_ref = np.concatenate((a_rot - bias.rotational(), a_trans - bias.translational()))
         qdd_ref = np.linalg.solve(J, a_ref)
         # torque with disturbance compensation
         tau_gravity = plant.CalcGravityGeneralizedForces(pc) if self.gains.gravity_feedforward else 0.0
@@ -164,5 +164,5 @@ class ImpedanceDobController(LeafSystem):
         # the torque less the model's gravity compensation (backward Euler)
         tau_model = tau + tau_gravity
         w = (w + b * (tau_model + self._g_d * self._inertia * v_dob)) / (1 + b)
-        discrete_state.get_mutable_vector(self._filter_index).SetFromVector(np.r_[q, v_hat, v_dob, w])
+        discrete_state.get_mutable_vector(self._filter_index).SetFromVector(np.concatenate((q, v_hat, v_dob, w)))
         discrete_state.get_mutable_vector(self._torque_index).SetFromVector(tau)

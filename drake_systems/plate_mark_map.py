@@ -8,28 +8,32 @@ from pydrake.systems.framework import LeafSystem
 from drake_systems.contact_force_reader import CONTACT_SIZE
 
 MODES = ("ink", "wear")
+MARK_SIZE = 4  # x, y on the plate [m], patch radius [m], amount (ink 1/0, or depth [m])
 
 
 class PlateMarkMap(LeafSystem):
-    """Accumulates where and how hard the tool touched the plate, as an image.
+    """Computes, every `period`, the mark the tool leaves on the plate.
 
     .. pydrake_system::
 
         name: PlateMarkMap
         input_ports:
         - contact
+        output_ports:
+        - mark
 
-    ``contact`` is a ContactForceReader's output. Every `period`, for a contact patch of
-    normal force f and area A (mean pressure p = f / A, radius sqrt(A / pi), at least half
-    a pixel), the pixels under the patch are marked:
+    ``contact`` is a ContactForceReader's output. For a patch of normal force f and area
+    A (mean pressure p = f / A, radius sqrt(A / pi)), the mark is
 
-    - ``ink`` (the pen): coverage 1 where p exceeds `ink_pressure_pa`;
-    - ``wear`` (the grinding tool): removed depth, by Archard's law,
-      dh = k p ds, with ds the patch's sliding distance since the last update and
-      k = `wear_coefficient_per_pa` (the wear coefficient over the hardness).
+    - ``ink`` (the pen): 1 where p exceeds `ink_pressure_pa`, else 0;
+    - ``wear`` (the grinding tool): removed depth by Archard's law, dh = k p ds, with ds
+      the patch's sliding distance since the previous update and k =
+      `wear_coefficient_per_pa` (the wear coefficient over the hardness).
 
-    The image (rows along +y of the plate, columns along +x) is discrete state in the
-    Context; `image(context)` returns it in metres of depth (wear) or coverage (ink).
+    ``mark`` (4) is (x, y) of the patch centre in the plate frame, its radius and that
+    amount; it and the previous centre are discrete state. Logged every step (see
+    `AddToBuilder`), the marks accumulate into the image that `image` rasterises. (A
+    whole image in discrete state cost a quarter of the 1 ms step budget in copies.)
     """
 
     def __init__(
@@ -54,12 +58,12 @@ class PlateMarkMap(LeafSystem):
         self._ink_pressure = ink_pressure_pa
         self._k_wear = wear_coefficient_per_pa
         self.contact_input = self.DeclareVectorInputPort("contact", CONTACT_SIZE)
-        self._image_index = self.DeclareDiscreteState(self.pixels * self.pixels)
-        # the previous patch centroid (x, y) and whether it was in contact
+        # the mark of this step, then the previous patch centre and whether it touched
+        self._mark_index = self.DeclareDiscreteState(MARK_SIZE)
         self._last_index = self.DeclareDiscreteState(3)
+        self.mark_output = self.DeclareStateOutputPort("mark", self._mark_index)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=0.0, update=self._update)
-        coords = (np.arange(self.pixels) + 0.5) * self.pixel_m - self.size_m / 2
-        self._coords = coords
+        self.sink = None
 
     @property
     def extent_m(self) -> tuple[float, float, float, float]:
@@ -67,39 +71,62 @@ class PlateMarkMap(LeafSystem):
         h = self.size_m / 2
         return (-h, h, -h, h)
 
-    def image(self, context) -> np.ndarray:
-        return context.get_discrete_state(self._image_index).get_value().reshape(self.pixels, self.pixels).copy()
+    def mark(self, contact: np.ndarray, last: np.ndarray) -> np.ndarray:
+        """The mark (x, y, radius, amount) of one contact sample, given the previous centre."""
+        fn, area = contact[2], contact[6]
+        if fn <= 0 or area <= 0:
+            return np.zeros(MARK_SIZE)
+        xy = contact[3:5] - self._p_WCenter[:2]
+        pressure = fn / area
+        if self.mode == "ink":
+            amount = 1.0 if pressure >= self._ink_pressure else 0.0
+        elif last[2] > 0.5:
+            amount = self._k_wear * pressure * float(np.hypot(*(xy - last[:2])))
+        else:
+            amount = 0.0
+        return np.array([xy[0], xy[1], np.sqrt(area / np.pi), amount])
 
     def _update(self, context, discrete_state):
         c = self.contact_input.Eval(context)
-        last = discrete_state.get_mutable_vector(self._last_index)
-        fn, area = c[2], c[6]
-        if fn <= 0 or area <= 0:
-            last.SetAtIndex(2, 0.0)
-            return
-        xy = c[3:5] - self._p_WCenter[:2]
-        previous = last.get_value().copy()
-        last.SetFromVector([xy[0], xy[1], 1.0])
-        pressure = fn / area
-        if self.mode == "ink":
-            if pressure < self._ink_pressure:
-                return
-            amount = 1.0
-        else:
-            if previous[2] < 0.5:
-                return
-            amount = self._k_wear * pressure * float(np.linalg.norm(xy - previous[:2]))
-        radius = max(np.sqrt(area / np.pi), 0.5 * self.pixel_m)
-        lo = np.searchsorted(self._coords, xy - radius)
-        hi = np.searchsorted(self._coords, xy + radius)
-        if hi[0] <= lo[0] or hi[1] <= lo[1]:
-            return
-        cx, cy = self._coords[lo[0] : hi[0]], self._coords[lo[1] : hi[1]]
-        inside = (cx[None, :] - xy[0]) ** 2 + (cy[:, None] - xy[1]) ** 2 <= radius**2
-        image = discrete_state.get_mutable_vector(self._image_index).get_mutable_value()
-        image = image.reshape(self.pixels, self.pixels)
-        patch = image[lo[1] : hi[1], lo[0] : hi[0]]
-        if self.mode == "ink":
-            patch[inside] = np.maximum(patch[inside], amount)
-        else:
-            patch[inside] += amount
+        last = context.get_discrete_state(self._last_index).get_value()
+        m = self.mark(c, last)
+        discrete_state.get_mutable_vector(self._mark_index).SetFromVector(m)
+        touching = 1.0 if m[2] > 0 else 0.0
+        discrete_state.get_mutable_vector(self._last_index).SetFromVector([m[0], m[1], touching])
+
+    def rasterize(self, marks: np.ndarray) -> np.ndarray:
+        """The image (rows along +y, columns along +x) of a sequence of marks (K, 4):
+        coverage for ink, summed removed depth [m] for wear. Each patch covers the pixels
+        within its radius, at least the nearest pixel."""
+        image = np.zeros((self.pixels, self.pixels))
+        coords = (np.arange(self.pixels) + 0.5) * self.pixel_m - self.size_m / 2
+        for x, y, r, amount in marks[marks[:, 3] > 0]:
+            r = max(r, 0.5 * self.pixel_m)
+            i0, i1 = np.searchsorted(coords, [x - r, x + r])
+            j0, j1 = np.searchsorted(coords, [y - r, y + r])
+            if i1 <= i0 or j1 <= j0:
+                continue
+            inside = (coords[None, i0:i1] - x) ** 2 + (coords[j0:j1, None] - y) ** 2 <= r * r
+            patch = image[j0:j1, i0:i1]
+            if self.mode == "ink":
+                patch[inside] = np.maximum(patch[inside], amount)
+            else:
+                patch[inside] += amount
+        return image
+
+    def image(self, root_context) -> np.ndarray:
+        """The accumulated image from the marks logged in `root_context` (see AddToBuilder)."""
+        if self.sink is None:
+            raise RuntimeError("PlateMarkMap.AddToBuilder adds the log that the image is made from")
+        return self.rasterize(self.sink.FindLog(root_context).data().T)
+
+    @staticmethod
+    def AddToBuilder(*, builder, contact_port, period: float = 1e-3, **kwargs) -> PlateMarkMap:
+        """Adds the mark map fed by `contact_port`, and a VectorLogSink of its marks."""
+        from pydrake.systems.primitives import LogVectorOutput
+
+        mark_map = builder.AddNamedSystem("plate_mark_map", PlateMarkMap(period=period, **kwargs))
+        builder.Connect(contact_port, mark_map.contact_input)
+        mark_map.sink = LogVectorOutput(mark_map.mark_output, builder, period)
+        mark_map.sink.set_name("log_marks")
+        return mark_map

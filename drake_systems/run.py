@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import EventStatus
 from tqdm import tqdm
 
 from drake_systems.diagram import build_diagram
@@ -116,42 +115,46 @@ def simulate(
                     np.array([h.trajectory.value(t)[:3, 0] for t in times]), q_seed=h.q0)  # fmt: skip
     simulator = Simulator(diagram)
     root = simulator.get_mutable_context()
-    reader_context = h.contact_reader.GetMyContextFromRoot(root)
     plant_context = h.plant.GetMyContextFromRoot(root)
+    contact_sink = h.logger.sinks["contact"]
     failure: list[str] = []
 
-    def monitor(context):
-        c = h.contact_reader.contact_output.Eval(reader_context)
-        if not np.all(np.isfinite(c)) or not np.all(np.isfinite(h.plant.GetPositions(plant_context))):
-            failure.append(f"the simulation blew up (NaN) at t = {context.get_time():.3f} s")
-        elif c[2] > scenario.safety_force_n:
-            failure.append(f"contact force {c[2]:.1f} N over the safety limit {scenario.safety_force_n:.0f} N "
-                           f"at t = {context.get_time():.3f} s")  # fmt: skip
-        else:
-            return EventStatus.Succeeded()
-        return EventStatus.ReachedTermination(diagram, failure[-1])
+    def check(since: int) -> int:
+        """Blow-up and safety checks on the samples logged since the last check.
 
-    simulator.set_monitor(monitor)
+        (A per-step Simulator monitor in Python cost a quarter of the step budget.)"""
+        data = contact_sink.FindLog(root).data()
+        t = contact_sink.FindLog(root).sample_times()
+        new, times = data[:, since:], t[since:]
+        if not np.all(np.isfinite(new)) or not np.all(np.isfinite(h.plant.GetPositions(plant_context))):
+            failure.append(f"the simulation blew up (NaN) by t = {root.get_time():.3f} s")
+        elif new.size and new[2].max() > scenario.safety_force_n:
+            k = int(np.argmax(new[2] > scenario.safety_force_n))
+            failure.append(f"contact force {new[2, k]:.1f} N over the safety limit {scenario.safety_force_n:.0f} N "
+                           f"at t = {times[k]:.3f} s")  # fmt: skip
+        return data.shape[1]
+
     simulator.Initialize()
     if meshcat is not None:
         h.meshcat_visualizer.StartRecording()
     wall0 = time.perf_counter()
-    chunk = 0.05
+    chunk, checked = 0.1, 0
     with tqdm(total=round(end_time, 3), unit="sim s", desc=f"{scenario.char} {h.touch.touch.name}",
               disable=not progress, bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]") as bar:  # fmt: skip
         t = 0.0
         while t < end_time - 1e-9 and not failure:
             t = min(end_time, t + chunk)
-            simulator.AdvanceTo(t)
-            bar.update(round(root.get_time() - bar.n, 6))
-            if failure:
+            try:
+                simulator.AdvanceTo(t)
+            except RuntimeError as e:  # the solver's own failure, e.g. on a NaN
+                failure.append(f"the simulation failed at t = {root.get_time():.3f} s: {str(e).splitlines()[0]}")
                 break
+            checked = check(checked)
+            bar.update(round(root.get_time() - bar.n, 6))
     wall = time.perf_counter() - wall0
     sim_time = root.get_time()
-    sink_log = h.log_sink.FindLog(root)
-    log = np.c_[sink_log.sample_times(), sink_log.data().T]
+    log = h.logger.table(root)
     columns = h.logger.columns
-    mark_context = h.mark_map.GetMyContextFromRoot(root)
     summary = {
         "simulated_time_s": sim_time,
         "wall_time_s": wall,
@@ -167,7 +170,7 @@ def simulate(
                         "touch": h.touch.touch.checkpoint.path},  # fmt: skip
     }
     result = RunResult(summary=summary, log=log, columns=columns,
-                       mark_image=h.mark_map.image(mark_context), mark_extent_m=h.mark_map.extent_m,
+                       mark_image=h.mark_map.image(root), mark_extent_m=h.mark_map.extent_m,
                        mark_mode=h.mark_map.mode, out_dir=out)  # fmt: skip
     if out is not None:
         write_outputs(result, diagram=diagram, meshcat=meshcat, visualizer=h.meshcat_visualizer)

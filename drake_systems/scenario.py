@@ -7,7 +7,23 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+import logging
+
 TOOLS = ("pen", "grinder")
+
+
+class _QuietTamsiDeprecation(logging.Filter):
+    """Drake 1.51.1 (the newest wheel for Python 3.11 here) still ships TAMSI but warns on
+    every plant that it is deprecated. We keep it as the default contact solver because
+    it runs this station about 1.8x faster than SAP (docs/BENCHMARKS.md); `--solver sap`
+    is one flag away. The filter drops only that one message, so that a user's error
+    stays one line."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "TAMSI solver is deprecated" not in record.getMessage()
+
+
+logging.getLogger("drake").addFilter(_QuietTamsiDeprecation())
 CONTACT_SOLVERS = ("tamsi", "sap")
 # The tool a touch model was learned with, for the default --tool.
 TOOL_OF_TOUCH = {"pen": "pen", "grinding": "grinder"}

@@ -24,7 +24,7 @@ PLATE_URL = "package://hcvae_models/plate.urdf"
 p_WPlate = np.array([0.45, 0.0, 0.10])
 # How far below the surface the position command presses in contact, per tool, so that
 # position control alone (no force information) gives about the demonstrated force.
-PRESS_DEPTH_M = {"pen": 1.8e-4, "grinder": 3.3e-4}
+PRESS_DEPTH_M = {"pen": 3.2e-4, "grinder": 3.3e-4}
 LIFT_M = 0.005  # pen-up height above the surface
 
 

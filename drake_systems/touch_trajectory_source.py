@@ -9,7 +9,8 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from hcvae.generate import TouchModel, hierarchical_decode, to_robot_command
 
-COMMAND_SIZE = 10  # x, y, z, vx, vy, vz, ax, ay, az [world, SI], fz [N, pressing positive]
+# x, y, z, vx, vy, vz, ax, ay, az [world, SI], fz [N, pressing positive], stroke index
+COMMAND_SIZE = 11
 
 
 class TouchTrajectorySource(LeafSystem):
@@ -22,7 +23,6 @@ class TouchTrajectorySource(LeafSystem):
         - stroke_points
         output_ports:
         - command
-        - stroke_index
 
     At initialization it reads ``stroke_points`` (from a StrokeOrderSource), runs the
     CVAE_traj decoder on each stroke's offset end point (Sec. II-B), joins the strokes with
@@ -30,9 +30,10 @@ class TouchTrajectorySource(LeafSystem):
     PiecewisePolynomial in its abstract state. The outputs evaluate that trajectory at the
     context's time:
 
-    - ``command`` (10): the tip's position, velocity and acceleration in the world
-      frame, then the normal-force reference fz [N] (pressing positive);
-    - ``stroke_index`` (1): the stroke being drawn, -1 while the tool is up.
+    ``command`` (11): the tip's position, velocity and acceleration in the world frame,
+    the normal-force reference fz [N] (pressing positive), and the index of the stroke
+    being drawn (-1 while the tool is up). One port, so that one trajectory evaluation
+    serves the step.
 
     The letter frame's origin is placed at `p_WLetter` on the surface; in contact, the
     commanded height is the surface height plus `contact_z_offset_m`.
@@ -63,14 +64,10 @@ class TouchTrajectorySource(LeafSystem):
             "command", COMMAND_SIZE, self._calc_command,
             prerequisites_of_calc={self.time_ticket(), self.abstract_state_ticket(self._traj_index)},
         )  # fmt: skip
-        self.stroke_index_output = self.DeclareVectorOutputPort(
-            "stroke_index", 1, self._calc_stroke_index,
-            prerequisites_of_calc={self.time_ticket(), self.abstract_state_ticket(self._traj_index)},
-        )  # fmt: skip
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
 
     def make_trajectory(self, stroke_points: np.ndarray) -> PiecewisePolynomial:
-        """The command trajectory (11 rows: `command` then the stroke index) for the points."""
+        """The command trajectory (the 11 rows of `command`) for the stroke points."""
         points = np.asarray(stroke_points, dtype=float).reshape(self.num_strokes, 6)
         rng = np.random.default_rng(self._seed) if self._seed is not None else None
         strokes = hierarchical_decode(points, self.touch, rng=rng)
@@ -92,15 +89,9 @@ class TouchTrajectorySource(LeafSystem):
     def _calc_command(self, context, output):
         traj = self.trajectory(context)
         if traj.get_number_of_segments() == 0:
-            output.SetFromVector(np.zeros(COMMAND_SIZE))
+            output.SetFromVector(np.r_[np.zeros(COMMAND_SIZE - 1), -1.0])
             return
         t = min(context.get_time(), traj.end_time())
-        output.SetFromVector(traj.value(t)[:COMMAND_SIZE, 0])
-
-    def _calc_stroke_index(self, context, output):
-        traj = self.trajectory(context)
-        if traj.get_number_of_segments() == 0:
-            output.SetFromVector([-1.0])
-            return
-        t = min(context.get_time(), traj.end_time())
-        output.SetFromVector([round(traj.value(t)[COMMAND_SIZE, 0])])
+        value = traj.value(t)[:, 0]
+        value[10] = round(value[10])  # between two samples, the index is the nearer one's
+        output.SetFromVector(value)

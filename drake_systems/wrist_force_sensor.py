@@ -35,4 +35,4 @@ class WristForceSensor(LeafSystem):
 
     def _calc_wrench(self, context, output):
         F = self.reaction_forces_input.Eval(context)[self._joint]
-        output.SetFromVector(np.r_[F.rotational(), F.translational()])
+        output.SetFromVector(np.concatenate((F.rotational(), F.translational())))

@@ -48,9 +48,9 @@ def test_smoke_contact_is_hydroelastic():
     contact = h.contact_reader.contact_output.Eval(h.contact_reader.GetMyContextFromRoot(context))
     assert 0.2 < contact[2] < 3.0  # pressing about the pen's 1 N
     # the sensor agrees with the contact results (it also feels the tool's inertia)
-    log = h.log_sink.FindLog(context)
-    cols = h.logger.columns
-    fz, fs = log.data()[cols.index("fz")], log.data()[cols.index("fz_sensor")]
+    table = h.logger.table(context)
+    cols = ["t", *h.logger.columns]
+    fz, fs = table[:, cols.index("fz")], table[:, cols.index("fz_sensor")]
     assert abs(np.mean(fz[-100:]) - np.mean(fs[-100:])) < 0.05
 
 

@@ -44,7 +44,7 @@ def test_controller_torque_for_a_known_error(arm):
     error = np.array([1e-3, -2e-3, 0.5e-3])
     dut.state_input.FixValue(context, np.r_[q0, np.zeros(6)])
     dut.wrench_input.FixValue(context, np.zeros(6))
-    dut.command_input.FixValue(context, np.r_[p_WTip + error, np.zeros(6), 0.0])
+    dut.command_input.FixValue(context, np.r_[p_WTip + error, np.zeros(6), 0.0, 0.0])
     tau = dut.EvalUniquePeriodicDiscreteUpdate(context).get_vector(1).get_value()
     # by hand: at rest, DOB at zero, tau = I J^-1 [0; Kp e] - gravity
     J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, models.tip_frame, [0, 0, 0],
@@ -66,7 +66,7 @@ def test_controller_force_feedback_pushes_into_the_plate(arm):
         dut.state_input.FixValue(c, np.r_[q0, np.zeros(6)])
         # a zero wrench reads as m g of contact force once the weight is removed; 2 N wanted
         dut.wrench_input.FixValue(c, np.zeros(6))
-        dut.command_input.FixValue(c, np.r_[p, np.zeros(6), 2.0])
+        dut.command_input.FixValue(c, np.r_[p, np.zeros(6), 2.0, 0.0])
         taus[kf] = dut.EvalUniquePeriodicDiscreteUpdate(c).get_vector(1).get_value()
     # the difference is I J^-1 [0; 0, 0, -Kf (2 - f)]: a downward acceleration
     J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, models.tip_frame, [0, 0, 0],
@@ -94,7 +94,7 @@ def test_dob_converges_to_a_constant_disturbance(arm):
     ctx = cplant.CreateDefaultContext()
     cplant.SetPositions(ctx, q0)
     p = cplant.CalcRelativeTransform(ctx, cplant.world_frame(), cmodels.tip_frame).translation()
-    cmd = builder.AddSystem(ConstantVectorSource(np.r_[p, np.zeros(6), 0.0]))
+    cmd = builder.AddSystem(ConstantVectorSource(np.r_[p, np.zeros(6), 0.0, -1.0]))
     disturbance = np.array([3.0, -2.0, 1.5, 0.4, -0.3, 0.05])
     dist = builder.AddSystem(ConstantVectorSource(disturbance))
     zero = builder.AddSystem(ConstantVectorSource(np.zeros(6)))
@@ -139,7 +139,7 @@ def test_touch_source_emits_the_decoder_trajectory():
         np.testing.assert_allclose(cmd[:3], want, atol=1e-12)
         np.testing.assert_allclose(cmd[3:6], expected.velocity[k], atol=1e-12)
         np.testing.assert_allclose(cmd[9], expected.force[k], atol=1e-12)
-        assert dut.stroke_index_output.Eval(context)[0] == expected.stroke[k]
+        assert cmd[10] == expected.stroke[k]
 
 
 def test_wrist_force_sensor_reads_its_joint():
@@ -150,24 +150,22 @@ def test_wrist_force_sensor_reads_its_joint():
     np.testing.assert_allclose(dut.wrench_output.Eval(context), [0.1, 0.2, 0.3, 1, 2, 3])
 
 
-def test_logger_columns_and_row(arm):
+def test_logger_columns(arm):
     plant, models, q0 = arm
-    dut = ForceLogger(control_plant=plant, tip_frame=models.tip_frame,
+    dut = ForceLogger(sinks={}, control_plant=plant, tip_frame=models.tip_frame,
                       sensor_frame=plant.GetFrameByName("tool_base"), tool_mass_kg=models.tool_mass_kg)  # fmt: skip
     for name in ("x", "y", "z", "x_cmd", "y_cmd", "z_cmd", "fz", "fz_cmd", "q1", "q6", "tau1", "tau6"):
         assert name in dut.columns
-    context = dut.CreateDefaultContext()
-    dut.state_input.FixValue(context, np.r_[q0, np.zeros(6)])
-    dut.wrench_input.FixValue(context, np.zeros(6))
-    contact = np.zeros(CONTACT_SIZE)
-    contact[2] = 1.25
-    dut.contact_input.FixValue(context, contact)
-    dut.command_input.FixValue(context, np.r_[0.4, 0.01, 0.1, 0.02, -0.03, 0, 0, 0, 0, 1.5])
-    dut.stroke_input.FixValue(context, [2.0])
-    dut.torque_input.FixValue(context, np.arange(6.0))
-    row = dict(zip(dut.columns, dut.row_output.Eval(context), strict=True))
-    assert row["fz"] == 1.25 and row["fz_cmd"] == 1.5 and row["x_cmd"] == 0.4 and row["vy_cmd"] == -0.03
-    assert row["stroke"] == 2 and row["tau6"] == 5.0 and row["q2"] == q0[1]
+    contact = np.zeros((2, CONTACT_SIZE))
+    contact[:, 2] = 1.25
+    command = np.tile(np.r_[0.4, 0.01, 0.1, 0.02, -0.03, 0, 0, 0, 0, 1.5, 2.0], (2, 1))
+    table = dut.assemble(np.array([0.0, 1e-3]), state=np.tile(np.r_[q0, np.zeros(6)], (2, 1)),
+                         wrench=np.zeros((2, 6)), contact=contact, command=command,
+                         torque=np.tile(np.arange(6.0), (2, 1)))  # fmt: skip
+    assert table.shape == (2, 1 + len(dut.columns))
+    row = dict(zip(["t", *dut.columns], table[1], strict=True))
+    assert row["t"] == 1e-3 and row["fz"] == 1.25 and row["fz_cmd"] == 1.5 and row["x_cmd"] == 0.4
+    assert row["vy_cmd"] == -0.03 and row["stroke"] == 2 and row["tau6"] == 5.0 and row["q2"] == q0[1]
     np.testing.assert_allclose([row["x"], row["y"], row["z"]], p_WPlate + [0, 0, 0.005], atol=2e-5)
     # a zero wrench, less the tool's weight, reads as m g of contact force
     assert row["fz_sensor"] == pytest.approx(models.tool_mass_kg * 9.81)
@@ -182,12 +180,18 @@ def _contact(xy, force=1.0, area=4e-7):
     return c
 
 
+def _step(dut, context, contact):
+    dut.contact_input.FixValue(context, contact)
+    context.SetDiscreteState(dut.EvalUniquePeriodicDiscreteUpdate(context))
+    return dut.mark_output.Eval(context).copy()
+
+
 def test_mark_map_inks_a_known_contact():
     dut = PlateMarkMap(p_WCenter=p_WPlate, size_m=0.02, pixels=100, mode="ink")
     context = dut.CreateDefaultContext()
-    dut.contact_input.FixValue(context, _contact([0.005, -0.003]))
-    context.SetDiscreteState(dut.EvalUniquePeriodicDiscreteUpdate(context))
-    img = dut.image(context)
+    mark = _step(dut, context, _contact([0.005, -0.003]))
+    np.testing.assert_allclose(mark, [0.005, -0.003, np.sqrt(4e-7 / np.pi), 1.0])
+    img = dut.rasterize(mark[None])
     rows, cols = np.nonzero(img)
     x = (cols + 0.5) * dut.pixel_m - 0.01
     y = (rows + 0.5) * dut.pixel_m - 0.01
@@ -195,20 +199,19 @@ def test_mark_map_inks_a_known_contact():
     assert np.allclose([x.mean(), y.mean()], [0.005, -0.003], atol=dut.pixel_m)
     assert len(rows) * dut.pixel_m**2 == pytest.approx(4e-7, rel=0.5)  # the patch's area
     # a light touch (under the ink pressure) leaves nothing
-    light = PlateMarkMap(p_WCenter=p_WPlate, size_m=0.02, pixels=100, mode="ink")
-    lc = light.CreateDefaultContext()
-    light.contact_input.FixValue(lc, _contact([0.0, 0.0], force=0.01, area=4e-7))
-    lc.SetDiscreteState(light.EvalUniquePeriodicDiscreteUpdate(lc))
-    assert light.image(lc).max() == 0.0
+    light = _step(dut, dut.CreateDefaultContext(), _contact([0.0, 0.0], force=0.01, area=4e-7))
+    assert light[3] == 0.0 and dut.rasterize(light[None]).max() == 0.0
+    # no contact, no mark
+    assert np.all(_step(dut, context, np.zeros(CONTACT_SIZE)) == 0.0)
 
 
 def test_mark_map_wear_follows_archard():
     k = 1e-9
     dut = PlateMarkMap(p_WCenter=p_WPlate, size_m=0.02, pixels=100, mode="wear", wear_coefficient_per_pa=k)
     context = dut.CreateDefaultContext()
-    for x in (0.0, 1e-4, 2e-4):  # slides 0.1 mm per update at 2 N over 1 mm^2
-        dut.contact_input.FixValue(context, _contact([x, 0.0], force=2.0, area=1e-6))
-        context.SetDiscreteState(dut.EvalUniquePeriodicDiscreteUpdate(context))
-    img = dut.image(context)
+    # slides 0.1 mm per update at 2 N over 1 mm^2: the first touch removes nothing yet
+    marks = np.array([_step(dut, context, _contact([x, 0.0], force=2.0, area=1e-6)) for x in (0.0, 1e-4, 2e-4)])
+    np.testing.assert_allclose(marks[:, 3], [0.0, k * 2e6 * 1e-4, k * 2e6 * 1e-4], rtol=1e-9)
+    img = dut.rasterize(marks)
     # the pixel under all three patches: two sliding steps of dh = k p ds
     assert img.max() == pytest.approx(2 * k * (2.0 / 1e-6) * 1e-4, rel=1e-9)

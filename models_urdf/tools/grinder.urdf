@@ -13,7 +13,7 @@
       <geometry><sphere radius="0.008"/></geometry>
       <drake:proximity_properties>
         <drake:rigid_hydroelastic/>
-        <drake:mesh_resolution_hint value="0.001"/>
+        <drake:mesh_resolution_hint value="0.002"/>
         <drake:mu_dynamic value="0.3"/>
         <drake:mu_static value="0.3"/>
       </drake:proximity_properties>
