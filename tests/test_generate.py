@@ -67,7 +67,7 @@ def test_seeded_generation_is_reproducible_and_varies():
 def test_unknown_names_list_the_available_ones():
     with pytest.raises(UnknownModelError, match=r"letter 'Q'; available: A, E, F"):
         generate_letter("Q", "short")
-    with pytest.raises(UnknownModelError, match=r"touch 'soft'; available: grinding-long.*short \(= pen-short\)"):
+    with pytest.raises(UnknownModelError, match=r"touch model 'soft'; available: grinding-long.*short \(= pen-short\)"):
         generate_letter("A", "soft")
 
 
