@@ -43,7 +43,10 @@ def stroke_order(data: Path) -> dict:
         demos = letter_points(load_folder(data / "letters" / char))
         gen = stroke_order_model(char).decode()
         err = np.linalg.norm((gen - demos.mean(axis=0)).reshape(-1, 2, 3)[..., :2], axis=-1)
-        out[char] = {"max_endpoint_error_m": float(err.max()), "mean_endpoint_error_m": float(err.mean())}
+        out[char] = {
+            "max_endpoint_error_m": float(err.max()),
+            "mean_endpoint_error_m": float(err.mean()),
+        }
     return out
 
 
@@ -71,7 +74,9 @@ def touch(data: Path, name: str) -> dict:
         "heldout_rotation_position_rmse_m": recon["position_rmse_m"],
         "heldout_rotation_force_rmse_n": recon["force_rmse_n"],
         "demo_cycles_median": median_demo,
-        "generated_cycles_within_1": float(np.mean(np.abs(np.array(gen_cycles) - median_demo) <= 1)),
+        "generated_cycles_within_1": float(
+            np.mean(np.abs(np.array(gen_cycles) - median_demo) <= 1)
+        ),
         "generated_cycles_median": float(np.median(gen_cycles)),
         "active_latent_dims": tm.checkpoint.provenance.get("metrics", {}).get("active_units"),
         "position_scale_m": POSITION_SCALE_M,
@@ -92,7 +97,9 @@ def decode_time(repeats: int = 20) -> dict:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--out", type=Path, default=Path("bench/results/learning.json"))
     args = parser.parse_args()
     summary_path = PRETRAINED_DIR / "training_summary.json"
@@ -111,15 +118,24 @@ def main() -> int:
         "per_model_s": {m["name"]: m["wall_time_s"] for m in training.get("models", [])},
     }
     so = result["stroke_order"]
-    print(f"stroke order: worst letter endpoint error {max(v['max_endpoint_error_m'] for v in so.values()) * 1e3:.2f} mm")
+    print(
+        f"stroke order: worst letter endpoint error {max(v['max_endpoint_error_m'] for v in so.values()) * 1e3:.2f} mm"
+    )
     for name, t in result["touch"].items():
-        print(f"{name:>15}: unseen end-point error mean {t['unseen_endpoint_error_mean_m'] * 1e3:.2f} mm "
-              f"(max {t['unseen_endpoint_error_max_m'] * 1e3:.2f}), held-out RMSE "
-              f"{t['heldout_rotation_position_rmse_m'] * 1e3:.2f} mm / {t['heldout_rotation_force_rmse_n']:.3f} N, "
-              f"cycles {t['generated_cycles_median']:.0f} vs {t['demo_cycles_median']:.0f} "
-              f"({t['generated_cycles_within_1']:.0%} within 1)")  # fmt: skip
-    print("decode time per letter [ms]:", {k: round(v * 1e3, 2) for k, v in result["decode_time_s"].items()})
-    print(f"training: {result['training']['total_wall_time_s']} s on {result['training']['threads']} threads")
+        print(
+            f"{name:>15}: unseen end-point error mean {t['unseen_endpoint_error_mean_m'] * 1e3:.2f} mm "
+            f"(max {t['unseen_endpoint_error_max_m'] * 1e3:.2f}), held-out RMSE "
+            f"{t['heldout_rotation_position_rmse_m'] * 1e3:.2f} mm / {t['heldout_rotation_force_rmse_n']:.3f} N, "
+            f"cycles {t['generated_cycles_median']:.0f} vs {t['demo_cycles_median']:.0f} "
+            f"({t['generated_cycles_within_1']:.0%} within 1)"
+        )
+    print(
+        "decode time per letter [ms]:",
+        {k: round(v * 1e3, 2) for k, v in result["decode_time_s"].items()},
+    )
+    print(
+        f"training: {result['training']['total_wall_time_s']} s on {result['training']['threads']} threads"
+    )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(args.out, json.dumps(result, indent=2) + "\n")
     return 0

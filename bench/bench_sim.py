@@ -40,33 +40,44 @@ CALLBACKS = [
     (wrist_force_sensor.WristForceSensor, "_calc_wrench"),
     (touch_trajectory_source.TouchTrajectorySource, "_calc_command"),
 ]
-SPENT: dict[str, float] = defaultdict(float)
+SPENT: dict[str, float] = defaultdict(float)  # inclusive, per callback
+OUTERMOST = [0.0]  # time in callbacks not called from another callback (no double count)
+DEPTH = [0]
 
 
 def _timed(name, fn):
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         t0 = time.perf_counter()
+        DEPTH[0] += 1
         try:
             return fn(*args, **kwargs)
         finally:
-            SPENT[name] += time.perf_counter() - t0
+            DEPTH[0] -= 1
+            dt = time.perf_counter() - t0
+            SPENT[name] += dt
+            if DEPTH[0] == 0:
+                OUTERMOST[0] += dt
 
     return wrapper
 
 
 def tracking_and_speed(char: str) -> dict:
     SPENT.clear()
+    OUTERMOST[0] = 0.0
     originals = [(cls, name, getattr(cls, name)) for cls, name in CALLBACKS]
     for cls, name, fn in originals:
         setattr(cls, name, _timed(f"{cls.__name__}.{name}", fn))
     try:
-        r = simulate(Scenario(char=char, touch="pen-short", tool="pen"), progress=False, record_html=False)
+        r = simulate(
+            Scenario(char=char, touch="pen-short", tool="pen"), progress=False, record_html=False
+        )
     finally:
         for cls, name, fn in originals:
             setattr(cls, name, fn)
     s = r.summary
-    python_s = sum(SPENT.values())
+    # includes the C++ work (e.g. contact results) that the callbacks' input evaluations trigger
+    python_s = OUTERMOST[0]
     return {
         "char": char,
         "force_rmse_n": s["force_rmse_n"],
@@ -87,30 +98,54 @@ def fig17(touch: str) -> list[dict]:
     rows = []
     for force_control in (True, False):
         for offset in (-1.0, 0.0, 1.0, 2.0):
-            sc = Scenario(char="W", touch=touch, tool="grinder", height_offset_mm=offset,
-                          force_control=force_control)  # fmt: skip
+            sc = Scenario(
+                char="W",
+                touch=touch,
+                tool="grinder",
+                height_offset_mm=offset,
+                force_control=force_control,
+            )
             try:
                 s = simulate(sc, progress=False, record_html=False).summary
             except Exception as e:  # a run over the safety limit is a result here
                 s = {"failure": str(e)}
-            rows.append({"force_control": force_control, "height_offset_mm": offset,
-                         **{k: s.get(k) for k in ("contact_fraction", "mean_force_n", "max_force_n",
-                                                  "force_rmse_n", "completed", "failure")}})  # fmt: skip
+            rows.append(
+                {
+                    "force_control": force_control,
+                    "height_offset_mm": offset,
+                    **{
+                        k: s.get(k)
+                        for k in (
+                            "contact_fraction",
+                            "mean_force_n",
+                            "max_force_n",
+                            "force_rmse_n",
+                            "completed",
+                            "failure",
+                        )
+                    },
+                }
+            )
             print(rows[-1], flush=True)
     return rows
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--out", type=Path, default=Path("bench/results/sim.json"))
     parser.add_argument("--skip-fig17", action="store_true")
     parser.add_argument("--fig17-touch", default="grinding-long")
     args = parser.parse_args()
     result = {"tracking": [tracking_and_speed(c) for c in ("A", "W")]}
     for t in result["tracking"]:
-        print(f"{t['char']}: force RMSE {t['force_rmse_n']:.3f} N, position RMSE x {t['position_rmse_x_m'] * 1e3:.3f} mm "
-              f"y {t['position_rmse_y_m'] * 1e3:.3f} mm, max force {t['max_force_n']:.2f} N, RTF {t['real_time_factor']:.2f}, "
-              f"Python share {t['python_share']:.0%}", flush=True)  # fmt: skip
+        print(
+            f"{t['char']}: force RMSE {t['force_rmse_n']:.3f} N, position RMSE x {t['position_rmse_x_m'] * 1e3:.3f} mm "
+            f"y {t['position_rmse_y_m'] * 1e3:.3f} mm, max force {t['max_force_n']:.2f} N, RTF {t['real_time_factor']:.2f}, "
+            f"Python share {t['python_share']:.0%}",
+            flush=True,
+        )
         print("   us/step:", {k: round(v, 1) for k, v in t["python_us_per_step"].items()})
     if not args.skip_fig17:
         result["fig17"] = fig17(args.fig17_touch)

@@ -6,4 +6,12 @@ from drake_systems.diagram import DiagramHandles, build_diagram
 from drake_systems.run import RunResult, SimulationFailure, simulate
 from drake_systems.scenario import ControllerGains, Scenario
 
-__all__ = ["ControllerGains", "DiagramHandles", "RunResult", "Scenario", "SimulationFailure", "build_diagram", "simulate"]
+__all__ = [
+    "ControllerGains",
+    "DiagramHandles",
+    "RunResult",
+    "Scenario",
+    "SimulationFailure",
+    "build_diagram",
+    "simulate",
+]

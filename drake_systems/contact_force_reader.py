@@ -32,7 +32,9 @@ class ContactForceReader(LeafSystem):
         self.contact_results_input = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults())
         )
-        self.contact_output = self.DeclareVectorOutputPort("contact", CONTACT_SIZE, self._calc_contact)
+        self.contact_output = self.DeclareVectorOutputPort(
+            "contact", CONTACT_SIZE, self._calc_contact
+        )
 
     def _calc_contact(self, context, output):
         results = self.contact_results_input.Eval(context)

@@ -19,12 +19,32 @@ _GRAVITY_W = np.array([0.0, 0.0, -9.81])
 def log_columns(num_joints: int) -> list[str]:
     """The columns of the log table after `t` (SI units, world frame)."""
     return (
-        ["x", "y", "z", "x_cmd", "y_cmd", "z_cmd", "vx_cmd", "vy_cmd", "fz", "fz_cmd",
-         "fz_sensor", "fx", "fy", "contact_area", "stroke",
-         "sensor_tx", "sensor_ty", "sensor_tz", "sensor_fx", "sensor_fy", "sensor_fz"]
+        [
+            "x",
+            "y",
+            "z",
+            "x_cmd",
+            "y_cmd",
+            "z_cmd",
+            "vx_cmd",
+            "vy_cmd",
+            "fz",
+            "fz_cmd",
+            "fz_sensor",
+            "fx",
+            "fy",
+            "contact_area",
+            "stroke",
+            "sensor_tx",
+            "sensor_ty",
+            "sensor_tz",
+            "sensor_fx",
+            "sensor_fy",
+            "sensor_fz",
+        ]
         + [f"q{i + 1}" for i in range(num_joints)]
         + [f"tau{i + 1}" for i in range(num_joints)]
-    )  # fmt: skip
+    )
 
 
 @dataclass
@@ -45,12 +65,28 @@ class ForceLogger:
     tool_mass_kg: float
 
     @staticmethod
-    def AddToBuilder(*, builder, state_port, wrench_port, contact_port, command_port, torque_port,
-                     control_plant, tip_frame, sensor_frame, tool_mass_kg: float,
-                     publish_period: float = 1e-3) -> ForceLogger:  # fmt: skip
+    def AddToBuilder(
+        *,
+        builder,
+        state_port,
+        wrench_port,
+        contact_port,
+        command_port,
+        torque_port,
+        control_plant,
+        tip_frame,
+        sensor_frame,
+        tool_mass_kg: float,
+        publish_period: float = 1e-3,
+    ) -> ForceLogger:
         """Adds one VectorLogSink per signal, each recording every `publish_period`."""
-        ports = {"state": state_port, "wrench": wrench_port, "contact": contact_port,
-                 "command": command_port, "torque": torque_port}  # fmt: skip
+        ports = {
+            "state": state_port,
+            "wrench": wrench_port,
+            "contact": contact_port,
+            "command": command_port,
+            "torque": torque_port,
+        }
         sinks = {}
         for name, port in ports.items():
             sinks[name] = LogVectorOutput(port, builder, publish_period)
@@ -83,7 +119,20 @@ class ForceLogger:
             X_WS = plant.CalcRelativeTransform(ctx, world, self.sensor_frame)
             tip[k] = X_WS.multiply(p_STip)
             f_sensor[k] = (-(X_WS.rotation().multiply(wrench[k, 3:])) - weight)[2]
-        return np.column_stack([
-            t, tip, command[:, 0:3], command[:, 3:5], contact[:, 2], command[:, 9], f_sensor,
-            contact[:, 0:2], contact[:, 6], command[:, 10], wrench, state[:, :nq], torque,
-        ])  # fmt: skip
+        return np.column_stack(
+            [
+                t,
+                tip,
+                command[:, 0:3],
+                command[:, 3:5],
+                contact[:, 2],
+                command[:, 9],
+                f_sensor,
+                contact[:, 0:2],
+                contact[:, 6],
+                command[:, 10],
+                wrench,
+                state[:, :nq],
+                torque,
+            ]
+        )

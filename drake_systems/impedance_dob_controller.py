@@ -79,7 +79,10 @@ class ImpedanceDobController(LeafSystem):
         self._g_v = 2 * np.pi * gains.velocity_filter_hz
         self._g_d = 2 * np.pi * gains.dob_cutoff_hz
         self._effort = np.array(
-            [control_plant.get_joint_actuator(i).effort_limit() for i in control_plant.GetJointActuatorIndices()]
+            [
+                control_plant.get_joint_actuator(i).effort_limit()
+                for i in control_plant.GetJointActuatorIndices()
+            ]
         )
         q0 = np.asarray(q0, dtype=float)
         self._plant.SetPositions(self._plant_context, q0)
@@ -89,7 +92,9 @@ class ImpedanceDobController(LeafSystem):
             ).rotation()
         self._R_desired = R_WTool_desired
         # the sensor is rigid in the tip frame
-        self._R_TS = self._plant.CalcRelativeTransform(self._plant_context, tip_frame, sensor_frame).rotation()
+        self._R_TS = self._plant.CalcRelativeTransform(
+            self._plant_context, tip_frame, sensor_frame
+        ).rotation()
         # input ports, in data-flow order
         self.state_input = self.DeclareVectorInputPort("estimated_state", 2 * n)
         self.wrench_input = self.DeclareVectorInputPort("sensor_wrench", 6)
@@ -98,9 +103,13 @@ class ImpedanceDobController(LeafSystem):
         gravity0 = self._gravity(q0) if gains.gravity_feedforward else np.zeros(n)
         # (q_prev, v^ at g, v^ at g_d, w of the DOB)
         self._filter_index = self.DeclareDiscreteState(np.r_[q0, np.zeros(3 * n)])
-        self._torque_index = self.DeclareDiscreteState(BasicVector(np.clip(gravity0, -self._effort, self._effort)))
+        self._torque_index = self.DeclareDiscreteState(
+            BasicVector(np.clip(gravity0, -self._effort, self._effort))
+        )
         self.torque_output = self.DeclareStateOutputPort("joint_torque", self._torque_index)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=0.0, update=self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=period, offset_sec=0.0, update=self._update
+        )
 
     def disturbance_estimate(self, context) -> np.ndarray:
         """The DOB's current estimate of the disturbance torque, tau^_dis [N m]."""
@@ -157,12 +166,16 @@ class ImpedanceDobController(LeafSystem):
         a_ref = np.concatenate((a_rot - bias.rotational(), a_trans - bias.translational()))
         qdd_ref = np.linalg.solve(J, a_ref)
         # torque with disturbance compensation
-        tau_gravity = plant.CalcGravityGeneralizedForces(pc) if self.gains.gravity_feedforward else 0.0
+        tau_gravity = (
+            plant.CalcGravityGeneralizedForces(pc) if self.gains.gravity_feedforward else 0.0
+        )
         tau = self._inertia * qdd_ref + (w - self._g_d * self._inertia * v_dob) - tau_gravity
         tau = np.clip(tau, -self._effort, self._effort)
         # DOB: w = g_d / (s + g_d) (tau_m + g_d I v^), tau^_dis = w - g_d I v^, where tau_m is
         # the torque less the model's gravity compensation (backward Euler)
         tau_model = tau + tau_gravity
         w = (w + b * (tau_model + self._g_d * self._inertia * v_dob)) / (1 + b)
-        discrete_state.get_mutable_vector(self._filter_index).SetFromVector(np.concatenate((q, v_hat, v_dob, w)))
+        discrete_state.get_mutable_vector(self._filter_index).SetFromVector(
+            np.concatenate((q, v_hat, v_dob, w))
+        )
         discrete_state.get_mutable_vector(self._torque_index).SetFromVector(tau)

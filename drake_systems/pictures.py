@@ -23,19 +23,34 @@ def plot_plate(result, ax=None, title: str | None = None):
         fig, ax = plt.subplots(figsize=(5, 5))
     x0, x1, y0, y1 = (v * 1e3 for v in result.mark_extent_m)
     if result.mark_mode == "ink":
-        ax.imshow(result.mark_image, origin="lower", extent=(x0, x1, y0, y1), cmap="Blues", vmin=0, vmax=1.2)
+        ax.imshow(
+            result.mark_image,
+            origin="lower",
+            extent=(x0, x1, y0, y1),
+            cmap="Blues",
+            vmin=0,
+            vmax=1.2,
+        )
         label = "ink"
     else:
         depth_um = result.mark_image * 1e6
-        im = ax.imshow(depth_um, origin="lower", extent=(x0, x1, y0, y1), cmap="copper_r",
-                       vmin=0, vmax=max(float(depth_um.max()), 1e-9))  # fmt: skip
+        im = ax.imshow(
+            depth_um,
+            origin="lower",
+            extent=(x0, x1, y0, y1),
+            cmap="copper_r",
+            vmin=0,
+            vmax=max(float(depth_um.max()), 1e-9),
+        )
         if fig is not None:
             fig.colorbar(im, ax=ax, label="removed depth [µm]", shrink=0.8)
         label = "wear"
     ax.set_xlabel("x on plate [mm]")
     ax.set_ylabel("y on plate [mm]")
     s = result.summary
-    ax.set_title(title or f"'{s['scenario']['char']}' {s['touch_model']}, {s['scenario']['tool']} ({label})")
+    ax.set_title(
+        title or f"'{s['scenario']['char']}' {s['touch_model']}, {s['scenario']['tool']} ({label})"
+    )
     return fig if fig is not None else ax
 
 
@@ -62,7 +77,9 @@ def plot_forces(result, ax=None):
     ax.legend(fontsize=7, loc="lower right")
     s = result.summary
     if "force_rmse_n" in s:
-        ax.set_title(f"force RMSE {s['force_rmse_n']:.3f} N, contact fraction {s['contact_fraction']:.2f}")
+        ax.set_title(
+            f"force RMSE {s['force_rmse_n']:.3f} N, contact fraction {s['contact_fraction']:.2f}"
+        )
     return fig if fig is not None else ax
 
 

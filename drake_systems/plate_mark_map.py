@@ -62,7 +62,9 @@ class PlateMarkMap(LeafSystem):
         self._mark_index = self.DeclareDiscreteState(MARK_SIZE)
         self._last_index = self.DeclareDiscreteState(3)
         self.mark_output = self.DeclareStateOutputPort("mark", self._mark_index)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=0.0, update=self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=period, offset_sec=0.0, update=self._update
+        )
         self.sink = None
 
     @property

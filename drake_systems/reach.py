@@ -14,8 +14,15 @@ class OutOfReachError(ValueError):
     """A commanded tip position the arm cannot reach with the tool pointing down."""
 
 
-def solve_tip_ik(plant, tip_frame, p_WTip: np.ndarray, q_seed: np.ndarray, *, tolerance_m: float = 1e-5,
-                 max_tilt_rad: float = 1e-3) -> np.ndarray | None:  # fmt: skip
+def solve_tip_ik(
+    plant,
+    tip_frame,
+    p_WTip: np.ndarray,
+    q_seed: np.ndarray,
+    *,
+    tolerance_m: float = 1e-5,
+    max_tilt_rad: float = 1e-3,
+) -> np.ndarray | None:
     """Joint positions placing the tip at p_WTip with the tool axis pointing down, or None."""
     ik = InverseKinematics(plant, with_joint_limits=True)
     world = plant.world_frame()
@@ -29,7 +36,9 @@ def solve_tip_ik(plant, tip_frame, p_WTip: np.ndarray, q_seed: np.ndarray, *, to
     return result.GetSolution(ik.q()) if result.is_success() else None
 
 
-def check_reach(plant, tip_frame, positions_W: np.ndarray, *, q_seed: np.ndarray = Q_SEED) -> np.ndarray:
+def check_reach(
+    plant, tip_frame, positions_W: np.ndarray, *, q_seed: np.ndarray = Q_SEED
+) -> np.ndarray:
     """Solves IK along a path (K, 3), each from the last solution; returns (K, nq).
 
     Raises:

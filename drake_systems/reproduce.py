@@ -24,7 +24,12 @@ from hcvae.atomic import atomic_write_text
 
 LETTERS_ALL = ("A", "E", "F", "H", "I", "K", "L", "M", "N", "T", "V", "W", "X", "Y", "Z")
 TOUCHES = ("pen-short", "pen-long", "grinding-short", "grinding-long")
-TOOL = {"pen-short": "pen", "pen-long": "pen", "grinding-short": "grinder", "grinding-long": "grinder"}
+TOOL = {
+    "pen-short": "pen",
+    "pen-long": "pen",
+    "grinding-short": "grinder",
+    "grinding-long": "grinder",
+}
 FIG17_OFFSETS = (-1.0, 0.0, 1.0, 2.0)
 
 
@@ -43,13 +48,29 @@ class Plan:
 
     @staticmethod
     def full() -> Plan:
-        return Plan(LETTERS_ALL, "pen-short", ("A", "E", "K", "W", "Z"), TOUCHES, "grinding-short",
-                    FIG17_OFFSETS, "W", (12, 36))  # fmt: skip
+        return Plan(
+            LETTERS_ALL,
+            "pen-short",
+            ("A", "E", "K", "W", "Z"),
+            TOUCHES,
+            "grinding-short",
+            FIG17_OFFSETS,
+            "W",
+            (12, 36),
+        )
 
     @staticmethod
     def quick() -> Plan:
-        return Plan(("I", "L", "T"), "pen-short", ("I", "L"), ("pen-short", "grinding-short"), "grinding-short",
-                    (0.0, 2.0), "L", (5, 12))  # fmt: skip
+        return Plan(
+            ("I", "L", "T"),
+            "pen-short",
+            ("I", "L"),
+            ("pen-short", "grinding-short"),
+            "grinding-short",
+            (0.0, 2.0),
+            "L",
+            (5, 12),
+        )
 
 
 @dataclass
@@ -83,26 +104,44 @@ def _run_job(job: Job) -> JobResult:
     from drake_systems.run import SimulationFailure, simulate
     from drake_systems.scenario import Scenario
 
-    sc = Scenario(char=job.char, touch=job.touch, tool=job.tool, height_offset_mm=job.height_offset_mm,
-                  force_control=job.force_control)  # fmt: skip
+    sc = Scenario(
+        char=job.char,
+        touch=job.touch,
+        tool=job.tool,
+        height_offset_mm=job.height_offset_mm,
+        force_control=job.force_control,
+    )
     try:
         r = simulate(sc, progress=False, record_html=False)
     except SimulationFailure as e:
         return JobResult(job.key, False, error=str(e))
     except Exception as e:  # reported, and the other runs go on
-        return JobResult(job.key, False, error=f"{type(e).__name__}: {e} | {traceback.format_exc(limit=2)[-300:]}")
+        return JobResult(
+            job.key,
+            False,
+            error=f"{type(e).__name__}: {e} | {traceback.format_exc(limit=2)[-300:]}",
+        )
     col = {c: i + 1 for i, c in enumerate(r.columns)}
     keep = ("x", "y", "x_cmd", "y_cmd", "fz", "fz_cmd", "stroke")
     every = 5  # 5 ms is plenty for the figures
-    return JobResult(job.key, True, summary=r.summary, mark=r.mark_image.astype(np.float32),
-                     mark_extent_m=r.mark_extent_m, mark_mode=r.mark_mode, t=r.log[::every, 0],
-                     series={k: r.log[::every, col[k]].astype(np.float32) for k in keep})  # fmt: skip
+    return JobResult(
+        job.key,
+        True,
+        summary=r.summary,
+        mark=r.mark_image.astype(np.float32),
+        mark_extent_m=r.mark_extent_m,
+        mark_mode=r.mark_mode,
+        t=r.log[::every, 0],
+        series={k: r.log[::every, col[k]].astype(np.float32) for k in keep},
+    )
 
 
 def plan_jobs(plan: Plan) -> list[Job]:
     jobs: dict[str, Job] = {}
     for c in plan.fig11_letters:
-        jobs[f"{c}|{plan.fig11_touch}"] = Job(f"{c}|{plan.fig11_touch}", c, plan.fig11_touch, TOOL[plan.fig11_touch])
+        jobs[f"{c}|{plan.fig11_touch}"] = Job(
+            f"{c}|{plan.fig11_touch}", c, plan.fig11_touch, TOOL[plan.fig11_touch]
+        )
     for t in plan.fig12_touches:
         for c in plan.fig12_letters:
             jobs.setdefault(f"{c}|{t}", Job(f"{c}|{t}", c, t, TOOL[t]))
@@ -120,7 +159,9 @@ def run_jobs(jobs: list[Job], n_jobs: int, progress: bool = True) -> dict[str, J
     results: dict[str, JobResult] = {}
     with ProcessPoolExecutor(max_workers=n_jobs, mp_context=get_context("spawn")) as pool:
         futures = {pool.submit(_run_job, j): j for j in jobs}
-        for f in tqdm(as_completed(futures), total=len(futures), desc="simulations", disable=not progress):
+        for f in tqdm(
+            as_completed(futures), total=len(futures), desc="simulations", disable=not progress
+        ):
             job = futures[f]
             try:
                 results[job.key] = f.result()
@@ -131,8 +172,13 @@ def run_jobs(jobs: list[Job], n_jobs: int, progress: bool = True) -> dict[str, J
     return results
 
 
-def reproduce(*, out_dir: str | os.PathLike = "docs", quick: bool = False, n_jobs: int | None = None,
-              progress: bool = True) -> dict:  # fmt: skip
+def reproduce(
+    *,
+    out_dir: str | os.PathLike = "docs",
+    quick: bool = False,
+    n_jobs: int | None = None,
+    progress: bool = True,
+) -> dict:
     """Writes the figures, metrics.json and REPRODUCTION.md; returns the metrics."""
     from drake_systems import report
 
@@ -142,8 +188,11 @@ def reproduce(*, out_dir: str | os.PathLike = "docs", quick: bool = False, n_job
     fig_dir.mkdir(parents=True, exist_ok=True)
     plan = Plan.quick() if quick else Plan.full()
     n_jobs = n_jobs or os.cpu_count() or 1
-    metrics: dict = {"quick": quick, "jobs": n_jobs, "plan": {k: list(v) if isinstance(v, tuple) else v
-                                                              for k, v in plan.__dict__.items()}}  # fmt: skip
+    metrics: dict = {
+        "quick": quick,
+        "jobs": n_jobs,
+        "plan": {k: list(v) if isinstance(v, tuple) else v for k, v in plan.__dict__.items()},
+    }
     metrics["learning"] = report.learning_figures(fig_dir, plan)
     jobs = plan_jobs(plan)
     results = run_jobs(jobs, n_jobs, progress)

@@ -67,15 +67,17 @@ def metrics(log: np.ndarray, columns: list[str], scenario: Scenario) -> dict:
         ey = log[drawing, col["y"]] - log[drawing, col["y_cmd"]]
         ef = fz[drawing] - fz_cmd[drawing]
         touching = fz[drawing] > CONTACT_THRESHOLD_N
-        out.update({
-            "position_rmse_x_m": float(np.sqrt(np.mean(ex**2))),
-            "position_rmse_y_m": float(np.sqrt(np.mean(ey**2))),
-            "position_rmse_xy_m": float(np.sqrt(np.mean(ex**2 + ey**2))),
-            "force_rmse_n": float(np.sqrt(np.mean(ef**2))),
-            "contact_fraction": float(touching.mean()),
-            "mean_force_n": float(np.mean(fz[drawing])),
-            "mean_force_cmd_n": float(np.mean(fz_cmd[drawing])),
-        })  # fmt: skip
+        out.update(
+            {
+                "position_rmse_x_m": float(np.sqrt(np.mean(ex**2))),
+                "position_rmse_y_m": float(np.sqrt(np.mean(ey**2))),
+                "position_rmse_xy_m": float(np.sqrt(np.mean(ex**2 + ey**2))),
+                "force_rmse_n": float(np.sqrt(np.mean(ef**2))),
+                "contact_fraction": float(touching.mean()),
+                "mean_force_n": float(np.mean(fz[drawing])),
+                "mean_force_cmd_n": float(np.mean(fz_cmd[drawing])),
+            }
+        )
     out["max_force_n"] = float(np.max(fz)) if len(fz) else 0.0
     out["safety_force_n"] = scenario.safety_force_n
     return out
@@ -111,8 +113,12 @@ def simulate(
     end_time = h.trajectory.end_time() if duration_s is None else float(duration_s)
     if reach_check:
         times = np.arange(0.0, h.trajectory.end_time(), 0.05)
-        check_reach(h.control_plant, h.control_plant.GetFrameByName("tip"),
-                    np.array([h.trajectory.value(t)[:3, 0] for t in times]), q_seed=h.q0)  # fmt: skip
+        check_reach(
+            h.control_plant,
+            h.control_plant.GetFrameByName("tip"),
+            np.array([h.trajectory.value(t)[:3, 0] for t in times]),
+            q_seed=h.q0,
+        )
     simulator = Simulator(diagram)
     root = simulator.get_mutable_context()
     plant_context = h.plant.GetMyContextFromRoot(root)
@@ -126,12 +132,16 @@ def simulate(
         data = contact_sink.FindLog(root).data()
         t = contact_sink.FindLog(root).sample_times()
         new, times = data[:, since:], t[since:]
-        if not np.all(np.isfinite(new)) or not np.all(np.isfinite(h.plant.GetPositions(plant_context))):
+        if not np.all(np.isfinite(new)) or not np.all(
+            np.isfinite(h.plant.GetPositions(plant_context))
+        ):
             failure.append(f"the simulation blew up (NaN) by t = {root.get_time():.3f} s")
         elif new.size and new[2].max() > scenario.safety_force_n:
             k = int(np.argmax(new[2] > scenario.safety_force_n))
-            failure.append(f"contact force {new[2, k]:.1f} N over the safety limit {scenario.safety_force_n:.0f} N "
-                           f"at t = {times[k]:.3f} s")  # fmt: skip
+            failure.append(
+                f"contact force {new[2, k]:.1f} N over the safety limit {scenario.safety_force_n:.0f} N "
+                f"at t = {times[k]:.3f} s"
+            )
         return data.shape[1]
 
     simulator.Initialize()
@@ -139,15 +149,22 @@ def simulate(
         h.meshcat_visualizer.StartRecording()
     wall0 = time.perf_counter()
     chunk, checked = 0.1, 0
-    with tqdm(total=round(end_time, 3), unit="sim s", desc=f"{scenario.char} {h.touch.touch.name}",
-              disable=not progress, bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]") as bar:  # fmt: skip
+    with tqdm(
+        total=round(end_time, 3),
+        unit="sim s",
+        desc=f"{scenario.char} {h.touch.touch.name}",
+        disable=not progress,
+        bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]",
+    ) as bar:
         t = 0.0
         while t < end_time - 1e-9 and not failure:
             t = min(end_time, t + chunk)
             try:
                 simulator.AdvanceTo(t)
             except RuntimeError as e:  # the solver's own failure, e.g. on a NaN
-                failure.append(f"the simulation failed at t = {root.get_time():.3f} s: {str(e).splitlines()[0]}")
+                failure.append(
+                    f"the simulation failed at t = {root.get_time():.3f} s: {str(e).splitlines()[0]}"
+                )
                 break
             checked = check(checked)
             bar.update(round(root.get_time() - bar.n, 6))
@@ -166,16 +183,26 @@ def simulate(
         "scenario": scenario.to_dict(),
         "q0": h.q0.tolist(),
         "touch_model": h.touch.touch.name,
-        "checkpoints": {"stroke_order": h.stroke_order.model.checkpoint.path,
-                        "touch": h.touch.touch.checkpoint.path},  # fmt: skip
+        "checkpoints": {
+            "stroke_order": h.stroke_order.model.checkpoint.path,
+            "touch": h.touch.touch.checkpoint.path,
+        },
     }
-    result = RunResult(summary=summary, log=log, columns=columns,
-                       mark_image=h.mark_map.image(root), mark_extent_m=h.mark_map.extent_m,
-                       mark_mode=h.mark_map.mode, out_dir=out)  # fmt: skip
+    result = RunResult(
+        summary=summary,
+        log=log,
+        columns=columns,
+        mark_image=h.mark_map.image(root),
+        mark_extent_m=h.mark_map.extent_m,
+        mark_mode=h.mark_map.mode,
+        out_dir=out,
+    )
     if out is not None:
         write_outputs(result, diagram=diagram, meshcat=meshcat, visualizer=h.meshcat_visualizer)
     if failure:
-        raise SimulationFailure(failure[0] + (f"; the log so far is in {out / 'log.csv'}" if out else ""))
+        raise SimulationFailure(
+            failure[0] + (f"; the log so far is in {out / 'log.csv'}" if out else "")
+        )
     return result
 
 

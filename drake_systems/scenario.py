@@ -5,9 +5,8 @@ Both are frozen dataclasses, saved into every run's summary.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
-
 import logging
+from dataclasses import asdict, dataclass, field
 
 TOOLS = ("pen", "grinder")
 

@@ -16,8 +16,10 @@ from pydrake.multibody.plant import MultibodyPlant
 
 PACKAGE_XML = Path(__file__).resolve().parents[1] / "models_urdf" / "package.xml"
 ARM_URL = "package://hcvae_models/arm6.urdf"
-TOOL_URLS = {"pen": "package://hcvae_models/tools/pen.urdf",
-             "grinder": "package://hcvae_models/tools/grinder.urdf"}  # fmt: skip
+TOOL_URLS = {
+    "pen": "package://hcvae_models/tools/pen.urdf",
+    "grinder": "package://hcvae_models/tools/grinder.urdf",
+}
 PLATE_URL = "package://hcvae_models/plate.urdf"
 
 # Where the plate's top surface centre sits in the world, in front of the arm.
@@ -57,13 +59,19 @@ def add_station_models(plant: MultibodyPlant, tool: str) -> StationModels:
     sensor_joint = plant.WeldFrames(
         plant.GetFrameByName("flange", arm), plant.GetFrameByName("tool_base", tool_instance)
     )
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("plate", plate), RigidTransform(p_WPlate))
+    plant.WeldFrames(
+        plant.world_frame(), plant.GetFrameByName("plate", plate), RigidTransform(p_WPlate)
+    )
     tool_body = plant.GetBodyByName("tool_base", tool_instance)
     return StationModels(
-        arm=arm, tool=tool_instance, plate=plate, sensor_joint=sensor_joint,
-        tip_frame=plant.GetFrameByName("tip", tool_instance), tool_body=tool_body,
+        arm=arm,
+        tool=tool_instance,
+        plate=plate,
+        sensor_joint=sensor_joint,
+        tip_frame=plant.GetFrameByName("tip", tool_instance),
+        tool_body=tool_body,
         tool_mass_kg=tool_body.default_mass(),
-    )  # fmt: skip
+    )
 
 
 def make_control_plant(tool: str, time_step: float = 0.0) -> tuple[MultibodyPlant, StationModels]:

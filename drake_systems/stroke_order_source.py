@@ -35,9 +35,11 @@ class StrokeOrderSource(LeafSystem):
         self._z_index = self.DeclareNumericParameter(BasicVector(z))
         self.num_strokes = model.num_strokes
         self.stroke_points_output = self.DeclareVectorOutputPort(
-            "stroke_points", 6 * self.num_strokes, self._calc_stroke_points,
+            "stroke_points",
+            6 * self.num_strokes,
+            self._calc_stroke_points,
             prerequisites_of_calc={self.all_parameters_ticket()},
-        )  # fmt: skip
+        )
 
     def _calc_stroke_points(self, context, output):
         z = context.get_numeric_parameter(self._z_index).get_value()

@@ -61,9 +61,14 @@ class TouchTrajectorySource(LeafSystem):
         self.stroke_points_input = self.DeclareVectorInputPort("stroke_points", 6 * num_strokes)
         self._traj_index = self.DeclareAbstractState(AbstractValue.Make(PiecewisePolynomial()))
         self.command_output = self.DeclareVectorOutputPort(
-            "command", COMMAND_SIZE, self._calc_command,
-            prerequisites_of_calc={self.time_ticket(), self.abstract_state_ticket(self._traj_index)},
-        )  # fmt: skip
+            "command",
+            COMMAND_SIZE,
+            self._calc_command,
+            prerequisites_of_calc={
+                self.time_ticket(),
+                self.abstract_state_ticket(self._traj_index),
+            },
+        )
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
 
     def make_trajectory(self, stroke_points: np.ndarray) -> PiecewisePolynomial:

@@ -93,18 +93,20 @@ def save_checkpoint(
         if isinstance(values, list) and len(values) > max_history_points:
             stride = -(-len(values) // max_history_points)
             history[key] = values[::stride]
-    payload = plain({
-        "format_version": FORMAT_VERSION,
-        "kind": kind,
-        "name": name,
-        "config": model.config.to_dict(),
-        "state_dict": {k: v.detach().to(dtype).clone() for k, v in model.state_dict().items()},
-        "weights_dtype": str(dtype).removeprefix("torch."),
-        "normalization": normalization,
-        "latent": latent,
-        "provenance": provenance,
-        "history": history,
-    })
+    payload = plain(
+        {
+            "format_version": FORMAT_VERSION,
+            "kind": kind,
+            "name": name,
+            "config": model.config.to_dict(),
+            "state_dict": {k: v.detach().to(dtype).clone() for k, v in model.state_dict().items()},
+            "weights_dtype": str(dtype).removeprefix("torch."),
+            "normalization": normalization,
+            "latent": latent,
+            "provenance": provenance,
+            "history": history,
+        }
+    )
     buf = io.BytesIO()
     torch.save(payload, buf)
     buf.seek(0)
@@ -131,7 +133,9 @@ def load_checkpoint(path: str | os.PathLike) -> Checkpoint:
             f"build, and checkpoints are loaded with weights_only=True ({first})"
         ) from None
     except Exception as e:  # torch raises many types for corrupt zip/pickle data
-        raise CheckpointError(f"{path}: corrupt or truncated checkpoint ({type(e).__name__}: {e})") from None
+        raise CheckpointError(
+            f"{path}: corrupt or truncated checkpoint ({type(e).__name__}: {e})"
+        ) from None
     if not isinstance(payload, dict) or any(k not in payload for k in REQUIRED):
         missing = [k for k in REQUIRED if not isinstance(payload, dict) or k not in payload]
         raise CheckpointError(f"{path}: not an hcvae checkpoint (missing {', '.join(missing)})")

@@ -25,10 +25,6 @@ class UsageError(Exception):
     """A user's mistake found by a tool."""
 
 
-def fail(message: str) -> UsageError:
-    return UsageError(message)
-
-
 def run_cli(body: Callable[[], object], extra_errors: tuple[type[BaseException], ...] = ()) -> int:
     """Runs body(); user errors print one line on stderr and return 2."""
     try:

@@ -192,8 +192,10 @@ def touch_path(
     """The reciprocating path (n, 2) from the origin and its force (n,) for one line."""
     tau = np.linspace(0, 1, n)
     # a person's tempo wanders within the line
-    warp = tau + rng.normal(0, 0.012) * np.sin(2 * np.pi * tau) + rng.normal(0, 0.006) * np.sin(
-        4 * np.pi * tau + rng.uniform(0, 2 * np.pi)
+    warp = (
+        tau
+        + rng.normal(0, 0.012) * np.sin(2 * np.pi * tau)
+        + rng.normal(0, 0.006) * np.sin(4 * np.pi * tau + rng.uniform(0, 2 * np.pi))
     )
     warp = np.clip(warp, 0, 1)
     env = _envelope(warp)
@@ -215,9 +217,7 @@ def touch_path(
     return xy, force
 
 
-def touch_recording(
-    style: TouchStyle, angle_deg: float, rng: np.random.Generator
-) -> np.ndarray:
+def touch_recording(style: TouchStyle, angle_deg: float, rng: np.random.Generator) -> np.ndarray:
     """One demonstration of a touch: a single line at `angle_deg`, (T, 13)."""
     lo, hi = style.length_range_m
     length = rng.uniform(lo, hi)
@@ -256,7 +256,9 @@ def write_dataset(
     for i, char in enumerate(letters):
         rng = np.random.default_rng([seed, 1, LETTERS.index(char) if char in LETTERS else i])
         for rep in range(letter_repetitions):
-            save_recording(out / "letters" / char / f"{char}_{rep:02d}.csv", letter_recording(char, rng))
+            save_recording(
+                out / "letters" / char / f"{char}_{rep:02d}.csv", letter_recording(char, rng)
+            )
     for name in touches:
         style = TOUCH_STYLES[name]
         rng = np.random.default_rng([seed, 2, list(TOUCH_STYLES).index(name)])

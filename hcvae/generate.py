@@ -110,7 +110,9 @@ class TouchModel:
         """
         end_offsets = np.atleast_2d(end_offsets)
         b = len(end_offsets)
-        z = self.latent_mean + (np.zeros((b, len(self.latent_mean))) if z is None else np.atleast_2d(z))
+        z = self.latent_mean + (
+            np.zeros((b, len(self.latent_mean))) if z is None else np.atleast_2d(z)
+        )
         label = torch.as_tensor(end_offsets / self.scale, dtype=torch.float32)
         out = self.net.decode(torch.as_tensor(z, dtype=torch.float32), label).numpy()
         return out * self.scale
@@ -233,9 +235,14 @@ def hierarchical_decode(
             t0 = float(t[-1])
         cursor += k
         strokes.append(
-            Stroke(t=np.concatenate(times), xyf=np.concatenate(parts), start=p[:3].copy(),
-                   end=p[3:].copy(), pieces=k)
-        )  # fmt: skip
+            Stroke(
+                t=np.concatenate(times),
+                xyf=np.concatenate(parts),
+                start=p[:3].copy(),
+                end=p[3:].copy(),
+                pieces=k,
+            )
+        )
     return strokes
 
 
@@ -360,8 +367,13 @@ def to_robot_command(
         tt = np.arange(1, n + 1) * (s.t[-1] / n)
         xyf, dxyf, ddxyf = spline(tt), spline(tt, 1), spline(tt, 2)
         zeros = np.zeros((n, 1))
-        push(np.c_[xyf[:, :2], zeros], np.c_[dxyf[:, :2], zeros], np.c_[ddxyf[:, :2], zeros],
-             np.maximum(xyf[:, 2], 0.0), k)  # fmt: skip
+        push(
+            np.c_[xyf[:, :2], zeros],
+            np.c_[dxyf[:, :2], zeros],
+            np.c_[ddxyf[:, :2], zeros],
+            np.maximum(xyf[:, 2], 0.0),
+            k,
+        )
         end = np.r_[xyf[-1, :2], 0.0]
         up = np.r_[xyf[-1, :2], lift_m]
         p, v, a = _quintic(end, up, lower_s, dt)
@@ -371,6 +383,11 @@ def to_robot_command(
     position = np.concatenate(ps)
     t = np.arange(len(position)) * dt
     return RobotCommand(
-        t=t, position=position, velocity=np.concatenate(vs), acceleration=np.concatenate(as_),
-        force=np.concatenate(fs), stroke=np.concatenate(ks).astype(int), dt=dt,
-    )  # fmt: skip
+        t=t,
+        position=position,
+        velocity=np.concatenate(vs),
+        acceleration=np.concatenate(as_),
+        force=np.concatenate(fs),
+        stroke=np.concatenate(ks).astype(int),
+        dt=dt,
+    )

@@ -127,7 +127,9 @@ class StrokeOrderVAE(nn.Module):
         b = z.shape[0]
         h0, c0 = self.from_latent(z).view(b, 2, c.layers, c.hidden).permute(1, 2, 0, 3)
         step = torch.linspace(0, 1, c.num_strokes, device=z.device)
-        inp = torch.cat([z[:, None].expand(b, c.num_strokes, -1), step.expand(b, -1)[..., None]], -1)
+        inp = torch.cat(
+            [z[:, None].expand(b, c.num_strokes, -1), step.expand(b, -1)[..., None]], -1
+        )
         out, _ = self.decoder(inp, (h0.contiguous(), c0.contiguous()))  # (B, M, H)
         return self.head(out)
 
@@ -146,7 +148,9 @@ class TouchCVAE(nn.Module):
         self.to_latent = _fnn(c.hidden + c.channels, c.fnn_hidden, 2 * c.latent_dim)
         self.from_latent = _fnn(c.latent_dim + c.channels, c.fnn_hidden, 2 * c.layers * c.hidden)
         n_time = 1 + 2 * c.time_features
-        self.decoder = nn.LSTM(c.latent_dim + c.channels + n_time, c.hidden, c.layers, batch_first=True)
+        self.decoder = nn.LSTM(
+            c.latent_dim + c.channels + n_time, c.hidden, c.layers, batch_first=True
+        )
         self.head = nn.Linear(c.hidden, c.channels)
         tau = torch.linspace(0, 1, c.seq_len)
         k = torch.arange(1, c.time_features + 1, dtype=torch.float32)

@@ -15,7 +15,7 @@ import os
 import platform
 import tempfile
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +27,13 @@ from hcvae.demonstrator import write_dataset
 from hcvae.plots import plot_loss_curves, save_figure
 from hcvae.preprocess import letter_points, touch_demos
 from hcvae.recording import RecordingError, load_folder
-from hcvae.training import POINT_SCHEDULES, TOUCH_SCHEDULES, schedule_dict, train_stroke_order, train_touch
+from hcvae.training import (
+    POINT_SCHEDULES,
+    TOUCH_SCHEDULES,
+    schedule_dict,
+    train_stroke_order,
+    train_touch,
+)
 
 
 def discover(data_dir: str | os.PathLike) -> dict[str, dict[str, Path]]:
@@ -57,7 +63,9 @@ def select(found: dict, models: str | list[str]) -> list[tuple[str, str]]:
     out = []
     for n in names:
         if n == "all":
-            out += [("letters", k) for k in found["letters"]] + [("touch", k) for k in found["touch"]]
+            out += [("letters", k) for k in found["letters"]] + [
+                ("touch", k) for k in found["touch"]
+            ]
         elif n == "letters":
             out += [("letters", k) for k in found["letters"]]
         elif n == "touches":
@@ -90,13 +98,23 @@ def train_one(
     recs = load_folder(folder)
     if group == "letters":
         sched = POINT_SCHEDULES[schedule]
-        result = train_stroke_order(letter_points(recs), schedule=sched, seed=seed, progress=progress,
-                                    desc=f"VAE_point {name}")  # fmt: skip
+        result = train_stroke_order(
+            letter_points(recs),
+            schedule=sched,
+            seed=seed,
+            progress=progress,
+            desc=f"VAE_point {name}",
+        )
         kind, fname, title = "stroke_order", f"point_{name}", f"VAE_point '{name}'"
     else:
         sched = TOUCH_SCHEDULES[schedule]
-        result = train_touch(touch_demos(recs), schedule=sched, seed=seed, progress=progress,
-                             desc=f"CVAE_traj {name}")  # fmt: skip
+        result = train_touch(
+            touch_demos(recs),
+            schedule=sched,
+            seed=seed,
+            progress=progress,
+            desc=f"CVAE_traj {name}",
+        )
         kind, fname, title = "touch", f"touch_{name}", f"CVAE_traj '{name}'"
     provenance = {
         "data": data_label,
@@ -109,11 +127,19 @@ def train_one(
         "torch": str(torch.__version__),
         "threads": torch.get_num_threads(),
         "machine": platform.machine(),
-        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
     }
-    save_checkpoint(out_dir / f"{fname}.pt", model=result.model, kind=kind, name=name,
-                    normalization=result.normalization, latent=result.latent,
-                    provenance=provenance, history=result.history, half=half)  # fmt: skip
+    save_checkpoint(
+        out_dir / f"{fname}.pt",
+        model=result.model,
+        kind=kind,
+        name=name,
+        normalization=result.normalization,
+        latent=result.latent,
+        provenance=provenance,
+        history=result.history,
+        half=half,
+    )
     save_figure(plot_loss_curves(result.history, title), out_dir / "curves" / f"loss_{fname}.png")
     return {"name": name, "kind": kind, "wall_time_s": result.wall_time_s, **result.metrics}
 
@@ -152,10 +178,23 @@ def train_models(
             torch.manual_seed(seed)
             np.random.seed(seed)
             if progress:
-                print(f"[{i + 1}/{len(jobs)}] {group[:-1] if group == 'letters' else group} {name}", flush=True)
-            results.append(train_one(group, name, found[group][name], out_dir=out_dir,
-                                     schedule=schedule, seed=seed, data_label=label, half=half,
-                                     progress=progress))  # fmt: skip
+                print(
+                    f"[{i + 1}/{len(jobs)}] {group[:-1] if group == 'letters' else group} {name}",
+                    flush=True,
+                )
+            results.append(
+                train_one(
+                    group,
+                    name,
+                    found[group][name],
+                    out_dir=out_dir,
+                    schedule=schedule,
+                    seed=seed,
+                    data_label=label,
+                    half=half,
+                    progress=progress,
+                )
+            )
     summary = {
         "data": label,
         "schedule": schedule,

@@ -47,12 +47,26 @@ def plot_letter(letter, command=None):
     fig, ax = plt.subplots(1, 2, figsize=(10, 4.2), gridspec_kw={"width_ratios": [1, 1.4]})
     fmax = max(float(np.max(s.xyf[:, 2])) for s in letter.strokes)
     for i, s in enumerate(letter.strokes):
-        sc = ax[0].scatter(s.xyf[:, 0] * 1e3, s.xyf[:, 1] * 1e3, c=s.xyf[:, 2], s=4,
-                           cmap="viridis", vmin=0, vmax=fmax)  # fmt: skip
+        sc = ax[0].scatter(
+            s.xyf[:, 0] * 1e3,
+            s.xyf[:, 1] * 1e3,
+            c=s.xyf[:, 2],
+            s=4,
+            cmap="viridis",
+            vmin=0,
+            vmax=fmax,
+        )
         ax[0].plot(s.xyf[:, 0] * 1e3, s.xyf[:, 1] * 1e3, lw=0.6, color="0.4")
         ax[0].annotate(str(i + 1), s.start[:2] * 1e3, fontsize=9, color="C3")
-    ax[0].plot(letter.points[:, [0, 3]].T * 1e3, letter.points[:, [1, 4]].T * 1e3, "o--",
-               color="C3", ms=4, lw=0.7, alpha=0.6)  # fmt: skip
+    ax[0].plot(
+        letter.points[:, [0, 3]].T * 1e3,
+        letter.points[:, [1, 4]].T * 1e3,
+        "o--",
+        color="C3",
+        ms=4,
+        lw=0.7,
+        alpha=0.6,
+    )
     ax[0].set_aspect("equal")
     ax[0].set_xlabel("x [mm]")
     ax[0].set_ylabel("y [mm]")
@@ -62,8 +76,15 @@ def plot_letter(letter, command=None):
         ax[1].plot(command.t, command.force, lw=0.8, color="k")
         for k in range(len(letter.strokes)):
             on = command.stroke == k
-            ax[1].fill_between(command.t, 0, command.force.max() * 1.05, where=on, alpha=0.12,
-                               color=f"C{k % 10}", label=f"stroke {k + 1}")  # fmt: skip
+            ax[1].fill_between(
+                command.t,
+                0,
+                command.force.max() * 1.05,
+                where=on,
+                alpha=0.12,
+                color=f"C{k % 10}",
+                label=f"stroke {k + 1}",
+            )
         ax[1].set_xlabel("t [s]")
         ax[1].legend(fontsize=7, ncol=2)
     else:

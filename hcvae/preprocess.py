@@ -53,7 +53,9 @@ def letter_points(recs: list[Recording]) -> np.ndarray:
     return np.stack(points)
 
 
-def translate(points: np.ndarray, copies: int, spread_m: float, rng: np.random.Generator) -> np.ndarray:
+def translate(
+    points: np.ndarray, copies: int, spread_m: float, rng: np.random.Generator
+) -> np.ndarray:
     """Translation augmentation (Sec. II-C): `copies` shifted copies of each (M, 6) sample.
 
     The first copy is the original; the others are shifted uniformly within +-spread_m.
@@ -141,7 +143,9 @@ def touch_demos(recs: list[Recording], n: int = 100) -> TouchDemos:
     return TouchDemos(np.stack(trajs), np.array(durations), tuple(r.source for r in recs))
 
 
-def rotation_augment(trajs: np.ndarray, step_deg: float = 20.0, phase_deg: float = 0.0) -> np.ndarray:
+def rotation_augment(
+    trajs: np.ndarray, step_deg: float = 20.0, phase_deg: float = 0.0
+) -> np.ndarray:
     """Every trajectory rotated by phase + k * step, k = 0 .. 360/step - 1: (R * K, N, 3)."""
     angles = np.deg2rad(phase_deg + np.arange(0, 360, step_deg))
     return np.concatenate([rotate_xy(trajs, a) for a in angles])

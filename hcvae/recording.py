@@ -33,8 +33,20 @@ import numpy as np
 from hcvae.atomic import atomic_write_text
 
 COLUMNS: tuple[str, ...] = (
-    "t", "x", "y", "z", "roll", "pitch", "yaw", "fx", "fy", "fz", "mx", "my", "mz",
-)  # fmt: skip
+    "t",
+    "x",
+    "y",
+    "z",
+    "roll",
+    "pitch",
+    "yaw",
+    "fx",
+    "fy",
+    "fz",
+    "mx",
+    "my",
+    "mz",
+)
 CHANNEL = {name: i for i, name in enumerate(COLUMNS)}
 # A period may vary by this fraction of the median period before the file is rejected.
 PERIOD_TOLERANCE = 0.2
@@ -90,7 +102,9 @@ def load_recording(path: str | os.PathLike) -> Recording:
     reader = csv.reader(io.StringIO(text))
     header = next(reader, None)
     if header is None or not any(h.strip() for h in header):
-        raise _fail(path, None, None, "empty file (expected a header row: " + ",".join(COLUMNS) + ")")
+        raise _fail(
+            path, None, None, "empty file (expected a header row: " + ",".join(COLUMNS) + ")"
+        )
     header = [h.strip() for h in header]
     missing = [c for c in COLUMNS if c not in header]
     if missing:
@@ -121,15 +135,19 @@ def load_recording(path: str | os.PathLike) -> Recording:
     bad = np.flatnonzero(dt <= 0)
     if bad.size:
         k = bad[0] + 1
-        raise _fail(path, rows[k][0], "t", f"time does not increase ({data[k - 1, 0]} then {data[k, 0]})")
+        raise _fail(
+            path, rows[k][0], "t", f"time does not increase ({data[k - 1, 0]} then {data[k, 0]})"
+        )
     period = float(np.median(dt))
     irregular = np.flatnonzero(np.abs(dt - period) > PERIOD_TOLERANCE * period)
     if irregular.size:
         k = irregular[0] + 1
         raise _fail(
-            path, rows[k][0], "t",
+            path,
+            rows[k][0],
+            "t",
             f"irregular sample period: {dt[k - 1] * 1e3:.3f} ms against a median of {period * 1e3:.3f} ms",
-        )  # fmt: skip
+        )
     return Recording(data=data, source=path)
 
 

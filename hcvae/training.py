@@ -28,7 +28,6 @@ from hcvae.models import (
     StrokeOrderVAEConfig,
     TouchCVAE,
     TouchCVAEConfig,
-    kl_divergence,
 )
 from hcvae.preprocess import TouchDemos, rotation_augment, translate
 
@@ -85,16 +84,38 @@ class Schedule:
 
 
 POINT_SCHEDULES = {
-    "fast": Schedule("fast", batch_size=0, steps=2000, lr=3e-3, warmup_steps=50, cosine=True,
-                     beta=1e-2, beta_ramp=0.2, grad_clip=1.0, eval_every=100),
+    "fast": Schedule(
+        "fast",
+        batch_size=0,
+        steps=2000,
+        lr=3e-3,
+        warmup_steps=50,
+        cosine=True,
+        beta=1e-2,
+        beta_ramp=0.2,
+        grad_clip=1.0,
+        eval_every=100,
+    ),
     "paper": Schedule("paper", batch_size=4, epochs=10_000, lr=1e-3, beta=1.0, eval_every=1000),
-}  # fmt: skip
+}
 TOUCH_SCHEDULES = {
-    "fast": Schedule("fast", batch_size=16, steps=1800, lr=2e-3, warmup_steps=50, cosine=True,
-                     beta=1e-4, beta_ramp=0.2, grad_clip=1.0, bf16=True, derivative_weight=0.002, eval_every=100,
-                     free_bits=0.25),
+    "fast": Schedule(
+        "fast",
+        batch_size=16,
+        steps=1800,
+        lr=2e-3,
+        warmup_steps=50,
+        cosine=True,
+        beta=1e-4,
+        beta_ramp=0.2,
+        grad_clip=1.0,
+        bf16=True,
+        derivative_weight=0.002,
+        eval_every=100,
+        free_bits=0.25,
+    ),
     "paper": Schedule("paper", batch_size=10, epochs=50_000, lr=1e-3, beta=1.0, eval_every=2000),
-}  # fmt: skip
+}
 
 
 @dataclass
@@ -232,9 +253,15 @@ def train_stroke_order(
         return float(err.pow(2).sum(-1).mean().sqrt())
 
     history, best_step = _train_loop(
-        model, loss_fn=loss_fn, evaluate=evaluate, n_train=len(x_train), schedule=schedule,
-        seed=seed, desc=desc, progress=progress,
-    )  # fmt: skip
+        model,
+        loss_fn=loss_fn,
+        evaluate=evaluate,
+        n_train=len(x_train),
+        schedule=schedule,
+        seed=seed,
+        desc=desc,
+        progress=progress,
+    )
     with torch.no_grad():
         mu, _ = model.encode(to_t(points))
         centre = mu.mean(0, keepdim=True)  # the adapter's z_point = 0 (centred latent)
@@ -251,9 +278,7 @@ def train_stroke_order(
         "final_loss": history["loss"][-1],
     }
     norm = {"mean": mean.tolist(), "scale": scale.tolist()}
-    return TrainResult(
-        model, norm, _latent_stats(mu), history, metrics, time.perf_counter() - t0
-    )
+    return TrainResult(model, norm, _latent_stats(mu), history, metrics, time.perf_counter() - t0)
 
 
 # ----------------------------------------------------------------------------- CVAE_traj
@@ -318,15 +343,23 @@ def train_touch(
         recon = recon + w_d * (dx_hat - dx).pow(2).sum(-1).mean()  # eq. (5), derivative term
         return recon, _kl_term(mu, logvar, schedule.free_bits)
 
-    x_eval = x_held[torch.randperm(len(x_held), generator=torch.Generator().manual_seed(seed))[:128]]
+    x_eval = x_held[
+        torch.randperm(len(x_held), generator=torch.Generator().manual_seed(seed))[:128]
+    ]
 
     def evaluate():  # a fixed subset keeps evaluation cheap
         return touch_errors(model, x_eval, scale)["position_rmse_m"]
 
     history, best_step = _train_loop(
-        model, loss_fn=loss_fn, evaluate=evaluate, n_train=len(x_train), schedule=schedule,
-        seed=seed, desc=desc, progress=progress,
-    )  # fmt: skip
+        model,
+        loss_fn=loss_fn,
+        evaluate=evaluate,
+        n_train=len(x_train),
+        schedule=schedule,
+        seed=seed,
+        desc=desc,
+        progress=progress,
+    )
     with torch.no_grad():
         mu, _ = model.encode(x_train, x_train[:, -1])
     mu = mu.numpy()
@@ -343,7 +376,6 @@ def train_touch(
         "scale": scale.tolist(),
         "duration_fit": duration_fit(demos),
         "length_range_m": [float(lengths.min()), float(lengths.max())],
-        "force_start_n": float(np.mean([0.0])),
     }
     return TrainResult(model, norm, _latent_stats(mu), history, metrics, time.perf_counter() - t0)
 

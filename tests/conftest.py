@@ -15,5 +15,11 @@ def dataset(tmp_path_factory):
     from hcvae.demonstrator import write_dataset
 
     out = tmp_path_factory.mktemp("demos")
-    return write_dataset(out, seed=7, letters=("A", "I"), touches=("pen-short", "grinding-short"),
-                         letter_repetitions=6, touch_repetitions=3)  # fmt: skip
+    return write_dataset(
+        out,
+        seed=7,
+        letters=("A", "I"),
+        touches=("pen-short", "grinding-short"),
+        letter_repetitions=6,
+        touch_repetitions=3,
+    )

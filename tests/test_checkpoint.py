@@ -1,6 +1,5 @@
 """Checkpoints: exact round trip, half precision, and refusal of unsafe or broken files."""
 
-
 import numpy as np
 import pytest
 import torch
@@ -9,8 +8,11 @@ from hcvae.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from hcvae.generate import PRETRAINED_DIR, TouchModel
 from hcvae.models import StrokeOrderVAE, StrokeOrderVAEConfig, TouchCVAE, TouchCVAEConfig
 
-META = dict(normalization={"mean": [0.0] * 6, "scale": [1.0] * 6}, latent={"mean": [0.0] * 6, "cov": np.eye(6).tolist()},
-            provenance={"seed": 0})  # fmt: skip
+META = dict(
+    normalization={"mean": [0.0] * 6, "scale": [1.0] * 6},
+    latent={"mean": [0.0] * 6, "cov": np.eye(6).tolist()},
+    provenance={"seed": 0},
+)
 
 
 def _model():
@@ -34,7 +36,9 @@ class Payload:
 
 def test_a_pickled_object_is_refused(tmp_path):
     path = tmp_path / "evil.pt"
-    torch.save({"format_version": 1, "kind": "stroke_order", "state_dict": {}, "x": Payload()}, path)
+    torch.save(
+        {"format_version": 1, "kind": "stroke_order", "state_dict": {}, "x": Payload()}, path
+    )
     with pytest.raises(CheckpointError, match="refused"):
         load_checkpoint(path)
 
@@ -84,12 +88,22 @@ def test_half_precision_storage_keeps_the_outputs(tmp_path):
     net = TouchCVAE(TouchCVAEConfig(**shipped.net.config.to_dict()))
     gen = torch.Generator().manual_seed(0)
     with torch.no_grad():  # full fp32 weights: the shipped ones plus sub-fp16 detail
-        for (_, p), (_, q) in zip(net.named_parameters(), shipped.net.named_parameters(), strict=True):
+        for (_, p), (_, q) in zip(
+            net.named_parameters(), shipped.net.named_parameters(), strict=True
+        ):
             p.copy_(q * (1 + 1e-3 * torch.randn(q.shape, generator=gen)))
     net.eval()
     ck = shipped.checkpoint
-    save_checkpoint(tmp_path / "h.pt", model=net, kind="touch", name="x", normalization=ck.normalization,
-                    latent=ck.latent, provenance={}, half=True)  # fmt: skip
+    save_checkpoint(
+        tmp_path / "h.pt",
+        model=net,
+        kind="touch",
+        name="x",
+        normalization=ck.normalization,
+        latent=ck.latent,
+        provenance={},
+        half=True,
+    )
     half = TouchModel(load_checkpoint(tmp_path / "h.pt"))
     full = TouchModel(ck)
     full.net = net
@@ -100,9 +114,15 @@ def test_half_precision_storage_keeps_the_outputs(tmp_path):
 
 
 def test_checkpoint_stores_plain_data_only(tmp_path):
-    save_checkpoint(tmp_path / "m.pt", model=_model(), kind="stroke_order", name="A",
-                    normalization={"mean": np.zeros(6), "scale": np.ones(6)},
-                    latent={"mean": np.zeros(6), "cov": np.eye(6)}, provenance={"n": np.int64(3)})  # fmt: skip
+    save_checkpoint(
+        tmp_path / "m.pt",
+        model=_model(),
+        kind="stroke_order",
+        name="A",
+        normalization={"mean": np.zeros(6), "scale": np.ones(6)},
+        latent={"mean": np.zeros(6), "cov": np.eye(6)},
+        provenance={"n": np.int64(3)},
+    )
     with open(tmp_path / "m.pt", "rb") as f:
         assert f.read(2) == b"PK"  # torch's zip format
     ck = load_checkpoint(tmp_path / "m.pt")

@@ -9,8 +9,13 @@ from tests.conftest import ROOT
 
 
 def _run(tool, *args, cwd=ROOT):
-    return subprocess.run([sys.executable, str(ROOT / "tools" / tool), *args], capture_output=True,
-                          text=True, cwd=cwd, timeout=300)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, str(ROOT / "tools" / tool), *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=300,
+    )
 
 
 def test_generate_writes_a_plot(tmp_path):

@@ -63,7 +63,14 @@ def letter_i_run(tmp_path_factory):
 
 def test_end_to_end_letter_i(letter_i_run):
     result, out = letter_i_run
-    for name in ("log.csv", "summary.json", "diagram.svg", "plate.png", "forces.png", "replay.html"):
+    for name in (
+        "log.csv",
+        "summary.json",
+        "diagram.svg",
+        "plate.png",
+        "forces.png",
+        "replay.html",
+    ):
         assert (out / name).stat().st_size > 500, name
     s = json.loads((out / "summary.json").read_text())
     assert s["completed"] and s["scenario"]["char"] == "I" and s["scenario"]["tool"] == "pen"
@@ -84,8 +91,13 @@ def test_end_to_end_letter_i(letter_i_run):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, str(ROOT / "tools" / "run_diagram.py"), *args],
-                          capture_output=True, text=True, cwd=ROOT, timeout=300)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, str(ROOT / "tools" / "run_diagram.py"), *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=300,
+    )
 
 
 @pytest.mark.parametrize(

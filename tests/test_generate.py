@@ -49,7 +49,9 @@ def test_grinding_presses_harder_than_the_pen():
 def test_the_touch_reciprocates(touch):
     tm = touch_model(touch)
     lo, hi = tm.length_range_m
-    labels = np.array([[np.cos(a) * (lo + hi) / 2, np.sin(a) * (lo + hi) / 2, 0.0] for a in (0.2, 1.3, 2.9)])
+    labels = np.array(
+        [[np.cos(a) * (lo + hi) / 2, np.sin(a) * (lo + hi) / 2, 0.0] for a in (0.2, 1.3, 2.9)]
+    )
     cycles = [count_cycles(t) for t in tm.decode(labels)]
     want = TOUCH_STYLES[touch].cycles
     assert all(abs(c - want) <= 2 for c in cycles), cycles
@@ -67,7 +69,10 @@ def test_seeded_generation_is_reproducible_and_varies():
 def test_unknown_names_list_the_available_ones():
     with pytest.raises(UnknownModelError, match=r"letter 'Q'; available: A, E, F"):
         generate_letter("Q", "short")
-    with pytest.raises(UnknownModelError, match=r"touch model 'soft'; available: grinding-long.*short \(= pen-short\)"):
+    with pytest.raises(
+        UnknownModelError,
+        match=r"touch model 'soft'; available: grinding-long.*short \(= pen-short\)",
+    ):
         generate_letter("A", "soft")
 
 
@@ -86,4 +91,6 @@ def test_robot_command_is_continuous_at_1ms():
     assert np.all(cmd.force >= 0) and cmd.force[0] == 0.0 and cmd.force[-1] == 0.0
     # the velocity is the position's derivative
     v_fd = np.gradient(cmd.position[:, 0], cmd.t)
-    assert np.sqrt(np.mean((v_fd - cmd.velocity[:, 0]) ** 2)) < 0.05 * np.abs(cmd.velocity[:, 0]).max()
+    assert (
+        np.sqrt(np.mean((v_fd - cmd.velocity[:, 0]) ** 2)) < 0.05 * np.abs(cmd.velocity[:, 0]).max()
+    )

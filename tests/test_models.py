@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 import torch
 
-from hcvae.models import StrokeOrderVAE, StrokeOrderVAEConfig, TouchCVAE, TouchCVAEConfig, kl_divergence
+from hcvae.models import (
+    StrokeOrderVAE,
+    StrokeOrderVAEConfig,
+    TouchCVAE,
+    TouchCVAEConfig,
+    kl_divergence,
+)
 
 
 def test_table_one_defaults():
@@ -32,7 +38,9 @@ def test_kl_matches_a_hand_computation():
     mu = torch.tensor([[0.5, -1.0, 0.0]])
     logvar = torch.tensor([[0.0, math.log(0.25), math.log(2.0)]])
     # eq. (3): L_KL = 1/2 sum(1 + ln s^2 - mu^2 - s^2); the loss is -L_KL
-    by_hand = -0.5 * ((1 + 0 - 0.25 - 1) + (1 + math.log(0.25) - 1 - 0.25) + (1 + math.log(2) - 0 - 2))
+    by_hand = -0.5 * (
+        (1 + 0 - 0.25 - 1) + (1 + math.log(0.25) - 1 - 0.25) + (1 + math.log(2) - 0 - 2)
+    )
     assert kl_divergence(mu, logvar).item() == pytest.approx(by_hand, rel=1e-6)
     assert kl_divergence(torch.zeros(1, 3), torch.zeros(1, 3)).item() == 0.0
 
@@ -49,7 +57,9 @@ def test_decoder_is_conditioned_on_the_label():
     no_res.load_state_dict(cvae.state_dict())
     label = torch.tensor([[1.0, 0.5, 0.2]])
     diff = cvae.decode(z, label) - no_res.decode(z, label)
-    np.testing.assert_allclose(diff[0].detach().numpy(), (torch.linspace(0, 1, 100)[:, None] * label).numpy(), atol=1e-6)
+    np.testing.assert_allclose(
+        diff[0].detach().numpy(), (torch.linspace(0, 1, 100)[:, None] * label).numpy(), atol=1e-6
+    )
 
 
 def test_config_validation():

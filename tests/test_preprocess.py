@@ -67,7 +67,9 @@ def test_rotation_augmentation_gives_18_copies():
     aug = rotation_augment(traj, 20.0)
     assert aug.shape == (90, 100, 3)
     # rotations keep lengths and force
-    np.testing.assert_allclose(np.linalg.norm(aug[:, -1, :2], axis=1), np.linalg.norm(traj[0, -1, :2]))
+    np.testing.assert_allclose(
+        np.linalg.norm(aug[:, -1, :2], axis=1), np.linalg.norm(traj[0, -1, :2])
+    )
     np.testing.assert_allclose(aug[..., 2], np.tile(traj[..., 2], (18, 1)))
 
 

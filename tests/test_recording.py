@@ -13,7 +13,10 @@ def _data(n=20, period=0.008):
     return data
 
 
-def _write(path, rows, header=",".join(COLUMNS)):
+HEADER = ",".join(COLUMNS)
+
+
+def _write(path, rows, header=HEADER):
     path.write_text(header + "\n" + "\n".join(",".join(str(v) for v in r) for r in rows) + "\n")
     return path
 

@@ -26,11 +26,17 @@ def arm():
     return plant, models, q0
 
 
-def _controller(arm, gains=ControllerGains()):
+def _controller(arm, gains=None):
+    gains = gains or ControllerGains()
     plant, models, q0 = arm
-    return ImpedanceDobController(control_plant=plant, tip_frame=models.tip_frame,
-                                  sensor_frame=plant.GetFrameByName("tool_base"),
-                                  tool_mass_kg=models.tool_mass_kg, gains=gains, q0=q0)  # fmt: skip
+    return ImpedanceDobController(
+        control_plant=plant,
+        tip_frame=models.tip_frame,
+        sensor_frame=plant.GetFrameByName("tool_base"),
+        tool_mass_kg=models.tool_mass_kg,
+        gains=gains,
+        q0=q0,
+    )
 
 
 def test_controller_torque_for_a_known_error(arm):
@@ -47,10 +53,18 @@ def test_controller_torque_for_a_known_error(arm):
     dut.command_input.FixValue(context, np.r_[p_WTip + error, np.zeros(6), 0.0, 0.0])
     tau = dut.EvalUniquePeriodicDiscreteUpdate(context).get_vector(1).get_value()
     # by hand: at rest, DOB at zero, tau = I J^-1 [0; Kp e] - gravity
-    J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, models.tip_frame, [0, 0, 0],
-                                          plant.world_frame(), plant.world_frame())  # fmt: skip
+    J = plant.CalcJacobianSpatialVelocity(
+        ctx,
+        JacobianWrtVariable.kV,
+        models.tip_frame,
+        [0, 0, 0],
+        plant.world_frame(),
+        plant.world_frame(),
+    )
     a_ref = np.r_[np.zeros(3), np.array(gains.kp[:3]) * error]
-    expected = np.array(gains.nominal_inertia) * np.linalg.solve(J, a_ref) - plant.CalcGravityGeneralizedForces(ctx)
+    expected = np.array(gains.nominal_inertia) * np.linalg.solve(
+        J, a_ref
+    ) - plant.CalcGravityGeneralizedForces(ctx)
     np.testing.assert_allclose(tau, expected, rtol=1e-6, atol=1e-9)
 
 
@@ -69,8 +83,14 @@ def test_controller_force_feedback_pushes_into_the_plate(arm):
         dut.command_input.FixValue(c, np.r_[p, np.zeros(6), 2.0, 0.0])
         taus[kf] = dut.EvalUniquePeriodicDiscreteUpdate(c).get_vector(1).get_value()
     # the difference is I J^-1 [0; 0, 0, -Kf (2 - f)]: a downward acceleration
-    J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, models.tip_frame, [0, 0, 0],
-                                          plant.world_frame(), plant.world_frame())  # fmt: skip
+    J = plant.CalcJacobianSpatialVelocity(
+        ctx,
+        JacobianWrtVariable.kV,
+        models.tip_frame,
+        [0, 0, 0],
+        plant.world_frame(),
+        plant.world_frame(),
+    )
     dq = np.linalg.solve(np.diag(ControllerGains().nominal_inertia), taus[0.15] - taus[0.0])
     a = J @ dq
     assert a[5] < 0 and abs(a[3]) < 1e-9 and abs(a[4]) < 1e-9
@@ -86,7 +106,9 @@ def test_dob_converges_to_a_constant_disturbance(arm):
 
     cplant, cmodels, q0 = arm
     builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap"), builder)
+    plant, _ = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap"), builder
+    )
     models = add_station_models(plant, "pen")
     plant.Finalize()
     plant.SetDefaultPositions(models.arm, q0)
@@ -126,7 +148,9 @@ def test_stroke_order_source_emits_the_decoder_output():
 def test_touch_source_emits_the_decoder_trajectory():
     touch = touch_model("pen-short")
     points = stroke_order_model("T").decode()
-    dut = TouchTrajectorySource(touch=touch, num_strokes=2, p_WLetter=p_WPlate, contact_z_offset_m=-1e-4)
+    dut = TouchTrajectorySource(
+        touch=touch, num_strokes=2, p_WLetter=p_WPlate, contact_z_offset_m=-1e-4
+    )
     context = dut.CreateDefaultContext()
     dut.stroke_points_input.FixValue(context, points.reshape(-1))
     sim = Simulator(dut, context)
@@ -152,20 +176,45 @@ def test_wrist_force_sensor_reads_its_joint():
 
 def test_logger_columns(arm):
     plant, models, q0 = arm
-    dut = ForceLogger(sinks={}, control_plant=plant, tip_frame=models.tip_frame,
-                      sensor_frame=plant.GetFrameByName("tool_base"), tool_mass_kg=models.tool_mass_kg)  # fmt: skip
-    for name in ("x", "y", "z", "x_cmd", "y_cmd", "z_cmd", "fz", "fz_cmd", "q1", "q6", "tau1", "tau6"):
+    dut = ForceLogger(
+        sinks={},
+        control_plant=plant,
+        tip_frame=models.tip_frame,
+        sensor_frame=plant.GetFrameByName("tool_base"),
+        tool_mass_kg=models.tool_mass_kg,
+    )
+    for name in (
+        "x",
+        "y",
+        "z",
+        "x_cmd",
+        "y_cmd",
+        "z_cmd",
+        "fz",
+        "fz_cmd",
+        "q1",
+        "q6",
+        "tau1",
+        "tau6",
+    ):
         assert name in dut.columns
     contact = np.zeros((2, CONTACT_SIZE))
     contact[:, 2] = 1.25
     command = np.tile(np.r_[0.4, 0.01, 0.1, 0.02, -0.03, 0, 0, 0, 0, 1.5, 2.0], (2, 1))
-    table = dut.assemble(np.array([0.0, 1e-3]), state=np.tile(np.r_[q0, np.zeros(6)], (2, 1)),
-                         wrench=np.zeros((2, 6)), contact=contact, command=command,
-                         torque=np.tile(np.arange(6.0), (2, 1)))  # fmt: skip
+    table = dut.assemble(
+        np.array([0.0, 1e-3]),
+        state=np.tile(np.r_[q0, np.zeros(6)], (2, 1)),
+        wrench=np.zeros((2, 6)),
+        contact=contact,
+        command=command,
+        torque=np.tile(np.arange(6.0), (2, 1)),
+    )
     assert table.shape == (2, 1 + len(dut.columns))
     row = dict(zip(["t", *dut.columns], table[1], strict=True))
     assert row["t"] == 1e-3 and row["fz"] == 1.25 and row["fz_cmd"] == 1.5 and row["x_cmd"] == 0.4
-    assert row["vy_cmd"] == -0.03 and row["stroke"] == 2 and row["tau6"] == 5.0 and row["q2"] == q0[1]
+    assert (
+        row["vy_cmd"] == -0.03 and row["stroke"] == 2 and row["tau6"] == 5.0 and row["q2"] == q0[1]
+    )
     np.testing.assert_allclose([row["x"], row["y"], row["z"]], p_WPlate + [0, 0, 0.005], atol=2e-5)
     # a zero wrench, less the tool's weight, reads as m g of contact force
     assert row["fz_sensor"] == pytest.approx(models.tool_mass_kg * 9.81)
@@ -207,10 +256,14 @@ def test_mark_map_inks_a_known_contact():
 
 def test_mark_map_wear_follows_archard():
     k = 1e-9
-    dut = PlateMarkMap(p_WCenter=p_WPlate, size_m=0.02, pixels=100, mode="wear", wear_coefficient_per_pa=k)
+    dut = PlateMarkMap(
+        p_WCenter=p_WPlate, size_m=0.02, pixels=100, mode="wear", wear_coefficient_per_pa=k
+    )
     context = dut.CreateDefaultContext()
     # slides 0.1 mm per update at 2 N over 1 mm^2: the first touch removes nothing yet
-    marks = np.array([_step(dut, context, _contact([x, 0.0], force=2.0, area=1e-6)) for x in (0.0, 1e-4, 2e-4)])
+    marks = np.array(
+        [_step(dut, context, _contact([x, 0.0], force=2.0, area=1e-6)) for x in (0.0, 1e-4, 2e-4)]
+    )
     np.testing.assert_allclose(marks[:, 3], [0.0, k * 2e6 * 1e-4, k * 2e6 * 1e-4], rtol=1e-9)
     img = dut.rasterize(marks)
     # the pixel under all three patches: two sliding steps of dh = k p ds

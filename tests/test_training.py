@@ -27,7 +27,9 @@ def test_stroke_order_training_lowers_the_loss(dataset):
 def test_touch_training_lowers_the_loss(dataset):
     demos = touch_demos(load_folder(dataset / "touch" / "pen-short"))
     sched = dataclasses.replace(TOUCH_SCHEDULES["fast"], steps=60, batch_size=16, eval_every=20)
-    r = train_touch(demos, schedule=sched, seed=0, progress=False, config=TouchCVAEConfig(hidden=32))
+    r = train_touch(
+        demos, schedule=sched, seed=0, progress=False, config=TouchCVAEConfig(hidden=32)
+    )
     recon = r.history["recon"]
     assert np.mean(recon[-10:]) < 0.5 * np.mean(recon[:10])
     assert r.normalization["length_range_m"][0] < r.normalization["length_range_m"][1]
@@ -42,7 +44,9 @@ def test_training_is_seeded(dataset):
 
 
 def test_pipeline_trains_on_a_users_folder(dataset, tmp_path, monkeypatch):
-    monkeypatch.setitem(POINT_SCHEDULES, "fast", dataclasses.replace(POINT_SCHEDULES["fast"], steps=30))
+    monkeypatch.setitem(
+        POINT_SCHEDULES, "fast", dataclasses.replace(POINT_SCHEDULES["fast"], steps=30)
+    )
     summary = train_models(out_dir=tmp_path, data_dir=dataset, models=["I"], progress=False)
     assert [m["name"] for m in summary["models"]] == ["I"]
     ck = load_checkpoint(tmp_path / "point_I.pt")
@@ -53,7 +57,9 @@ def test_pipeline_trains_on_a_users_folder(dataset, tmp_path, monkeypatch):
 
 
 def test_pipeline_errors(dataset, tmp_path):
-    with pytest.raises(ValueError, match="unknown model 'Q'.*available: all, letters, touches, A, I"):
+    with pytest.raises(
+        ValueError, match="unknown model 'Q'.*available: all, letters, touches, A, I"
+    ):
         train_models(out_dir=tmp_path, data_dir=dataset, models=["Q"], progress=False)
     with pytest.raises(RecordingError, match="no recordings found"):
         train_models(out_dir=tmp_path, data_dir=tmp_path, progress=False)

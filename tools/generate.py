@@ -14,12 +14,18 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--char", default="A")
     parser.add_argument("--touch", default="short")
     parser.add_argument("--seed", type=int, default=None)
-    parser.add_argument("--models", default=None, help="folder of checkpoints (default: the shipped ones)")
-    parser.add_argument("--out", type=Path, default=None, help="figure path (default: runs/<char>-<touch>.png)")
+    parser.add_argument(
+        "--models", default=None, help="folder of checkpoints (default: the shipped ones)"
+    )
+    parser.add_argument(
+        "--out", type=Path, default=None, help="figure path (default: runs/<char>-<touch>.png)"
+    )
     args = parser.parse_args(argv)
 
     from hcvae.cli import run_cli
@@ -31,8 +37,10 @@ def main(argv: list[str] | None = None) -> int:
         command = to_robot_command(letter.strokes)
         out = args.out or Path("runs") / f"{args.char}-{args.touch}.png"
         save_figure(plot_letter(letter, command), out)
-        print(f"'{letter.char}' with {letter.touch}: {len(letter.strokes)} strokes, "
-              f"{command.duration:.2f} s of command -> {out}")  # fmt: skip
+        print(
+            f"'{letter.char}' with {letter.touch}: {len(letter.strokes)} strokes, "
+            f"{command.duration:.2f} s of command -> {out}"
+        )
 
     return run_cli(run)
 

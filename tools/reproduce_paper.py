@@ -17,9 +17,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--quick", action="store_true", help="draw a subset")
-    parser.add_argument("--jobs", type=int, default=None, help="worker processes (default: the number of cores)")
+    parser.add_argument(
+        "--jobs", type=int, default=None, help="worker processes (default: the number of cores)"
+    )
     parser.add_argument("--out", type=Path, default=Path("docs"), help="folder of REPRODUCTION.md")
     args = parser.parse_args(argv)
 
@@ -31,8 +35,10 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError("--jobs must be at least 1")
         m = reproduce(out_dir=args.out, quick=args.quick, n_jobs=args.jobs)
         failed = m["failed_runs"]
-        print(f"wrote {args.out / 'REPRODUCTION.md'} in {m['wall_time_s'] / 60:.1f} min"
-              + (f"; {len(failed)} run(s) failed: {', '.join(failed)}" if failed else ""))  # fmt: skip
+        print(
+            f"wrote {args.out / 'REPRODUCTION.md'} in {m['wall_time_s'] / 60:.1f} min"
+            + (f"; {len(failed)} run(s) failed: {', '.join(failed)}" if failed else "")
+        )
 
     return run_cli(run)
 

@@ -14,7 +14,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--char", default="A")
     parser.add_argument("--touch", default="short")
     parser.add_argument("--tool", default=None)
@@ -27,8 +29,11 @@ def main(argv: list[str] | None = None) -> int:
     from hcvae.cli import run_cli
 
     def run():
-        path = write_diagram_picture(Scenario(char=args.char, touch=args.touch, tool=args.tool),
-                                     args.out, max_depth=args.depth)  # fmt: skip
+        path = write_diagram_picture(
+            Scenario(char=args.char, touch=args.touch, tool=args.tool),
+            args.out,
+            max_depth=args.depth,
+        )
         print(f"wrote {path}")
 
     return run_cli(run)

@@ -18,13 +18,19 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from hcvae.cli import fail, run_cli  # noqa: E402
+from hcvae.cli import run_cli  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--model", nargs="+", default=["all"],
-                        help="all, letters, touches, or model names (A, pen-short, ...)")  # fmt: skip
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--model",
+        nargs="+",
+        default=["all"],
+        help="all, letters, touches, or model names (A, pen-short, ...)",
+    )
     parser.add_argument("--data", type=Path, default=None, help="folder of recordings")
     parser.add_argument("--out", type=Path, default=Path("runs/models"), help="output folder")
     parser.add_argument("--schedule", default="fast", help="fast (minutes) or paper (Table I)")
@@ -40,13 +46,23 @@ def main(argv: list[str] | None = None) -> int:
 
         if args.threads:
             torch.set_num_threads(args.threads)
-        summary = train_models(out_dir=args.out, data_dir=args.data, models=args.model,
-                               schedule=args.schedule, seed=args.seed, half=not args.fp32)  # fmt: skip
+        summary = train_models(
+            out_dir=args.out,
+            data_dir=args.data,
+            models=args.model,
+            schedule=args.schedule,
+            seed=args.seed,
+            half=not args.fp32,
+        )
         for m in summary["models"]:
-            print(f"{m['kind']:>12} {m['name']:<16} {m['wall_time_s']:7.1f} s  "
-                  f"active latent dims {m['active_units']}/{m['latent_dim']}")  # fmt: skip
-        print(f"trained {len(summary['models'])} model(s) in {summary['total_wall_time_s']:.0f} s "
-              f"-> {args.out}")  # fmt: skip
+            print(
+                f"{m['kind']:>12} {m['name']:<16} {m['wall_time_s']:7.1f} s  "
+                f"active latent dims {m['active_units']}/{m['latent_dim']}"
+            )
+        print(
+            f"trained {len(summary['models'])} model(s) in {summary['total_wall_time_s']:.0f} s "
+            f"-> {args.out}"
+        )
 
     return run_cli(run)
 
