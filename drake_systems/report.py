@@ -362,7 +362,7 @@ def simulation_figures(fig_dir, plan, results) -> dict:
                     }
                 )
                 continue
-            _mark(axes[i, j], r, label)
+            _mark(axes[i, j], r, label + (" (stopped)" if r.error else ""))
             axes[2, j].plot(
                 r.t, r.series["fz"], lw=0.6, label="with force" if mode == "force" else "without"
             )
@@ -371,7 +371,9 @@ def simulation_figures(fig_dir, plan, results) -> dict:
                 {
                     "height_offset_mm": h,
                     "force_control": mode == "force",
-                    "completed": True,
+                    "ran": True,
+                    "completed": not r.error,
+                    "stopped": r.error or None,
                     "contact_fraction": s["contact_fraction"],
                     "mean_force_n": s["mean_force_n"],
                     "max_force_n": s["max_force_n"],
@@ -537,24 +539,25 @@ def render_markdown(m: dict) -> str:
         "|---|---|---|---|---|---|",
     ]
     for r in rows:
-        if r.get("completed"):
+        if r.get("ran"):
+            note = f" (stopped: {r['stopped'][:70]})" if r.get("stopped") else ""
             table.append(
                 f"| {r['height_offset_mm']:+.0f} mm | {'on' if r['force_control'] else 'off'} | "
                 f"{_pct(r['contact_fraction'])} | {_n(r['mean_force_n'], digits=2)} | "
-                f"{_n(r['max_force_n'], digits=2)} | {_n(r['force_rmse_n'], digits=2)} |"
+                f"{_n(r['max_force_n'], digits=2)}{note} | {_n(r['force_rmse_n'], digits=2)} |"
             )
         else:
             table.append(
                 f"| {r['height_offset_mm']:+.0f} mm | {'on' if r['force_control'] else 'off'} | "
                 f"stopped: {r['error'][:90]} | | | |"
             )
-    fc = [r for r in rows if r["force_control"] and r.get("completed")]
-    pc = {r["height_offset_mm"]: r for r in rows if not r["force_control"] and r.get("completed")}
+    fc = [r for r in rows if r["force_control"] and r.get("ran")]
+    pc = {r["height_offset_mm"]: r for r in rows if not r["force_control"] and r.get("ran")}
     complete = (
         bool(fc) and all(r["contact_fraction"] > 0.9 for r in fc) and len(fc) == len(rows) // 2
     )
     lost = all(pc.get(h, {}).get("contact_fraction", 1) < 0.5 for h in (1.0, 2.0) if h in pc)
-    harder = -1.0 in pc and 0.0 in pc and pc[-1.0]["mean_force_n"] > 1.5 * pc[0.0]["mean_force_n"]
+    harder = -1.0 in pc and 0.0 in pc and pc[-1.0]["max_force_n"] > 3 * pc[0.0]["max_force_n"]
     verdict = []
     verdict.append(
         "with force control every mark is complete"
@@ -569,7 +572,12 @@ def render_markdown(m: dict) -> str:
         )
     if -1.0 in pc:
         verdict.append(
-            "and -1 mm presses much harder (the paper did not run it)"
+            "and -1 mm presses far harder (the paper did not run it)"
+            + (
+                ", so hard that the run stopped at the safety limit"
+                if pc[-1.0].get("stopped")
+                else ""
+            )
             if harder
             else "and -1 mm does not press much harder (differs)"
         )

@@ -53,7 +53,7 @@ class Plan:
             "pen-short",
             ("A", "E", "K", "W", "Z"),
             TOUCHES,
-            "grinding-short",
+            "grinding-long",
             FIG17_OFFSETS,
             "W",
             (12, 36),
@@ -111,10 +111,13 @@ def _run_job(job: Job) -> JobResult:
         height_offset_mm=job.height_offset_mm,
         force_control=job.force_control,
     )
+    stopped = ""
     try:
         r = simulate(sc, progress=False, record_html=False)
-    except SimulationFailure as e:
-        return JobResult(job.key, False, error=str(e))
+    except SimulationFailure as e:  # stopped at the safety limit: what ran is still a result
+        if e.result is None:
+            return JobResult(job.key, False, error=str(e))
+        r, stopped = e.result, str(e)
     except Exception as e:  # reported, and the other runs go on
         return JobResult(
             job.key,
@@ -128,6 +131,7 @@ def _run_job(job: Job) -> JobResult:
         job.key,
         True,
         summary=r.summary,
+        error=stopped,
         mark=r.mark_image.astype(np.float32),
         mark_extent_m=r.mark_extent_m,
         mark_mode=r.mark_mode,
@@ -198,6 +202,7 @@ def reproduce(
     results = run_jobs(jobs, n_jobs, progress)
     metrics["simulation"] = report.simulation_figures(fig_dir, plan, results)
     metrics["failed_runs"] = {k: r.error for k, r in results.items() if not r.ok}
+    metrics["stopped_runs"] = {k: r.error for k, r in results.items() if r.ok and r.error}
     metrics["wall_time_s"] = time.perf_counter() - t0
     atomic_write_text(fig_dir / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     atomic_write_text(out / "REPRODUCTION.md", report.render_markdown(metrics))

@@ -23,7 +23,13 @@ CONTACT_THRESHOLD_N = 0.25  # the paper's contact threshold, also for the simula
 
 
 class SimulationFailure(RuntimeError):
-    """The simulation blew up (NaN) or pressed harder than the safety limit."""
+    """The simulation blew up (NaN) or pressed harder than the safety limit.
+
+    `result` holds what was simulated up to the stop (its log, marks and summary)."""
+
+    def __init__(self, message: str, result=None):
+        super().__init__(message)
+        self.result = result
 
 
 @dataclass
