@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -107,6 +106,7 @@ class ImpedanceDobController(LeafSystem):
             BasicVector(np.clip(gravity0, -self._effort, self._effort))
         )
         self.torque_output = self.DeclareStateOutputPort("joint_torque", self._torque_index)
+        self._precompute()
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=period, offset_sec=0.0, update=self._update
         )
@@ -127,55 +127,75 @@ class ImpedanceDobController(LeafSystem):
         return -(R_WS.multiply(wrench_S[3:])) - self._tool_weight
 
     def _update(self, context, discrete_state):
+        # written for speed: this runs every 1 ms in Python (numpy calls on 6-vectors cost
+        # about 1 us each, so the constants are folded in __init__'s _precompute)
         n = self._n
         x = context.get_discrete_state(self._filter_index).get_value()
         q_prev, v_hat, v_dob, w = x[:n], x[n : 2 * n], x[2 * n : 3 * n], x[3 * n :]
         q = self.state_input.Eval(context)[:n]
-        wrench = self.wrench_input.Eval(context)
         cmd = self.command_input.Eval(context)
-        dt = self._period
-        # pseudo-derivative velocity (g of Table II), backward Euler
-        a = self._g_v * dt
-        v_hat = (v_hat + a * (q - q_prev) / dt) / (1 + a)
-        b = self._g_d * dt
-        v_dob = (v_dob + b * (q - q_prev) / dt) / (1 + b)
+        dq = q - q_prev
+        # pseudo-derivative velocities: at g (Table II) for the impedance, at g_d for the DOB
+        v_hat = self._cv0 * v_hat + self._cv1 * dq
+        v_dob = self._cd0 * v_dob + self._cd1 * dq
         # kinematics through the plant: tip pose, Jacobian [w; v], bias acceleration
-        plant, pc = self._plant, self._plant_context
+        plant, pc, world, tip = self._plant, self._plant_context, self._world, self._tip
         plant.SetPositionsAndVelocities(pc, np.concatenate((q, v_hat)))
-        X_WT = plant.CalcRelativeTransform(pc, self._world, self._tip)
+        X_WT = plant.CalcRelativeTransform(pc, world, tip)
         J = plant.CalcJacobianSpatialVelocity(
-            pc, JacobianWrtVariable.kV, self._tip, [0, 0, 0], self._world, self._world
+            pc, JacobianWrtVariable.kV, tip, self._origin, world, world
         )
         bias = plant.CalcBiasSpatialAcceleration(
-            pc, JacobianWrtVariable.kV, self._tip, [0, 0, 0], self._world, self._world
+            pc, JacobianWrtVariable.kV, tip, self._origin, world, world
         )
         V = J @ v_hat  # (w, v)
-        # task-space reference acceleration
-        p_err = cmd[0:3] - X_WT.translation()
-        v_err = cmd[3:6] - V[3:]
-        a_trans = self._kp[:3] * p_err + self._kd[:3] * v_err
-        if self.gains.acceleration_feedforward:
-            a_trans = a_trans + cmd[6:9]
+        R_WT = X_WT.rotation().matrix()
+        # the rotation error as a small-angle vector: vee(R - R^T) / 2 of R = R_desired R_WT^T
+        R_err = self._R_desired_m @ R_WT.T
+        e_rot = 0.5 * np.array(
+            [R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0], R_err[1, 0] - R_err[0, 1]]
+        )
+        # the reference acceleration [rotational; translational]
+        e = np.concatenate((e_rot, cmd[0:3] - X_WT.translation()))
+        de = np.concatenate((-V[:3], cmd[3:6] - V[3:]))
+        a_ref = (
+            self._kp_wv * e
+            + self._kd_wv * de
+            - np.concatenate((bias.rotational(), bias.translational()))
+        )
+        if self._acc_ff:
+            a_ref[3:] += cmd[6:9]
         if self._kf_z:
-            R_WS = X_WT.rotation() @ self._R_TS
-            f_z = self.measured_force(R_WS, wrench)[2]
-            a_trans[2] -= self._kf_z * (cmd[9] - f_z)
-        rot_err = AngleAxis((self._R_desired @ X_WT.rotation().inverse()).matrix())
-        e_rot = rot_err.axis() * rot_err.angle()
-        a_rot = self._kp[3:] * e_rot - self._kd[3:] * V[:3]
-        a_ref = np.concatenate((a_rot - bias.rotational(), a_trans - bias.translational()))
+            wrench = self.wrench_input.Eval(context)
+            f_z = -(R_WT[2] @ (self._R_TS_m @ wrench[3:])) - self._tool_weight[2]
+            a_ref[5] -= self._kf_z * (cmd[9] - f_z)
         qdd_ref = np.linalg.solve(J, a_ref)
         # torque with disturbance compensation
-        tau_gravity = (
-            plant.CalcGravityGeneralizedForces(pc) if self.gains.gravity_feedforward else 0.0
-        )
-        tau = self._inertia * qdd_ref + (w - self._g_d * self._inertia * v_dob) - tau_gravity
-        tau = np.clip(tau, -self._effort, self._effort)
+        tau_gravity = plant.CalcGravityGeneralizedForces(pc) if self._gravity_ff else self._zeros
+        g_i_v = self._g_d_inertia * v_dob
+        tau = self._inertia * qdd_ref + (w - g_i_v) - tau_gravity
+        tau = np.minimum(np.maximum(tau, -self._effort), self._effort)
         # DOB: w = g_d / (s + g_d) (tau_m + g_d I v^), tau^_dis = w - g_d I v^, where tau_m is
         # the torque less the model's gravity compensation (backward Euler)
-        tau_model = tau + tau_gravity
-        w = (w + b * (tau_model + self._g_d * self._inertia * v_dob)) / (1 + b)
+        w = self._cd0 * (w + self._b * (tau + tau_gravity + g_i_v))
         discrete_state.get_mutable_vector(self._filter_index).SetFromVector(
             np.concatenate((q, v_hat, v_dob, w))
         )
         discrete_state.get_mutable_vector(self._torque_index).SetFromVector(tau)
+
+    def _precompute(self):
+        dt = self._period
+        a, b = self._g_v * dt, self._g_d * dt
+        self._cv0, self._cv1 = 1 / (1 + a), a / dt / (1 + a)
+        self._cd0, self._cd1 = 1 / (1 + b), b / dt / (1 + b)
+        self._b = b
+        # Table II orders the gains (x, y, z, rx, ry, rz); Drake's spatial vectors are [w; v]
+        self._kp_wv = np.concatenate((self._kp[3:], self._kp[:3]))
+        self._kd_wv = np.concatenate((self._kd[3:], self._kd[:3]))
+        self._g_d_inertia = self._g_d * self._inertia
+        self._origin = np.zeros(3)
+        self._zeros = np.zeros(self._n)
+        self._acc_ff = self.gains.acceleration_feedforward
+        self._gravity_ff = self.gains.gravity_feedforward
+        self._R_desired_m = self._R_desired.matrix()
+        self._R_TS_m = self._R_TS.matrix()

@@ -145,7 +145,7 @@ def simulate(
         elif new.size and new[2].max() > scenario.safety_force_n:
             k = int(np.argmax(new[2] > scenario.safety_force_n))
             failure.append(
-                f"contact force {new[2, k]:.1f} N over the safety limit {scenario.safety_force_n:.0f} N "
+                f"contact force {new[2, k]:.2f} N over the safety limit {scenario.safety_force_n:g} N "
                 f"at t = {times[k]:.3f} s"
             )
         return data.shape[1]
@@ -206,9 +206,8 @@ def simulate(
     if out is not None:
         write_outputs(result, diagram=diagram, meshcat=meshcat, visualizer=h.meshcat_visualizer)
     if failure:
-        raise SimulationFailure(
-            failure[0] + (f"; the log so far is in {out / 'log.csv'}" if out else "")
-        )
+        where = f"; the log so far is in {out / 'log.csv'}" if out else ""
+        raise SimulationFailure(failure[0] + where, result=result)
     return result
 
 
