@@ -53,6 +53,7 @@ class Schedule:
     free_bits: per-dimension floor (nats) of the batch-mean KL that training minimises,
         so that the KL term stops pushing a dimension once it carries this little
         information (Kingma et al. 2016); 0 is the paper's plain eq. (3).
+    early_stopping: keep the weights of the best held-out evaluation, not the last.
     """
 
     name: str
@@ -69,6 +70,7 @@ class Schedule:
     derivative_weight: float = 0.01
     eval_every: int = 100
     free_bits: float = 0.0
+    early_stopping: bool = True
 
     def __post_init__(self):
         if self.steps <= 0 and self.epochs <= 0:
@@ -198,7 +200,7 @@ def _train_loop(model, *, loss_fn, evaluate, n_train, schedule, seed, desc, prog
             history["eval_step"].append(step + 1)
             history["eval"].append(score)
             bar.set_postfix(loss=f"{loss.item():.4f}", heldout=f"{score:.3g}")
-            if score < best[0]:
+            if score < best[0] or not schedule.early_stopping:
                 best = (score, copy.deepcopy(model.state_dict()), step + 1)
     model.load_state_dict(best[1])
     model.eval()
