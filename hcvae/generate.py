@@ -199,6 +199,23 @@ class GeneratedLetter:
     meta: dict = field(default_factory=dict)
 
 
+def _join_force(traj: np.ndarray, *, first: bool, last: bool, edge: float = 0.1) -> np.ndarray:
+    """Removes a touch's force ramp at the ends where it joins another touch of the same
+    stroke: there the tool stays down, so the demonstrations' pen-down and pen-up ramps
+    would be a dip to the contact threshold. Within the first/last `edge` of the samples,
+    the force is held at least at the level it has once the ramp is over."""
+    if first and last:
+        return traj
+    traj = traj.copy()
+    n = len(traj)
+    m = max(1, int(edge * n))
+    if not first:
+        traj[:m, 2] = np.maximum(traj[:m, 2], traj[m, 2])
+    if not last:
+        traj[-m:, 2] = np.maximum(traj[-m:, 2], traj[-m - 1, 2])
+    return traj
+
+
 def hierarchical_decode(
     points: np.ndarray,
     touch: TouchModel,
@@ -225,7 +242,7 @@ def hierarchical_decode(
     for p, k in zip(points, pieces_per_stroke, strict=True):
         parts, times, t0 = [], [], 0.0
         for i in range(k):
-            traj = trajs[cursor + i]
+            traj = _join_force(trajs[cursor + i], first=i == 0, last=i == k - 1)
             dur = touch.duration(float(np.linalg.norm(offsets[cursor + i][:2])))
             t = t0 + np.linspace(0.0, dur, n)
             if i:  # the pieces share their joint sample
