@@ -38,7 +38,7 @@ def plot_plate(result, ax=None, title: str | None = None):
             depth_um,
             origin="lower",
             extent=(x0, x1, y0, y1),
-            cmap="copper_r",
+            cmap="gist_heat_r",
             vmin=0,
             vmax=max(float(depth_um.max()), 1e-9),
         )

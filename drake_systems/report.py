@@ -184,7 +184,8 @@ def learning_figures(fig_dir, plan) -> dict:
 # ----------------------------------------------------------------------------- simulation
 
 
-def _mark(ax, r, title):
+def _mark(ax, r, title, vmax=None):
+    """The mark of one run; wear maps share `vmax` [m] where a figure compares depths."""
     x0, x1, y0, y1 = (v * 1e3 for v in r.mark_extent_m)
     if r.mark_mode == "ink":
         ax.imshow(r.mark, origin="lower", extent=(x0, x1, y0, y1), cmap="Blues", vmin=0, vmax=1.2)
@@ -193,9 +194,9 @@ def _mark(ax, r, title):
             r.mark,
             origin="lower",
             extent=(x0, x1, y0, y1),
-            cmap="copper_r",
+            cmap="gist_heat_r",
             vmin=0,
-            vmax=max(float(r.mark.max()), 1e-12),
+            vmax=vmax or max(float(r.mark.max()), 1e-12),
         )
     ax.set_xlim(-28, 28)
     ax.set_ylim(-28, 28)
@@ -346,6 +347,9 @@ def simulation_figures(fig_dir, plan, results) -> dict:
         gridspec_kw={"height_ratios": [1, 1, 0.9]},
     )
     table = []
+    # one depth scale, the reference run's (offset 0, force control): deeper saturates
+    ref = results.get("fig17|+0|force")
+    shared = float(ref.mark.max()) if ref is not None and ref.ok and ref.mark.max() > 0 else None
     for j, h in enumerate(offs):
         for i, mode in enumerate(("force", "position")):
             key = f"fig17|{h:+.0f}|{mode}"
@@ -362,7 +366,7 @@ def simulation_figures(fig_dir, plan, results) -> dict:
                     }
                 )
                 continue
-            _mark(axes[i, j], r, label + (" (stopped)" if r.error else ""))
+            _mark(axes[i, j], r, label + (" (stopped)" if r.error else ""), vmax=shared)
             axes[2, j].plot(
                 r.t, r.series["fz"], lw=0.6, label="with force" if mode == "force" else "without"
             )
