@@ -16,35 +16,27 @@ def diagram_svg(diagram, max_depth: int = 1) -> bytes:
     return graph.create_svg()
 
 
+def draw_mark(ax, image, extent_m, mode: str, vmax: float | None = None):
+    """Draws a mark map: ink coverage (pen), or removed depth in µm (grinding tool) up to
+    `vmax` metres (default: the image's deepest point)."""
+    extent = tuple(v * 1e3 for v in extent_m)
+    if mode == "ink":
+        return ax.imshow(image, origin="lower", extent=extent, cmap="Blues", vmin=0, vmax=1.2)
+    top = vmax or max(float(image.max()), 1e-12)
+    return ax.imshow(
+        image * 1e6, origin="lower", extent=extent, cmap="gist_heat_r", vmin=0, vmax=top * 1e6
+    )
+
+
 def plot_plate(result, ax=None, title: str | None = None):
     """The plate's mark map: ink coverage (pen) or removed depth (grinding tool)."""
     fig = None
     if ax is None:
         fig, ax = plt.subplots(figsize=(5, 5))
-    x0, x1, y0, y1 = (v * 1e3 for v in result.mark_extent_m)
-    if result.mark_mode == "ink":
-        ax.imshow(
-            result.mark_image,
-            origin="lower",
-            extent=(x0, x1, y0, y1),
-            cmap="Blues",
-            vmin=0,
-            vmax=1.2,
-        )
-        label = "ink"
-    else:
-        depth_um = result.mark_image * 1e6
-        im = ax.imshow(
-            depth_um,
-            origin="lower",
-            extent=(x0, x1, y0, y1),
-            cmap="gist_heat_r",
-            vmin=0,
-            vmax=max(float(depth_um.max()), 1e-9),
-        )
-        if fig is not None:
-            fig.colorbar(im, ax=ax, label="removed depth [µm]", shrink=0.8)
-        label = "wear"
+    im = draw_mark(ax, result.mark_image, result.mark_extent_m, result.mark_mode)
+    label = "ink" if result.mark_mode == "ink" else "wear"
+    if fig is not None and label == "wear":
+        fig.colorbar(im, ax=ax, label="removed depth [µm]", shrink=0.8)
     ax.set_xlabel("x on plate [mm]")
     ax.set_ylabel("y on plate [mm]")
     s = result.summary

@@ -186,18 +186,9 @@ def learning_figures(fig_dir, plan) -> dict:
 
 def _mark(ax, r, title, vmax=None):
     """The mark of one run; wear maps share `vmax` [m] where a figure compares depths."""
-    x0, x1, y0, y1 = (v * 1e3 for v in r.mark_extent_m)
-    if r.mark_mode == "ink":
-        ax.imshow(r.mark, origin="lower", extent=(x0, x1, y0, y1), cmap="Blues", vmin=0, vmax=1.2)
-    else:
-        ax.imshow(
-            r.mark,
-            origin="lower",
-            extent=(x0, x1, y0, y1),
-            cmap="gist_heat_r",
-            vmin=0,
-            vmax=vmax or max(float(r.mark.max()), 1e-12),
-        )
+    from drake_systems.pictures import draw_mark
+
+    draw_mark(ax, r.mark, r.mark_extent_m, r.mark_mode, vmax=vmax)
     ax.set_xlim(-28, 28)
     ax.set_ylim(-28, 28)
     ax.set_xticks([])

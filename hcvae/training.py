@@ -32,6 +32,9 @@ from hcvae.models import (
 from hcvae.preprocess import TouchDemos, rotation_augment, translate
 
 POSITION_SCALE_M = 0.01  # touch positions are learned in units of 10 mm
+# VAE_point's force channels are scaled by at least this [N], so that the force sensor's
+# noise at the contact threshold does not weigh as much as millimetres of position
+FORCE_SCALE_FLOOR = 0.05
 
 
 @dataclass(frozen=True)
@@ -235,7 +238,8 @@ def train_stroke_order(
     held, train = points[order[:n_held]], points[order[n_held:]]
     train = translate(train, translation_copies, translation_m, rng)
     mean = points.reshape(-1, 6).mean(axis=0)
-    scale = np.maximum(points.reshape(-1, 6).std(axis=0), [1e-3, 1e-3, 0.05] * 2)
+    floor = [1e-3, 1e-3, FORCE_SCALE_FLOOR] * 2
+    scale = np.maximum(points.reshape(-1, 6).std(axis=0), floor)
     to_t = lambda a: torch.as_tensor((a - mean) / scale, dtype=torch.float32)  # noqa: E731
     x_train, x_held = to_t(train), to_t(held if n_held else train)
     model = StrokeOrderVAE(StrokeOrderVAEConfig(num_strokes=m))
