@@ -345,6 +345,7 @@ def to_robot_command(
     travel_speed: float = 0.08,
     lower_s: float = 0.25,
     settle_s: float = 0.3,
+    press_s: float = 0.3,
 ) -> RobotCommand:
     """Joins strokes into one continuous command at `dt` (the paper's 1 ms).
 
@@ -352,6 +353,11 @@ def to_robot_command(
     a tool at rest on the surface); between strokes the tool lifts by `lift_m`, moves at
     `travel_speed` with a minimum-jerk profile, and lowers, the force reference ramping
     along. The command starts hovering above the first stroke for `settle_s`.
+
+    Before moving along a stroke, the tool presses at its start for `press_s` with the
+    force the touch reaches after its pen-down ramp, and that ramp (the demonstrator's
+    hand putting the pen down in ~60 ms) is replaced by the press: an impedance-controlled
+    arm settles a force in ~0.1 s, not 60 ms. The press counts as part of the stroke.
     """
     if not strokes:
         raise ValueError("no strokes to command")
@@ -375,11 +381,18 @@ def to_robot_command(
             p, v, a = _quintic(here, start, max(0.2, 1.5 * dist / travel_speed), dt)
             push(p, v, a, np.zeros(len(p)), -1)
         on_surface = np.r_[s.xyf[0, :2], 0.0]
+        samples = _join_force(s.xyf[: len(s.xyf) // s.pieces], first=False, last=True)
+        shaped = np.concatenate((samples, s.xyf[len(samples) :]))
+        f_press = max(float(shaped[0, 2]), 0.0)
         p, v, a = _quintic(start, on_surface, lower_s, dt)
         ramp = np.clip(2 * np.arange(1, len(p) + 1) / len(p) - 1, 0, 1)  # second half
-        push(p, v, a, ramp * max(s.xyf[0, 2], 0.0), -1)
+        push(p, v, a, ramp * f_press, -1)
+        n_press = int(round(press_s / dt))
+        if n_press:
+            still = np.zeros((n_press, 3))
+            push(np.tile(on_surface, (n_press, 1)), still, still, np.full(n_press, f_press), k)
         # the stroke: a clamped cubic spline through the decoder's samples
-        spline = CubicSpline(s.t, s.xyf, bc_type="clamped")
+        spline = CubicSpline(s.t, shaped, bc_type="clamped")
         n = max(1, int(round(s.t[-1] / dt)))
         tt = np.arange(1, n + 1) * (s.t[-1] / n)
         xyf, dxyf, ddxyf = spline(tt), spline(tt, 1), spline(tt, 2)

@@ -195,13 +195,20 @@ def train_models(
                     progress=progress,
                 )
             )
+    # the summary describes every model in out_dir: entries of models not retrained now stay
+    path = out_dir / "training_summary.json"
+    previous = json.loads(path.read_text()).get("models", []) if path.exists() else []
+    trained = {m["name"] for m in results}
+    models_all = [m for m in previous if m["name"] not in trained] + results
     summary = {
         "data": label,
         "schedule": schedule,
         "seed": seed,
         "threads": torch.get_num_threads(),
-        "total_wall_time_s": time.perf_counter() - t0,
-        "models": results,
+        "this_run_wall_time_s": time.perf_counter() - t0,
+        "this_run_models": sorted(trained),
+        "total_wall_time_s": float(sum(m["wall_time_s"] for m in models_all)),
+        "models": models_all,
     }
     atomic_write_text(out_dir / "training_summary.json", json.dumps(summary, indent=2) + "\n")
     return summary

@@ -34,7 +34,7 @@ from hcvae.preprocess import TouchDemos, rotation_augment, translate
 POSITION_SCALE_M = 0.01  # touch positions are learned in units of 10 mm
 # VAE_point's force channels are scaled by at least this [N], so that the force sensor's
 # noise at the contact threshold does not weigh as much as millimetres of position
-FORCE_SCALE_FLOOR = 0.05
+FORCE_SCALE_FLOOR = 0.5
 
 
 @dataclass(frozen=True)

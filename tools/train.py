@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"active latent dims {m['active_units']}/{m['latent_dim']}"
             )
         print(
-            f"trained {len(summary['models'])} model(s) in {summary['total_wall_time_s']:.0f} s "
+            f"trained {len(summary['this_run_models'])} model(s) in {summary['this_run_wall_time_s']:.0f} s "
             f"-> {args.out}"
         )
 
