@@ -94,6 +94,41 @@ def tracking_and_speed(char: str) -> dict:
     }
 
 
+def plant_alone_rtf(solver: str = "tamsi", seconds: float = 1.0) -> float:
+    """The machine's reference: the plant alone, the pen pressed 0.2 mm into the plate by
+    Drake's C++ JointStiffnessController (no Python per step)."""
+    import numpy as np
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.controllers import JointStiffnessController
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from drake_systems.reach import Q_SEED, solve_tip_ik
+    from drake_systems.station import add_station_models, make_control_plant, p_WPlate
+
+    cplant, cmodels = make_control_plant("pen")
+    q = solve_tip_ik(cplant, cmodels.tip_frame, p_WPlate + [0, 0, -2e-4], Q_SEED)
+    builder = DiagramBuilder()
+    config = MultibodyPlantConfig(
+        time_step=1e-3, contact_model="hydroelastic", discrete_contact_approximation=solver
+    )
+    plant, _ = AddMultibodyPlant(config, builder)
+    models = add_station_models(plant, "pen")
+    plant.Finalize()
+    plant.SetDefaultPositions(models.arm, q)
+    ctl = builder.AddSystem(JointStiffnessController(plant, np.full(6, 300.0), np.full(6, 10.0)))
+    builder.Connect(plant.get_state_output_port(), ctl.get_input_port_estimated_state())
+    builder.Connect(ctl.get_output_port_actuation(), plant.get_actuation_input_port())
+    desired = builder.AddSystem(ConstantVectorSource(np.concatenate((q, np.zeros(6)))))
+    builder.Connect(desired.get_output_port(), ctl.get_input_port_desired_state())
+    sim = Simulator(builder.Build())
+    sim.AdvanceTo(0.2)
+    t0 = time.perf_counter()
+    sim.AdvanceTo(0.2 + seconds)
+    return seconds / (time.perf_counter() - t0)
+
+
 def fig17(touch: str) -> list[dict]:
     rows = []
     for force_control in (True, False):
@@ -138,7 +173,13 @@ def main() -> int:
     parser.add_argument("--skip-fig17", action="store_true")
     parser.add_argument("--fig17-touch", default="grinding-long")
     args = parser.parse_args()
-    result = {"tracking": [tracking_and_speed(c) for c in ("A", "W")]}
+    result = {"plant_alone_rtf_before": plant_alone_rtf()}
+    result["tracking"] = [tracking_and_speed(c) for c in ("A", "W")]
+    result["plant_alone_rtf_after"] = plant_alone_rtf()
+    print(
+        f"plant alone in contact (the machine's reference): RTF {result['plant_alone_rtf_before']:.2f} "
+        f"before, {result['plant_alone_rtf_after']:.2f} after"
+    )
     for t in result["tracking"]:
         print(
             f"{t['char']}: force RMSE {t['force_rmse_n']:.3f} N, position RMSE x {t['position_rmse_x_m'] * 1e3:.3f} mm "
