@@ -4,6 +4,12 @@ table they make.
 No Python runs per step: the sinks are C++ systems, and the derived columns (the tip
 position, the sensor's force estimate) are computed from the logged joint positions
 after the run.
+
+The wrench and contact signals (computed by Python systems) reach their sinks through a
+ZeroOrderHold that samples them at the discrete-update phase, where the controller and
+the mark map read them too; a sink on its own would evaluate them again at its publish
+phase, a second Python call per step each. The held value that a sink records at t_k is
+the signal at the state the state sink records at t_k (checked in tests/test_diagram.py).
 """
 
 from __future__ import annotations
@@ -11,7 +17,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import LogVectorOutput, ZeroOrderHold
+
+HELD = ("wrench", "contact")  # logged through a ZeroOrderHold (see the module docstring)
 
 _GRAVITY_W = np.array([0.0, 0.0, -9.81])
 
@@ -89,6 +97,12 @@ class ForceLogger:
         }
         sinks = {}
         for name, port in ports.items():
+            if name in HELD:
+                hold = builder.AddNamedSystem(
+                    f"hold_{name}", ZeroOrderHold(publish_period, port.size())
+                )
+                builder.Connect(port, hold.get_input_port())
+                port = hold.get_output_port()
             sinks[name] = LogVectorOutput(port, builder, publish_period)
             sinks[name].set_name(f"log_{name}")
         return ForceLogger(sinks, control_plant, tip_frame, sensor_frame, tool_mass_kg)

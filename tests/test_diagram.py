@@ -52,6 +52,11 @@ def test_smoke_contact_is_hydroelastic():
     cols = ["t", *h.logger.columns]
     fz, fs = table[:, cols.index("fz")], table[:, cols.index("fz_sensor")]
     assert abs(np.mean(fz[-100:]) - np.mean(fs[-100:])) < 0.05
+    # the log's last row is the current state's: held signals are not a step behind
+    assert table[-1, 0] == pytest.approx(context.get_time())
+    assert table[-1, cols.index("fz")] == contact[2]
+    q = h.plant.GetPositions(h.plant.GetMyContextFromRoot(context), h.models.arm)
+    np.testing.assert_array_equal(table[-1, cols.index("q1") : cols.index("q6") + 1], q)
 
 
 @pytest.fixture(scope="module")
