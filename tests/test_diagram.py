@@ -121,3 +121,23 @@ def test_cli_bad_input_is_one_line_and_exit_2(args, words, tmp_path):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0], r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_show_diagram_draws_the_hierarchy(tmp_path):
+    out = tmp_path / "d.svg"
+    r = subprocess.run([sys.executable, str(ROOT / "tools" / "show_diagram.py"), "--char", "T",
+                        "--depth", "1", "--out", str(out)], capture_output=True, text=True, cwd=ROOT,
+                       timeout=300)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    svg = out.read_text()
+    for name in (
+        "stroke_order",
+        "touch",
+        "impedance_dob_controller",
+        "plate_mark_map",
+        "wrist_force_sensor",
+    ):
+        assert name in svg, name
+    bad = subprocess.run([sys.executable, str(ROOT / "tools" / "show_diagram.py"), "--out", str(tmp_path / "d.pdf")],
+                         capture_output=True, text=True, cwd=ROOT, timeout=300)  # fmt: skip
+    assert bad.returncode == 2 and "must be .svg or .png" in bad.stderr
