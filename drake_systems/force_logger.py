@@ -19,9 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.primitives import LogVectorOutput, ZeroOrderHold
 
-HELD = ("wrench", "contact")  # logged through a ZeroOrderHold (see the module docstring)
+from drake_systems.wrist_force_sensor import contact_force_W
 
-_GRAVITY_W = np.array([0.0, 0.0, -9.81])
+HELD = ("wrench", "contact")  # logged through a ZeroOrderHold (see the module docstring)
 
 
 def log_columns(num_joints: int) -> list[str]:
@@ -125,14 +125,15 @@ class ForceLogger:
         ctx = plant.CreateDefaultContext()
         world = plant.world_frame()
         p_STip = plant.CalcRelativeTransform(ctx, self.sensor_frame, self.tip_frame).translation()
-        weight = self.tool_mass_kg * _GRAVITY_W
         tip = np.empty((len(t), 3))
         f_sensor = np.empty(len(t))
         for k, q in enumerate(state[:, :nq]):
             plant.SetPositions(ctx, q)
             X_WS = plant.CalcRelativeTransform(ctx, world, self.sensor_frame)
             tip[k] = X_WS.multiply(p_STip)
-            f_sensor[k] = (-(X_WS.rotation().multiply(wrench[k, 3:])) - weight)[2]
+            f_sensor[k] = contact_force_W(
+                X_WS.rotation().matrix(), wrench[k, 3:], self.tool_mass_kg
+            )[2]
         return np.column_stack(
             [
                 t,

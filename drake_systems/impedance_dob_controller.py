@@ -9,8 +9,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_systems.scenario import ControllerGains
 from drake_systems.touch_trajectory_source import COMMAND_SIZE
-
-_GRAVITY_W = np.array([0.0, 0.0, -9.81])
+from drake_systems.wrist_force_sensor import contact_force_W
 
 
 class ImpedanceDobController(LeafSystem):
@@ -64,9 +63,8 @@ class ImpedanceDobController(LeafSystem):
         self._plant = control_plant
         self._plant_context = control_plant.CreateDefaultContext()
         self._tip = tip_frame
-        self._sensor = sensor_frame
         self._world = control_plant.world_frame()
-        self._tool_weight = tool_mass_kg * _GRAVITY_W
+        self._tool_mass = tool_mass_kg
         self.gains = gains
         self._period = period
         n = control_plant.num_positions()
@@ -121,11 +119,6 @@ class ImpedanceDobController(LeafSystem):
         self._plant.SetPositions(self._plant_context, q)
         return -self._plant.CalcGravityGeneralizedForces(self._plant_context)
 
-    def measured_force(self, R_WS: RotationMatrix, wrench_S: np.ndarray) -> np.ndarray:
-        """The contact force on the tool in the world frame, from the sensor wrench:
-        f = -R_WS f_S - m_tool g (the tool's weight removed)."""
-        return -(R_WS.multiply(wrench_S[3:])) - self._tool_weight
-
     def _update(self, context, discrete_state):
         # written for speed: this runs every 1 ms in Python (numpy calls on 6-vectors cost
         # about 1 us each, so the constants are folded in __init__'s _precompute)
@@ -167,7 +160,7 @@ class ImpedanceDobController(LeafSystem):
             a_ref[3:] += cmd[6:9]
         if self._kf_z:
             wrench = self.wrench_input.Eval(context)
-            f_z = -(R_WT[2] @ (self._R_TS_m @ wrench[3:])) - self._tool_weight[2]
+            f_z = contact_force_W(R_WT @ self._R_TS_m, wrench[3:], self._tool_mass)[2]
             a_ref[5] -= self._kf_z * (cmd[9] - f_z)
         qdd_ref = np.linalg.solve(J, a_ref)
         # torque with disturbance compensation

@@ -135,8 +135,8 @@ def simulate(
         """Blow-up and safety checks on the samples logged since the last check.
 
         (A per-step Simulator monitor in Python cost a quarter of the step budget.)"""
-        data = contact_sink.FindLog(root).data()
-        t = contact_sink.FindLog(root).sample_times()
+        log = contact_sink.FindLog(root)
+        data, t = log.data(), log.sample_times()
         new, times = data[:, since:], t[since:]
         if not np.all(np.isfinite(new)) or not np.all(
             np.isfinite(h.plant.GetPositions(plant_context))

@@ -86,13 +86,18 @@ class TouchCVAEConfig:
         return asdict(self)
 
 
+def kl_per_dimension(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
+    """The terms of eq. (3), one per latent dimension, with a loss's sign: (B, J)."""
+    return -0.5 * (1 + logvar - mu.pow(2) - logvar.exp())
+
+
 def kl_divergence(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
     """Eq. (3) with the sign that makes it a loss: KL(q(z|x) || N(0, I)) per sample, (B,).
 
     The paper writes L_KL = 1/2 sum_j (1 + ln sigma^2 - mu^2 - sigma^2) and subtracts it;
     this returns -L_KL, so that losses add it.
     """
-    return -0.5 * torch.sum(1 + logvar - mu.pow(2) - logvar.exp(), dim=-1)
+    return kl_per_dimension(mu, logvar).sum(dim=-1)
 
 
 def reparameterize(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:

@@ -171,8 +171,8 @@ def train_models(
             label = f"synthetic demonstrator, seed {seed}"
         else:
             label = str(Path(data_dir).resolve())
-        jobs = select(discover(data_dir), models)
         found = discover(data_dir)
+        jobs = select(found, models)
         results = []
         for i, (group, name) in enumerate(jobs):
             torch.manual_seed(seed)

@@ -28,6 +28,7 @@ from hcvae.models import (
     StrokeOrderVAEConfig,
     TouchCVAE,
     TouchCVAEConfig,
+    kl_per_dimension,
 )
 from hcvae.preprocess import TouchDemos, rotation_augment, translate
 
@@ -159,7 +160,7 @@ def _latent_stats(mu: np.ndarray) -> dict:
 
 def _kl_term(mu: torch.Tensor, logvar: torch.Tensor, free_bits: float) -> torch.Tensor:
     """Batch-mean KL of eq. (3), each dimension floored at `free_bits` nats."""
-    per_dim = -0.5 * (1 + logvar - mu.pow(2) - logvar.exp()).mean(0)  # (J,)
+    per_dim = kl_per_dimension(mu, logvar).mean(0)  # (J,)
     if free_bits > 0:
         per_dim = torch.clamp(per_dim, min=free_bits)
     return per_dim.sum()

@@ -43,6 +43,17 @@ def test_kl_matches_a_hand_computation():
     )
     assert kl_divergence(mu, logvar).item() == pytest.approx(by_hand, rel=1e-6)
     assert kl_divergence(torch.zeros(1, 3), torch.zeros(1, 3)).item() == 0.0
+    # the term training minimises (eq. 3 with free bits) is the same computation
+    from hcvae.training import _kl_term
+
+    assert _kl_term(mu, logvar, free_bits=0.0).item() == pytest.approx(by_hand, rel=1e-6)
+    per_dim = [
+        -0.5 * (1 + 0 - 0.25 - 1),
+        -0.5 * (1 + math.log(0.25) - 1 - 0.25),
+        -0.5 * (1 + math.log(2) - 2),
+    ]
+    floored = _kl_term(mu, logvar, free_bits=1.0).item()
+    assert floored == pytest.approx(sum(max(v, 1.0) for v in per_dim), rel=1e-6)
 
 
 def test_decoder_is_conditioned_on_the_label():

@@ -174,6 +174,21 @@ def test_wrist_force_sensor_reads_its_joint():
     np.testing.assert_allclose(dut.wrench_output.Eval(context), [0.1, 0.2, 0.3, 1, 2, 3])
 
 
+def test_contact_force_from_the_wrench():
+    """A tool pointing down, at rest, pressing 2 N: the flange holds it against contact and
+    weight; the contact force is recovered from what the sensor reads in its own frame."""
+    from pydrake.math import RotationMatrix
+
+    from drake_systems.wrist_force_sensor import contact_force_W
+
+    m = 0.45
+    R_WS = RotationMatrix.MakeXRotation(np.pi).multiply(RotationMatrix.MakeZRotation(0.3)).matrix()
+    F_contact_W = np.array([0.3, -0.1, 2.0])
+    F_flange_W = -F_contact_W - m * np.array([0, 0, -9.81])  # equilibrium of the tool
+    f_S = R_WS.T @ F_flange_W
+    np.testing.assert_allclose(contact_force_W(R_WS, f_S, m), F_contact_W, atol=1e-12)
+
+
 def test_logger_columns(arm):
     plant, models, q0 = arm
     dut = ForceLogger(
