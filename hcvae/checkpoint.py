@@ -99,7 +99,10 @@ def save_checkpoint(
             "kind": kind,
             "name": name,
             "config": model.config.to_dict(),
-            "state_dict": {k: v.detach().to(dtype).clone() for k, v in model.state_dict().items()},
+            "state_dict": {  # integer buffers (BatchNorm's batch count) keep their type
+                k: (v.detach().to(dtype) if v.is_floating_point() else v.detach()).clone()
+                for k, v in model.state_dict().items()
+            },
             "weights_dtype": str(dtype).removeprefix("torch."),
             "normalization": normalization,
             "latent": latent,
@@ -147,9 +150,11 @@ def load_checkpoint(path: str | os.PathLike) -> Checkpoint:
         raise CheckpointError(f"{path}: unknown model kind {payload['kind']!r}")
     module_cls, config_cls = KINDS[payload["kind"]]
     try:
-        config = config_cls(**payload["config"])
+        config = config_cls.from_dict(payload["config"])
         model = module_cls(config)
-        state = {k: v.float() for k, v in payload["state_dict"].items()}
+        state = {
+            k: v.float() if v.is_floating_point() else v for k, v in payload["state_dict"].items()
+        }
         model.load_state_dict(state, strict=True)
     except (TypeError, ValueError, RuntimeError, AttributeError) as e:
         msg = str(e).strip().splitlines()[0]

@@ -46,6 +46,10 @@ class StrokeOrderVAEConfig:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, d: dict) -> StrokeOrderVAEConfig:
+        return cls(**d)
+
 
 @dataclass(frozen=True)
 class TouchCVAEConfig:
@@ -62,6 +66,15 @@ class TouchCVAEConfig:
     time_features: the decoder sees the time index tau = n / (N - 1) and, for k up to
         this number, sin and cos of 2 pi k tau (a positional encoding, so that the LSTM
         need not build the touch's oscillation from a ramp). 0 gives tau alone.
+    encoder_chord_frame: the encoder reads the stroke in its own frame: the deviation
+        from the chord along and across it, the force, and the label's length and end
+        force. The stroke's direction, which the label already gives the decoder, is then
+        no longer the largest variation the encoder sees, and z is free to hold the
+        touch's style (tempo, amplitude, pressure). Needs channels == 3 (x, y, fz).
+        Without it the encoder learned nothing in minutes of training (z unused).
+    latent_batchnorm: batch normalisation, without affine parameters, of the posterior
+        mean (BN-VAE, Zhu et al. 2020): the mean's spread over a batch is held at 1, so
+        the KL of eq. (3) cannot reach 0 and the posterior cannot collapse.
     """
 
     seq_len: int = 100  # N
@@ -72,6 +85,11 @@ class TouchCVAEConfig:
     fnn_hidden: int = 128
     chord_residual: bool = True
     time_features: int = 8  # sin/cos of 2*pi*k*tau, k = 1..8, beside tau in the decoder input
+    encoder_chord_frame: bool = True
+    latent_batchnorm: bool = True
+
+    # what checkpoints written before a field existed were trained with
+    LEGACY_DEFAULTS = {"encoder_chord_frame": False, "latent_batchnorm": False}
 
     def __post_init__(self):
         for name in ("seq_len", "channels", "hidden", "layers", "latent_dim", "fnn_hidden"):
@@ -81,9 +99,15 @@ class TouchCVAEConfig:
             raise ValueError(f"time_features must be >= 0, got {self.time_features}")
         if self.seq_len < 2:
             raise ValueError("seq_len must be >= 2")
+        if self.encoder_chord_frame and self.channels != 3:
+            raise ValueError("encoder_chord_frame needs channels == 3 (x, y, fz)")
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> TouchCVAEConfig:
+        return cls(**{**cls.LEGACY_DEFAULTS, **d})
 
 
 def kl_per_dimension(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
@@ -149,8 +173,12 @@ class TouchCVAE(nn.Module):
     def __init__(self, config: TouchCVAEConfig):
         super().__init__()
         self.config = c = config
-        self.encoder = nn.LSTM(2 * c.channels, c.hidden, c.layers, batch_first=True)
-        self.to_latent = _fnn(c.hidden + c.channels, c.fnn_hidden, 2 * c.latent_dim)
+        n_label = 2 if c.encoder_chord_frame else c.channels  # label as the encoder sees it
+        self.encoder = nn.LSTM(c.channels + n_label, c.hidden, c.layers, batch_first=True)
+        self.to_latent = _fnn(c.hidden + n_label, c.fnn_hidden, 2 * c.latent_dim)
+        self.latent_norm = (
+            nn.BatchNorm1d(c.latent_dim, affine=False) if c.latent_batchnorm else nn.Identity()
+        )
         self.from_latent = _fnn(c.latent_dim + c.channels, c.fnn_hidden, 2 * c.layers * c.hidden)
         n_time = 1 + 2 * c.time_features
         self.decoder = nn.LSTM(
@@ -164,13 +192,34 @@ class TouchCVAE(nn.Module):
         self.register_buffer("tau", tau, persistent=False)
         self.register_buffer("time", time, persistent=False)
 
+    def chord_frame(
+        self, x: torch.Tensor, label: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """x (B, N, 3) in the stroke's own frame, and the label's invariants (B, 2).
+
+        Returns ((along, across) deviation from the chord label * tau, fz) per sample, and
+        (chord length, end force): nothing that changes when the stroke is rotated.
+        """
+        length = label[:, :2].norm(dim=-1, keepdim=True)
+        # a zero-length label has no direction; any frame will do
+        unit_x = torch.zeros_like(label[:, :2])
+        unit_x[:, 0] = 1.0
+        d = torch.where(length > 1e-6, label[:, :2] / length.clamp_min(1e-6), unit_x)
+        dev = x[..., :2] - self.tau[None, :, None] * label[:, None, :2]
+        along = (dev * d[:, None]).sum(-1)
+        across = dev[..., 1] * d[:, None, 0] - dev[..., 0] * d[:, None, 1]
+        invariants = torch.cat([length, label[:, 2:3]], dim=-1)
+        return torch.stack([along, across, x[..., 2]], dim=-1), invariants
+
     def encode(self, x: torch.Tensor, label: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """x: (B, N, C), label: (B, C) -> mu, logvar: (B, J)."""
         b, n, _ = x.shape
-        inp = torch.cat([x, label[:, None].expand(b, n, -1)], dim=-1)  # (B, N, 2C)
+        if self.config.encoder_chord_frame:
+            x, label = self.chord_frame(x, label)
+        inp = torch.cat([x, label[:, None].expand(b, n, -1)], dim=-1)
         _, (h, _) = self.encoder(inp)
         mu, logvar = self.to_latent(torch.cat([h[-1], label], -1)).float().chunk(2, dim=-1)
-        return mu, logvar
+        return self.latent_norm(mu), logvar
 
     def decode(self, z: torch.Tensor, label: torch.Tensor) -> torch.Tensor:
         """z: (B, J), label: (B, C) -> (B, N, C)."""

@@ -93,7 +93,7 @@ POINT_SCHEDULES = {
     "fast": Schedule(
         "fast",
         batch_size=0,
-        steps=2000,
+        steps=1000,
         lr=3e-3,
         warmup_steps=50,
         cosine=True,
@@ -108,7 +108,7 @@ TOUCH_SCHEDULES = {
     "fast": Schedule(
         "fast",
         batch_size=16,
-        steps=1800,
+        steps=1000,
         lr=2e-3,
         warmup_steps=50,
         cosine=True,
@@ -118,7 +118,6 @@ TOUCH_SCHEDULES = {
         bf16=True,
         derivative_weight=0.002,
         eval_every=100,
-        free_bits=0.25,
     ),
     "paper": Schedule("paper", batch_size=10, epochs=50_000, lr=1e-3, beta=1.0, eval_every=2000),
 }
@@ -148,9 +147,21 @@ def _beta_at(step: int, total: int, s: Schedule) -> float:
     return s.beta * min(1.0, step / ramp) if ramp > 0 else s.beta
 
 
-def active_units(mu: np.ndarray, threshold: float = 0.01) -> int:
-    """Latent dimensions whose posterior mean varies across the data (Burda et al.)."""
-    return int(np.sum(np.var(mu, axis=0) > threshold))
+def active_units(mu: torch.Tensor, recon_error, threshold: float = 0.05) -> int:
+    """Latent dimensions the decoder uses: those whose replacement, in every sample, by
+    their mean over the data worsens `recon_error(z)` by more than `threshold` (relative).
+
+    Burda et al.'s test (the posterior mean's variance over the data) cannot tell here:
+    the latent BatchNorm of CVAE_traj holds that variance at 1 whether or not the
+    decoder reads z.
+    """
+    base = recon_error(mu)
+    used = 0
+    for j in range(mu.shape[1]):
+        z = mu.clone()
+        z[:, j] = mu[:, j].mean()
+        used += int(recon_error(z) > (1 + threshold) * base)
+    return used
 
 
 def _latent_stats(mu: np.ndarray) -> dict:
@@ -269,10 +280,12 @@ def train_stroke_order(
         desc=desc,
         progress=progress,
     )
+    x_all = to_t(points)
     with torch.no_grad():
-        mu, _ = model.encode(to_t(points))
+        mu, _ = model.encode(x_all)
         centre = mu.mean(0, keepdim=True)  # the adapter's z_point = 0 (centred latent)
         zero = model.decode(centre)[0].numpy() * scale + mean
+        used = active_units(mu, lambda z: float((model.decode(z) - x_all).pow(2).mean()))
     mu = mu.numpy()
     demo_mean = points.mean(axis=0)
     endpoint_err = np.linalg.norm((zero - demo_mean).reshape(-1, 2, 3)[..., :2], axis=-1)
@@ -280,7 +293,7 @@ def train_stroke_order(
         "heldout_point_rmse_m": float(min(history["eval"])),
         "best_step": best_step,
         "zero_latent_max_endpoint_error_m": float(endpoint_err.max()),
-        "active_units": active_units(mu),
+        "active_units": used,
         "latent_dim": model.config.latent_dim,
         "final_loss": history["loss"][-1],
     }
@@ -299,17 +312,37 @@ def duration_fit(demos: TouchDemos) -> list[float]:
     return [float(a), float(b)]
 
 
-def touch_errors(model: TouchCVAE, x: torch.Tensor, scale: np.ndarray) -> dict:
-    """Reconstruction errors in SI units of normalised trajectories x (B, N, 3)."""
+def touch_errors(
+    model: TouchCVAE, x: torch.Tensor, scale: np.ndarray, z: torch.Tensor | None = None
+) -> dict:
+    """Reconstruction errors in SI units of normalised trajectories x (B, N, 3), decoded
+    from their posterior means (or from the given z)."""
     model.eval()
     with torch.no_grad():
-        x_hat, _, _ = model(x, x[:, -1])
+        x_hat = model.decode(model.encode(x, x[:, -1])[0] if z is None else z, x[:, -1])
     err = (x_hat - x).numpy() * scale
     return {
         "position_rmse_m": float(np.sqrt(np.mean(np.sum(err[..., :2] ** 2, -1)))),
         "force_rmse_n": float(np.sqrt(np.mean(err[..., 2] ** 2))),
         "endpoint_error_m": float(np.mean(np.linalg.norm(err[:, -1, :2], axis=-1))),
     }
+
+
+def _recalibrate_latent_norm(model: TouchCVAE, x: torch.Tensor) -> None:
+    """Sets the latent BatchNorm's statistics to those of the whole training set (its
+    running averages only follow the last few dozen batches)."""
+    norm = model.latent_norm
+    if not isinstance(norm, torch.nn.BatchNorm1d) or len(x) < 2:
+        return
+    momentum = norm.momentum
+    norm.reset_running_stats()
+    norm.momentum = None  # a cumulative average: after one pass, the set's own statistics
+    model.eval()
+    norm.train()
+    with torch.no_grad():
+        model.encode(x, x[:, -1])
+    norm.momentum = momentum
+    model.eval()
 
 
 def train_touch(
@@ -367,14 +400,21 @@ def train_touch(
         desc=desc,
         progress=progress,
     )
+    _recalibrate_latent_norm(model, x_train)
     with torch.no_grad():
         mu, _ = model.encode(x_train, x_train[:, -1])
+        used = active_units(
+            mu, lambda z: float((model.decode(z, x_train[:, -1]) - x_train).pow(2).mean())
+        )
+    centre = mu.mean(0, keepdim=True).expand(len(x_held), -1)
     mu = mu.numpy()
     metrics = {
         "train": touch_errors(model, x_train, scale),
         "heldout_rotations": touch_errors(model, x_held, scale),
+        # what z carries: the held-out set decoded from the training encodings' mean
+        "heldout_rotations_z_mean": touch_errors(model, x_held, scale, z=centre),
         "best_step": best_step,
-        "active_units": active_units(mu),
+        "active_units": used,
         "latent_dim": config.latent_dim,
         "final_loss": history["loss"][-1],
     }

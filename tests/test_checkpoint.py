@@ -127,3 +127,19 @@ def test_checkpoint_stores_plain_data_only(tmp_path):
         assert f.read(2) == b"PK"  # torch's zip format
     ck = load_checkpoint(tmp_path / "m.pt")
     assert ck.provenance == {"n": 3} and isinstance(ck.normalization["mean"], list)
+
+
+def test_touch_round_trip_keeps_the_latent_norm_statistics(tmp_path):
+    torch.manual_seed(4)
+    dut = TouchCVAE(TouchCVAEConfig(hidden=16)).train()
+    x = torch.randn(8, 100, 3)
+    dut(x, x[:, -1])  # moves the latent BatchNorm's running statistics off their defaults
+    dut.eval()
+    meta = dict(META, latent={"mean": [0.0] * 3, "cov": np.eye(3).tolist()})
+    save_checkpoint(tmp_path / "t.pt", model=dut, kind="touch", name="pen-short", **meta)
+    ck = load_checkpoint(tmp_path / "t.pt")
+    for (k, a), (_, b) in zip(dut.state_dict().items(), ck.model.state_dict().items(), strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=0, msg=k)
+    assert ck.model.latent_norm.num_batches_tracked.dtype == torch.int64
+    with torch.no_grad():
+        torch.testing.assert_close(ck.model(x, x[:, -1])[0], dut(x, x[:, -1])[0])

@@ -78,3 +78,56 @@ def test_config_validation():
         StrokeOrderVAEConfig(num_strokes=0)
     with pytest.raises(ValueError):
         TouchCVAEConfig(latent_dim=0)
+
+
+def _rotate(a: torch.Tensor, angle: float) -> torch.Tensor:
+    c, s = math.cos(angle), math.sin(angle)
+    xy = a[..., :2] @ torch.tensor([[c, s], [-s, c]])
+    return torch.cat([xy, a[..., 2:]], dim=-1)
+
+
+def test_encoder_reads_the_stroke_in_its_own_frame():
+    """Rotating a stroke and its label leaves z unchanged: z holds the touch, not the
+    direction (which the label gives the decoder)."""
+    torch.manual_seed(0)
+    cvae = TouchCVAE(TouchCVAEConfig(hidden=16)).eval()
+    tau = torch.linspace(0, 1, 100)
+    x = torch.stack([2 * tau, 0.1 * torch.sin(12 * tau), 1 + 0.1 * tau], -1)[None]
+    x = torch.cat([x, x * torch.tensor([0.7, 1.3, 0.9])])  # two different strokes
+    mu, logvar = cvae.encode(x, x[:, -1])
+    xr = _rotate(x, 1.1)
+    mu_r, logvar_r = cvae.encode(xr, xr[:, -1])
+    torch.testing.assert_close(mu_r, mu, atol=1e-5, rtol=0)
+    torch.testing.assert_close(logvar_r, logvar, atol=1e-5, rtol=0)
+    assert not torch.allclose(mu[0], mu[1])  # yet it does see the stroke
+    legacy = TouchCVAE(TouchCVAEConfig(hidden=16, encoder_chord_frame=False)).eval()
+    mu_l, _ = legacy.encode(x, x[:, -1])
+    assert not torch.allclose(legacy.encode(xr, xr[:, -1])[0], mu_l, atol=1e-3)
+
+
+def test_latent_batchnorm_keeps_the_posterior_mean_spread():
+    """BN-VAE: in training the posterior mean has unit spread over a batch, whatever the
+    scale of the encoder's output, so the KL of eq. (3) is bounded away from 0."""
+    torch.manual_seed(0)
+    x = torch.randn(32, 100, 3)
+    for gain in (0.3, 3.0):
+        cvae = TouchCVAE(TouchCVAEConfig(hidden=16)).train()
+        with torch.no_grad():
+            cvae.to_latent[-1].weight.mul_(gain)
+        mu, logvar = cvae.encode(x, x[:, -1])
+        np.testing.assert_allclose(mu.std(0, unbiased=False).detach().numpy(), 1.0, atol=0.05)
+        # E[mu^2] = 1 per dimension: at least 0.5 nats each, whatever the variance
+        assert kl_divergence(mu, torch.zeros_like(logvar)).mean() >= 1.5 - 0.1
+    plain = TouchCVAE(TouchCVAEConfig(hidden=16, latent_batchnorm=False)).train()
+    assert isinstance(plain.latent_norm, torch.nn.Identity)
+
+
+def test_config_of_an_older_checkpoint_keeps_its_architecture():
+    d = TouchCVAEConfig().to_dict()
+    for key in TouchCVAEConfig.LEGACY_DEFAULTS:
+        del d[key]
+    old = TouchCVAEConfig.from_dict(d)
+    assert not old.encoder_chord_frame and not old.latent_batchnorm
+    assert TouchCVAEConfig.from_dict(TouchCVAEConfig().to_dict()) == TouchCVAEConfig()
+    with pytest.raises(ValueError, match="channels == 3"):
+        TouchCVAEConfig(channels=2)

@@ -21,7 +21,7 @@ def test_stroke_order_training_lowers_the_loss(dataset):
     recon = r.history["recon"]
     assert np.mean(recon[-20:]) < 0.2 * np.mean(recon[:20])
     assert r.history["eval"][-1] < r.history["eval"][0]
-    assert r.metrics["active_units"] >= 1  # not collapsed
+    assert r.metrics["active_units"] >= 1  # the decoder reads z: not collapsed
 
 
 def test_touch_training_lowers_the_loss(dataset):
@@ -69,3 +69,18 @@ def test_paper_schedule_is_table_one():
     p, t = POINT_SCHEDULES["paper"], TOUCH_SCHEDULES["paper"]
     assert (p.batch_size, p.epochs, t.batch_size, t.epochs) == (4, 10_000, 10, 50_000)
     assert p.beta == t.beta == 1.0
+
+
+def test_active_units_counts_the_dimensions_the_decoder_reads():
+    import torch
+
+    from hcvae.training import active_units
+
+    mu = torch.randn(200, 3, generator=torch.Generator().manual_seed(0))
+    target = 2.0 * mu[:, 0] - mu[:, 2]  # a "decoder" that reads dimensions 0 and 2
+
+    def error(z):
+        return float((2.0 * z[:, 0] - z[:, 2] - target).pow(2).mean() + 1e-3)
+
+    assert active_units(mu, error) == 2
+    assert active_units(mu, lambda z: 1.0) == 0  # a decoder that ignores z
