@@ -152,6 +152,7 @@ def fig17(touch: str) -> list[dict]:
                         k: s.get(k)
                         for k in (
                             "contact_fraction",
+                            "mark_completeness",
                             "mean_force_n",
                             "max_force_n",
                             "force_rmse_n",

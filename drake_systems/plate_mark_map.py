@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 from pydrake.systems.framework import LeafSystem
 
 from drake_systems.contact_force_reader import CONTACT_SIZE
@@ -116,11 +117,40 @@ class PlateMarkMap(LeafSystem):
                 patch[inside] += amount
         return image
 
-    def image(self, root_context) -> np.ndarray:
-        """The accumulated image from the marks logged in `root_context` (see AddToBuilder)."""
+    def completeness(
+        self, marks: np.ndarray, path_xy_W: np.ndarray, tolerance_m: float = 1e-3
+    ) -> float:
+        """The fraction of a commanded path's length that the marks cover: the paper's
+        "complete" mark of Fig. 17, measured on the plate rather than in time.
+
+        Args:
+            marks: (K, 4) logged marks; those with amount > 0 count.
+            path_xy_W: (P, 2) commanded tip positions in the world, in order, one
+                stroke's (or, where rows of NaN separate them, several strokes').
+            tolerance_m: a path point is covered when a mark's centre lies this close.
+        Returns 1.0 for a path of no length.
+        """
+        path = np.asarray(path_xy_W, dtype=float) - self._p_WCenter[:2]
+        ds = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        ds = np.where(np.isfinite(ds), ds, 0.0)  # no length across a stroke break
+        if ds.sum() <= 0:
+            return 1.0
+        centres = marks[marks[:, 3] > 0, :2]
+        if not len(centres):
+            return 0.0
+        mid = 0.5 * (path[1:] + path[:-1])
+        dist, _ = cKDTree(centres).query(np.nan_to_num(mid, nan=1e9))
+        return float(ds[dist <= tolerance_m].sum() / ds.sum())
+
+    def marks(self, root_context) -> np.ndarray:
+        """The marks (K, 4) logged in `root_context` (see AddToBuilder)."""
         if self.sink is None:
-            raise RuntimeError("PlateMarkMap.AddToBuilder adds the log that the image is made from")
-        return self.rasterize(self.sink.FindLog(root_context).data().T)
+            raise RuntimeError("PlateMarkMap.AddToBuilder adds the log that the marks are kept in")
+        return self.sink.FindLog(root_context).data().T
+
+    def image(self, root_context) -> np.ndarray:
+        """The accumulated image from the marks logged in `root_context`."""
+        return self.rasterize(self.marks(root_context))
 
     @staticmethod
     def AddToBuilder(*, builder, contact_port, period: float = 1e-3, **kwargs) -> PlateMarkMap:

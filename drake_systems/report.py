@@ -7,6 +7,9 @@ import numpy as np
 from hcvae.generate import generate_letter, stroke_order_model, touch_model
 from hcvae.plots import plt, save_figure
 
+# Fig. 17's "complete" mark: the marks cover this much of the commanded path's length
+MARK_COMPLETE = 0.95
+
 # ----------------------------------------------------------------------------- learning
 
 
@@ -370,6 +373,7 @@ def simulation_figures(fig_dir, plan, results) -> dict:
                     "completed": not r.error,
                     "stopped": r.error or None,
                     "contact_fraction": s["contact_fraction"],
+                    "mark_completeness": s.get("mark_completeness"),
                     "mean_force_n": s["mean_force_n"],
                     "max_force_n": s["max_force_n"],
                     "force_rmse_n": s["force_rmse_n"],
@@ -530,26 +534,30 @@ def render_markdown(m: dict) -> str:
     )
     rows = S["fig17"]["table"]
     table = [
-        "| offset | force control | contact fraction | mean force | max force | force RMSE |",
-        "|---|---|---|---|---|---|",
+        "| offset | force control | mark complete | contact fraction | mean force | max force | force RMSE |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         if r.get("ran"):
             note = f" (stopped: {r['stopped'][:70]})" if r.get("stopped") else ""
             table.append(
                 f"| {r['height_offset_mm']:+.0f} mm | {'on' if r['force_control'] else 'off'} | "
+                f"{_pct(r.get('mark_completeness'))} | "
                 f"{_pct(r['contact_fraction'])} | {_n(r['mean_force_n'], digits=2)} | "
                 f"{_n(r['max_force_n'], digits=2)}{note} | {_n(r['force_rmse_n'], digits=2)} |"
             )
         else:
             table.append(
                 f"| {r['height_offset_mm']:+.0f} mm | {'on' if r['force_control'] else 'off'} | "
-                f"stopped: {r['error'][:90]} | | | |"
+                f"stopped: {r['error'][:90]} | | | | |"
             )
     fc = [r for r in rows if r["force_control"] and r.get("ran")]
     pc = {r["height_offset_mm"]: r for r in rows if not r["force_control"] and r.get("ran")}
+    # "complete" is read on the plate: the marks cover the commanded path
     complete = (
-        bool(fc) and all(r["contact_fraction"] > 0.9 for r in fc) and len(fc) == len(rows) // 2
+        bool(fc)
+        and all((r.get("mark_completeness") or 0) >= MARK_COMPLETE for r in fc)
+        and len(fc) == len(rows) // 2
     )
     lost = all(pc.get(h, {}).get("contact_fraction", 1) < 0.5 for h in (1.0, 2.0) if h in pc)
     harder = -1.0 in pc and 0.0 in pc and pc[-1.0]["max_force_n"] > 3 * pc[0.0]["max_force_n"]

@@ -194,6 +194,10 @@ def simulate(
             "touch": h.touch.touch.checkpoint.path,
         },
     }
+    col = {c: i + 1 for i, c in enumerate(columns)}
+    path = log[:, [col["x_cmd"], col["y_cmd"]]].copy()
+    path[log[:, col["stroke"]] < 0] = np.nan  # pen-up travel is not part of the mark
+    summary["mark_completeness"] = h.mark_map.completeness(h.mark_map.marks(root), path)
     result = RunResult(
         summary=summary,
         log=log,

@@ -283,3 +283,22 @@ def test_mark_map_wear_follows_archard():
     img = dut.rasterize(marks)
     # the pixel under all three patches: two sliding steps of dh = k p ds
     assert img.max() == pytest.approx(2 * k * (2.0 / 1e-6) * 1e-4, rel=1e-9)
+
+
+def test_mark_completeness_measures_the_covered_path():
+    """A 20 mm stroke inked over its first 15 mm only is 75 % complete; pen-up rows of NaN
+    between strokes add no length."""
+    dut = PlateMarkMap(p_WCenter=p_WPlate, size_m=0.06, pixels=100, mode="ink")
+    context = dut.CreateDefaultContext()
+    marks = np.array(
+        [_step(dut, context, _contact([x, 0.0])) for x in np.arange(0.0, 0.0151, 2e-4)]
+    )
+    path = p_WPlate[:2] + np.c_[np.linspace(0.0, 0.02, 201), np.zeros(201)]
+    assert dut.completeness(marks, path) == pytest.approx(0.75, abs=0.02)
+    assert dut.completeness(marks, path[:100]) == pytest.approx(1.0)
+    # a second, unmarked stroke of the same length, after a pen-up break
+    other = path + [0.0, 0.01]
+    both = np.vstack([path, np.full((3, 2), np.nan), other])
+    assert dut.completeness(marks, both) == pytest.approx(0.375, abs=0.02)
+    assert dut.completeness(np.zeros((5, 4)), path) == 0.0  # no ink at all
+    assert dut.completeness(marks, path[:1]) == 1.0  # a path of no length
