@@ -93,7 +93,7 @@ POINT_SCHEDULES = {
     "fast": Schedule(
         "fast",
         batch_size=0,
-        steps=1000,
+        steps=600,
         lr=3e-3,
         warmup_steps=50,
         cosine=True,
@@ -108,7 +108,7 @@ TOUCH_SCHEDULES = {
     "fast": Schedule(
         "fast",
         batch_size=16,
-        steps=1000,
+        steps=1300,
         lr=2e-3,
         warmup_steps=50,
         cosine=True,

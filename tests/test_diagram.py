@@ -82,6 +82,7 @@ def test_end_to_end_letter_i(letter_i_run):
     assert s["force_rmse_n"] < 0.25
     assert s["position_rmse_xy_m"] < 0.5e-3
     assert s["contact_fraction"] > 0.95
+    assert s["mark_completeness"] > 0.95  # the ink covers the commanded stroke
     assert s["max_force_n"] < s["safety_force_n"]
     header = (out / "log.csv").read_text().splitlines()[0].split(",")
     for col in ("t", "x", "y", "z", "x_cmd", "y_cmd", "z_cmd", "fz", "fz_cmd", "q1", "tau6"):
