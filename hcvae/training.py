@@ -109,7 +109,7 @@ TOUCH_SCHEDULES = {
         "fast",
         batch_size=16,
         steps=1300,
-        lr=2e-3,
+        lr=3e-3,
         warmup_steps=50,
         cosine=True,
         beta=1e-4,
