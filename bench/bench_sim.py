@@ -29,7 +29,7 @@ from drake_systems import (  # noqa: E402
     touch_trajectory_source,
     wrist_force_sensor,
 )
-from drake_systems.run import simulate  # noqa: E402
+from drake_systems.run import SimulationFailure, simulate  # noqa: E402
 from drake_systems.scenario import Scenario  # noqa: E402
 from hcvae.atomic import atomic_write_text  # noqa: E402
 
@@ -142,8 +142,8 @@ def fig17(touch: str) -> list[dict]:
             )
             try:
                 s = simulate(sc, progress=False, record_html=False).summary
-            except Exception as e:  # a run over the safety limit is a result here
-                s = {"failure": str(e)}
+            except SimulationFailure as e:  # a run over the safety limit is a result here
+                s = e.result.summary
             rows.append(
                 {
                     "force_control": force_control,

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 from pydrake.systems.framework import LeafSystem
+from scipy.spatial import cKDTree
 
 from drake_systems.contact_force_reader import CONTACT_SIZE
 
@@ -140,7 +140,7 @@ class PlateMarkMap(LeafSystem):
             return 0.0
         mid = 0.5 * (path[1:] + path[:-1])
         dist, _ = cKDTree(centres).query(np.nan_to_num(mid, nan=1e9))
-        return float(ds[dist <= tolerance_m].sum() / ds.sum())
+        return min(1.0, float(ds[dist <= tolerance_m].sum() / ds.sum()))
 
     def marks(self, root_context) -> np.ndarray:
         """The marks (K, 4) logged in `root_context` (see AddToBuilder)."""

@@ -591,8 +591,8 @@ def render_markdown(m: dict) -> str:
         "force information, middle: without, bottom: measured force.",
         "with force information the ground result is complete at every height; without it, +1 and +2 mm lose "
         "contact; -1 mm was not run without force information because the force became excessive.",
-        "see the table: \"mark complete\" is the share of the commanded path's length that "
-        "the marks on the plate cover (within 1 mm); \"contact fraction\" is the share of the "
+        'see the table: "mark complete" is the share of the commanded path\'s length that '
+        'the marks on the plate cover (within 1 mm); "contact fraction" is the share of the '
         "drawing time in contact, which also counts the press at each stroke's start.",
         "; ".join(verdict) + ".",
     )
