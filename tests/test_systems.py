@@ -286,19 +286,19 @@ def test_mark_map_wear_follows_archard():
 
 
 def test_mark_completeness_measures_the_covered_path():
-    """A 20 mm stroke inked over its first 15 mm only is 75 % complete; pen-up rows of NaN
-    between strokes add no length."""
+    """A 20 mm stroke inked over its first 15 mm only is covered to 16 mm (the 1 mm
+    tolerance): 80 % complete; pen-up rows of NaN between strokes add no length."""
     dut = PlateMarkMap(p_WCenter=p_WPlate, size_m=0.06, pixels=100, mode="ink")
     context = dut.CreateDefaultContext()
     marks = np.array(
         [_step(dut, context, _contact([x, 0.0])) for x in np.arange(0.0, 0.0151, 2e-4)]
     )
     path = p_WPlate[:2] + np.c_[np.linspace(0.0, 0.02, 201), np.zeros(201)]
-    assert dut.completeness(marks, path) == pytest.approx(0.75, abs=0.02)
+    assert dut.completeness(marks, path) == pytest.approx(0.80, abs=0.01)
     assert dut.completeness(marks, path[:100]) == pytest.approx(1.0)
     # a second, unmarked stroke of the same length, after a pen-up break
     other = path + [0.0, 0.01]
     both = np.vstack([path, np.full((3, 2), np.nan), other])
-    assert dut.completeness(marks, both) == pytest.approx(0.375, abs=0.02)
+    assert dut.completeness(marks, both) == pytest.approx(0.40, abs=0.01)
     assert dut.completeness(np.zeros((5, 4)), path) == 0.0  # no ink at all
     assert dut.completeness(marks, path[:1]) == 1.0  # a path of no length
