@@ -32,9 +32,10 @@ class PlateMarkMap(LeafSystem):
       `wear_coefficient_per_pa` (the wear coefficient over the hardness).
 
     ``mark`` (4) is (x, y) of the patch centre in the plate frame, its radius and that
-    amount; it and the previous centre are discrete state. Logged every step (see
-    `AddToBuilder`), the marks accumulate into the image that `image` rasterises. (A
-    whole image in discrete state cost a quarter of the 1 ms step budget in copies.)
+    amount. It is the discrete state: the previous step's mark gives the sliding distance.
+    Logged every step (see `AddToBuilder` and `marks`), the marks accumulate into the
+    image that `rasterize` draws. (A whole image in discrete state cost a quarter of the
+    1 ms step budget in copies.)
     """
 
     def __init__(
@@ -59,9 +60,8 @@ class PlateMarkMap(LeafSystem):
         self._ink_pressure = ink_pressure_pa
         self._k_wear = wear_coefficient_per_pa
         self.contact_input = self.DeclareVectorInputPort("contact", CONTACT_SIZE)
-        # the mark of this step, then the previous patch centre and whether it touched
+        # the mark of the latest update; a radius > 0 means the tool touched
         self._mark_index = self.DeclareDiscreteState(MARK_SIZE)
-        self._last_index = self.DeclareDiscreteState(3)
         self.mark_output = self.DeclareStateOutputPort("mark", self._mark_index)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=period, offset_sec=0.0, update=self._update
@@ -74,8 +74,8 @@ class PlateMarkMap(LeafSystem):
         h = self.size_m / 2
         return (-h, h, -h, h)
 
-    def mark(self, contact: np.ndarray, last: np.ndarray) -> np.ndarray:
-        """The mark (x, y, radius, amount) of one contact sample, given the previous centre."""
+    def mark(self, contact: np.ndarray, previous: np.ndarray) -> np.ndarray:
+        """The mark (x, y, radius, amount) of one contact sample, given the previous mark."""
         fn, area = contact[2], contact[6]
         if fn <= 0 or area <= 0:
             return np.zeros(MARK_SIZE)
@@ -83,19 +83,16 @@ class PlateMarkMap(LeafSystem):
         pressure = fn / area
         if self.mode == "ink":
             amount = 1.0 if pressure >= self._ink_pressure else 0.0
-        elif last[2] > 0.5:
-            amount = self._k_wear * pressure * float(np.hypot(*(xy - last[:2])))
+        elif previous[2] > 0:
+            amount = self._k_wear * pressure * float(np.hypot(*(xy - previous[:2])))
         else:
             amount = 0.0
         return np.array([xy[0], xy[1], np.sqrt(area / np.pi), amount])
 
     def _update(self, context, discrete_state):
-        c = self.contact_input.Eval(context)
-        last = context.get_discrete_state(self._last_index).get_value()
-        m = self.mark(c, last)
+        previous = context.get_discrete_state(self._mark_index).get_value()
+        m = self.mark(self.contact_input.Eval(context), previous)
         discrete_state.get_mutable_vector(self._mark_index).SetFromVector(m)
-        touching = 1.0 if m[2] > 0 else 0.0
-        discrete_state.get_mutable_vector(self._last_index).SetFromVector([m[0], m[1], touching])
 
     def rasterize(self, marks: np.ndarray) -> np.ndarray:
         """The image (rows along +y, columns along +x) of a sequence of marks (K, 4):
@@ -132,14 +129,14 @@ class PlateMarkMap(LeafSystem):
         """
         path = np.asarray(path_xy_W, dtype=float) - self._p_WCenter[:2]
         ds = np.linalg.norm(np.diff(path, axis=0), axis=1)
-        ds = np.where(np.isfinite(ds), ds, 0.0)  # no length across a stroke break
-        if ds.sum() <= 0:
+        keep = ds > 0  # also drops the NaN steps across a stroke break
+        ds, mid = ds[keep], 0.5 * (path[1:] + path[:-1])[keep]
+        if not len(ds):
             return 1.0
         centres = marks[marks[:, 3] > 0, :2]
         if not len(centres):
             return 0.0
-        mid = 0.5 * (path[1:] + path[:-1])
-        dist, _ = cKDTree(centres).query(np.nan_to_num(mid, nan=1e9))
+        dist, _ = cKDTree(centres).query(mid)
         return min(1.0, float(ds[dist <= tolerance_m].sum() / ds.sum()))
 
     def marks(self, root_context) -> np.ndarray:
@@ -147,10 +144,6 @@ class PlateMarkMap(LeafSystem):
         if self.sink is None:
             raise RuntimeError("PlateMarkMap.AddToBuilder adds the log that the marks are kept in")
         return self.sink.FindLog(root_context).data().T
-
-    def image(self, root_context) -> np.ndarray:
-        """The accumulated image from the marks logged in `root_context`."""
-        return self.rasterize(self.marks(root_context))
 
     @staticmethod
     def AddToBuilder(*, builder, contact_port, period: float = 1e-3, **kwargs) -> PlateMarkMap:

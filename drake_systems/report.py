@@ -373,7 +373,7 @@ def simulation_figures(fig_dir, plan, results) -> dict:
                     "completed": not r.error,
                     "stopped": r.error or None,
                     "contact_fraction": s["contact_fraction"],
-                    "mark_completeness": s.get("mark_completeness"),
+                    "mark_completeness": s["mark_completeness"],
                     "mean_force_n": s["mean_force_n"],
                     "max_force_n": s["max_force_n"],
                     "force_rmse_n": s["force_rmse_n"],
@@ -542,7 +542,7 @@ def render_markdown(m: dict) -> str:
             note = f" (stopped: {r['stopped'][:70]})" if r.get("stopped") else ""
             table.append(
                 f"| {r['height_offset_mm']:+.0f} mm | {'on' if r['force_control'] else 'off'} | "
-                f"{_pct(r.get('mark_completeness'))} | "
+                f"{_pct(r['mark_completeness'])} | "
                 f"{_pct(r['contact_fraction'])} | {_n(r['mean_force_n'], digits=2)} | "
                 f"{_n(r['max_force_n'], digits=2)}{note} | {_n(r['force_rmse_n'], digits=2)} |"
             )
@@ -556,7 +556,7 @@ def render_markdown(m: dict) -> str:
     # "complete" is read on the plate: the marks cover the commanded path
     complete = (
         bool(fc)
-        and all((r.get("mark_completeness") or 0) >= MARK_COMPLETE for r in fc)
+        and all(r["mark_completeness"] >= MARK_COMPLETE for r in fc)
         and len(fc) == len(rows) // 2
     )
     lost = all(pc.get(h, {}).get("contact_fraction", 1) < 0.5 for h in (1.0, 2.0) if h in pc)

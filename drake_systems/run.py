@@ -62,10 +62,15 @@ def validate(scenario: Scenario) -> None:
     _ = scenario.resolved_tool
 
 
-def metrics(log: np.ndarray, columns: list[str], scenario: Scenario) -> dict:
-    """Tracking metrics over the commanded-contact phase (stroke index >= 0)."""
+def metrics(
+    log: np.ndarray, columns: list[str], scenario: Scenario, mark_map, marks: np.ndarray
+) -> dict:
+    """Tracking metrics over the commanded-contact phase (stroke index >= 0), and how
+    much of the commanded path the plate's `marks` cover."""
     col = {c: i + 1 for i, c in enumerate(columns)}
     drawing = log[:, col["stroke"]] >= 0
+    path = log[:, [col["x_cmd"], col["y_cmd"]]].copy()
+    path[~drawing] = np.nan  # pen-up travel is not part of the mark
     fz, fz_cmd = log[:, col["fz"]], log[:, col["fz_cmd"]]
     out = {"samples": int(len(log)), "drawing_samples": int(drawing.sum())}
     if drawing.any():
@@ -84,6 +89,7 @@ def metrics(log: np.ndarray, columns: list[str], scenario: Scenario) -> dict:
                 "mean_force_cmd_n": float(np.mean(fz_cmd[drawing])),
             }
         )
+    out["mark_completeness"] = mark_map.completeness(marks, path)
     out["max_force_n"] = float(np.max(fz)) if len(fz) else 0.0
     out["safety_force_n"] = scenario.safety_force_n
     return out
@@ -178,11 +184,12 @@ def simulate(
     sim_time = root.get_time()
     log = h.logger.table(root)
     columns = h.logger.columns
+    marks = h.mark_map.marks(root)
     summary = {
         "simulated_time_s": sim_time,
         "wall_time_s": wall,
         "real_time_factor": sim_time / wall if wall > 0 else float("inf"),
-        **metrics(log, columns, scenario),
+        **metrics(log, columns, scenario, h.mark_map, marks),
         "completed": not failure,
         "failure": failure[0] if failure else None,
         "command_duration_s": h.trajectory.end_time(),
@@ -194,15 +201,11 @@ def simulate(
             "touch": h.touch.touch.checkpoint.path,
         },
     }
-    col = {c: i + 1 for i, c in enumerate(columns)}
-    path = log[:, [col["x_cmd"], col["y_cmd"]]].copy()
-    path[log[:, col["stroke"]] < 0] = np.nan  # pen-up travel is not part of the mark
-    summary["mark_completeness"] = h.mark_map.completeness(h.mark_map.marks(root), path)
     result = RunResult(
         summary=summary,
         log=log,
         columns=columns,
-        mark_image=h.mark_map.image(root),
+        mark_image=h.mark_map.rasterize(marks),
         mark_extent_m=h.mark_map.extent_m,
         mark_mode=h.mark_map.mode,
         out_dir=out,
