@@ -6,6 +6,8 @@ Measures, on the shipped checkpoints and the seeded demonstrator that trained th
   demonstrated, and reconstruction RMSE on held-out rotations (10 deg between the 20 deg
   training steps);
 - touch character: back-and-forth cycles of generated strokes against the demonstrations;
+- what z carries (the held-out error with z at the training mean, from the checkpoint),
+  and the force error no touch latent can remove: the demonstrator's random-walk drift;
 - decoding time of a whole letter;
 - training time, from the shipped models' training_summary.json.
 
@@ -27,7 +29,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from hcvae.atomic import atomic_write_text  # noqa: E402
-from hcvae.demonstrator import write_dataset  # noqa: E402
+from hcvae.demonstrator import TOUCH_STYLES, drifting_force, write_dataset  # noqa: E402
 from hcvae.generate import PRETRAINED_DIR, generate_letter, stroke_order_model, touch_model  # noqa: E402
 from hcvae.letters import LETTERS  # noqa: E402
 from hcvae.preprocess import count_cycles, letter_points, rotation_augment, touch_demos  # noqa: E402
@@ -64,6 +66,8 @@ def touch(data: Path, name: str) -> dict:
     scale = tm.scale
     x = torch.as_tensor(held / scale, dtype=torch.float32)
     recon = touch_errors(tm.net, x, scale)
+    metrics = tm.checkpoint.provenance.get("metrics", {})
+    z_mean = metrics.get("heldout_rotations_z_mean", {})
     demo_cycles = [count_cycles(t) for t in demos.trajectories]
     gen_cycles = [count_cycles(t) for t in gen]
     median_demo = float(np.median(demo_cycles))
@@ -78,8 +82,27 @@ def touch(data: Path, name: str) -> dict:
             np.mean(np.abs(np.array(gen_cycles) - median_demo) <= 1)
         ),
         "generated_cycles_median": float(np.median(gen_cycles)),
-        "active_latent_dims": tm.checkpoint.provenance.get("metrics", {}).get("active_units"),
+        "active_latent_dims": metrics.get("active_units"),
+        "heldout_rotation_z_mean_position_rmse_m": z_mean.get("position_rmse_m"),
+        "heldout_rotation_z_mean_force_rmse_n": z_mean.get("force_rmse_n"),
+        **force_drift_floor(name),
         "position_scale_m": POSITION_SCALE_M,
+    }
+
+
+def force_drift_floor(name: str, walks: int = 2000, n: int = 300) -> dict:
+    """RMS [N] of the demonstrator's random-walk force drift for a touch, and what is left
+    of it after removing each walk's own offset and linear trend (least squares): an
+    error that a few latent dimensions, busy with tempo and force level, cannot remove."""
+    level = TOUCH_STYLES[name].force_n
+    rng = np.random.default_rng(0)
+    tau = np.linspace(0, 1, n)
+    basis = np.c_[np.ones(n), tau]
+    drift = np.array([drifting_force(rng, n, level) - level for _ in range(walks)])
+    residual = drift - (basis @ np.linalg.lstsq(basis, drift.T, rcond=None)[0]).T
+    return {
+        "force_drift_rms_n": float(np.sqrt(np.mean(drift**2))),
+        "force_drift_after_offset_and_trend_rms_n": float(np.sqrt(np.mean(residual**2))),
     }
 
 
@@ -127,7 +150,11 @@ def main() -> int:
             f"(max {t['unseen_endpoint_error_max_m'] * 1e3:.2f}), held-out RMSE "
             f"{t['heldout_rotation_position_rmse_m'] * 1e3:.2f} mm / {t['heldout_rotation_force_rmse_n']:.3f} N, "
             f"cycles {t['generated_cycles_median']:.0f} vs {t['demo_cycles_median']:.0f} "
-            f"({t['generated_cycles_within_1']:.0%} within 1)"
+            f"({t['generated_cycles_within_1']:.0%} within 1); z at the mean "
+            f"{t['heldout_rotation_z_mean_position_rmse_m'] * 1e3:.2f} mm / "
+            f"{t['heldout_rotation_z_mean_force_rmse_n']:.3f} N; force drift "
+            f"{t['force_drift_rms_n']:.3f} N, {t['force_drift_after_offset_and_trend_rms_n']:.3f} N "
+            f"after offset and trend"
         )
     print(
         "decode time per letter [ms]:",

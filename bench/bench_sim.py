@@ -4,8 +4,9 @@
   position RMSE in x and y, maximum force against the safety limit;
 - speed: the whole diagram's real-time factor, and the share of wall time spent inside
   our Python systems' callbacks (timed by wrapping them);
+- the controller's update alone, its inputs cached, and the plant kinematics inside it;
 - Fig. 17: "W" with the grinding tool at height offsets -1, 0, +1, +2 mm, with and
-  without force control: contact fraction, mean and max force.
+  without force control: mark completeness, contact fraction, mean and max force.
 
 Usage: python bench/bench_sim.py [--skip-fig17] [--out bench/results/sim.json]
 """
@@ -129,6 +130,45 @@ def plant_alone_rtf(solver: str = "tamsi", seconds: float = 1.0) -> float:
     return seconds / (time.perf_counter() - t0)
 
 
+def controller_profile(repeats: int = 3000) -> dict:
+    """Microseconds per call of ImpedanceDobController's update with its inputs cached
+    (mid-stroke on "I"), and of the plant kinematics that the update calls."""
+    import numpy as np
+    from pydrake.multibody.tree import JacobianWrtVariable
+    from pydrake.systems.analysis import Simulator
+
+    from drake_systems.diagram import build_diagram
+
+    diagram, h = build_diagram(Scenario(char="I", touch="pen-short"))
+    sim = Simulator(diagram)
+    sim.AdvanceTo(1.0)
+    ctl = h.controller
+    context = ctl.GetMyContextFromRoot(sim.get_context())
+    state = ctl.AllocateDiscreteVariables()
+    plant, pc, world, tip = ctl._plant, ctl._plant_context, ctl._world, ctl._tip
+    qv = np.concatenate((ctl.state_input.Eval(context)[:6], np.zeros(6)))
+    origin = np.zeros(3)
+
+    def kinematics():  # the plant calls of one update, in its order
+        plant.SetPositionsAndVelocities(pc, qv)
+        plant.CalcRelativeTransform(pc, world, tip)
+        plant.CalcJacobianSpatialVelocity(pc, JacobianWrtVariable.kV, tip, origin, world, world)
+        plant.CalcBiasSpatialAcceleration(pc, JacobianWrtVariable.kV, tip, origin, world, world)
+        plant.CalcGravityGeneralizedForces(pc)
+
+    def per_call_us(fn) -> float:
+        fn()
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            fn()
+        return (time.perf_counter() - t0) / repeats * 1e6
+
+    return {
+        "update_us": per_call_us(lambda: ctl._update(context, state)),
+        "kinematics_us": per_call_us(kinematics),
+    }
+
+
 def fig17(touch: str) -> list[dict]:
     rows = []
     for force_control in (True, False):
@@ -189,6 +229,11 @@ def main() -> int:
             flush=True,
         )
         print("   us/step:", {k: round(v, 1) for k, v in t["python_us_per_step"].items()})
+    result["controller_profile"] = controller_profile()
+    print(
+        "controller update, inputs cached: {update_us:.1f} us, of which plant kinematics "
+        "{kinematics_us:.1f} us".format(**result["controller_profile"])
+    )
     if not args.skip_fig17:
         result["fig17"] = fig17(args.fig17_touch)
     args.out.parent.mkdir(parents=True, exist_ok=True)

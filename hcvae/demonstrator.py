@@ -146,7 +146,7 @@ class _Writer:
         return np.c_[t, pos, rpy, fxy, fz, moment]
 
 
-def _contact_force(rng: np.random.Generator, n: int, level: float) -> np.ndarray:
+def drifting_force(rng: np.random.Generator, n: int, level: float) -> np.ndarray:
     """A human's slowly drifting pressing force over n samples."""
     drift = np.cumsum(rng.normal(0, 1, n))
     drift = (drift - drift.mean()) / (np.abs(drift).max() + 1e-9)
@@ -179,7 +179,7 @@ def letter_recording(char: str, rng: np.random.Generator) -> np.ndarray:
         normal = np.array([-direction[1], direction[0]])
         bow = rng.normal(0.0, 3e-4) * np.sin(np.pi * s)  # a hand's slight curve
         xy = start + s[:, None] * (end - start) + bow[:, None] * normal
-        writer.press_path(xy, _contact_force(rng, n, f))
+        writer.press_path(xy, drifting_force(rng, n, f))
         writer.hold(RAMP_S, np.array([f, 0.0]))
         writer.move(np.r_[end, HOVER_M], LIFT_S)
         writer.hold(rng.uniform(0.05, 0.25))
@@ -213,7 +213,7 @@ def touch_path(
     else:
         # the grinder bears down on the forward push
         swing = np.cos(cyc)
-    force = _contact_force(rng, n, style.force_n * rng.normal(1.0, 0.06)) * (1 + fm * swing * env)
+    force = drifting_force(rng, n, style.force_n * rng.normal(1.0, 0.06)) * (1 + fm * swing * env)
     return xy, force
 
 
