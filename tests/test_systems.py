@@ -39,6 +39,14 @@ def _controller(arm, gains=None):
     )
 
 
+def _tip_jacobian(plant, ctx, models):
+    """J of the tip's spatial velocity [w; v] in the world, by the plant itself."""
+    world = plant.world_frame()
+    return plant.CalcJacobianSpatialVelocity(
+        ctx, JacobianWrtVariable.kV, models.tip_frame, [0, 0, 0], world, world
+    )
+
+
 def test_controller_torque_for_a_known_error(arm):
     plant, models, q0 = arm
     gains = ControllerGains(kf=(0,) * 6, acceleration_feedforward=False)
@@ -53,14 +61,7 @@ def test_controller_torque_for_a_known_error(arm):
     dut.command_input.FixValue(context, np.r_[p_WTip + error, np.zeros(6), 0.0, 0.0])
     tau = dut.EvalUniquePeriodicDiscreteUpdate(context).get_vector(1).get_value()
     # by hand: at rest, DOB at zero, tau = I J^-1 [0; Kp e] - gravity
-    J = plant.CalcJacobianSpatialVelocity(
-        ctx,
-        JacobianWrtVariable.kV,
-        models.tip_frame,
-        [0, 0, 0],
-        plant.world_frame(),
-        plant.world_frame(),
-    )
+    J = _tip_jacobian(plant, ctx, models)
     a_ref = np.r_[np.zeros(3), np.array(gains.kp[:3]) * error]
     expected = np.array(gains.nominal_inertia) * np.linalg.solve(
         J, a_ref
@@ -83,14 +84,7 @@ def test_controller_force_feedback_pushes_into_the_plate(arm):
         dut.command_input.FixValue(c, np.r_[p, np.zeros(6), 2.0, 0.0])
         taus[kf] = dut.EvalUniquePeriodicDiscreteUpdate(c).get_vector(1).get_value()
     # the difference is I J^-1 [0; 0, 0, -Kf (2 - f)]: a downward acceleration
-    J = plant.CalcJacobianSpatialVelocity(
-        ctx,
-        JacobianWrtVariable.kV,
-        models.tip_frame,
-        [0, 0, 0],
-        plant.world_frame(),
-        plant.world_frame(),
-    )
+    J = _tip_jacobian(plant, ctx, models)
     dq = np.linalg.solve(np.diag(ControllerGains().nominal_inertia), taus[0.15] - taus[0.0])
     a = J @ dq
     assert a[5] < 0 and abs(a[3]) < 1e-9 and abs(a[4]) < 1e-9
