@@ -38,27 +38,25 @@ class ContactForceReader(LeafSystem):
 
     def _calc_contact(self, context, output):
         results = self.contact_results_input.Eval(context)
-        force = np.zeros(3)
-        centroid = np.zeros(3)
-        area = 0.0
         n_hydro = results.num_hydroelastic_contacts()
+        n_point = results.num_point_pair_contacts()
+        value = np.zeros(CONTACT_SIZE)  # force (3), centroid (3), area, counts
+        value[7], value[8] = n_hydro, n_point
         for i in range(n_hydro):
             info = results.hydroelastic_contact_info(i)
             surface = info.contact_surface()
             # F_Ac_W acts on the body of geometry M
-            sign = 1.0 if surface.id_M() in self._tool_ids else -1.0
-            force += sign * info.F_Ac_W().translational()
+            f = info.F_Ac_W().translational()
+            value[0:3] += f if surface.id_M() in self._tool_ids else -f
             a = surface.total_area()
-            centroid += a * surface.centroid()
-            area += a
-        n_point = results.num_point_pair_contacts()
+            value[3:6] += a * surface.centroid()
+            value[6] += a
+        if value[6] > 0:
+            value[3:6] /= value[6]
         for i in range(n_point):
             info = results.point_pair_contact_info(i)
-            pair = info.point_pair()
             # contact_force is applied on body B
-            sign = 1.0 if pair.id_B in self._tool_ids else -1.0
-            force += sign * info.contact_force()
-            centroid = info.contact_point()
-        if area > 0:
-            centroid /= area
-        output.SetFromVector(np.concatenate((force, centroid, (area, n_hydro, n_point))))
+            f = info.contact_force()
+            value[0:3] += f if info.point_pair().id_B in self._tool_ids else -f
+            value[3:6] = info.contact_point()
+        output.SetFromVector(value)

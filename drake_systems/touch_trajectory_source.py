@@ -59,7 +59,12 @@ class TouchTrajectorySource(LeafSystem):
         self._seed = seed
         self._dt = dt
         self.stroke_points_input = self.DeclareVectorInputPort("stroke_points", 6 * num_strokes)
-        self._traj_index = self.DeclareAbstractState(AbstractValue.Make(PiecewisePolynomial()))
+        # until initialization: the tool up at the letter's origin (stroke index -1)
+        self._traj_index = self.DeclareAbstractState(
+            AbstractValue.Make(
+                PiecewisePolynomial(np.r_[np.zeros(COMMAND_SIZE - 1), -1.0][:, None])
+            )
+        )
         self.command_output = self.DeclareVectorOutputPort(
             "command",
             COMMAND_SIZE,
@@ -92,11 +97,7 @@ class TouchTrajectorySource(LeafSystem):
         return EventStatus.Succeeded()
 
     def _calc_command(self, context, output):
-        traj = self.trajectory(context)
-        if traj.get_number_of_segments() == 0:
-            output.SetFromVector(np.r_[np.zeros(COMMAND_SIZE - 1), -1.0])
-            return
-        t = min(context.get_time(), traj.end_time())
-        value = traj.value(t)[:, 0]
+        traj = context.get_abstract_state(self._traj_index).get_value()
+        value = traj.value(min(context.get_time(), traj.end_time()))[:, 0]
         value[10] = round(value[10])  # between two samples, the index is the nearer one's
         output.SetFromVector(value)

@@ -43,5 +43,5 @@ class WristForceSensor(LeafSystem):
         self.wrench_output = self.DeclareVectorOutputPort("wrench", 6, self._calc_wrench)
 
     def _calc_wrench(self, context, output):
-        F = self.reaction_forces_input.Eval(context)[self._joint]
-        output.SetFromVector(np.concatenate((F.rotational(), F.translational())))
+        # a SpatialForce's coefficients are (torque, force)
+        output.SetFromVector(self.reaction_forces_input.Eval(context)[self._joint].get_coeffs())

@@ -146,6 +146,8 @@ def test_touch_source_emits_the_decoder_trajectory():
         touch=touch, num_strokes=2, p_WLetter=p_WPlate, contact_z_offset_m=-1e-4
     )
     context = dut.CreateDefaultContext()
+    # before initialization: the tool up at the letter's origin
+    np.testing.assert_array_equal(dut.command_output.Eval(context), [0] * 10 + [-1])
     dut.stroke_points_input.FixValue(context, points.reshape(-1))
     sim = Simulator(dut, context)
     sim.Initialize()  # runs the decode
