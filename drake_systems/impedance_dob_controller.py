@@ -142,8 +142,8 @@ class ImpedanceDobController(LeafSystem):
         discrete_state.set_value(self._torque_index, tau)
 
     def _kinematics(self, qv):
-        """Through the plant at (q, v^): the tip's rotation and position in the world, the
-        Jacobian [w; v] and bias acceleration J' v of its origin, and the gravity torque."""
+        """Through the plant at (q, v^): the tip's pose in the world, the Jacobian [w; v]
+        and bias acceleration J' v of its origin, and the gravity torque."""
         plant, pc, world, tip = self._plant, self._plant_context, self._world, self._tip
         plant.SetPositionsAndVelocities(pc, qv)
         X_WT = plant.CalcRelativeTransform(pc, world, tip)
@@ -154,14 +154,8 @@ class ImpedanceDobController(LeafSystem):
             pc, JacobianWrtVariable.kV, tip, self._origin, world, world
         )
         tau_gravity = plant.CalcGravityGeneralizedForces(pc) if self._gravity_ff else self._zeros
-        return (
-            X_WT.rotation().matrix(),
-            X_WT.translation(),
-            J,
-            bias.rotational(),
-            bias.translational(),
-            tau_gravity,
-        )
+        # [R_WT | p_WT] (3 x 4), J, [alpha; a] of the bias, gravity: one call each
+        return X_WT.GetAsMatrix34(), J, bias.get_coeffs(), tau_gravity
 
     def _warm_up_kernels(self, q0):
         # a kernel's first call with new argument types loads (or compiles) its machine
@@ -236,9 +230,10 @@ def _filter_step(x, state, c):
 
 
 @numba.njit(cache=True)
-def _torque_step(x, filters, cmd, wrench, R_WT, p_WT, J, bias_w, bias_v, tau_gravity, k):
+def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     """The next filter state and the clamped torque (see `_precompute` for k's layout)."""
     n = J.shape[1]
+    R_WT, p_WT = X_WT[:, :3], X_WT[:, 3]
     v_hat = filters[n : 2 * n]
     v_dob = filters[2 * n : 3 * n]
     w = x[3 * n :]
@@ -270,11 +265,11 @@ def _torque_step(x, filters, cmd, wrench, R_WT, p_WT, J, bias_w, bias_v, tau_gra
     # the reference acceleration [rotational; translational]
     a_ref = np.empty(6)
     for i in range(3):
-        a_ref[i] = kp[i] * e_rot[i] - kd[i] * V[i] - bias_w[i]
+        a_ref[i] = kp[i] * e_rot[i] - kd[i] * V[i] - bias[i]
         a_ref[3 + i] = (
             kp[3 + i] * (cmd[i] - p_WT[i])
             + kd[3 + i] * (cmd[3 + i] - V[3 + i])
-            - bias_v[i]
+            - bias[3 + i]
             + acc_ff * cmd[6 + i]
         )
     if kf_z != 0.0:

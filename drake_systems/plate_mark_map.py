@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 from scipy.spatial import cKDTree
@@ -56,7 +58,7 @@ class PlateMarkMap(LeafSystem):
         self.size_m = float(size_m)
         self.pixels = int(pixels)
         self.pixel_m = self.size_m / self.pixels
-        self._p_WCenter = np.asarray(p_WCenter, dtype=float)
+        self._p_WCenter = [float(v) for v in p_WCenter]
         self._ink_pressure = ink_pressure_pa
         self._k_wear = wear_coefficient_per_pa
         self.contact_input = self.DeclareVectorInputPort("contact", CONTACT_SIZE)
@@ -74,25 +76,27 @@ class PlateMarkMap(LeafSystem):
         h = self.size_m / 2
         return (-h, h, -h, h)
 
-    def mark(self, contact: np.ndarray, previous: np.ndarray) -> np.ndarray:
+    def mark(self, contact, previous) -> list[float]:
         """The mark (x, y, radius, amount) of one contact sample, given the previous mark."""
-        fn, area = contact[2], contact[6]
+        # plain floats: this runs every 1 ms, and numpy calls on 2-vectors cost more than
+        # the arithmetic
+        _, _, fn, cx, cy, _, area, _, _ = contact
         if fn <= 0 or area <= 0:
-            return np.zeros(MARK_SIZE)
-        xy = contact[3:5] - self._p_WCenter[:2]
+            return [0.0] * MARK_SIZE
+        x, y = cx - self._p_WCenter[0], cy - self._p_WCenter[1]
         pressure = fn / area
         if self.mode == "ink":
             amount = 1.0 if pressure >= self._ink_pressure else 0.0
         elif previous[2] > 0:
-            amount = self._k_wear * pressure * float(np.hypot(*(xy - previous[:2])))
+            amount = self._k_wear * pressure * math.hypot(x - previous[0], y - previous[1])
         else:
             amount = 0.0
-        return np.array([xy[0], xy[1], np.sqrt(area / np.pi), amount])
+        return [x, y, math.sqrt(area / math.pi), amount]
 
     def _update(self, context, discrete_state):
-        previous = context.get_discrete_state(self._mark_index).get_value()
-        m = self.mark(self.contact_input.Eval(context), previous)
-        discrete_state.get_mutable_vector(self._mark_index).SetFromVector(m)
+        previous = context.get_discrete_state(self._mark_index).get_value().tolist()
+        mark = self.mark(self.contact_input.Eval(context).tolist(), previous)
+        discrete_state.set_value(self._mark_index, mark)
 
     def rasterize(self, marks: np.ndarray) -> np.ndarray:
         """The image (rows along +y, columns along +x) of a sequence of marks (K, 4):
