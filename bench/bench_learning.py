@@ -135,10 +135,18 @@ def main() -> int:
             "touch": {name: touch(data, name) for name in TOUCHES},
         }
     result["decode_time_s"] = decode_time()
+    models = training.get("models", [])
+    all_in_one_run = sorted(training.get("this_run_models", [])) == sorted(
+        m["name"] for m in models
+    )
     result["training"] = {
-        "total_wall_time_s": training.get("total_wall_time_s"),
+        # the wall time of the run that trained every shipped model (None when they come
+        # from several runs), and the sum of the models' own times
+        "all_models_wall_time_s": training.get("this_run_wall_time_s") if all_in_one_run else None,
+        "sum_of_model_times_s": training.get("total_wall_time_s"),
+        "workers": training.get("workers", 1),
         "threads": training.get("threads"),
-        "per_model_s": {m["name"]: m["wall_time_s"] for m in training.get("models", [])},
+        "per_model_s": {m["name"]: m["wall_time_s"] for m in models},
     }
     so = result["stroke_order"]
     print(
@@ -160,8 +168,11 @@ def main() -> int:
         "decode time per letter [ms]:",
         {k: round(v * 1e3, 2) for k, v in result["decode_time_s"].items()},
     )
+    tr = result["training"]
     print(
-        f"training: {result['training']['total_wall_time_s']} s on {result['training']['threads']} threads"
+        f"training: all models in {tr['all_models_wall_time_s']} s wall "
+        f"({tr['workers']} worker(s) x {tr['threads']} thread(s)); the models' own times sum "
+        f"to {tr['sum_of_model_times_s']:.0f} s"
     )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(args.out, json.dumps(result, indent=2) + "\n")

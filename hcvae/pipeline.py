@@ -11,15 +11,18 @@ Without a data folder, the seeded synthetic demonstrator writes one first.
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 import platform
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from hcvae.atomic import atomic_write_text
 from hcvae.checkpoint import save_checkpoint
@@ -144,6 +147,22 @@ def train_one(
     return {"name": name, "kind": kind, "wall_time_s": result.wall_time_s, **result.metrics}
 
 
+def _train_job(job: dict) -> dict:
+    """One model in a worker process (see `train_models`)."""
+    torch.set_num_threads(job.pop("threads"))
+    torch.manual_seed(job["seed"])
+    np.random.seed(job["seed"])
+    return train_one(**job)
+
+
+def default_workers(num_jobs: int) -> int:
+    """Worker processes for `num_jobs` models: one per core, at most one per model.
+
+    On 2 cores, two 1-thread processes trained the touch models 1.2-1.3x faster than one
+    2-thread process (docs/BENCHMARKS.md): the LSTMs scale poorly to a second thread."""
+    return max(1, min(num_jobs, os.cpu_count() or 1))
+
+
 def train_models(
     *,
     out_dir: str | os.PathLike,
@@ -153,13 +172,26 @@ def train_models(
     seed: int = 0,
     half: bool = True,
     progress: bool = True,
+    workers: int | None = None,
+    threads: int | None = None,
 ) -> dict:
     """Trains the selected models and writes them, their loss curves and a summary to out_dir.
+
+    Args:
+        workers: processes that train models side by side; None takes
+            `default_workers`. With 1, the models train one after another in this
+            process, with a progress bar per model.
+        threads: torch threads per process; None takes cores / workers (with 1 worker,
+            this process's current setting).
 
     Returns the summary (also written as ``training_summary.json``).
     """
     if schedule not in POINT_SCHEDULES:
         raise ValueError(f"unknown schedule {schedule!r}; available: {', '.join(POINT_SCHEDULES)}")
+    if workers is not None and workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
+    if threads is not None and threads < 1:
+        raise ValueError(f"threads must be at least 1, got {threads}")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if not os.access(out_dir, os.W_OK):
@@ -172,29 +204,39 @@ def train_models(
         else:
             label = str(Path(data_dir).resolve())
         found = discover(data_dir)
-        jobs = select(found, models)
-        results = []
-        for i, (group, name) in enumerate(jobs):
-            torch.manual_seed(seed)
-            np.random.seed(seed)
-            if progress:
-                print(
-                    f"[{i + 1}/{len(jobs)}] {group[:-1] if group == 'letters' else group} {name}",
-                    flush=True,
-                )
-            results.append(
-                train_one(
-                    group,
-                    name,
-                    found[group][name],
-                    out_dir=out_dir,
-                    schedule=schedule,
-                    seed=seed,
-                    data_label=label,
-                    half=half,
-                    progress=progress,
-                )
+        jobs = [
+            dict(
+                group=group,
+                name=name,
+                folder=found[group][name],
+                out_dir=out_dir,
+                schedule=schedule,
+                seed=seed,
+                data_label=label,
+                half=half,
             )
+            for group, name in select(found, models)
+        ]
+        workers = default_workers(len(jobs)) if workers is None else min(workers, len(jobs))
+        if workers == 1:
+            previous_threads = torch.get_num_threads()
+            if threads is not None:
+                torch.set_num_threads(threads)
+            threads = torch.get_num_threads()
+            try:
+                results = []
+                for i, job in enumerate(jobs):
+                    torch.manual_seed(seed)
+                    np.random.seed(seed)
+                    if progress:
+                        kind = "letter" if job["group"] == "letters" else "touch"
+                        print(f"[{i + 1}/{len(jobs)}] {kind} {job['name']}", flush=True)
+                    results.append(train_one(**job, progress=progress))
+            finally:
+                torch.set_num_threads(previous_threads)
+        else:
+            threads = threads or max(1, (os.cpu_count() or 1) // workers)
+            results = _train_in_workers(jobs, workers, threads, progress)
     # the summary describes every model in out_dir: entries of models not retrained now stay
     path = out_dir / "training_summary.json"
     previous = json.loads(path.read_text()).get("models", []) if path.exists() else []
@@ -204,11 +246,35 @@ def train_models(
         "data": label,
         "schedule": schedule,
         "seed": seed,
-        "threads": torch.get_num_threads(),
+        "workers": workers,
+        "threads": threads,
         "this_run_wall_time_s": time.perf_counter() - t0,
         "this_run_models": sorted(trained),
+        # the sum of the models' own times: with several workers, more than the wall time
         "total_wall_time_s": float(sum(m["wall_time_s"] for m in models_all)),
         "models": models_all,
     }
     atomic_write_text(out_dir / "training_summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def _train_in_workers(jobs: list[dict], workers: int, threads: int, progress: bool) -> list:
+    """Trains `jobs` in `workers` spawned processes (torch's OpenMP is not fork-safe), the
+    CVAE_traj models first, as they take the longest. Returns the results in job order."""
+    order = sorted(range(len(jobs)), key=lambda i: jobs[i]["group"] != "touch")
+    results: list = [None] * len(jobs)
+    context = multiprocessing.get_context("spawn")
+    with (
+        ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool,
+        tqdm(total=len(jobs), desc=f"models ({workers} workers)", disable=not progress) as bar,
+    ):
+        futures = {
+            pool.submit(_train_job, {**jobs[i], "threads": threads, "progress": False}): i
+            for i in order
+        }
+        for future in as_completed(futures):
+            i = futures[future]
+            results[i] = future.result()
+            bar.set_postfix_str(f"{jobs[i]['name']} {results[i]['wall_time_s']:.0f} s")
+            bar.update()
+    return results

@@ -56,6 +56,35 @@ def test_pipeline_trains_on_a_users_folder(dataset, tmp_path, monkeypatch):
     assert json.loads((tmp_path / "training_summary.json").read_text())["models"][0]["name"] == "I"
 
 
+def test_parallel_training_matches_one_process(dataset, tmp_path):
+    """Two worker processes train the same models, bit for bit, as one process does with
+    the same threads (each model is seeded on its own)."""
+    import torch
+
+    serial = train_models(
+        out_dir=tmp_path / "serial",
+        data_dir=dataset,
+        models=["letters"],
+        progress=False,
+        workers=1,
+        threads=1,
+    )
+    parallel = train_models(
+        out_dir=tmp_path / "parallel",
+        data_dir=dataset,
+        models=["letters"],
+        progress=False,
+        workers=2,
+        threads=1,
+    )
+    assert (serial["workers"], parallel["workers"]) == (1, 2)
+    assert [m["name"] for m in parallel["models"]] == ["A", "I"]
+    for name in ("A", "I"):
+        a = load_checkpoint(tmp_path / "serial" / f"point_{name}.pt").model.state_dict()
+        b = load_checkpoint(tmp_path / "parallel" / f"point_{name}.pt").model.state_dict()
+        assert all(torch.equal(a[k], b[k]) for k in a)
+
+
 def test_pipeline_errors(dataset, tmp_path):
     with pytest.raises(
         ValueError, match="unknown model 'Q'.*available: all, letters, touches, A, I"
@@ -63,6 +92,8 @@ def test_pipeline_errors(dataset, tmp_path):
         train_models(out_dir=tmp_path, data_dir=dataset, models=["Q"], progress=False)
     with pytest.raises(RecordingError, match="no recordings found"):
         train_models(out_dir=tmp_path, data_dir=tmp_path, progress=False)
+    with pytest.raises(ValueError, match="workers must be at least 1"):
+        train_models(out_dir=tmp_path, data_dir=dataset, workers=0, progress=False)
 
 
 def test_paper_schedule_is_table_one():

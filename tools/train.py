@@ -36,16 +36,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--schedule", default="fast", help="fast (minutes) or paper (Table I)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--fp32", action="store_true", help="store weights in fp32, not fp16")
-    parser.add_argument("--threads", type=int, default=0, help="torch threads (0: all cores)")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="processes training models side by side (default: one per core, at most one per model)",
+    )
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="torch threads per process (default: cores / workers)",
+    )
     args = parser.parse_args(argv)
 
     def run():
-        import torch
-
         from hcvae.pipeline import train_models
 
-        if args.threads:
-            torch.set_num_threads(args.threads)
         summary = train_models(
             out_dir=args.out,
             data_dir=args.data,
@@ -53,6 +60,8 @@ def main(argv: list[str] | None = None) -> int:
             schedule=args.schedule,
             seed=args.seed,
             half=not args.fp32,
+            workers=args.workers,
+            threads=args.threads,
         )
         for m in summary["models"]:
             print(
@@ -61,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
             )
         print(
             f"trained {len(summary['this_run_models'])} model(s) in {summary['this_run_wall_time_s']:.0f} s "
-            f"-> {args.out}"
+            f"({summary['workers']} worker(s) x {summary['threads']} thread(s)) -> {args.out}"
         )
 
     return run_cli(run)
