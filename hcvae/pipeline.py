@@ -10,6 +10,7 @@ Without a data folder, the seeded synthetic demonstrator writes one first.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import multiprocessing
 import os
@@ -85,6 +86,13 @@ def select(found: dict, models: str | list[str]) -> list[tuple[str, str]]:
     return list(dict.fromkeys(out))
 
 
+# The shipped recipe (the built-in demonstrator, the fast schedule): the pen touches meet
+# their targets at 1300 steps (held-out 0.29 / 0.48 mm, 0.016 N), and training them for
+# the schedule's 2000 would put the 19 models over 10 minutes (docs/BENCHMARKS.md). Each
+# checkpoint's provenance records the steps it was trained for.
+SHIPPED_STEPS = {"pen-short": 1300, "pen-long": 1300}
+
+
 def train_one(
     group: str,
     name: str,
@@ -96,11 +104,14 @@ def train_one(
     data_label: str,
     half: bool,
     progress: bool,
+    steps: int | None = None,
 ) -> dict:
-    """Trains, saves the checkpoint and its loss-curve figure; returns the metrics."""
+    """Trains, saves the checkpoint and its loss-curve figure; returns the metrics.
+
+    `steps`, if given, replaces the schedule's number of steps."""
     recs = load_folder(folder)
     if group == "letters":
-        sched = POINT_SCHEDULES[schedule]
+        sched = _with_steps(POINT_SCHEDULES[schedule], steps)
         result = train_stroke_order(
             letter_points(recs),
             schedule=sched,
@@ -110,7 +121,7 @@ def train_one(
         )
         kind, fname, title = "stroke_order", f"point_{name}", f"VAE_point '{name}'"
     else:
-        sched = TOUCH_SCHEDULES[schedule]
+        sched = _with_steps(TOUCH_SCHEDULES[schedule], steps)
         result = train_touch(
             touch_demos(recs),
             schedule=sched,
@@ -147,6 +158,10 @@ def train_one(
     return {"name": name, "kind": kind, "wall_time_s": result.wall_time_s, **result.metrics}
 
 
+def _with_steps(schedule, steps: int | None):
+    return schedule if steps is None else dataclasses.replace(schedule, steps=steps, epochs=0)
+
+
 def _train_job(job: dict) -> dict:
     """One model in a worker process (see `train_models`)."""
     torch.set_num_threads(job.pop("threads"))
@@ -177,6 +192,9 @@ def train_models(
 ) -> dict:
     """Trains the selected models and writes them, their loss curves and a summary to out_dir.
 
+    Without `data_dir` the seeded demonstrator writes the recordings, and with the fast
+    schedule the models are trained by the shipped recipe (`SHIPPED_STEPS`).
+
     Args:
         workers: processes that train models side by side; None takes
             `default_workers`. With 1, the models train one after another in this
@@ -198,6 +216,7 @@ def train_models(
         raise PermissionError(f"{out_dir}: not writable")
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="hcvae-demos-") as tmp:
+        shipped_recipe = data_dir is None and schedule == "fast"
         if data_dir is None:
             data_dir = write_dataset(tmp, seed=seed)
             label = f"synthetic demonstrator, seed {seed}"
@@ -214,6 +233,7 @@ def train_models(
                 seed=seed,
                 data_label=label,
                 half=half,
+                steps=SHIPPED_STEPS.get(name) if shipped_recipe else None,
             )
             for group, name in select(found, models)
         ]

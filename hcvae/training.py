@@ -108,7 +108,7 @@ TOUCH_SCHEDULES = {
     "fast": Schedule(
         "fast",
         batch_size=16,
-        steps=1300,
+        steps=2000,  # grinding-long's force reached 0.068 N at 1300 steps, 0.044 N at 2000
         lr=3e-3,
         warmup_steps=50,
         cosine=True,
