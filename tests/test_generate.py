@@ -24,6 +24,20 @@ def test_every_letter_and_touch_is_shipped():
     assert available_touches() == sorted(TOUCHES)
 
 
+def test_shipped_touches_follow_the_shipped_recipe():
+    """Each shipped touch model was trained for the steps `make train` gives it."""
+    from hcvae.checkpoint import load_checkpoint
+    from hcvae.generate import PRETRAINED_DIR
+    from hcvae.pipeline import SHIPPED_STEPS
+    from hcvae.training import TOUCH_SCHEDULES
+
+    for touch in TOUCHES:
+        ck = load_checkpoint(PRETRAINED_DIR / f"touch_{touch}.pt")
+        want = SHIPPED_STEPS.get(touch, TOUCH_SCHEDULES["fast"].steps)
+        assert ck.provenance["schedule"]["steps"] == want, touch
+        assert ck.provenance["data"] == "synthetic demonstrator, seed 0"
+
+
 @pytest.mark.parametrize("touch", TOUCHES)
 @pytest.mark.parametrize("char", LETTERS)
 def test_generation_of_every_shipped_letter_and_touch(char, touch):
