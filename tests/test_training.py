@@ -61,27 +61,24 @@ def test_parallel_training_matches_one_process(dataset, tmp_path):
     the same threads (each model is seeded on its own)."""
     import torch
 
-    serial = train_models(
-        out_dir=tmp_path / "serial",
-        data_dir=dataset,
-        models=["letters"],
-        progress=False,
-        workers=1,
-        threads=1,
-    )
-    parallel = train_models(
-        out_dir=tmp_path / "parallel",
-        data_dir=dataset,
-        models=["letters"],
-        progress=False,
-        workers=2,
-        threads=1,
-    )
-    assert (serial["workers"], parallel["workers"]) == (1, 2)
-    assert [m["name"] for m in parallel["models"]] == ["A", "I"]
+    summaries = {
+        workers: train_models(
+            out_dir=tmp_path / f"workers{workers}",
+            data_dir=dataset,
+            models=["letters"],
+            progress=False,
+            workers=workers,
+            threads=1,
+        )
+        for workers in (1, 2)
+    }
+    assert [summaries[w]["workers"] for w in (1, 2)] == [1, 2]
+    assert [m["name"] for m in summaries[2]["models"]] == ["A", "I"]
     for name in ("A", "I"):
-        a = load_checkpoint(tmp_path / "serial" / f"point_{name}.pt").model.state_dict()
-        b = load_checkpoint(tmp_path / "parallel" / f"point_{name}.pt").model.state_dict()
+        a, b = (
+            load_checkpoint(tmp_path / f"workers{w}" / f"point_{name}.pt").model.state_dict()
+            for w in (1, 2)
+        )
         assert all(torch.equal(a[k], b[k]) for k in a)
 
 
