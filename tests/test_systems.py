@@ -69,6 +69,79 @@ def test_controller_torque_for_a_known_error(arm):
     np.testing.assert_allclose(tau, expected, rtol=1e-6, atol=1e-9)
 
 
+def test_controller_update_is_the_documented_law(arm):
+    """The compiled update against the class docstring's law written out in numpy, on a
+    state where every term is non-zero: velocities, rotation error, bias acceleration,
+    acceleration feed-forward, force feedback, the DOB's state."""
+    from drake_systems.wrist_force_sensor import contact_force_W
+
+    plant, models, q0 = arm
+    gains = ControllerGains()
+    dut = _controller(arm, gains)
+    rng = np.random.default_rng(3)
+    n, dt = 6, 1e-3
+    q_prev, v_hat, v_dob, w = (
+        q0 + rng.normal(0, 1e-3, n),
+        rng.normal(0, 0.05, n),
+        rng.normal(0, 0.05, n),
+        rng.normal(0, 0.5, n),
+    )
+    q = q_prev + rng.normal(0, 1e-4, n)
+    wrench = rng.normal(0, 1.0, 6)
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q0)
+    world, tip = plant.world_frame(), models.tip_frame
+    R_des = plant.CalcRelativeTransform(ctx, world, tip).rotation().matrix()
+    R_TS = plant.CalcRelativeTransform(ctx, tip, plant.GetFrameByName("tool_base"))
+    p_cmd = plant.CalcRelativeTransform(ctx, world, tip).translation() + [2e-3, -1e-3, 1e-3]
+    cmd = np.r_[p_cmd, rng.normal(0, 0.02, 3), rng.normal(0, 0.2, 3), 2.0, 0.0]
+    context = dut.CreateDefaultContext()
+    context.SetDiscreteState(0, np.r_[q_prev, v_hat, v_dob, w])
+    dut.state_input.FixValue(context, np.r_[q, np.zeros(n)])
+    dut.wrench_input.FixValue(context, wrench)
+    dut.command_input.FixValue(context, cmd)
+    update = dut.EvalUniquePeriodicDiscreteUpdate(context)
+    # the law, by hand
+    g_v, g_d = 2 * np.pi * gains.velocity_filter_hz, 2 * np.pi * gains.dob_cutoff_hz
+    v_hat = (v_hat + g_v * (q - q_prev)) / (1 + g_v * dt)
+    v_dob = (v_dob + g_d * (q - q_prev)) / (1 + g_d * dt)
+    plant.SetPositionsAndVelocities(ctx, np.r_[q, v_hat])
+    X_WT = plant.CalcRelativeTransform(ctx, world, tip)
+    J = _tip_jacobian(plant, ctx, models)
+    bias = plant.CalcBiasSpatialAcceleration(
+        ctx, JacobianWrtVariable.kV, tip, [0, 0, 0], world, world
+    ).get_coeffs()
+    V = J @ v_hat
+    R_err = R_des @ X_WT.rotation().matrix().T
+    e_rot = 0.5 * np.array(
+        [R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0], R_err[1, 0] - R_err[0, 1]]
+    )
+    kp, kd = np.array(gains.kp), np.array(gains.kd)
+    a_ref = (
+        np.r_[
+            kp[3:] * e_rot - kd[3:] * V[:3],
+            kp[:3] * (cmd[:3] - X_WT.translation()) + kd[:3] * (cmd[3:6] - V[3:]) + cmd[6:9],
+        ]
+        - bias
+    )
+    R_WS = (X_WT.rotation() @ R_TS.rotation()).matrix()
+    f_z = contact_force_W(R_WS, wrench[3:], models.tool_mass_kg)[2]
+    a_ref[5] -= gains.kf[2] * (cmd[9] - f_z)
+    inertia = np.array(gains.nominal_inertia)
+    gravity = plant.CalcGravityGeneralizedForces(ctx)
+    effort = np.array(
+        [plant.get_joint_actuator(i).effort_limit() for i in plant.GetJointActuatorIndices()]
+    )
+    tau = inertia * np.linalg.solve(J, a_ref) + w - g_d * inertia * v_dob - gravity
+    tau = np.clip(tau, -effort, effort)
+    w = (w + g_d * dt * (tau + gravity + g_d * inertia * v_dob)) / (1 + g_d * dt)
+    assert np.abs(e_rot).max() > 1e-4 and np.abs(bias).max() > 0  # every term is in play
+    np.testing.assert_allclose(update.get_vector(1).get_value(), tau, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(
+        update.get_vector(0).get_value(), np.r_[q, v_hat, v_dob, w], rtol=1e-9, atol=1e-9
+    )
+
+
 def test_controller_force_feedback_pushes_into_the_plate(arm):
     plant, models, q0 = arm
     ctx = plant.CreateDefaultContext()
