@@ -237,6 +237,8 @@ def train_models(
             )
             for group, name in select(found, models)
         ]
+        for job in jobs:  # every recording is checked before any model trains
+            load_folder(job["folder"])
         workers = default_workers(len(jobs)) if workers is None else min(workers, len(jobs))
         if workers == 1:
             previous_threads = torch.get_num_threads()

@@ -82,6 +82,21 @@ def test_parallel_training_matches_one_process(dataset, tmp_path):
         assert all(torch.equal(a[k], b[k]) for k in a)
 
 
+def test_a_malformed_recording_stops_training_before_any_model(dataset, tmp_path):
+    import shutil
+
+    data = tmp_path / "data"
+    for letter in ("A", "I"):
+        shutil.copytree(dataset / "letters" / letter, data / "letters" / letter)
+    bad = sorted((data / "letters" / "I").glob("*.csv"))[-1]
+    lines = bad.read_text().splitlines()
+    lines[4] = "nan," + lines[4].split(",", 1)[1]  # line 5 of the file
+    bad.write_text("\n".join(lines) + "\n")
+    with pytest.raises(RecordingError, match=rf"{bad.name}: row 5, column 't'"):
+        train_models(out_dir=tmp_path / "out", data_dir=data, progress=False)
+    assert not list((tmp_path / "out").glob("*.pt"))  # "A" was not trained first
+
+
 def test_pipeline_errors(dataset, tmp_path):
     with pytest.raises(
         ValueError, match="unknown model 'Q'.*available: all, letters, touches, A, I"
