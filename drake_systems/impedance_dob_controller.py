@@ -172,7 +172,6 @@ class ImpedanceDobController(LeafSystem):
             *self._kinematics(filters[: 2 * self._n]),
             self._torque_constants,
         )
-        self._plant.SetPositionsAndVelocities(self._plant_context, np.r_[q0, np.zeros(self._n)])
 
     def _precompute(self):
         dt = self._period
@@ -281,7 +280,7 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
                 r += R_WT[2, m] * R_TS[m, j]
             f_z -= r * wrench[3 + j]
         a_ref[5] -= kf_z * (cmd[9] - f_z)
-    qdd_ref = np.linalg.solve(np.ascontiguousarray(J), a_ref)
+    qdd_ref = np.linalg.solve(J, a_ref)
     # the torque with disturbance compensation, clamped; then the DOB's low-pass state:
     # w = g_d / (s + g_d) (tau_m + g_d I v^_d), tau^_dis = w - g_d I v^_d, with tau_m the
     # torque less the model's gravity compensation (backward Euler)

@@ -87,10 +87,6 @@ class TouchTrajectorySource(LeafSystem):
         values = np.c_[position, cmd.velocity, cmd.acceleration, cmd.force, cmd.stroke].T
         return PiecewisePolynomial.FirstOrderHold(cmd.t, values)
 
-    def trajectory(self, context) -> PiecewisePolynomial:
-        """The trajectory held in `context` (set at initialization)."""
-        return context.get_abstract_state(self._traj_index).get_value()
-
     def _initialize(self, context, state):
         points = self.stroke_points_input.Eval(context)
         state.get_mutable_abstract_state(self._traj_index).set_value(self.make_trajectory(points))
