@@ -96,7 +96,7 @@ SHIPPED_STEPS = {"pen-short": 1300, "pen-long": 1300}
 def train_one(
     group: str,
     name: str,
-    folder: Path,
+    recordings: list,
     *,
     out_dir: Path,
     schedule: str,
@@ -106,10 +106,11 @@ def train_one(
     progress: bool,
     steps: int | None = None,
 ) -> dict:
-    """Trains, saves the checkpoint and its loss-curve figure; returns the metrics.
+    """Trains on `recordings` (from `load_folder`), saves the checkpoint and its
+    loss-curve figure; returns the metrics.
 
     `steps`, if given, replaces the schedule's number of steps."""
-    recs = load_folder(folder)
+    recs = recordings
     if group == "letters":
         sched = _with_steps(POINT_SCHEDULES[schedule], steps)
         result = train_stroke_order(
@@ -162,12 +163,18 @@ def _with_steps(schedule, steps: int | None):
     return schedule if steps is None else dataclasses.replace(schedule, steps=steps, epochs=0)
 
 
-def _train_job(job: dict) -> dict:
-    """One model in a worker process (see `train_models`)."""
-    torch.set_num_threads(job.pop("threads"))
+def _train_seeded(job: dict) -> dict:
+    """One model, the global RNGs seeded first (each model on its own, so the result does
+    not depend on which models were trained before it, or in which process)."""
     torch.manual_seed(job["seed"])
     np.random.seed(job["seed"])
     return train_one(**job)
+
+
+def _train_job(job: dict) -> dict:
+    """One model in a worker process (see `train_models`)."""
+    torch.set_num_threads(job.pop("threads"))
+    return _train_seeded(job)
 
 
 def default_workers(num_jobs: int) -> int:
@@ -227,7 +234,8 @@ def train_models(
             dict(
                 group=group,
                 name=name,
-                folder=found[group][name],
+                # read (and so checked) here, before any model trains
+                recordings=load_folder(found[group][name]),
                 out_dir=out_dir,
                 schedule=schedule,
                 seed=seed,
@@ -237,8 +245,6 @@ def train_models(
             )
             for group, name in select(found, models)
         ]
-        for job in jobs:  # every recording is checked before any model trains
-            load_folder(job["folder"])
         workers = default_workers(len(jobs)) if workers is None else min(workers, len(jobs))
         if workers == 1:
             previous_threads = torch.get_num_threads()
@@ -248,12 +254,10 @@ def train_models(
             try:
                 results = []
                 for i, job in enumerate(jobs):
-                    torch.manual_seed(seed)
-                    np.random.seed(seed)
                     if progress:
                         kind = "letter" if job["group"] == "letters" else "touch"
                         print(f"[{i + 1}/{len(jobs)}] {kind} {job['name']}", flush=True)
-                    results.append(train_one(**job, progress=progress))
+                    results.append(_train_seeded({**job, "progress": progress}))
             finally:
                 torch.set_num_threads(previous_threads)
         else:

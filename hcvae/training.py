@@ -117,7 +117,7 @@ TOUCH_SCHEDULES = {
         grad_clip=1.0,
         bf16=True,
         derivative_weight=0.002,
-        eval_every=200,  # an evaluation costs ~6 training steps; the best is at the end
+        eval_every=200,  # an evaluation costs ~10 training steps; the best is at the end
     ),
     "paper": Schedule("paper", batch_size=10, epochs=50_000, lr=1e-3, beta=1.0, eval_every=2000),
 }
