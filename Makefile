@@ -1,10 +1,11 @@
-# Fresh machine: `make demo` sets up .venv and runs the main job; `make test` sets up and runs the tests.
+# Fresh machine: `make demo` sets up .venv and runs the main job; `make test` sets up and
+# runs the tests. Neither needs root or a system package: everything installs into .venv.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test lint train clean
+.PHONY: setup demo test test-slow lint train clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -12,24 +13,26 @@ $(STAMP): pyproject.toml
 	# torch first, pinned: it takes the CPU build on this disk instead of a multi-GB CUDA build.
 	$(BIN)/pip install -q torch==2.13.0
 	$(BIN)/pip install -q -e '.[dev]'
-	# pydot needs Graphviz's `dot` for the diagram pictures.
-	command -v dot >/dev/null || (apt-get update -q && apt-get install -y -q graphviz)
 	touch $(STAMP)
 
 setup: $(STAMP)
 
 demo: setup
-	$(BIN)/python tools/run_diagram.py --char A --touch short
+	$(BIN)/hcvae-run --char A --touch short
 
+# the suite (under 3 minutes on 2 cores); the end-to-end runs are `make test-slow`
 test: setup
 	$(BIN)/python -m pytest -q
+
+test-slow: setup
+	$(BIN)/python -m pytest -q -m slow
 
 lint: setup
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .
 
 # Retrain every shipped model from the seeded demonstrator (minutes on 2 cores).
 train: setup
-	$(BIN)/python tools/train.py --model all --out hcvae/pretrained
+	$(BIN)/hcvae-train --model all --out hcvae/pretrained
 
 clean:
 	rm -rf $(VENV) runs

@@ -28,13 +28,13 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from hcvae.atomic import atomic_write_text  # noqa: E402
 from hcvae.demonstrator import TOUCH_STYLES, drifting_force, write_dataset  # noqa: E402
 from hcvae.generate import PRETRAINED_DIR, generate_letter, stroke_order_model, touch_model  # noqa: E402
 from hcvae.letters import LETTERS  # noqa: E402
 from hcvae.preprocess import count_cycles, letter_points, rotation_augment, touch_demos  # noqa: E402
 from hcvae.recording import load_folder  # noqa: E402
 from hcvae.training import POSITION_SCALE_M, touch_errors  # noqa: E402
+from hcvae_common.atomic import atomic_write_text  # noqa: E402
 
 TOUCHES = ("pen-short", "pen-long", "grinding-short", "grinding-long")
 

@@ -23,6 +23,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from drake_systems.run import SimulationFailure, simulate  # noqa: E402
+
 from drake_systems import (  # noqa: E402
     contact_force_reader,
     impedance_dob_controller,
@@ -30,9 +32,8 @@ from drake_systems import (  # noqa: E402
     touch_trajectory_source,
     wrist_force_sensor,
 )
-from drake_systems.run import SimulationFailure, simulate  # noqa: E402
 from drake_systems.scenario import Scenario  # noqa: E402
-from hcvae.atomic import atomic_write_text  # noqa: E402
+from hcvae_common.atomic import atomic_write_text  # noqa: E402
 
 CALLBACKS = [
     (impedance_dob_controller.ImpedanceDobController, "_update"),

@@ -5,9 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 
 from drake_systems.contact_force_reader import ContactForceReader
 from drake_systems.force_logger import ForceLogger
@@ -15,9 +15,12 @@ from drake_systems.impedance_dob_controller import ImpedanceDobController
 from drake_systems.plate_mark_map import PlateMarkMap
 from drake_systems.reach import Q_SEED, OutOfReachError, solve_tip_ik
 from drake_systems.scenario import Scenario
+from drake_systems.signals import Command, span
 from drake_systems.station import (
     LIFT_M,
+    MIN_CLEARANCE_M,
     PRESS_DEPTH_M,
+    StationModels,
     add_station_models,
     make_control_plant,
     p_WPlate,
@@ -25,16 +28,18 @@ from drake_systems.station import (
 from drake_systems.stroke_order_source import StrokeOrderSource
 from drake_systems.touch_trajectory_source import TouchTrajectorySource
 from drake_systems.wrist_force_sensor import WristForceSensor
-from hcvae.generate import stroke_order_model, touch_model
+from hcvae.generate import latents_for_seed, stroke_order_model, touch_model
+
+_POSITION = span(Command, "x", "z")
 
 
-@dataclass
+@dataclass(frozen=True)
 class DiagramHandles:
-    """The systems of a built diagram, and what a run needs to read them."""
+    """The systems of a built station diagram."""
 
-    plant: object
-    scene_graph: object
-    models: object
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    models: StationModels
     stroke_order: StrokeOrderSource
     touch: TouchTrajectorySource
     sensor: WristForceSensor
@@ -42,15 +47,53 @@ class DiagramHandles:
     contact_reader: ContactForceReader
     mark_map: PlateMarkMap
     logger: ForceLogger
-    control_plant: object
-    q0: np.ndarray
-    trajectory: object  # the command PiecewisePolynomial for the default context
-    meshcat_visualizer: object | None = None
-    z_point: np.ndarray | None = None
+    control_plant: MultibodyPlant  # the arm and tool alone, for kinematics
+    control_models: StationModels
+    meshcat_visualizer: MeshcatVisualizer | None = None
+
+    def command_trajectory(self, root_context: Context):
+        """The command trajectory that `root_context`'s stroke order and touch decode to."""
+        return self.touch.trajectory(self.touch.GetMyContextFromRoot(root_context))
+
+    def stroke_points(self, root_context: Context) -> np.ndarray:
+        """The (M, 6) stroke points of `root_context` (VAE_point's output)."""
+        return self.stroke_order.stroke_points(self.stroke_order.GetMyContextFromRoot(root_context))
 
 
-def build_diagram(scenario: Scenario, *, meshcat=None):
+def start_pose(handles: DiagramHandles, root_context: Context) -> np.ndarray:
+    """The arm's joint positions with the tip at the first command of `root_context`,
+    the tool pointing down.
+
+    Raises:
+        OutOfReachError: the first command is outside the arm's reach.
+    """
+    p_WTip = handles.command_trajectory(root_context).value(0.0)[_POSITION, 0]
+    q0 = solve_tip_ik(handles.control_plant, handles.control_models.tip_frame, p_WTip, Q_SEED)
+    if q0 is None:
+        raise OutOfReachError(
+            f"the first command point ({p_WTip[0]:.3f}, {p_WTip[1]:.3f}, {p_WTip[2]:.3f}) m is "
+            "outside the arm's reach with the tool pointing down"
+        )
+    return q0
+
+
+def set_start_pose(handles: DiagramHandles, root_context: Context) -> np.ndarray:
+    """Puts the arm of `root_context` at `start_pose` of that context (before the
+    simulator's initialization, which starts the controller there); returns q0."""
+    q0 = start_pose(handles, root_context)
+    plant_context = handles.plant.GetMyMutableContextFromRoot(root_context)
+    handles.plant.SetPositions(plant_context, handles.models.arm, q0)
+    handles.plant.SetVelocities(plant_context, handles.models.arm, np.zeros(len(q0)))
+    return q0
+
+
+def build_diagram(
+    scenario: Scenario, *, meshcat: Meshcat | None = None
+) -> tuple[Diagram, DiagramHandles]:
     """Builds the station for `scenario`; returns (diagram, DiagramHandles).
+
+    The default context starts the arm at `start_pose` of the default latents; a context
+    that carries other latents is put at its own with `set_start_pose`.
 
     Raises:
         UnknownModelError: the letter or touch has no model.
@@ -71,9 +114,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None):
     models = add_station_models(plant, tool)
     plant.Finalize()
     # the hierarchy: VAE_point decoder -> CVAE_traj decoder
-    z_point = None
-    if scenario.seed is not None:
-        z_point = letter_model.sample_latent(np.random.default_rng([scenario.seed, 0]))
+    z_point = latents_for_seed(scenario.seed, letter=letter_model).z_point
     stroke_order = builder.AddNamedSystem(
         "stroke_order", StrokeOrderSource(model=letter_model, z_point=z_point)
     )
@@ -85,20 +126,14 @@ def build_diagram(scenario: Scenario, *, meshcat=None):
             p_WLetter=p_WPlate,
             contact_z_offset_m=scenario.height_offset_mm * 1e-3 - PRESS_DEPTH_M[tool],
             lift_m=LIFT_M,
+            min_clearance_m=MIN_CLEARANCE_M,
             seed=scenario.seed,
             dt=scenario.time_step_s,
         ),
     )
     builder.Connect(stroke_order.stroke_points_output, touch_source.stroke_points_input)
-    # the start pose: IK above the first command (the same decode the sources will run)
-    points = letter_model.decode(z_point)
-    trajectory = touch_source.make_trajectory(points.reshape(-1))
-    control_plant, control_models = make_control_plant(tool)
-    q0 = solve_tip_ik(control_plant, control_models.tip_frame, trajectory.value(0.0)[:3, 0], Q_SEED)
-    if q0 is None:
-        raise OutOfReachError("the first command point is outside the arm's reach")
-    plant.SetDefaultPositions(models.arm, q0)
     # the wrist force sensor and the controller
+    control_plant, control_models = make_control_plant(tool)
     sensor = builder.AddNamedSystem(
         "wrist_force_sensor", WristForceSensor(sensor_joint_index=models.sensor_joint.index())
     )
@@ -108,10 +143,9 @@ def build_diagram(scenario: Scenario, *, meshcat=None):
         ImpedanceDobController(
             control_plant=control_plant,
             tip_frame=control_models.tip_frame,
-            sensor_frame=control_plant.GetFrameByName("tool_base"),
+            sensor_frame=control_models.sensor_frame,
             tool_mass_kg=models.tool_mass_kg,
             gains=scenario.effective_gains(),
-            q0=q0,
             period=scenario.time_step_s,
         ),
     )
@@ -120,8 +154,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None):
     builder.Connect(touch_source.command_output, controller.command_input)
     builder.Connect(controller.torque_output, plant.get_actuation_input_port(models.arm))
     # the ground-truth contact, the mark on the plate and the log
-    inspector = scene_graph.model_inspector()
-    tool_ids = inspector.GetGeometries(
+    tool_ids = scene_graph.model_inspector().GetGeometries(
         plant.GetBodyFrameIdOrThrow(models.tool_body.index()), Role.kProximity
     )
     reader = builder.AddNamedSystem(
@@ -144,7 +177,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None):
         torque_port=controller.torque_output,
         control_plant=control_plant,
         tip_frame=control_models.tip_frame,
-        sensor_frame=control_plant.GetFrameByName("tool_base"),
+        sensor_frame=control_models.sensor_frame,
         tool_mass_kg=models.tool_mass_kg,
         publish_period=scenario.time_step_s,
     )
@@ -171,9 +204,9 @@ def build_diagram(scenario: Scenario, *, meshcat=None):
         mark_map=mark_map,
         logger=logger,
         control_plant=control_plant,
-        q0=q0,
-        trajectory=trajectory,
+        control_models=control_models,
         meshcat_visualizer=visualizer,
-        z_point=z_point,
     )
+    # the start pose of the default context, the one a new context starts from
+    plant.SetDefaultPositions(models.arm, start_pose(handles, diagram.CreateDefaultContext()))
     return diagram, handles

@@ -17,73 +17,103 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.primitives import LogVectorOutput, ZeroOrderHold
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame
+from pydrake.systems.framework import DiagramBuilder, OutputPort
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink, ZeroOrderHold
 
+from drake_systems.signals import Command, Contact, index
 from drake_systems.wrist_force_sensor import contact_force_W
 
 HELD = ("wrench", "contact")  # logged through a ZeroOrderHold (see the module docstring)
+
+# The table's columns after `t` that are a field of a logged signal: column -> (signal,
+# field). The others are derived from the joints (x, y, z, fz_sensor) or are the raw
+# wrench, joints and torques.
+_FROM_SIGNALS = {
+    "x_cmd": ("command", "x"),
+    "y_cmd": ("command", "y"),
+    "z_cmd": ("command", "z"),
+    "vx_cmd": ("command", "vx"),
+    "vy_cmd": ("command", "vy"),
+    "fz": ("contact", "fz"),
+    "fz_cmd": ("command", "fz"),
+    "fx": ("contact", "fx"),
+    "fy": ("contact", "fy"),
+    "contact_area": ("contact", "area"),
+    "stroke": ("command", "stroke"),
+}
+_LAYOUTS = {"command": Command, "contact": Contact}
+WRENCH_COLUMNS = ("sensor_tx", "sensor_ty", "sensor_tz", "sensor_fx", "sensor_fy", "sensor_fz")
 
 
 def log_columns(num_joints: int) -> list[str]:
     """The columns of the log table after `t` (SI units, world frame)."""
     return (
-        [
-            "x",
-            "y",
-            "z",
-            "x_cmd",
-            "y_cmd",
-            "z_cmd",
-            "vx_cmd",
-            "vy_cmd",
-            "fz",
-            "fz_cmd",
-            "fz_sensor",
-            "fx",
-            "fy",
-            "contact_area",
-            "stroke",
-            "sensor_tx",
-            "sensor_ty",
-            "sensor_tz",
-            "sensor_fx",
-            "sensor_fy",
-            "sensor_fz",
-        ]
+        ["x", "y", "z", "x_cmd", "y_cmd", "z_cmd", "vx_cmd", "vy_cmd", "fz", "fz_cmd"]
+        + ["fz_sensor", "fx", "fy", "contact_area", "stroke"]
+        + list(WRENCH_COLUMNS)
         + [f"q{i + 1}" for i in range(num_joints)]
         + [f"tau{i + 1}" for i in range(num_joints)]
     )
 
 
 @dataclass
+class LogTable:
+    """The run's log: one row per sample, `t` then `columns`; ``table["fz"]`` is a column."""
+
+    data: np.ndarray  # (T, 1 + len(columns))
+    columns: list[str]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.data[:, self.column_index(name)]
+
+    def column_index(self, name: str) -> int:
+        """The column of `name` in `data` (``t`` is 0)."""
+        if name == "t":
+            return 0
+        return 1 + self.columns.index(name)
+
+    def __len__(self) -> int:
+        return len(self.data)
+
+    def header(self) -> list[str]:
+        return ["t", *self.columns]
+
+    def rows(self, keep: np.ndarray) -> LogTable:
+        """The table of the rows where `keep` is true (or of the rows it indexes)."""
+        return LogTable(self.data[keep], self.columns)
+
+
+@dataclass
 class ForceLogger:
-    """The sinks of one diagram, and how to turn their logs into one table.
+    """The sinks of one diagram, and how to turn their logs into one `LogTable`.
 
     Columns (`log_columns`): the tip position and its command, the measured normal
     contact force ``fz`` (from the contact results, positive when pressing) and its
-    reference, the force estimated from the wrist sensor (the tool's weight removed), the
-    tangential contact force, the patch area, the stroke index, the sensor's raw wrench
+    reference, the tangential contact force, the patch area, the stroke index, the force
+    estimated from the wrist sensor (the tool's weight removed), the sensor's raw wrench
     (torque, force) in the sensor frame, and the joint positions and torques.
     """
 
-    sinks: dict
-    control_plant: object
-    tip_frame: object
-    sensor_frame: object
+    sinks: dict[str, VectorLogSink]
+    control_plant: MultibodyPlant
+    tip_frame: Frame
+    sensor_frame: Frame
     tool_mass_kg: float
 
     @staticmethod
     def AddToBuilder(
         *,
-        builder,
-        state_port,
-        wrench_port,
-        contact_port,
-        command_port,
-        torque_port,
-        control_plant,
-        tip_frame,
-        sensor_frame,
+        builder: DiagramBuilder,
+        state_port: OutputPort,
+        wrench_port: OutputPort,
+        contact_port: OutputPort,
+        command_port: OutputPort,
+        torque_port: OutputPort,
+        control_plant: MultibodyPlant,
+        tip_frame: Frame,
+        sensor_frame: Frame,
         tool_mass_kg: float,
         publish_period: float = 1e-3,
     ) -> ForceLogger:
@@ -111,15 +141,15 @@ class ForceLogger:
     def columns(self) -> list[str]:
         return log_columns(self.control_plant.num_positions())
 
-    def table(self, root_context) -> np.ndarray:
-        """(T, 1 + columns): t then `columns`, from the sinks' logs in `root_context`."""
+    def table(self, root_context) -> LogTable:
+        """The log of `root_context`, from the sinks."""
         logs = {k: s.FindLog(root_context) for k, s in self.sinks.items()}
         t = logs["state"].sample_times()
         n = min(len(log.sample_times()) for log in logs.values())
         data = {k: log.data()[:, :n].T for k, log in logs.items()}
         return self.assemble(t[:n], **data)
 
-    def assemble(self, t, *, state, wrench, contact, command, torque) -> np.ndarray:
+    def assemble(self, t, *, state, wrench, contact, command, torque) -> LogTable:
         """The table from logged signals (rows are samples)."""
         plant, nq = self.control_plant, self.control_plant.num_positions()
         ctx = plant.CreateDefaultContext()
@@ -127,27 +157,20 @@ class ForceLogger:
         p_STip = plant.CalcRelativeTransform(ctx, self.sensor_frame, self.tip_frame).translation()
         tip = np.empty((len(t), 3))
         f_sensor = np.empty(len(t))
+        force = slice(3, 6)  # a SpatialForce's coefficients are (torque, force)
         for k, q in enumerate(state[:, :nq]):
             plant.SetPositions(ctx, q)
             X_WS = plant.CalcRelativeTransform(ctx, world, self.sensor_frame)
             tip[k] = X_WS.multiply(p_STip)
             f_sensor[k] = contact_force_W(
-                X_WS.rotation().matrix(), wrench[k, 3:], self.tool_mass_kg
+                X_WS.rotation().matrix(), wrench[k, force], self.tool_mass_kg
             )[2]
-        return np.column_stack(
-            [
-                t,
-                tip,
-                command[:, 0:3],
-                command[:, 3:5],
-                contact[:, 2],
-                command[:, 9],
-                f_sensor,
-                contact[:, 0:2],
-                contact[:, 6],
-                command[:, 10],
-                wrench,
-                state[:, :nq],
-                torque,
-            ]
-        )
+        signals = {"command": command, "contact": contact}
+        values = {"x": tip[:, 0], "y": tip[:, 1], "z": tip[:, 2], "fz_sensor": f_sensor}
+        for column, (signal, field) in _FROM_SIGNALS.items():
+            values[column] = signals[signal][:, index(_LAYOUTS[signal], field)]
+        values.update(zip(WRENCH_COLUMNS, wrench.T, strict=True))
+        for i in range(nq):
+            values[f"q{i + 1}"], values[f"tau{i + 1}"] = state[:, i], torque[:, i]
+        data = np.column_stack([t, *(values[c] for c in self.columns)])
+        return LogTable(data, self.columns)

@@ -4,13 +4,35 @@ from __future__ import annotations
 
 import numba
 import numpy as np
-from pydrake.math import RotationMatrix
-from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame, JacobianWrtVariable
+from pydrake.systems.framework import LeafSystem
 
 from drake_systems.scenario import ControllerGains
-from drake_systems.touch_trajectory_source import COMMAND_SIZE
+from drake_systems.signals import Command, index, size
 from drake_systems.wrist_force_sensor import GRAVITY_W
+
+# The command's fields, for the compiled kernel (numba reads module constants as literals)
+_CMD_P, _CMD_V, _CMD_A = index(Command, "x"), index(Command, "vx"), index(Command, "ax")
+_CMD_FZ = index(Command, "fz")
+
+# The filter state: blocks of n values (the joints) in this order, then R_desired (9).
+Q_PREV, V_HAT, V_DOB, DOB_W = 0, 1, 2, 3
+_STATE_BLOCKS = 4
+
+# The packed constants the torque kernel reads (`_pack_constants`): fixed-size fields
+# first, then the per-joint ones.
+_K_KP = 0  # (6) [rx, ry, rz, x, y, z], Drake's [w; v] order
+_K_KD = 6  # (6) same order
+_K_R_TS = 12  # (9) the sensor frame in the tip frame, row-major
+_K_KF_Z = 21  # force gain along the surface normal
+_K_TOOL_MASS = 22  # [kg]
+_K_ACC_FF = 23  # 1.0 to feed the command's acceleration forward
+_K_DOB_KEEP = 24  # 1 / (1 + g_d dt), the DOB low-pass's weight on its previous value
+_K_DOB_GAIN = 25  # g_d dt
+_K_G_D = 26  # g_d [rad/s]
+_K_GRAVITY_Z = 27  # [m/s^2]
+_K_INERTIA = 28  # (n) the DOB's nominal inertias, then (n) the effort limits
 
 
 class ImpedanceDobController(LeafSystem):
@@ -33,31 +55,34 @@ class ImpedanceDobController(LeafSystem):
     - the reference acceleration, translational part
       x''_ref = Kp (x_cmd - x) + Kd (x'_cmd - x') - Kf (f_cmd - f) n + x''_cmd,
       with n = +z the surface normal out of the plate (so a force deficit accelerates the
-      tool into the plate), and a rotational part holding the initial tool orientation;
+      tool into the plate), and a rotational part holding the tool orientation it had at
+      initialization;
     - the joint acceleration q''_ref = J^-1 (x''_ref - J' q'), and the torque
       tau = I q''_ref + tau^_dis (+ gravity), clamped to the effort limits;
     - the disturbance torque estimate tau^_dis = g_d / (s + g_d) (tau - I s q), whose
       own low-pass makes its velocity a pseudo-derivative at g_d.
 
     Inputs:
-    - ``estimated_state`` (12): q, v of the arm (only q is used, as from encoders).
+    - ``estimated_state`` (2 n): q, v of the arm (only q is used, as from encoders).
     - ``sensor_wrench`` (6): the wrench the flange applies to the tool, at and in the
       sensor frame, (torque, force), as from a WristForceSensor.
-    - ``command`` (10): position, velocity, acceleration of the tip, then fz [N].
+    - ``command`` (`signals.Command`).
 
-    The filter states, the DOB estimate and the torque are discrete state in the Context.
+    State, all in the Context: the filter state (blocks `Q_PREV`, `V_HAT`, `V_DOB`,
+    `DOB_W` of n values, then the desired tool orientation R_WTool, 9 values row-major)
+    and the torque. An initialization event sets them from the measured joint positions:
+    the filters at rest there, the orientation held, the torque that holds the arm
+    against gravity.
     """
 
     def __init__(
         self,
         *,
-        control_plant,
-        tip_frame,
-        sensor_frame,
+        control_plant: MultibodyPlant,
+        tip_frame: Frame,
+        sensor_frame: Frame,
         tool_mass_kg: float,
         gains: ControllerGains,
-        q0: np.ndarray,
-        R_WTool_desired: RotationMatrix | None = None,
         period: float = 1e-3,
     ):
         super().__init__()
@@ -72,25 +97,12 @@ class ImpedanceDobController(LeafSystem):
         if n != 6 or control_plant.num_velocities() != 6:
             raise ValueError(f"a 6-DOF arm is needed (its Jacobian is inverted), got {n} joints")
         self._n = n
-        self._kp = np.asarray(gains.kp)
-        self._kd = np.asarray(gains.kd)
-        self._kf_z = gains.kf[2]
-        self._inertia = np.asarray(gains.nominal_inertia)
-        self._g_v = 2 * np.pi * gains.velocity_filter_hz
-        self._g_d = 2 * np.pi * gains.dob_cutoff_hz
         self._effort = np.array(
             [
                 control_plant.get_joint_actuator(i).effort_limit()
                 for i in control_plant.GetJointActuatorIndices()
             ]
         )
-        q0 = np.asarray(q0, dtype=float)
-        self._plant.SetPositions(self._plant_context, q0)
-        if R_WTool_desired is None:
-            R_WTool_desired = self._plant.CalcRelativeTransform(
-                self._plant_context, self._world, tip_frame
-            ).rotation()
-        self._R_desired = R_WTool_desired
         # the sensor is rigid in the tip frame
         self._R_TS = self._plant.CalcRelativeTransform(
             self._plant_context, tip_frame, sensor_frame
@@ -98,35 +110,66 @@ class ImpedanceDobController(LeafSystem):
         # input ports, in data-flow order
         self.state_input = self.DeclareVectorInputPort("estimated_state", 2 * n)
         self.wrench_input = self.DeclareVectorInputPort("sensor_wrench", 6)
-        self.command_input = self.DeclareVectorInputPort("command", COMMAND_SIZE)
-        # discrete state: filters (q_prev, v_hat, dob) and the torque
-        gravity0 = self._gravity(q0) if gains.gravity_feedforward else np.zeros(n)
-        # (q_prev, v^ at g, v^ at g_d, w of the DOB)
-        self._filter_index = self.DeclareDiscreteState(np.r_[q0, np.zeros(3 * n)])
-        self._torque_index = self.DeclareDiscreteState(
-            BasicVector(np.clip(gravity0, -self._effort, self._effort))
-        )
+        self.command_input = self.DeclareVectorInputPort("command", size(Command))
+        # discrete state: the filters and R_desired, and the torque
+        q_default = control_plant.GetPositions(self._plant_context)
+        self._filter_index = self.DeclareDiscreteState(self._filter_state_at_rest(q_default))
+        self._torque_index = self.DeclareDiscreteState(self._holding_torque(q_default))
         self.torque_output = self.DeclareStateOutputPort("joint_torque", self._torque_index)
         self._precompute()
-        self._warm_up_kernels(q0)
+        self._warm_up_kernels(q_default)
+        # events
+        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=period, offset_sec=0.0, update=self._update
         )
 
+    @property
+    def filter_state_index(self) -> int:
+        """The discrete-state group of the filters and R_desired."""
+        return self._filter_index
+
+    @property
+    def torque_state_index(self) -> int:
+        """The discrete-state group of the joint torque (the output)."""
+        return self._torque_index
+
+    def filter_block(self, state: np.ndarray, block: int) -> np.ndarray:
+        """Block `Q_PREV`, `V_HAT`, `V_DOB` or `DOB_W` of a filter state vector."""
+        return state[block * self._n : (block + 1) * self._n]
+
+    def filter_state(self, q, v_hat, v_dob, w, R_desired) -> np.ndarray:
+        """A filter state vector from its blocks (R_desired as a 3 x 3 array)."""
+        return np.concatenate((q, v_hat, v_dob, w, np.asarray(R_desired).reshape(9)))
+
     def disturbance_estimate(self, context) -> np.ndarray:
         """The DOB's current estimate of the disturbance torque, tau^_dis [N m]."""
-        n = self._n
         x = context.get_discrete_state(self._filter_index).get_value()
-        return x[3 * n :] - self._g_d * self._inertia * x[2 * n : 3 * n]
+        g_d = 2 * np.pi * self.gains.dob_cutoff_hz
+        inertia = np.asarray(self.gains.nominal_inertia)
+        return self.filter_block(x, DOB_W) - g_d * inertia * self.filter_block(x, V_DOB)
 
-    def _gravity(self, q):
+    def _filter_state_at_rest(self, q) -> np.ndarray:
         self._plant.SetPositions(self._plant_context, q)
-        return -self._plant.CalcGravityGeneralizedForces(self._plant_context)
+        R = self._plant.CalcRelativeTransform(self._plant_context, self._world, self._tip)
+        zeros = np.zeros(self._n)
+        return self.filter_state(q, zeros, zeros, zeros, R.rotation().matrix())
+
+    def _holding_torque(self, q) -> np.ndarray:
+        if not self.gains.gravity_feedforward:
+            return np.zeros(self._n)
+        self._plant.SetPositions(self._plant_context, q)
+        gravity = -self._plant.CalcGravityGeneralizedForces(self._plant_context)
+        return np.clip(gravity, -self._effort, self._effort)
+
+    def _initialize(self, context, discrete_state):
+        q = self.state_input.Eval(context)[: self._n]
+        discrete_state.set_value(self._filter_index, self._filter_state_at_rest(q))
+        discrete_state.set_value(self._torque_index, self._holding_torque(q))
 
     def _update(self, context, discrete_state):
-        # this runs every 1 ms in Python; numpy calls on 6-vectors cost 1-3 us each between
-        # the plant's steps, so the arithmetic is the two compiled kernels below and only
-        # the plant's kinematics and the ports are Python calls
+        # the arithmetic is the two compiled kernels below; only the plant's kinematics
+        # and the ports are Python calls (docs/DESIGN.md, "Controller kernels")
         x = context.get_discrete_state(self._filter_index).get_value()
         filters = _filter_step(x, self.state_input.Eval(context), self._filter_coefficients)
         wrench = self.wrench_input.Eval(context) if self._kf_z else self._zero_wrench
@@ -157,98 +200,104 @@ class ImpedanceDobController(LeafSystem):
         # [R_WT | p_WT] (3 x 4), J, [alpha; a] of the bias, gravity: one call each
         return X_WT.GetAsMatrix34(), J, bias.get_coeffs(), tau_gravity
 
-    def _warm_up_kernels(self, q0):
+    def _warm_up_kernels(self, q):
         # a kernel's first call with new argument types loads (or compiles) its machine
-        # code, 0.3 s or more: done here with the types the update passes, rather than in
-        # the first simulated millisecond
-        x = np.r_[q0, np.zeros(3 * self._n)]
+        # code: done here with the types the update passes, not in the first simulated
+        # step. At a singular posture (such as the URDF's zeros) the solve raises after
+        # the code is loaded, which is all this call is for.
+        x = self._filter_state_at_rest(q)
         x.flags.writeable = False  # a context's state reads back read-only
-        filters = _filter_step(x, np.r_[q0, np.zeros(self._n)], self._filter_coefficients)
-        _torque_step(
-            x,
-            filters,
-            np.zeros(COMMAND_SIZE),
-            self._zero_wrench,
-            *self._kinematics(filters[: 2 * self._n]),
-            self._torque_constants,
-        )
+        filters = _filter_step(x, np.r_[q, np.zeros(self._n)], self._filter_coefficients)
+        try:
+            _torque_step(
+                x,
+                filters,
+                np.zeros(size(Command)),
+                self._zero_wrench,
+                *self._kinematics(filters[: 2 * self._n]),
+                self._torque_constants,
+            )
+        except np.linalg.LinAlgError:
+            pass
 
     def _precompute(self):
-        dt = self._period
-        a, b = self._g_v * dt, self._g_d * dt
+        g, dt = self.gains, self._period
+        g_v, g_d = 2 * np.pi * g.velocity_filter_hz, 2 * np.pi * g.dob_cutoff_hz
+        a, b = g_v * dt, g_d * dt
         self._filter_coefficients = np.array(
             [1 / (1 + a), a / dt / (1 + a), 1 / (1 + b), b / dt / (1 + b)]
         )
-        # Table II orders the gains (x, y, z, rx, ry, rz); Drake's spatial vectors are [w; v]
-        self._torque_constants = np.concatenate(
-            (
-                self._kp[3:],
-                self._kp[:3],
-                self._kd[3:],
-                self._kd[:3],
-                self._R_desired.matrix().ravel(),
-                self._R_TS.matrix().ravel(),
-                self._inertia,
-                self._effort,
-                [
-                    self._kf_z,
-                    self._tool_mass,
-                    float(self.gains.acceleration_feedforward),
-                    1 / (1 + b),
-                    b,
-                    self._g_d,
-                    GRAVITY_W[2],
-                ],
-            )
+        self._kf_z = g.kf[2]
+        self._torque_constants = _pack_constants(
+            gains=g,
+            R_TS=self._R_TS.matrix(),
+            tool_mass_kg=self._tool_mass,
+            dob_keep=1 / (1 + b),
+            dob_gain=b,
+            g_d=g_d,
+            effort=self._effort,
         )
         self._origin = np.zeros(3)
         self._zeros = np.zeros(self._n)
         self._zero_wrench = np.zeros(6)
-        self._gravity_ff = self.gains.gravity_feedforward
+        self._gravity_ff = g.gravity_feedforward
 
 
-# The arithmetic of one update, compiled: written out element by element because numpy
-# calls on 6-vectors cost 1-3 us each when interleaved with the plant's step, and an update
-# took ~40 of them (docs/BENCHMARKS.md). The order of operations is that of the class
-# docstring.
+def _pack_constants(*, gains, R_TS, tool_mass_kg, dob_keep, dob_gain, g_d, effort) -> np.ndarray:
+    """The torque kernel's constants as one array, laid out as the `_K_*` offsets say."""
+    kp, kd = np.asarray(gains.kp), np.asarray(gains.kd)
+    k = np.empty(_K_INERTIA + 2 * len(effort))
+    # Table II orders the gains (x, y, z, rx, ry, rz); Drake's spatial vectors are [w; v]
+    k[_K_KP : _K_KP + 6] = np.r_[kp[3:], kp[:3]]
+    k[_K_KD : _K_KD + 6] = np.r_[kd[3:], kd[:3]]
+    k[_K_R_TS : _K_R_TS + 9] = np.asarray(R_TS).ravel()
+    k[_K_KF_Z] = gains.kf[2]
+    k[_K_TOOL_MASS] = tool_mass_kg
+    k[_K_ACC_FF] = float(gains.acceleration_feedforward)
+    k[_K_DOB_KEEP] = dob_keep
+    k[_K_DOB_GAIN] = dob_gain
+    k[_K_G_D] = g_d
+    k[_K_GRAVITY_Z] = GRAVITY_W[2]
+    n = len(effort)
+    k[_K_INERTIA : _K_INERTIA + n] = gains.nominal_inertia
+    k[_K_INERTIA + n :] = effort
+    return k
+
+
+# The arithmetic of one update, compiled, element by element: an update written with
+# numpy on 6-vectors makes some forty calls that each cost more than their arithmetic
+# (docs/DESIGN.md). The order of operations is that of the class docstring.
 
 
 @numba.njit(cache=True)
 def _filter_step(x, state, c):
-    """(q, v^, v^_d) of this step, from the filter state x = (q_prev, v^, v^_d, w) and the
-    measured state (q, v): the pseudo-derivative velocities at g and g_d, backward Euler
-    (c = their coefficients on the previous value and on the position difference)."""
-    n = x.shape[0] // 4
+    """(q, v^, v^_d) of this step, from the filter state x and the measured state (q, v):
+    the pseudo-derivative velocities at g and g_d, backward Euler (c = their
+    coefficients on the previous value and on the position difference)."""
+    n = state.shape[0] // 2
     out = np.empty(3 * n)
     for i in range(n):
-        dq = state[i] - x[i]
+        dq = state[i] - x[Q_PREV * n + i]
         out[i] = state[i]
-        out[n + i] = c[0] * x[n + i] + c[1] * dq
-        out[2 * n + i] = c[2] * x[2 * n + i] + c[3] * dq
+        out[n + i] = c[0] * x[V_HAT * n + i] + c[1] * dq
+        out[2 * n + i] = c[2] * x[V_DOB * n + i] + c[3] * dq
     return out
 
 
 @numba.njit(cache=True)
 def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
-    """The next filter state and the clamped torque (see `_precompute` for k's layout)."""
+    """The next filter state and the clamped torque (k: see `_pack_constants`)."""
     n = J.shape[1]
     R_WT, p_WT = X_WT[:, :3], X_WT[:, 3]
     v_hat = filters[n : 2 * n]
     v_dob = filters[2 * n : 3 * n]
-    w = x[3 * n :]
-    kp, kd = k[0:6], k[6:12]
-    R_des, R_TS = k[12:21].reshape(3, 3), k[21:30].reshape(3, 3)
-    inertia, effort = k[30 : 30 + n], k[30 + n : 30 + 2 * n]
-    o = 30 + 2 * n
-    kf_z, tool_mass, acc_ff, cd0, b, g_d, gravity_z = (
-        k[o],
-        k[o + 1],
-        k[o + 2],
-        k[o + 3],
-        k[o + 4],
-        k[o + 5],
-        k[o + 6],
-    )
+    w = x[DOB_W * n : (DOB_W + 1) * n]
+    o = _STATE_BLOCKS * n
+    R_des = x[o : o + 9].reshape(3, 3)
+    kp, kd = k[_K_KP : _K_KP + 6], k[_K_KD : _K_KD + 6]
+    R_TS = k[_K_R_TS : _K_R_TS + 9].reshape(3, 3)
+    inertia, effort = k[_K_INERTIA : _K_INERTIA + n], k[_K_INERTIA + n : _K_INERTIA + 2 * n]
+    kf_z, cd0, b, g_d = k[_K_KF_Z], k[_K_DOB_KEEP], k[_K_DOB_GAIN], k[_K_G_D]
     # the tip's spatial velocity V = J v^, [w; v]
     V = np.zeros(6)
     for i in range(6):
@@ -266,31 +315,32 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     for i in range(3):
         a_ref[i] = kp[i] * e_rot[i] - kd[i] * V[i] - bias[i]
         a_ref[3 + i] = (
-            kp[3 + i] * (cmd[i] - p_WT[i])
-            + kd[3 + i] * (cmd[3 + i] - V[3 + i])
+            kp[3 + i] * (cmd[_CMD_P + i] - p_WT[i])
+            + kd[3 + i] * (cmd[_CMD_V + i] - V[3 + i])
             - bias[3 + i]
-            + acc_ff * cmd[6 + i]
+            + k[_K_ACC_FF] * cmd[_CMD_A + i]
         )
     if kf_z != 0.0:
         # the contact force's z from the sensor's force f_S: -(R_WT R_TS f_S)_z - m g_z
-        f_z = -tool_mass * gravity_z
+        f_z = -k[_K_TOOL_MASS] * k[_K_GRAVITY_Z]
         for j in range(3):
             r = 0.0
             for m in range(3):
                 r += R_WT[2, m] * R_TS[m, j]
             f_z -= r * wrench[3 + j]
-        a_ref[5] -= kf_z * (cmd[9] - f_z)
+        a_ref[5] -= kf_z * (cmd[_CMD_FZ] - f_z)
     qdd_ref = np.linalg.solve(J, a_ref)
     # the torque with disturbance compensation, clamped; then the DOB's low-pass state:
     # w = g_d / (s + g_d) (tau_m + g_d I v^_d), tau^_dis = w - g_d I v^_d, with tau_m the
     # torque less the model's gravity compensation (backward Euler)
-    x_next = np.empty(4 * n)
+    x_next = np.empty(x.shape[0])
     x_next[: 3 * n] = filters
+    x_next[o:] = x[o:]
     tau = np.empty(n)
     for i in range(n):
         g_i_v = g_d * inertia[i] * v_dob[i]
         t = inertia[i] * qdd_ref[i] + w[i] - g_i_v - tau_gravity[i]
         t = min(max(t, -effort[i]), effort[i])
         tau[i] = t
-        x_next[3 * n + i] = cd0 * (w[i] + b * (t + tau_gravity[i] + g_i_v))
+        x_next[DOB_W * n + i] = cd0 * (w[i] + b * (t + tau_gravity[i] + g_i_v))
     return x_next, tau

@@ -5,27 +5,33 @@ Both are frozen dataclasses, saved into every run's summary.
 
 from __future__ import annotations
 
-import logging
+import math
 from dataclasses import asdict, dataclass, field
 
 TOOLS = ("pen", "grinder")
-
-
-class _QuietTamsiDeprecation(logging.Filter):
-    """Drake 1.51.1 (the newest wheel for Python 3.11 here) still ships TAMSI but warns on
-    every plant that it is deprecated. We keep it as the default contact solver because
-    it runs this station about 1.8x faster than SAP (docs/BENCHMARKS.md); `--solver sap`
-    is one flag away. The filter drops only that one message, so that a user's error
-    stays one line."""
-
-    def filter(self, record: logging.LogRecord) -> bool:
-        return "TAMSI solver is deprecated" not in record.getMessage()
-
-
-logging.getLogger("drake").addFilter(_QuietTamsiDeprecation())
 CONTACT_SOLVERS = ("tamsi", "sap")
-# The tool a touch model was learned with, for the default --tool.
+# The tool a touch was learned with, by the first word of the touch's name.
 TOOL_OF_TOUCH = {"pen": "pen", "grinding": "grinder"}
+# The commanded height offsets a run accepts [mm]. Within it the tool starts and travels
+# above the surface (TouchTrajectorySource keeps a clearance), a positive offset may
+# leave no mark, and a deep negative one presses into the plate until the force control
+# holds it or the safety stop ends the run.
+HEIGHT_OFFSET_RANGE_MM = (-10.0, 10.0)
+
+
+def tool_of_touch(touch: str) -> str:
+    """The tool a touch model was learned with: "pen-short" -> "pen"."""
+    from hcvae.generate import resolve_touch
+
+    name = resolve_touch(touch)
+    tool = TOOL_OF_TOUCH.get(name.split("-")[0])
+    if tool is None:
+        raise ValueError(
+            f"touch {touch!r}: no known tool for it (its name must start with "
+            + " or ".join(f"'{k}-'" for k in TOOL_OF_TOUCH)
+            + "); pass the tool explicitly"
+        )
+    return tool
 
 
 @dataclass(frozen=True)
@@ -80,7 +86,8 @@ class Scenario:
         tool: "pen" or "grinder"; None takes the tool the touch was learned with.
         height_offset_mm: the plate's real height minus where the commands expect it
             (Fig. 17's -1, 0, +1, +2 mm are offsets of the commanded height: a positive
-            value commands the tool that much higher above the plate).
+            value commands the tool that much higher above the plate), within
+            `HEIGHT_OFFSET_RANGE_MM`.
         force_control: use the force reference (Kf of Table II); False gives the paper's
             "control without force information".
         contact_solver: "tamsi" or "sap".
@@ -109,18 +116,20 @@ class Scenario:
             raise ValueError(
                 f"unknown contact solver {self.contact_solver!r}; available: {', '.join(CONTACT_SOLVERS)}"
             )
-        if self.safety_force_n <= 0:
+        lo, hi = HEIGHT_OFFSET_RANGE_MM
+        if not (math.isfinite(self.height_offset_mm) and lo <= self.height_offset_mm <= hi):
+            raise ValueError(
+                f"height offset {self.height_offset_mm} mm is outside the accepted range "
+                f"[{lo:g}, {hi:g}] mm"
+            )
+        if not (math.isfinite(self.safety_force_n) and self.safety_force_n > 0):
             raise ValueError("safety_force_n must be positive")
-        if self.time_step_s <= 0:
+        if not (math.isfinite(self.time_step_s) and self.time_step_s > 0):
             raise ValueError("time_step_s must be positive")
 
     @property
     def resolved_tool(self) -> str:
-        if self.tool is not None:
-            return self.tool
-        from hcvae.generate import resolve_touch
-
-        return TOOL_OF_TOUCH.get(resolve_touch(self.touch).split("-")[0], "pen")
+        return self.tool if self.tool is not None else tool_of_touch(self.touch)
 
     def effective_gains(self) -> ControllerGains:
         return self.gains if self.force_control else self.gains.without_force_feedback()

@@ -13,6 +13,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame, ModelInstanceIndex, RigidBody, WeldJoint
 
 PACKAGE_XML = Path(__file__).resolve().parents[1] / "models_urdf" / "package.xml"
 ARM_URL = "package://hcvae_models/arm6.urdf"
@@ -28,18 +29,20 @@ p_WPlate = np.array([0.45, 0.0, 0.10])
 # position control alone (no force information) gives about the demonstrated force.
 PRESS_DEPTH_M = {"pen": 3.2e-4, "grinder": 3.3e-4}
 LIFT_M = 0.005  # pen-up height above the surface
+MIN_CLEARANCE_M = 0.002  # the least pen-up height above the surface, whatever the offset
 
 
 @dataclass
 class StationModels:
     """Handles to what `add_station_models` put in the plant."""
 
-    arm: object
-    tool: object
-    plate: object
-    sensor_joint: object  # the flange-tool weld: its reaction is the measured wrench
-    tip_frame: object
-    tool_body: object
+    arm: ModelInstanceIndex
+    tool: ModelInstanceIndex
+    plate: ModelInstanceIndex
+    sensor_joint: WeldJoint  # the flange-tool weld: its reaction is the measured wrench
+    tip_frame: Frame
+    sensor_frame: Frame  # the weld's child frame, where the wrist sensor measures
+    tool_body: RigidBody
     tool_mass_kg: float
 
 
@@ -69,6 +72,7 @@ def add_station_models(plant: MultibodyPlant, tool: str) -> StationModels:
         plate=plate,
         sensor_joint=sensor_joint,
         tip_frame=plant.GetFrameByName("tip", tool_instance),
+        sensor_frame=plant.GetFrameByName("tool_base", tool_instance),
         tool_body=tool_body,
         tool_mass_kg=tool_body.default_mass(),
     )

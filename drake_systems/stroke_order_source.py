@@ -33,6 +33,7 @@ class StrokeOrderSource(LeafSystem):
         if z.shape != (latent_dim,):
             raise ValueError(f"z_point must have {latent_dim} values, got {z.shape}")
         self._z_index = self.DeclareNumericParameter(BasicVector(z))
+        # the (start, end) points are a function of the parameters alone
         self.num_strokes = model.num_strokes
         self.stroke_points_output = self.DeclareVectorOutputPort(
             "stroke_points",
@@ -40,6 +41,15 @@ class StrokeOrderSource(LeafSystem):
             self._calc_stroke_points,
             prerequisites_of_calc={self.all_parameters_ticket()},
         )
+
+    @property
+    def z_point_parameter_index(self) -> int:
+        """The index of the numeric parameter that holds z_point."""
+        return self._z_index
+
+    def stroke_points(self, context) -> np.ndarray:
+        """The (M, 6) stroke points that this context's z_point decodes to."""
+        return self.stroke_points_output.Eval(context).reshape(self.num_strokes, 6)
 
     def _calc_stroke_points(self, context, output):
         z = context.get_numeric_parameter(self._z_index).get_value()

@@ -2,15 +2,28 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.framework import (
+    BasicVector,
+    LeafSystem,
+    NumericParameterIndex,
+    ValueProducer,
+)
 from pydrake.trajectories import PiecewisePolynomial
 
-from hcvae.generate import TouchModel, hierarchical_decode, to_robot_command
+from drake_systems.signals import Command, index, size
+from hcvae.generate import (
+    TouchModel,
+    hierarchical_decode,
+    latents_for_seed,
+    stroke_pieces,
+    to_robot_command,
+)
 
-# x, y, z, vx, vy, vz, ax, ay, az [world, SI], fz [N, pressing positive], stroke index
-COMMAND_SIZE = 11
+_STROKE = index(Command, "stroke")
 
 
 class TouchTrajectorySource(LeafSystem):
@@ -24,19 +37,24 @@ class TouchTrajectorySource(LeafSystem):
         output_ports:
         - command
 
-    At initialization it reads ``stroke_points`` (from a StrokeOrderSource), runs the
-    CVAE_traj decoder on each stroke's offset end point (Sec. II-B), joins the strokes with
-    pen-up travel (lift, move, lower) at 1 ms, and keeps the result as a
-    PiecewisePolynomial in its abstract state. The outputs evaluate that trajectory at the
-    context's time:
+    The command trajectory is a cache entry of the Context, computed from the
+    ``stroke_points`` input (a StrokeOrderSource's output) and the ``latent_seed``
+    parameter: the CVAE_traj decoder runs on each stroke's offset end point (Sec. II-B),
+    the strokes are joined with pen-up travel (lift, move, lower) at `dt`, and the result
+    is kept as a PiecewisePolynomial. A context that carries other stroke points or
+    another seed gets its own trajectory; nothing goes stale.
 
-    ``command`` (11): the tip's position, velocity and acceleration in the world frame,
-    the normal-force reference fz [N] (pressing positive), and the index of the stroke
-    being drawn (-1 while the tool is up). One port, so that one trajectory evaluation
-    serves the step.
+    ``command`` (`signals.Command`) evaluates that trajectory at the context's time; it
+    holds its last value after the end.
 
-    The letter frame's origin is placed at `p_WLetter` on the surface; in contact, the
-    commanded height is the surface height plus `contact_z_offset_m`.
+    The ``latent_seed`` parameter (one value) selects z_traj through
+    `hcvae.generate.latents_for_seed`; NaN decodes z_traj = 0.
+
+    Heights: the letter frame's origin sits at `p_WLetter` on the surface. In contact,
+    the commanded height is the surface plus `contact_z_offset_m`; with the tool up it
+    is the surface plus `lift_m` plus the offset, but never less than
+    `min_clearance_m` above the surface, so that the tool starts and travels above the
+    work piece whatever the offset.
     """
 
     def __init__(
@@ -47,53 +65,76 @@ class TouchTrajectorySource(LeafSystem):
         p_WLetter: np.ndarray,
         contact_z_offset_m: float = 0.0,
         lift_m: float = 0.005,
+        min_clearance_m: float = 0.002,
         seed: int | None = None,
         dt: float = 1e-3,
     ):
         super().__init__()
+        if not 0 < min_clearance_m <= lift_m:
+            raise ValueError("min_clearance_m must be in (0, lift_m]")
         self.touch = touch
         self.num_strokes = num_strokes
         self._p_WLetter = np.asarray(p_WLetter, dtype=float)
-        self._z_offset = float(contact_z_offset_m)
+        self._z_contact = float(contact_z_offset_m)
+        self._z_up = max(lift_m + self._z_contact, min_clearance_m)
         self._lift = float(lift_m)
-        self._seed = seed
         self._dt = dt
         self.stroke_points_input = self.DeclareVectorInputPort("stroke_points", 6 * num_strokes)
-        # until initialization: the tool up at the letter's origin (stroke index -1)
-        self._traj_index = self.DeclareAbstractState(
-            AbstractValue.Make(
-                PiecewisePolynomial(np.r_[np.zeros(COMMAND_SIZE - 1), -1.0][:, None])
-            )
+        self._seed_index = self.DeclareNumericParameter(
+            BasicVector([math.nan if seed is None else float(seed)])
+        )
+        self._trajectory_cache = self.DeclareCacheEntry(
+            description="command trajectory",
+            value_producer=ValueProducer(
+                allocate=AbstractValue.Make(PiecewisePolynomial()).Clone,
+                calc=self._calc_trajectory,
+            ),
+            prerequisites_of_calc={
+                self.input_port_ticket(self.stroke_points_input.get_index()),
+                self.numeric_parameter_ticket(NumericParameterIndex(self._seed_index)),
+            },
         )
         self.command_output = self.DeclareVectorOutputPort(
             "command",
-            COMMAND_SIZE,
+            size(Command),
             self._calc_command,
-            prerequisites_of_calc={
-                self.time_ticket(),
-                self.abstract_state_ticket(self._traj_index),
-            },
+            prerequisites_of_calc={self.time_ticket(), self._trajectory_cache.ticket()},
         )
-        self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
 
-    def make_trajectory(self, stroke_points: np.ndarray) -> PiecewisePolynomial:
-        """The command trajectory (the 11 rows of `command`) for the stroke points."""
+    @property
+    def seed_parameter_index(self) -> int:
+        """The index of the ``latent_seed`` numeric parameter."""
+        return self._seed_index
+
+    def trajectory(self, context) -> PiecewisePolynomial:
+        """The command trajectory of `context` (rows: `signals.Command`)."""
+        return self._trajectory_cache.Eval(context)
+
+    def make_trajectory(self, stroke_points: np.ndarray, seed: int | None) -> PiecewisePolynomial:
+        """The command trajectory for the stroke points and seed (what the cache holds)."""
         points = np.asarray(stroke_points, dtype=float).reshape(self.num_strokes, 6)
-        rng = np.random.default_rng(self._seed) if self._seed is not None else None
-        strokes = hierarchical_decode(points, self.touch, rng=rng)
+        pieces = sum(stroke_pieces(points, self.touch))
+        z_traj = latents_for_seed(seed, touch=self.touch, num_pieces=pieces).z_traj
+        strokes = hierarchical_decode(points, self.touch, z_traj=z_traj)
         cmd = to_robot_command(strokes, dt=self._dt, lift_m=self._lift)
+        # the command's height runs from 0 (on the surface) to lift_m (up): map it
+        # affinely onto [contact height, tool-up height] above the surface
+        gain = (self._z_up - self._z_contact) / self._lift
         position = cmd.position + self._p_WLetter
-        position[:, 2] += self._z_offset
-        values = np.c_[position, cmd.velocity, cmd.acceleration, cmd.force, cmd.stroke].T
+        position[:, 2] = self._p_WLetter[2] + self._z_contact + gain * cmd.position[:, 2]
+        velocity, acceleration = cmd.velocity.copy(), cmd.acceleration.copy()
+        velocity[:, 2] *= gain
+        acceleration[:, 2] *= gain
+        values = np.c_[position, velocity, acceleration, cmd.force, cmd.stroke].T
         return PiecewisePolynomial.FirstOrderHold(cmd.t, values)
 
-    def _initialize(self, context, state):
+    def _calc_trajectory(self, context, value):
+        seed = context.get_numeric_parameter(self._seed_index).GetAtIndex(0)
         points = self.stroke_points_input.Eval(context)
-        state.get_mutable_abstract_state(self._traj_index).set_value(self.make_trajectory(points))
-        return EventStatus.Succeeded()
+        value.set_value(self.make_trajectory(points, None if math.isnan(seed) else int(seed)))
 
     def _calc_command(self, context, output):
-        traj = context.get_abstract_state(self._traj_index).get_value()
+        traj = self._trajectory_cache.Eval(context)
         value = traj.value(min(context.get_time(), traj.end_time()))[:, 0]
-        value[10] = round(value[10])  # between two samples, the index is the nearer one's
+        value[_STROKE] = round(value[_STROKE])  # between two samples, the nearer one's index
         output.SetFromVector(value)

@@ -24,8 +24,8 @@ from pathlib import Path
 
 import torch
 
-from hcvae.atomic import atomic_write_bytes
 from hcvae.models import StrokeOrderVAE, StrokeOrderVAEConfig, TouchCVAE, TouchCVAEConfig
+from hcvae_common.atomic import atomic_write_bytes
 
 FORMAT_VERSION = 1
 KINDS = {

@@ -73,6 +73,8 @@ TOUCH_STYLES: dict[str, TouchStyle] = {
 TOUCH_ANGLES_DEG: tuple[float, ...] = (0.0, 45.0, 90.0)
 LETTER_REPETITIONS = 20
 TOUCH_REPETITIONS = 10
+# the touches the demonstrator writes, and so the shipped touch models
+TOUCHES: tuple[str, ...] = tuple(TOUCH_STYLES)
 
 
 def _envelope(tau: np.ndarray, edge: float = 0.08) -> np.ndarray:

@@ -216,27 +216,81 @@ def _join_force(traj: np.ndarray, *, first: bool, last: bool, edge: float = 0.1)
     return traj
 
 
+@dataclass(frozen=True)
+class Latents:
+    """The latents of one hierarchical decode, centred (z = 0 is the training encodings'
+    mean).
+
+    Attributes:
+        z_point: (J_point,) for VAE_point, or None for z = 0.
+        z_traj: (K, J_traj) for CVAE_traj, one row per touch piece, or None for z = 0.
+    """
+
+    z_point: np.ndarray | None = None
+    z_traj: np.ndarray | None = None
+
+
+def latents_for_seed(
+    seed: int | None,
+    *,
+    letter: StrokeOrderModel | None = None,
+    touch: TouchModel | None = None,
+    num_pieces: int = 0,
+) -> Latents:
+    """The one map from a seed to the latents of both levels.
+
+    z_point is drawn from the stream ``[seed, 0]`` and the pieces' z_traj from the
+    stream ``[seed, 1]``, each from the Gaussian fitted to its model's training
+    encodings. The streams are independent, so the stroke order's latent can be drawn
+    before the number of touch pieces is known (it depends on the decoded points; see
+    `stroke_pieces`), by the caller that knows it. A seed of None gives z = 0.
+
+    Args:
+        letter: the stroke-order model whose z_point to draw (None: not drawn).
+        touch: the touch model whose z_traj to draw (None: not drawn).
+        num_pieces: how many touch pieces to draw z_traj for.
+    """
+    if seed is None:
+        return Latents()
+    z_point = z_traj = None
+    if letter is not None:
+        z_point = letter.sample_latent(np.random.default_rng([seed, 0]))
+    if touch is not None:
+        z_traj = touch.sample_latent(np.random.default_rng([seed, 1]), num_pieces)
+    return Latents(z_point=z_point, z_traj=z_traj)
+
+
+def stroke_pieces(points: np.ndarray, touch: TouchModel) -> list[int]:
+    """How many touches end to end draw each stroke of (M, 6) points: a stroke longer
+    than the touch's longest demonstration is split into equal pieces that are not."""
+    hi = touch.length_range_m[1]
+    lengths = np.linalg.norm(points[:, 3:5] - points[:, 0:2], axis=1)
+    return [max(1, math.ceil(float(length) / (hi * 1.02))) for length in lengths]
+
+
 def hierarchical_decode(
     points: np.ndarray,
     touch: TouchModel,
     *,
-    rng: np.random.Generator | None = None,
+    z_traj: np.ndarray | None = None,
 ) -> list[Stroke]:
-    """Steps 2-4 of the chain for (M, 6) stroke points: one batched CVAE_traj decode."""
-    lo, hi = touch.length_range_m
-    pieces_per_stroke, starts, offsets = [], [], []
-    for p in points:
+    """Steps 2-4 of the chain for (M, 6) stroke points: one batched CVAE_traj decode.
+
+    Args:
+        z_traj: (sum of `stroke_pieces`, J) centred latents, one per piece in drawing
+            order, or None for z = 0.
+    """
+    pieces_per_stroke, starts, offsets = stroke_pieces(points, touch), [], []
+    for p, k in zip(points, pieces_per_stroke, strict=True):
         start, end = p[:3], p[3:]
-        length = float(np.linalg.norm(end[:2] - start[:2]))
-        k = max(1, math.ceil(length / (hi * 1.02)))
-        pieces_per_stroke.append(k)
         for i in range(k):
             a = start + (end - start) * i / k
             b = start + (end - start) * (i + 1) / k
             starts.append(a)
             offsets.append(b - a)  # step 2: x^end' = x^end - x^start
-    z = touch.sample_latent(rng, len(offsets)) if rng is not None else None
-    trajs = touch.decode(np.asarray(offsets), z) + np.asarray(starts)[:, None]  # steps 3-4
+    if z_traj is not None and np.shape(z_traj)[0] != len(offsets):
+        raise ValueError(f"z_traj has {np.shape(z_traj)[0]} rows for {len(offsets)} touch pieces")
+    trajs = touch.decode(np.asarray(offsets), z_traj) + np.asarray(starts)[:, None]  # steps 3-4
     strokes, cursor = [], 0
     n = touch.seq_len
     for p, k in zip(points, pieces_per_stroke, strict=True):
@@ -274,8 +328,8 @@ def generate_letter(
     """Writes letter `char` with touch `touch` (e.g. "pen-short", or "short").
 
     Args:
-        seed: None decodes z_point = 0 and z_traj = 0; a seed samples both from the
-            Gaussians fitted to the training encodings, reproducibly.
+        seed: None decodes z_point = 0 and z_traj = 0; a seed samples both
+            (`latents_for_seed`), reproducibly and as the simulated station does.
         model_dir: folder of ``point_<char>.pt`` (default: the shipped models).
         touch_dir: folder of ``touch_<name>.pt`` (default: `model_dir`).
 
@@ -284,10 +338,9 @@ def generate_letter(
     """
     letter = stroke_order_model(char, model_dir)
     tm = touch_model(touch, touch_dir or model_dir)
-    rng = np.random.default_rng(seed) if seed is not None else None
-    z_point = letter.sample_latent(rng) if rng is not None else None
-    points = letter.decode(z_point)  # step 1
-    strokes = hierarchical_decode(points, tm, rng=rng)
+    points = letter.decode(latents_for_seed(seed, letter=letter).z_point)  # step 1
+    z_traj = latents_for_seed(seed, touch=tm, num_pieces=sum(stroke_pieces(points, tm))).z_traj
+    strokes = hierarchical_decode(points, tm, z_traj=z_traj)
     return GeneratedLetter(char=char, touch=tm.name, strokes=strokes, points=points, seed=seed)
 
 

@@ -25,10 +25,9 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from hcvae.atomic import atomic_write_text
 from hcvae.checkpoint import save_checkpoint
 from hcvae.demonstrator import write_dataset
-from hcvae.plots import plot_loss_curves, save_figure
+from hcvae.plots import plot_loss_curves
 from hcvae.preprocess import letter_points, touch_demos
 from hcvae.recording import RecordingError, load_folder
 from hcvae.training import (
@@ -38,6 +37,8 @@ from hcvae.training import (
     train_stroke_order,
     train_touch,
 )
+from hcvae_common.atomic import atomic_write_text
+from hcvae_common.figures import save_figure
 
 
 def discover(data_dir: str | os.PathLike) -> dict[str, dict[str, Path]]:

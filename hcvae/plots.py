@@ -1,38 +1,31 @@
-"""Matplotlib figures: loss curves (Figs. 6-7) and generated letters with their force."""
+"""Figures of the learning side: loss curves (Figs. 6-7) and generated letters with their
+force. Drawn on pyplot-free Figures (`hcvae_common.figures`)."""
 
 from __future__ import annotations
 
-import io
-import os
+import numpy as np
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from hcvae.atomic import atomic_write_bytes  # noqa: E402
+from hcvae_common.figures import new_figure
 
 
-def save_figure(fig, path: str | os.PathLike, dpi: int = 110) -> None:
-    """Saves a figure atomically (format from the suffix) and closes it."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format=str(path).rsplit(".", 1)[-1], dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
+def loss_panel(
+    ax, history: dict, title: str, *, lw: float = 0.8, title_size=None, legend_size: int = 8
+) -> None:
+    """The total loss, its reconstruction and KL terms against the training step."""
+    step = np.asarray(history["step"])
+    ax.semilogy(step, history["loss"], lw=lw, label="total")
+    ax.semilogy(step, history["recon"], lw=lw, label="reconstruction")
+    ax.semilogy(step, np.maximum(history["kl"], 1e-6), lw=lw, label="KL")
+    ax.set_xlabel("step")
+    ax.set_title(title, fontsize=title_size)
+    ax.legend(fontsize=legend_size)
 
 
 def plot_loss_curves(history: dict, title: str):
     """Training loss, reconstruction and KL terms against step, like Figs. 6-7."""
-    fig, ax = plt.subplots(1, 2, figsize=(9, 3.2))
-    step = np.asarray(history["step"])
-    ax[0].semilogy(step, history["loss"], lw=0.8, label="total")
-    ax[0].semilogy(step, history["recon"], lw=0.8, label="reconstruction")
-    ax[0].semilogy(step, np.maximum(history["kl"], 1e-6), lw=0.8, label="KL")
-    ax[0].set_xlabel("step")
+    fig, ax = new_figure(1, 2, figsize=(9, 3.2))
+    loss_panel(ax[0], history, title)
     ax[0].set_ylabel("loss (normalised units)")
-    ax[0].legend(fontsize=8)
-    ax[0].set_title(title)
     if history.get("eval"):
         ax[1].plot(history["eval_step"], np.asarray(history["eval"]) * 1e3, "o-", ms=3)
         ax[1].set_xlabel("step")
@@ -44,7 +37,7 @@ def plot_loss_curves(history: dict, title: str):
 
 def plot_letter(letter, command=None):
     """The generated letter (path coloured by force) and its force profile per stroke."""
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4.2), gridspec_kw={"width_ratios": [1, 1.4]})
+    fig, ax = new_figure(1, 2, figsize=(10, 4.2), gridspec_kw={"width_ratios": [1, 1.4]})
     fmax = max(float(np.max(s.xyf[:, 2])) for s in letter.strokes)
     for i, s in enumerate(letter.strokes):
         sc = ax[0].scatter(

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hcvae.atomic import atomic_write_text
+from hcvae_common.atomic import atomic_write_text
 
 COLUMNS: tuple[str, ...] = (
     "t",

@@ -75,7 +75,7 @@ def test_an_interrupted_save_keeps_the_old_file(tmp_path, monkeypatch):
     def boom(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("hcvae.atomic.os.replace", boom)
+    monkeypatch.setattr("hcvae_common.atomic.os.replace", boom)
     with pytest.raises(KeyboardInterrupt):
         save_checkpoint(path, model=_model(), kind="stroke_order", name="B", **META)
     assert path.read_bytes() == before

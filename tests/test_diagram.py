@@ -6,11 +6,11 @@ import sys
 
 import numpy as np
 import pytest
+from drake_systems.run import simulate
 from pydrake.systems.analysis import Simulator
 
 from drake_systems.diagram import build_diagram
 from drake_systems.reach import Q_SEED, solve_tip_ik
-from drake_systems.run import simulate
 from drake_systems.scenario import ControllerGains, Scenario
 from drake_systems.station import make_control_plant, p_WPlate
 from tests.conftest import ROOT

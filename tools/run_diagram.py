@@ -1,81 +1,12 @@
-"""Write a letter on the simulated arm: the learned stroke order and touch, replayed with
-impedance/DOB control on a hydroelastic plate at 1 ms.
+"""Write a letter on the simulated arm (the main job).
 
-Writes log.csv, summary.json, diagram.svg, plate.png, forces.png and replay.html to --out.
-
-Examples:
-    python tools/run_diagram.py --char A --touch short
-    python tools/run_diagram.py --char W --touch grinding-short --height-offset-mm 1
-    python tools/run_diagram.py --char W --touch grinding-short --no-force-control
+The same as the installed `hcvae-run` entry point (`hcvae_app/commands/run_diagram.py`); run with
+`--help` for its options.
 """
 
-from __future__ import annotations
-
-import argparse
 import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument("--char", default="A", help="the letter (a stroke-order model)")
-    parser.add_argument(
-        "--touch", default="short", help="the touch model (short = pen-short, long = pen-long, ...)"
-    )
-    parser.add_argument(
-        "--tool", default=None, help="pen or grinder (default: the touch's own tool)"
-    )
-    parser.add_argument(
-        "--height-offset-mm", type=float, default=0.0, help="commanded height offset [mm]"
-    )
-    parser.add_argument(
-        "--no-force-control", action="store_true", help="control without force information"
-    )
-    parser.add_argument(
-        "--seed", type=int, default=None, help="sample z_point and z_traj (default: z = 0)"
-    )
-    parser.add_argument("--solver", default="tamsi", help="contact solver: tamsi or sap")
-    parser.add_argument(
-        "--models", default=None, help="folder of checkpoints (default: the shipped ones)"
-    )
-    parser.add_argument(
-        "--out", type=Path, default=None, help="output folder (default: runs/<char>-<touch>)"
-    )
-    parser.add_argument("--no-html", action="store_true", help="skip the Meshcat replay.html")
-    args = parser.parse_args(argv)
-
-    from drake_systems.reach import OutOfReachError
-    from drake_systems.run import SimulationFailure, simulate
-    from drake_systems.scenario import Scenario
-    from hcvae.cli import run_cli
-
-    def run():
-        scenario = Scenario(
-            char=args.char,
-            touch=args.touch,
-            tool=args.tool,
-            height_offset_mm=args.height_offset_mm,
-            force_control=not args.no_force_control,
-            contact_solver=args.solver,
-            seed=args.seed,
-            model_dir=args.models,
-        )
-        out = args.out or Path("runs") / f"{args.char}-{args.touch}"
-        result = simulate(scenario, out_dir=out, record_html=not args.no_html)
-        s = result.summary
-        print(
-            f"simulated {s['simulated_time_s']:.2f} s in {s['wall_time_s']:.1f} s "
-            f"(real-time factor {s['real_time_factor']:.2f}); force RMSE {s['force_rmse_n']:.3f} N, "
-            f"position RMSE {s['position_rmse_xy_m'] * 1e3:.3f} mm, contact {s['contact_fraction']:.0%}, "
-            f"max force {s['max_force_n']:.2f} N -> {out}"
-        )
-
-    return run_cli(run, extra_errors=(OutOfReachError, SimulationFailure))
-
+from hcvae_app.commands.run_diagram import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -1,43 +1,12 @@
-"""Render the station diagram to SVG (or PNG) at a chosen depth, without simulating.
+"""Draw the station diagram without simulating.
 
-Example:
-    python tools/show_diagram.py --char A --touch short --depth 2 --out runs/diagram.svg
+The same as the installed `hcvae-show-diagram` entry point (`hcvae_app/commands/show_diagram.py`); run with
+`--help` for its options.
 """
 
-from __future__ import annotations
-
-import argparse
 import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument("--char", default="A")
-    parser.add_argument("--touch", default="short")
-    parser.add_argument("--tool", default=None)
-    parser.add_argument("--depth", type=int, default=1, help="GetGraphvizString max_depth")
-    parser.add_argument("--out", type=Path, default=Path("runs/diagram.svg"), help=".svg or .png")
-    args = parser.parse_args(argv)
-
-    from drake_systems.pictures import write_diagram_picture
-    from drake_systems.scenario import Scenario
-    from hcvae.cli import run_cli
-
-    def run():
-        path = write_diagram_picture(
-            Scenario(char=args.char, touch=args.touch, tool=args.tool),
-            args.out,
-            max_depth=args.depth,
-        )
-        print(f"wrote {path}")
-
-    return run_cli(run)
-
+from hcvae_app.commands.show_diagram import main
 
 if __name__ == "__main__":
     sys.exit(main())

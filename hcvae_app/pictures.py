@@ -1,19 +1,10 @@
-"""Pictures of a run: the diagram, the plate's mark and the force profile."""
+"""Pictures of a run: the plate's mark and the force profile (pyplot-free Figures)."""
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pydot  # noqa: E402
-
-
-def diagram_svg(diagram, max_depth: int = 1) -> bytes:
-    """The Diagram as SVG, via GetGraphvizString and pydot (needs Graphviz's `dot`)."""
-    (graph,) = pydot.graph_from_dot_data(diagram.GetGraphvizString(max_depth=max_depth))
-    return graph.create_svg()
+from hcvae_common.figures import new_figure
 
 
 def draw_mark(ax, image, extent_m, mode: str, vmax: float | None = None):
@@ -32,7 +23,7 @@ def plot_plate(result, ax=None, title: str | None = None):
     """The plate's mark map: ink coverage (pen) or removed depth (grinding tool)."""
     fig = None
     if ax is None:
-        fig, ax = plt.subplots(figsize=(5, 5))
+        fig, ax = new_figure(figsize=(5, 5))
     im = draw_mark(ax, result.mark_image, result.mark_extent_m, result.mark_mode)
     label = "ink" if result.mark_mode == "ink" else "wear"
     if fig is not None and label == "wear":
@@ -50,22 +41,23 @@ def plot_forces(result, ax=None):
     """Measured normal force against its reference over time, strokes shaded."""
     fig = None
     if ax is None:
-        fig, ax = plt.subplots(figsize=(10, 3.5))
-    col = {c: i + 1 for i, c in enumerate(result.columns)}
-    t, log = result.log[:, 0], result.log
-    stroke = log[:, col["stroke"]]
-    top = max(float(np.max(log[:, col["fz"]])), float(np.max(log[:, col["fz_cmd"]])), 0.5) * 1.1
+        fig, ax = new_figure(figsize=(10, 3.5))
+    log = result.log
+    t, stroke, fz, fz_cmd, fz_sensor = (
+        log[c] for c in ("t", "stroke", "fz", "fz_cmd", "fz_sensor")
+    )
+    top = max(float(np.max(fz)), float(np.max(fz_cmd)), 0.5) * 1.1
     for k in range(int(stroke.max()) + 1 if stroke.size else 0):
         ax.fill_between(t, 0, top, where=stroke == k, color=f"C{k % 10}", alpha=0.1, lw=0)
         on = np.flatnonzero(stroke == k)
         if on.size:
             ax.text(t[on[0]], top * 0.97, f"stroke {k + 1}", fontsize=7, va="top")
-    ax.plot(t, log[:, col["fz_cmd"]], color="k", lw=0.9, label="reference fz_cmd")
-    ax.plot(t, log[:, col["fz"]], color="C3", lw=0.7, label="measured fz (contact)")
-    ax.plot(t, log[:, col["fz_sensor"]], color="C0", lw=0.5, alpha=0.6, label="wrist sensor")
+    ax.plot(t, fz_cmd, color="k", lw=0.9, label="reference fz_cmd")
+    ax.plot(t, fz, color="C3", lw=0.7, label="measured fz (contact)")
+    ax.plot(t, fz_sensor, color="C0", lw=0.5, alpha=0.6, label="wrist sensor")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("normal force [N]")
-    ax.set_ylim(min(0, float(np.min(log[:, col["fz_sensor"]]))) - 0.1, top)
+    ax.set_ylim(min(0, float(np.min(fz_sensor))) - 0.1, top)
     ax.legend(fontsize=7, loc="lower right")
     s = result.summary
     if "force_rmse_n" in s:
@@ -73,20 +65,3 @@ def plot_forces(result, ax=None):
             f"force RMSE {s['force_rmse_n']:.3f} N, contact fraction {s['contact_fraction']:.2f}"
         )
     return fig if fig is not None else ax
-
-
-def write_diagram_picture(scenario, path, max_depth: int = 1):
-    """Builds the diagram for `scenario` and writes its picture (.svg or .png) to `path`."""
-    from pathlib import Path
-
-    from drake_systems.diagram import build_diagram
-    from hcvae.atomic import atomic_write_bytes
-
-    path = Path(path)
-    if path.suffix not in (".svg", ".png"):
-        raise ValueError(f"{path}: the picture must be .svg or .png")
-    diagram, _ = build_diagram(scenario)
-    (graph,) = pydot.graph_from_dot_data(diagram.GetGraphvizString(max_depth=max_depth))
-    data = graph.create_svg() if path.suffix == ".svg" else graph.create_png()
-    atomic_write_bytes(path, data)
-    return path

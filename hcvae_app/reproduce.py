@@ -1,5 +1,5 @@
 """Regenerates the paper's figures from our code, with measured numbers: the library
-function under tools/reproduce_paper.py.
+function under ``hcvae-reproduce`` (tools/reproduce_paper.py).
 
 Writes ``<out>/reproduction/*.png``, ``<out>/reproduction/metrics.json`` and
 ``<out>/REPRODUCTION.md``. Every number on the page is read from the metrics this run wrote.
@@ -20,16 +20,11 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from hcvae.atomic import atomic_write_text
+from drake_systems.scenario import tool_of_touch
+from hcvae.demonstrator import TOUCHES
+from hcvae.letters import LETTERS
+from hcvae_common.atomic import atomic_write_text
 
-LETTERS_ALL = ("A", "E", "F", "H", "I", "K", "L", "M", "N", "T", "V", "W", "X", "Y", "Z")
-TOUCHES = ("pen-short", "pen-long", "grinding-short", "grinding-long")
-TOOL = {
-    "pen-short": "pen",
-    "pen-long": "pen",
-    "grinding-short": "grinder",
-    "grinding-long": "grinder",
-}
 FIG17_OFFSETS = (-1.0, 0.0, 1.0, 2.0)
 
 
@@ -49,7 +44,7 @@ class Plan:
     @staticmethod
     def full() -> Plan:
         return Plan(
-            LETTERS_ALL,
+            LETTERS,
             "pen-short",
             ("A", "E", "K", "W", "Z"),
             TOUCHES,
@@ -101,8 +96,8 @@ def _run_job(job: Job) -> JobResult:
     import torch
 
     torch.set_num_threads(1)
-    from drake_systems.run import SimulationFailure, simulate
     from drake_systems.scenario import Scenario
+    from hcvae_app.run import SimulationFailure, simulate
 
     sc = Scenario(
         char=job.char,
@@ -124,7 +119,6 @@ def _run_job(job: Job) -> JobResult:
             False,
             error=f"{type(e).__name__}: {e} | {traceback.format_exc(limit=2)[-300:]}",
         )
-    col = {c: i + 1 for i, c in enumerate(r.columns)}
     keep = ("x", "y", "x_cmd", "y_cmd", "fz", "fz_cmd", "stroke")
     every = 5  # 5 ms is plenty for the figures
     return JobResult(
@@ -135,8 +129,8 @@ def _run_job(job: Job) -> JobResult:
         mark=r.mark_image.astype(np.float32),
         mark_extent_m=r.mark_extent_m,
         mark_mode=r.mark_mode,
-        t=r.log[::every, 0],
-        series={k: r.log[::every, col[k]].astype(np.float32) for k in keep},
+        t=r.log["t"][::every],
+        series={k: r.log[k][::every].astype(np.float32) for k in keep},
     )
 
 
@@ -144,14 +138,14 @@ def plan_jobs(plan: Plan) -> list[Job]:
     jobs: dict[str, Job] = {}
     for c in plan.fig11_letters:
         jobs[f"{c}|{plan.fig11_touch}"] = Job(
-            f"{c}|{plan.fig11_touch}", c, plan.fig11_touch, TOOL[plan.fig11_touch]
+            f"{c}|{plan.fig11_touch}", c, plan.fig11_touch, tool_of_touch(plan.fig11_touch)
         )
     for t in plan.fig12_touches:
         for c in plan.fig12_letters:
-            jobs.setdefault(f"{c}|{t}", Job(f"{c}|{t}", c, t, TOOL[t]))
+            jobs.setdefault(f"{c}|{t}", Job(f"{c}|{t}", c, t, tool_of_touch(t)))
     w = plan.pair_letter
     for t in ("pen-short", "grinding-short"):  # Figs. 13-14
-        jobs.setdefault(f"{w}|{t}", Job(f"{w}|{t}", w, t, TOOL[t]))
+        jobs.setdefault(f"{w}|{t}", Job(f"{w}|{t}", w, t, tool_of_touch(t)))
     for fc in (True, False):
         for h in plan.fig17_offsets:
             key = f"fig17|{h:+.0f}|{'force' if fc else 'position'}"
@@ -184,7 +178,7 @@ def reproduce(
     progress: bool = True,
 ) -> dict:
     """Writes the figures, metrics.json and REPRODUCTION.md; returns the metrics."""
-    from drake_systems import report
+    from hcvae_app import report_learning, report_page, report_simulation
 
     t0 = time.perf_counter()
     out = Path(out_dir)
@@ -197,13 +191,13 @@ def reproduce(
         "jobs": n_jobs,
         "plan": {k: list(v) if isinstance(v, tuple) else v for k, v in plan.__dict__.items()},
     }
-    metrics["learning"] = report.learning_figures(fig_dir, plan)
+    metrics["learning"] = report_learning.learning_figures(fig_dir, plan)
     jobs = plan_jobs(plan)
     results = run_jobs(jobs, n_jobs, progress)
-    metrics["simulation"] = report.simulation_figures(fig_dir, plan, results)
+    metrics["simulation"] = report_simulation.simulation_figures(fig_dir, plan, results)
     metrics["failed_runs"] = {k: r.error for k, r in results.items() if not r.ok}
     metrics["stopped_runs"] = {k: r.error for k, r in results.items() if r.ok and r.error}
     metrics["wall_time_s"] = time.perf_counter() - t0
     atomic_write_text(fig_dir / "metrics.json", json.dumps(metrics, indent=2) + "\n")
-    atomic_write_text(out / "REPRODUCTION.md", report.render_markdown(metrics))
+    atomic_write_text(out / "REPRODUCTION.md", report_page.render_markdown(metrics))
     return metrics

@@ -1,0 +1,45 @@
+"""The station's vector signals, named: each layout is defined here once, and every
+producer, consumer and test reads it through these names.
+
+Each layout is a `namedview` over a plain vector, so a port's value reads
+``Command(value).fz``, and a logged array's column reads ``log[:, index(Command, "fz")]``
+(`index` and `span` below).
+"""
+
+from __future__ import annotations
+
+from pydrake.common.containers import namedview
+
+# The tip command that TouchTrajectorySource emits and the controller follows: position,
+# velocity and acceleration of the tip in the world frame [m, m/s, m/s^2], the normal
+# force reference [N] (pressing positive), and the index of the stroke being drawn (-1
+# while the tool is up).
+Command = namedview("Command", ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "fz", "stroke"))
+
+# The tool's contact with the work piece that ContactForceReader sums from the plant's
+# contact results: the force on the tool in the world frame [N], the area-weighted patch
+# centroid in the world frame [m], the total patch area [m^2], and how many hydroelastic
+# and point contacts make it up.
+Contact = namedview(
+    "Contact",
+    ("fx", "fy", "fz", "cx", "cy", "cz", "area", "num_hydroelastic", "num_point"),
+)
+
+# The mark one contact sample leaves (PlateMarkMap): the patch centre in the plate frame
+# [m], its radius [m], and the amount (ink: 1 or 0; wear: removed depth [m]).
+Mark = namedview("Mark", ("x", "y", "radius", "amount"))
+
+
+def index(view, name: str) -> int:
+    """The position of field `name` in the layout `view`."""
+    return view.get_fields().index(name)
+
+
+def span(view, first: str, last: str) -> slice:
+    """The slice of the layout `view` from field `first` to field `last`, inclusive."""
+    return slice(index(view, first), index(view, last) + 1)
+
+
+def size(view) -> int:
+    """The number of entries in the layout `view`."""
+    return len(view.get_fields())

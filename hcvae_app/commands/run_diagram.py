@@ -1,0 +1,91 @@
+"""Write a letter on the simulated arm: the learned stroke order and touch, replayed with
+impedance/DOB control on a hydroelastic plate at 1 ms.
+
+Writes log.csv, summary.json, diagram.svg, plate.png, forces.png and replay.html to --out.
+
+Examples:
+    hcvae-run --char A --touch short          # or: python tools/run_diagram.py ...
+    python tools/run_diagram.py --char A --touch short
+    python tools/run_diagram.py --char W --touch grinding-short --height-offset-mm 1
+    python tools/run_diagram.py --char W --touch grinding-short --no-force-control
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from drake_systems.scenario import HEIGHT_OFFSET_RANGE_MM
+from hcvae_common.cli import run_cli
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--char", default="A", help="the letter (a stroke-order model)")
+    parser.add_argument(
+        "--touch", default="short", help="the touch model (short = pen-short, long = pen-long, ...)"
+    )
+    parser.add_argument(
+        "--tool", default=None, help="pen or grinder (default: the touch's own tool)"
+    )
+    lo, hi = HEIGHT_OFFSET_RANGE_MM
+    parser.add_argument(
+        "--height-offset-mm",
+        type=float,
+        default=0.0,
+        help=f"commanded height offset [mm], from {lo:g} to {hi:g} (positive: higher)",
+    )
+    parser.add_argument(
+        "--no-force-control", action="store_true", help="control without force information"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=None, help="sample z_point and z_traj (default: z = 0)"
+    )
+    parser.add_argument("--solver", default="tamsi", help="contact solver: tamsi or sap")
+    parser.add_argument(
+        "--models", default=None, help="folder of checkpoints (default: the shipped ones)"
+    )
+    parser.add_argument(
+        "--out", type=Path, default=None, help="output folder (default: runs/<char>-<touch>)"
+    )
+    parser.add_argument("--no-html", action="store_true", help="skip the Meshcat replay.html")
+    args = parser.parse_args(argv)
+
+    from hcvae_app.run import SimulationFailure
+
+    return run_cli(lambda: run(args), extra_errors=(SimulationFailure,))
+
+
+def run(args: argparse.Namespace) -> None:
+    """Runs the scenario the arguments describe and reports it on stdout."""
+    from drake_systems.scenario import Scenario
+    from hcvae_app.run import simulate
+
+    scenario = Scenario(
+        char=args.char,
+        touch=args.touch,
+        tool=args.tool,
+        height_offset_mm=args.height_offset_mm,
+        force_control=not args.no_force_control,
+        contact_solver=args.solver,
+        seed=args.seed,
+        model_dir=args.models,
+    )
+    out = args.out or Path("runs") / f"{args.char}-{args.touch}"
+    result = simulate(scenario, out_dir=out, record_html=not args.no_html)
+    s = result.summary
+    print(
+        f"simulated {s['simulated_time_s']:.2f} s in {s['wall_time_s']:.1f} s "
+        f"(real-time factor {s['real_time_factor']:.2f}); force RMSE {s['force_rmse_n']:.3f} N, "
+        f"position RMSE {s['position_rmse_xy_m'] * 1e3:.3f} mm, contact {s['contact_fraction']:.0%}, "
+        f"max force {s['max_force_n']:.2f} N -> {out}"
+    )
+    for line in s["warnings"] + s.get("notes", []):
+        print(f"note: {line}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

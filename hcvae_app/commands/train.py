@@ -1,0 +1,78 @@
+"""Train VAE_point (stroke order) and CVAE_traj (touch) models.
+
+Without --data, the seeded synthetic demonstrator writes the recordings first, and the
+result is the shipped models. With --data DIR, every letters/<name>/ and touch/<name>/
+folder of recordings in DIR is a model that can be trained.
+
+Examples:
+    python tools/train.py --model all --out hcvae/pretrained
+    python tools/train.py --data my_recordings --model pen-short --out my_models
+    python tools/train.py --model A --schedule paper --out runs/paper_A
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from hcvae_common.cli import run_cli
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--model",
+        nargs="+",
+        default=["all"],
+        help="all, letters, touches, or model names (A, pen-short, ...)",
+    )
+    parser.add_argument("--data", type=Path, default=None, help="folder of recordings")
+    parser.add_argument("--out", type=Path, default=Path("runs/models"), help="output folder")
+    parser.add_argument("--schedule", default="fast", help="fast (minutes) or paper (Table I)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--fp32", action="store_true", help="store weights in fp32, not fp16")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="processes training models side by side (default: one per core, at most one per model)",
+    )
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="torch threads per process (default: cores / workers)",
+    )
+    args = parser.parse_args(argv)
+
+    def run():
+        from hcvae.pipeline import train_models
+
+        summary = train_models(
+            out_dir=args.out,
+            data_dir=args.data,
+            models=args.model,
+            schedule=args.schedule,
+            seed=args.seed,
+            half=not args.fp32,
+            workers=args.workers,
+            threads=args.threads,
+        )
+        for m in summary["models"]:
+            print(
+                f"{m['kind']:>12} {m['name']:<16} {m['wall_time_s']:7.1f} s  "
+                f"active latent dims {m['active_units']}/{m['latent_dim']}"
+            )
+        print(
+            f"trained {len(summary['this_run_models'])} model(s) in {summary['this_run_wall_time_s']:.0f} s "
+            f"({summary['workers']} worker(s) x {summary['threads']} thread(s)) -> {args.out}"
+        )
+
+    return run_cli(run)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,90 @@
+"""Pictures of a Drake diagram through Graphviz's ``dot`` layout, without root.
+
+`find_dot` looks for a system ``dot`` on PATH, then for the ``graphviz-pure`` executable
+(a pip-installed port of Graphviz's dot with no system libraries, a dependency of this
+project) on PATH or beside this Python. Where neither exists, `write_diagram` writes the
+Graphviz source (``.dot``) instead and says so: a missing layout program never fails a run.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from pydrake.systems.framework import Diagram
+
+from hcvae_common.atomic import atomic_write_bytes, atomic_write_text
+
+FORMATS = ("svg", "png")
+PROGRAMS = ("dot", "graphviz-pure")
+
+
+def find_dot() -> str | None:
+    """The path of a dot-compatible layout program, or None."""
+    for name in PROGRAMS:
+        found = shutil.which(name)
+        if found:
+            return found
+    beside = Path(sys.executable).parent / "graphviz-pure"
+    return str(beside) if beside.is_file() and os.access(beside, os.X_OK) else None
+
+
+def render(dot_source: str, fmt: str, program: str) -> bytes:
+    """The layout of `dot_source` as `fmt` ("svg" or "png") by `program`."""
+    if fmt not in FORMATS:
+        raise ValueError(f"unknown picture format {fmt!r}; available: {', '.join(FORMATS)}")
+    done = subprocess.run(
+        [program, f"-T{fmt}"], input=dot_source.encode(), capture_output=True, timeout=60
+    )
+    if done.returncode != 0:
+        raise RuntimeError(f"{program} failed: {done.stderr.decode(errors='replace')[:200]}")
+    return done.stdout
+
+
+@dataclass(frozen=True)
+class DiagramPicture:
+    """What `write_diagram` wrote: the file, and a note when it is not a picture."""
+
+    path: Path
+    note: str | None = None
+
+
+def write_diagram(
+    diagram: Diagram, path: str | os.PathLike, *, max_depth: int = 1
+) -> DiagramPicture:
+    """Writes the picture of `diagram` to `path` (.svg or .png), atomically.
+
+    Where no layout program is found, writes the Graphviz source beside it as
+    ``<stem>.dot`` and returns a one-line note saying so.
+    """
+    path = Path(path)
+    fmt = path.suffix.removeprefix(".")
+    if fmt not in FORMATS:
+        raise ValueError(f"{path}: the picture must be .svg or .png")
+    source = diagram.GetGraphvizString(max_depth=max_depth)
+    program = find_dot()
+    if program is None:
+        dot_path = path.with_suffix(".dot")
+        atomic_write_text(dot_path, source)
+        return DiagramPicture(
+            dot_path,
+            f"no Graphviz 'dot' found (nor graphviz-pure): wrote the diagram's source to "
+            f"{dot_path} instead of {path.name}",
+        )
+    atomic_write_bytes(path, render(source, fmt, program))
+    return DiagramPicture(path)
+
+
+def station_diagram_picture(scenario, path: str | os.PathLike, *, max_depth: int = 1):
+    """Builds the station diagram for `scenario` (a `drake_systems.Scenario`) and writes
+    its picture to `path` (see `write_diagram`)."""
+    from drake_systems.diagram import build_diagram
+
+    if Path(path).suffix.removeprefix(".") not in FORMATS:
+        raise ValueError(f"{path}: the picture must be .svg or .png")
+    diagram, _ = build_diagram(scenario)
+    return write_diagram(diagram, path, max_depth=max_depth)

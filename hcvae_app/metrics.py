@@ -1,0 +1,58 @@
+"""What a run measured: tracking over the commanded strokes, contact, and how much of the
+commanded path the plate's marks cover."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drake_systems.force_logger import LogTable
+from hcvae.preprocess import CONTACT_THRESHOLD_N
+from hcvae_app.marks import completeness
+
+
+def run_metrics(log: LogTable, marks: np.ndarray, p_WPlate: np.ndarray) -> dict:
+    """Tracking metrics over the commanded-contact phase (stroke index >= 0), and the
+    share of the commanded path that the `marks` (plate frame at `p_WPlate`) cover.
+
+    Contact is counted where the measured normal force exceeds the paper's threshold
+    (`hcvae.preprocess.CONTACT_THRESHOLD_N`), as in the demonstrations.
+    """
+    drawing = log["stroke"] >= 0
+    path = np.c_[log["x_cmd"] - p_WPlate[0], log["y_cmd"] - p_WPlate[1]]
+    path[~drawing] = np.nan  # pen-up travel is not part of the mark
+    fz, fz_cmd = log["fz"], log["fz_cmd"]
+    out = {"samples": int(len(log)), "drawing_samples": int(drawing.sum())}
+    if drawing.any():
+        ex = log["x"][drawing] - log["x_cmd"][drawing]
+        ey = log["y"][drawing] - log["y_cmd"][drawing]
+        ef = fz[drawing] - fz_cmd[drawing]
+        out.update(
+            {
+                "position_rmse_x_m": float(np.sqrt(np.mean(ex**2))),
+                "position_rmse_y_m": float(np.sqrt(np.mean(ey**2))),
+                "position_rmse_xy_m": float(np.sqrt(np.mean(ex**2 + ey**2))),
+                "force_rmse_n": float(np.sqrt(np.mean(ef**2))),
+                "contact_fraction": float(np.mean(fz[drawing] > CONTACT_THRESHOLD_N)),
+                "mean_force_n": float(np.mean(fz[drawing])),
+                "mean_force_cmd_n": float(np.mean(fz_cmd[drawing])),
+            }
+        )
+    out["mark_completeness"] = completeness(marks, path)
+    out["max_force_n"] = float(np.max(fz)) if len(fz) else 0.0
+    return out
+
+
+def run_warnings(metrics: dict) -> list[str]:
+    """What a user should be told about a run that completed: results that look like a
+    success but leave no mark."""
+    warnings = []
+    if metrics.get("drawing_samples", 0) and metrics.get("contact_fraction", 0.0) == 0.0:
+        warnings.append(
+            f"the tool never touched the work piece (no force over {CONTACT_THRESHOLD_N} N "
+            "while drawing): nothing was drawn"
+        )
+    elif metrics.get("mark_completeness", 1.0) < 0.5:
+        warnings.append(
+            f"the marks cover only {metrics['mark_completeness']:.0%} of the commanded path"
+        )
+    return warnings

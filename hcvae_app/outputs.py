@@ -1,0 +1,38 @@
+"""The files of a run, each written atomically: log.csv, summary.json, the diagram's
+picture, plate.png, forces.png and replay.html."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import numpy as np
+
+from hcvae_app.graphviz import write_diagram
+from hcvae_app.pictures import plot_forces, plot_plate
+from hcvae_common.atomic import atomic_write_text
+from hcvae_common.figures import save_figure
+
+
+def write_outputs(result, *, diagram, meshcat=None, visualizer=None) -> list[str]:
+    """Writes the run's files into ``result.out_dir``; returns notes for the user (e.g.
+    that the diagram could only be written as Graphviz source)."""
+    out = result.out_dir
+    notes = []
+    buf = io.StringIO()
+    header = ",".join(result.log.header())
+    np.savetxt(buf, result.log.data, delimiter=",", header=header, comments="", fmt="%.6g")
+    atomic_write_text(out / "log.csv", buf.getvalue())
+    picture = write_diagram(diagram, out / "diagram.svg", max_depth=1)
+    if picture.note:
+        notes.append(picture.note)
+    result.summary["diagram"] = picture.path.name
+    result.summary["notes"] = notes
+    atomic_write_text(out / "summary.json", json.dumps(result.summary, indent=2) + "\n")
+    save_figure(plot_plate(result), out / "plate.png")
+    save_figure(plot_forces(result), out / "forces.png")
+    if meshcat is not None and visualizer is not None:
+        visualizer.StopRecording()
+        visualizer.PublishRecording()
+        atomic_write_text(out / "replay.html", meshcat.StaticHtml())
+    return notes

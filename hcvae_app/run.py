@@ -1,0 +1,196 @@
+"""Simulates a scenario and writes its results: the library function under
+``hcvae-run`` (tools/run_diagram.py)."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from tqdm import tqdm
+
+from drake_systems.diagram import DiagramHandles, build_diagram, set_start_pose
+from drake_systems.force_logger import LogTable
+from drake_systems.reach import check_reach
+from drake_systems.scenario import Scenario
+from drake_systems.signals import Command, Contact, index, span
+from drake_systems.station import p_WPlate
+from hcvae.generate import stroke_order_model, touch_model
+from hcvae_app.marks import MarkImage
+from hcvae_app.metrics import run_metrics, run_warnings
+
+_FZ = index(Contact, "fz")
+_POSITION = span(Command, "x", "z")
+CHECK_PERIOD_S = 0.1  # the blow-up and safety checks run on the log this often
+
+
+class SimulationFailure(RuntimeError):
+    """The simulation blew up (NaN) or pressed harder than the safety limit.
+
+    `result` holds what was simulated up to the stop (its log, marks and summary)."""
+
+    def __init__(self, message: str, result=None):
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass
+class RunResult:
+    summary: dict
+    log: LogTable
+    marks: np.ndarray  # (K, signals.Mark), plate frame
+    mark_image: np.ndarray
+    mark_extent_m: tuple
+    mark_mode: str
+    out_dir: Path | None
+
+
+def check_out_dir(out_dir: str | os.PathLike) -> Path:
+    """Creates `out_dir` and proves it writable, before any simulation time is spent."""
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".write-test-"):
+            pass
+    except OSError as e:
+        raise PermissionError(f"--out {out}: cannot write there ({e.strerror or e})") from None
+    return out
+
+
+def validate(scenario: Scenario) -> None:
+    """Raises the one-line user errors (unknown letter, touch or tool) before any work."""
+    stroke_order_model(scenario.char, scenario.model_dir)
+    touch_model(scenario.touch, scenario.model_dir)
+    _ = scenario.resolved_tool
+
+
+def simulate(
+    scenario: Scenario,
+    *,
+    out_dir: str | os.PathLike | None = None,
+    progress: bool = True,
+    record_html: bool = True,
+    reach_check: bool = True,
+    duration_s: float | None = None,
+) -> RunResult:
+    """Builds and runs the station for `scenario`; writes the run's files to `out_dir`
+    (see `hcvae_app.outputs.write_outputs`).
+
+    Raises:
+        UnknownModelError, ValueError: unknown letter, touch or tool.
+        PermissionError: `out_dir` cannot be written (found before simulating).
+        OutOfReachError: a command outside the arm's reach (found before simulating).
+        SimulationFailure: NaN or a force over the safety limit; the log so far is written.
+    """
+    validate(scenario)
+    out = check_out_dir(out_dir) if out_dir is not None else None
+    meshcat = None
+    if record_html and out is not None:
+        from pydrake.geometry import StartMeshcat
+
+        meshcat = StartMeshcat()
+    # the station, with the arm at this context's first command
+    diagram, h = build_diagram(scenario, meshcat=meshcat)
+    simulator = Simulator(diagram)
+    root = simulator.get_mutable_context()
+    q0 = set_start_pose(h, root)
+    trajectory = h.command_trajectory(root)
+    end_time = trajectory.end_time() if duration_s is None else float(duration_s)
+    if reach_check:
+        times = np.arange(0.0, trajectory.end_time(), 0.05)
+        path = np.array([trajectory.value(t)[_POSITION, 0] for t in times])
+        check_reach(h.control_plant, h.control_models.tip_frame, path, q_seed=q0)
+    # the run
+    simulator.Initialize()
+    if meshcat is not None:
+        h.meshcat_visualizer.StartRecording()
+    wall0 = time.perf_counter()
+    failure = _advance(simulator, h, end_time, scenario, progress)
+    wall = time.perf_counter() - wall0
+    # the results
+    log = h.logger.table(root)
+    marks = h.mark_map.marks(root)
+    image = MarkImage()
+    metrics = run_metrics(log, marks, p_WPlate)
+    summary = {
+        "simulated_time_s": root.get_time(),
+        "wall_time_s": wall,
+        "real_time_factor": root.get_time() / wall if wall > 0 else float("inf"),
+        **metrics,
+        "safety_force_n": scenario.safety_force_n,
+        "completed": failure is None,
+        "failure": failure,
+        "warnings": run_warnings(metrics) if failure is None else [],
+        "command_duration_s": trajectory.end_time(),
+        "scenario": scenario.to_dict(),
+        "q0": q0.tolist(),
+        "stroke_points": h.stroke_points(root).tolist(),
+        "touch_model": h.touch.touch.name,
+        "checkpoints": {
+            "stroke_order": h.stroke_order.model.checkpoint.path,
+            "touch": h.touch.touch.checkpoint.path,
+        },
+    }
+    result = RunResult(
+        summary=summary,
+        log=log,
+        marks=marks,
+        mark_image=image.rasterize(marks, h.mark_map.mode),
+        mark_extent_m=image.extent_m,
+        mark_mode=h.mark_map.mode,
+        out_dir=out,
+    )
+    if out is not None:
+        from hcvae_app.outputs import write_outputs
+
+        write_outputs(result, diagram=diagram, meshcat=meshcat, visualizer=h.meshcat_visualizer)
+    if failure:
+        where = f"; the log so far is in {out / 'log.csv'}" if out else ""
+        raise SimulationFailure(failure + where, result=result)
+    return result
+
+
+def _advance(
+    simulator: Simulator, h: DiagramHandles, end_time: float, scenario: Scenario, progress: bool
+) -> str | None:
+    """Advances to `end_time` in steps of CHECK_PERIOD_S, checking the samples logged
+    since the last check for NaN and for a contact force over the safety limit (a Python
+    monitor on every 1 ms step would cost more than the rest of the loop; see
+    docs/DESIGN.md). Returns why it stopped early, or None."""
+    root = simulator.get_mutable_context()
+    plant_context = h.plant.GetMyContextFromRoot(root)
+    contact_sink = h.logger.sinks["contact"]
+    checked, t = 0, 0.0
+    with tqdm(
+        total=round(end_time, 3),
+        unit="sim s",
+        desc=f"{scenario.char} {h.touch.touch.name}",
+        disable=not progress,
+        bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]",
+    ) as bar:
+        while t < end_time - 1e-9:
+            t = min(end_time, t + CHECK_PERIOD_S)
+            try:
+                simulator.AdvanceTo(t)
+            except RuntimeError as e:  # the solver's own failure, e.g. on a NaN
+                first_line = str(e).splitlines()[0]
+                return f"the simulation failed at t = {root.get_time():.3f} s: {first_line}"
+            log = contact_sink.FindLog(root)
+            new, times = log.data()[:, checked:], log.sample_times()[checked:]
+            checked = log.data().shape[1]
+            bar.update(round(root.get_time() - bar.n, 6))
+            if not np.all(np.isfinite(new)) or not np.all(
+                np.isfinite(h.plant.GetPositions(plant_context))
+            ):
+                return f"the simulation blew up (NaN) by t = {root.get_time():.3f} s"
+            if new.size and new[_FZ].max() > scenario.safety_force_n:
+                k = int(np.argmax(new[_FZ] > scenario.safety_force_n))
+                return (
+                    f"contact force {new[_FZ, k]:.2f} N over the safety limit "
+                    f"{scenario.safety_force_n:g} N at t = {times[k]:.3f} s"
+                )
+    return None
