@@ -11,7 +11,7 @@ Measures, on the shipped checkpoints and the seeded demonstrator that trained th
 - decoding time of a whole letter;
 - training time, from the shipped models' training_summary.json.
 
-Usage: python bench/bench_learning.py [--out bench/results/learning.json]
+Usage: .venv/bin/python bench/bench_learning.py [--out bench/results/learning.json]
 """
 
 from __future__ import annotations
@@ -26,17 +26,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from hcvae.demonstrator import TOUCH_STYLES, drifting_force, write_dataset  # noqa: E402
-from hcvae.generate import PRETRAINED_DIR, generate_letter, stroke_order_model, touch_model  # noqa: E402
-from hcvae.letters import LETTERS  # noqa: E402
-from hcvae.preprocess import count_cycles, letter_points, rotation_augment, touch_demos  # noqa: E402
-from hcvae.recording import load_folder  # noqa: E402
-from hcvae.training import POSITION_SCALE_M, touch_errors  # noqa: E402
-from hcvae_common.atomic import atomic_write_text  # noqa: E402
-
-TOUCHES = ("pen-short", "pen-long", "grinding-short", "grinding-long")
+from hcvae.demonstrator import TOUCH_STYLES, TOUCHES, drifting_force, write_dataset
+from hcvae.generate import PRETRAINED_DIR, generate_letter, stroke_order_model, touch_model
+from hcvae.letters import LETTERS
+from hcvae.preprocess import count_cycles, letter_points, rotation_augment, touch_demos
+from hcvae.recording import load_folder
+from hcvae.training import POSITION_SCALE_M, touch_errors
+from hcvae_common.atomic import atomic_write_text
 
 
 def stroke_order(data: Path) -> dict:

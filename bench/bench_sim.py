@@ -8,7 +8,7 @@
 - Fig. 17: "W" with the grinding tool at height offsets -1, 0, +1, +2 mm, with and
   without force control: mark completeness, contact fraction, mean and max force.
 
-Usage: python bench/bench_sim.py [--skip-fig17] [--out bench/results/sim.json]
+Usage: .venv/bin/python bench/bench_sim.py [--skip-fig17] [--out bench/results/sim.json]
 """
 
 from __future__ import annotations
@@ -21,19 +21,16 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from drake_systems.run import SimulationFailure, simulate  # noqa: E402
-
-from drake_systems import (  # noqa: E402
+from drake_systems import (
     contact_force_reader,
     impedance_dob_controller,
     plate_mark_map,
     touch_trajectory_source,
     wrist_force_sensor,
 )
-from drake_systems.scenario import Scenario  # noqa: E402
-from hcvae_common.atomic import atomic_write_text  # noqa: E402
+from drake_systems.scenario import Scenario
+from hcvae_app.run import SimulationFailure, simulate
+from hcvae_common.atomic import atomic_write_text
 
 CALLBACKS = [
     (impedance_dob_controller.ImpedanceDobController, "_update"),

@@ -3,16 +3,25 @@ sources, the impedance/DOB controller, the wrist sensor, contact reader and mark
 force logger, the named signals, and the 1 ms diagram.
 
 Running a scenario, its metrics and pictures live in `hcvae_app`.
+
+The names below are imported on first use, so that importing one module of the package
+(``drake_systems.scenario`` for a CLI's ``--help``) does not load Drake and torch.
 """
 
-from drake_systems.diagram import DiagramHandles, build_diagram, set_start_pose, start_pose
-from drake_systems.scenario import ControllerGains, Scenario
+import importlib
 
-__all__ = [
-    "ControllerGains",
-    "DiagramHandles",
-    "Scenario",
-    "build_diagram",
-    "set_start_pose",
-    "start_pose",
-]
+_EXPORTS = {
+    "ControllerGains": "drake_systems.scenario",
+    "Scenario": "drake_systems.scenario",
+    "DiagramHandles": "drake_systems.diagram",
+    "build_diagram": "drake_systems.diagram",
+    "set_start_pose": "drake_systems.diagram",
+    "start_pose": "drake_systems.diagram",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'drake_systems' has no attribute {name!r}")
+    return getattr(importlib.import_module(_EXPORTS[name]), name)

@@ -138,6 +138,11 @@ class ImpedanceDobController(LeafSystem):
         """Block `Q_PREV`, `V_HAT`, `V_DOB` or `DOB_W` of a filter state vector."""
         return state[block * self._n : (block + 1) * self._n]
 
+    def desired_rotation(self, state: np.ndarray) -> np.ndarray:
+        """The tool orientation R_WTool (3 x 3) held by a filter state vector."""
+        o = _STATE_BLOCKS * self._n
+        return state[o : o + 9].reshape(3, 3)
+
     def filter_state(self, q, v_hat, v_dob, w, R_desired) -> np.ndarray:
         """A filter state vector from its blocks (R_desired as a 3 x 3 array)."""
         return np.concatenate((q, v_hat, v_dob, w, np.asarray(R_desired).reshape(9)))

@@ -45,7 +45,7 @@ class ControllerGains:
         nominal_inertia: the DOB's nominal joint inertias I [kg m^2].
         velocity_filter_hz: g, the cut-off of the pseudo-derivative velocity filter.
         dob_cutoff_hz: cut-off of the disturbance observer's low-pass filter (Table II
-            gives none; 10 Hz, the same g, was too slow for the stiff plate contact).
+            gives none; the plate's stiff contact needs one faster than g, docs/DESIGN.md).
         acceleration_feedforward: add the command's acceleration to the reference.
         gravity_feedforward: add the model's gravity torque, so that the DOB only has to
             estimate what the model does not know.

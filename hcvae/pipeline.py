@@ -87,10 +87,10 @@ def select(found: dict, models: str | list[str]) -> list[tuple[str, str]]:
     return list(dict.fromkeys(out))
 
 
-# The shipped recipe (the built-in demonstrator, the fast schedule): the pen touches meet
-# their targets at 1300 steps (held-out 0.29 / 0.48 mm, 0.016 N), and training them for
-# the schedule's 2000 would put the 19 models over 10 minutes (docs/BENCHMARKS.md). Each
-# checkpoint's provenance records the steps it was trained for.
+# The shipped recipe (the built-in demonstrator, the fast schedule) trains the pen touches
+# for fewer steps than the schedule's: they meet their targets there, and the shipped set
+# stays within its training-time target (docs/DESIGN.md, "Training"). Each checkpoint's
+# provenance records the steps it was trained for.
 SHIPPED_STEPS = {"pen-short": 1300, "pen-long": 1300}
 
 
@@ -181,8 +181,8 @@ def _train_job(job: dict) -> dict:
 def default_workers(num_jobs: int) -> int:
     """Worker processes for `num_jobs` models: one per core, at most one per model.
 
-    On 2 cores, two 1-thread processes trained the touch models 1.2-1.3x faster than one
-    2-thread process (docs/BENCHMARKS.md): the LSTMs scale poorly to a second thread."""
+    One process per core, each with one thread, trains more models per hour than one
+    process with every thread: the LSTMs scale poorly across threads (docs/DESIGN.md)."""
     return max(1, min(num_jobs, os.cpu_count() or 1))
 
 

@@ -108,7 +108,7 @@ TOUCH_SCHEDULES = {
     "fast": Schedule(
         "fast",
         batch_size=16,
-        steps=2000,  # grinding-long's force reached 0.068 N at 1300 steps, 0.044 N at 2000
+        steps=2000,  # the grinder's force meets its target here (docs/BENCHMARKS.md)
         lr=3e-3,
         warmup_steps=50,
         cosine=True,
@@ -117,7 +117,7 @@ TOUCH_SCHEDULES = {
         grad_clip=1.0,
         bf16=True,
         derivative_weight=0.002,
-        eval_every=200,  # an evaluation costs ~10 training steps; the best is at the end
+        eval_every=200,  # held-out evaluations for early stopping (docs/DESIGN.md)
     ),
     "paper": Schedule("paper", batch_size=10, epochs=50_000, lr=1e-3, beta=1.0, eval_every=2000),
 }

@@ -1,19 +1,18 @@
 """Diagram level: the models, hydroelastic contact, and a short end-to-end run."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
-from drake_systems.run import simulate
 from pydrake.systems.analysis import Simulator
 
-from drake_systems.diagram import build_diagram
+from drake_systems.diagram import build_diagram, set_start_pose
 from drake_systems.reach import Q_SEED, solve_tip_ik
 from drake_systems.scenario import ControllerGains, Scenario
+from drake_systems.signals import Command, Contact, index
 from drake_systems.station import make_control_plant, p_WPlate
-from tests.conftest import ROOT
+from hcvae.generate import latents_for_seed, stroke_order_model
+from hcvae_app.run import SimulationFailure, simulate
 
 
 @pytest.mark.parametrize("tool", ["pen", "grinder"])
@@ -39,28 +38,64 @@ def test_smoke_contact_is_hydroelastic():
     sim = Simulator(diagram)
     context = sim.get_mutable_context()
     # from the first commanded contact, 0.2 s on
-    stroke = np.array([h.trajectory.value(t)[10, 0] for t in np.arange(0, 2, 0.01)])
+    trajectory = h.command_trajectory(context)
+    row = index(Command, "stroke")
+    stroke = np.array([trajectory.value(t)[row, 0] for t in np.arange(0, 2, 0.01)])
     t_contact = np.arange(0, 2, 0.01)[np.argmax(stroke >= 0)]
     sim.AdvanceTo(t_contact + 0.2)
     results = h.plant.get_contact_results_output_port().Eval(h.plant.GetMyContextFromRoot(context))
     assert results.num_hydroelastic_contacts() > 0
     assert results.num_point_pair_contacts() == 0
-    contact = h.contact_reader.contact_output.Eval(h.contact_reader.GetMyContextFromRoot(context))
-    assert 0.2 < contact[2] < 3.0  # pressing about the pen's 1 N
+    contact = Contact(
+        h.contact_reader.contact_output.Eval(h.contact_reader.GetMyContextFromRoot(context))
+    )
+    assert 0.2 < contact.fz < 3.0  # pressing about the pen's 1 N
     # the sensor agrees with the contact results (it also feels the tool's inertia)
     table = h.logger.table(context)
-    cols = ["t", *h.logger.columns]
-    fz, fs = table[:, cols.index("fz")], table[:, cols.index("fz_sensor")]
-    assert abs(np.mean(fz[-100:]) - np.mean(fs[-100:])) < 0.05
+    assert abs(np.mean(table["fz"][-100:]) - np.mean(table["fz_sensor"][-100:])) < 0.05
     # the log's last row is the current state's: held signals are not a step behind
-    assert table[-1, 0] == pytest.approx(context.get_time())
-    assert table[-1, cols.index("fz")] == contact[2]
+    assert table["t"][-1] == pytest.approx(context.get_time())
+    assert table["fz"][-1] == contact.fz
     q = h.plant.GetPositions(h.plant.GetMyContextFromRoot(context), h.models.arm)
-    np.testing.assert_array_equal(table[-1, cols.index("q1") : cols.index("q6") + 1], q)
+    np.testing.assert_array_equal([table[f"q{i + 1}"][-1] for i in range(len(q))], q)
+
+
+def test_a_context_with_another_z_point_starts_and_commands_its_own_letter():
+    """The command and the start pose come from the context that runs: a context whose
+    StrokeOrderSource carries another z_point draws that letter variant from its own
+    start, with nothing decoded outside the systems."""
+    scenario = Scenario(char="A", touch="pen-short")
+    diagram, h = build_diagram(scenario)
+    default = diagram.CreateDefaultContext()
+    other = diagram.CreateDefaultContext()
+    z = latents_for_seed(11, letter=stroke_order_model("A")).z_point
+    h.stroke_order.GetMyMutableContextFromRoot(other).get_mutable_numeric_parameter(
+        h.stroke_order.z_point_parameter_index
+    ).SetFromVector(z)
+    np.testing.assert_allclose(h.stroke_points(other), stroke_order_model("A").decode(z))
+    p0 = h.command_trajectory(default).value(0.0)[:, 0]
+    p1 = h.command_trajectory(other).value(0.0)[:, 0]
+    assert np.linalg.norm(p1[:2] - p0[:2]) > 1e-4  # another first stroke
+    q_default = h.plant.GetPositions(h.plant.GetMyContextFromRoot(default), h.models.arm)
+    q_other = set_start_pose(h, other)
+    assert np.abs(q_other - q_default).max() > 1e-4
+    # the controller starts from the arm the context holds
+    sim = Simulator(diagram, other)
+    sim.Initialize()
+    ctl = h.controller
+    x = ctl.GetMyContextFromRoot(other).get_discrete_state(ctl.filter_state_index).get_value()
+    np.testing.assert_array_equal(ctl.filter_block(x, 0), q_other)
+    ctx = h.control_plant.CreateDefaultContext()
+    h.control_plant.SetPositions(ctx, q_other)
+    X_WT = h.control_plant.CalcRelativeTransform(
+        ctx, h.control_plant.world_frame(), h.control_models.tip_frame
+    )
+    np.testing.assert_allclose(X_WT.translation(), p1[:3], atol=2e-5)
 
 
 @pytest.fixture(scope="module")
 def letter_i_run(tmp_path_factory):
+    """The whole letter "I", every output written (about 10 s)."""
     out = tmp_path_factory.mktemp("run_I")
     result = simulate(Scenario(char="I", touch="pen-short"), out_dir=out, progress=False)
     return result, out
@@ -79,6 +114,8 @@ def test_end_to_end_letter_i(letter_i_run):
         assert (out / name).stat().st_size > 500, name
     s = json.loads((out / "summary.json").read_text())
     assert s["completed"] and s["scenario"]["char"] == "I" and s["scenario"]["tool"] == "pen"
+    assert s["warnings"] == [] and s["diagram"] == "diagram.svg"
+    np.testing.assert_allclose(s["stroke_points"], stroke_order_model("I").decode())
     assert s["force_rmse_n"] < 0.25
     assert s["position_rmse_xy_m"] < 0.5e-3
     assert s["contact_fraction"] > 0.95
@@ -96,49 +133,27 @@ def test_end_to_end_letter_i(letter_i_run):
     assert "<svg" in (out / "diagram.svg").read_text()[:500]
 
 
-def _cli(*args):
-    return subprocess.run(
-        [sys.executable, str(ROOT / "tools" / "run_diagram.py"), *args],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=300,
+@pytest.mark.parametrize("force_control", [True, False])
+def test_a_deep_negative_offset_meets_the_safety_stop(force_control):
+    """-8 mm, near the accepted range's end: the tool starts above the plate, lowers into
+    it and presses past the safety limit, with force control or without; the run stops
+    and says so, and what ran is kept."""
+    scenario = Scenario(char="I", touch="pen-short", height_offset_mm=-8.0,
+                        force_control=force_control)  # fmt: skip
+    with pytest.raises(SimulationFailure, match="over the safety limit 60 N") as stop:
+        simulate(scenario, progress=False, record_html=False)
+    log = stop.value.result.log
+    assert log["z"][0] > p_WPlate[2] + 1e-3 and log["fz"][0] == 0.0  # started above
+    assert stop.value.result.summary["completed"] is False
+
+
+def test_a_raised_run_without_force_control_says_it_drew_nothing():
+    """+2 mm without force control never touches (Fig. 17): a completed simulation, but
+    the summary says that nothing was drawn."""
+    r = simulate(
+        Scenario(char="I", touch="pen-short", height_offset_mm=2.0, force_control=False),
+        progress=False,
+        record_html=False,
     )
-
-
-@pytest.mark.parametrize(
-    "args, words",
-    [
-        (["--char", "Q"], "no stroke-order model for letter 'Q'; available: A, E"),
-        (["--touch", "soft"], "no touch model 'soft'; available"),
-        (["--tool", "brush"], "unknown tool 'brush'; available: pen, grinder"),
-        (["--out", "/proc/forbidden"], "cannot write there"),
-        (["--char", "I", "--height-offset-mm", "600", "--no-html"], "outside the arm's reach"),
-    ],
-)
-def test_cli_bad_input_is_one_line_and_exit_2(args, words, tmp_path):
-    r = _cli(*args) if "--out" in args else _cli(*args, "--out", str(tmp_path / "o"))
-    assert r.returncode == 2, r.stderr
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and words in lines[0], r.stderr
-    assert "Traceback" not in r.stderr
-
-
-def test_show_diagram_draws_the_hierarchy(tmp_path):
-    out = tmp_path / "d.svg"
-    r = subprocess.run([sys.executable, str(ROOT / "tools" / "show_diagram.py"), "--char", "T",
-                        "--depth", "1", "--out", str(out)], capture_output=True, text=True, cwd=ROOT,
-                       timeout=300)  # fmt: skip
-    assert r.returncode == 0, r.stderr
-    svg = out.read_text()
-    for name in (
-        "stroke_order",
-        "touch",
-        "impedance_dob_controller",
-        "plate_mark_map",
-        "wrist_force_sensor",
-    ):
-        assert name in svg, name
-    bad = subprocess.run([sys.executable, str(ROOT / "tools" / "show_diagram.py"), "--out", str(tmp_path / "d.pdf")],
-                         capture_output=True, text=True, cwd=ROOT, timeout=300)  # fmt: skip
-    assert bad.returncode == 2 and "must be .svg or .png" in bad.stderr
+    assert r.summary["completed"] and r.summary["contact_fraction"] == 0.0
+    assert len(r.summary["warnings"]) == 1 and "never touched" in r.summary["warnings"][0]

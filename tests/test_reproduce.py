@@ -2,9 +2,12 @@
 
 import json
 
-from drake_systems.reproduce import reproduce
+import pytest
+
+from hcvae_app.reproduce import reproduce
 
 
+@pytest.mark.slow
 def test_quick_report(tmp_path):
     m = reproduce(out_dir=tmp_path, quick=True, n_jobs=2, progress=False)
     figs = tmp_path / "reproduction"

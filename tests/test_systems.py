@@ -6,17 +6,43 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 
-from drake_systems.contact_force_reader import CONTACT_SIZE
 from drake_systems.force_logger import ForceLogger
-from drake_systems.impedance_dob_controller import ImpedanceDobController
+from drake_systems.impedance_dob_controller import (
+    DOB_W,
+    Q_PREV,
+    V_DOB,
+    V_HAT,
+    ImpedanceDobController,
+)
 from drake_systems.plate_mark_map import PlateMarkMap
 from drake_systems.reach import Q_SEED, solve_tip_ik
 from drake_systems.scenario import ControllerGains
+from drake_systems.signals import Command, Contact, Mark, index, size, span
 from drake_systems.station import make_control_plant, p_WPlate
 from drake_systems.stroke_order_source import StrokeOrderSource
 from drake_systems.touch_trajectory_source import TouchTrajectorySource
 from drake_systems.wrist_force_sensor import WristForceSensor
-from hcvae.generate import hierarchical_decode, stroke_order_model, to_robot_command, touch_model
+from hcvae.generate import (
+    hierarchical_decode,
+    latents_for_seed,
+    stroke_order_model,
+    stroke_pieces,
+    to_robot_command,
+    touch_model,
+)
+from hcvae_app.marks import MarkImage, completeness
+
+POSITION = span(Command, "x", "z")
+
+
+def _command(p, v=(0, 0, 0), a=(0, 0, 0), fz=0.0, stroke=0.0) -> np.ndarray:
+    """A `signals.Command` vector from its named parts."""
+    cmd = Command(np.zeros(size(Command)))
+    cmd.x, cmd.y, cmd.z = p
+    cmd.vx, cmd.vy, cmd.vz = v
+    cmd.ax, cmd.ay, cmd.az = a
+    cmd.fz, cmd.stroke = fz, stroke
+    return cmd[:]
 
 
 @pytest.fixture(scope="module")
@@ -28,15 +54,22 @@ def arm():
 
 def _controller(arm, gains=None):
     gains = gains or ControllerGains()
-    plant, models, q0 = arm
+    plant, models, _ = arm
     return ImpedanceDobController(
         control_plant=plant,
         tip_frame=models.tip_frame,
-        sensor_frame=plant.GetFrameByName("tool_base"),
+        sensor_frame=models.sensor_frame,
         tool_mass_kg=models.tool_mass_kg,
         gains=gains,
-        q0=q0,
     )
+
+
+def _initialized_context(dut, q):
+    """A context of the controller, initialized with the arm measured at rest at q."""
+    context = dut.CreateDefaultContext()
+    dut.state_input.FixValue(context, np.r_[q, np.zeros(len(q))])
+    dut.ExecuteInitializationEvents(context)
+    return context
 
 
 def _tip_jacobian(plant, ctx, models):
@@ -51,15 +84,15 @@ def test_controller_torque_for_a_known_error(arm):
     plant, models, q0 = arm
     gains = ControllerGains(kf=(0,) * 6, acceleration_feedforward=False)
     dut = _controller(arm, gains)
-    context = dut.CreateDefaultContext()
+    context = _initialized_context(dut, q0)
     ctx = plant.CreateDefaultContext()
     plant.SetPositions(ctx, q0)
     p_WTip = plant.CalcRelativeTransform(ctx, plant.world_frame(), models.tip_frame).translation()
     error = np.array([1e-3, -2e-3, 0.5e-3])
-    dut.state_input.FixValue(context, np.r_[q0, np.zeros(6)])
     dut.wrench_input.FixValue(context, np.zeros(6))
-    dut.command_input.FixValue(context, np.r_[p_WTip + error, np.zeros(6), 0.0, 0.0])
-    tau = dut.EvalUniquePeriodicDiscreteUpdate(context).get_vector(1).get_value()
+    dut.command_input.FixValue(context, _command(p_WTip + error))
+    update = dut.EvalUniquePeriodicDiscreteUpdate(context)
+    tau = update.get_vector(dut.torque_state_index).get_value()
     # by hand: at rest, DOB at zero, tau = I J^-1 [0; Kp e] - gravity
     J = _tip_jacobian(plant, ctx, models)
     a_ref = np.r_[np.zeros(3), np.array(gains.kp[:3]) * error]
@@ -94,9 +127,11 @@ def test_controller_update_is_the_documented_law(arm):
     R_des = plant.CalcRelativeTransform(ctx, world, tip).rotation().matrix()
     R_TS = plant.CalcRelativeTransform(ctx, tip, plant.GetFrameByName("tool_base"))
     p_cmd = plant.CalcRelativeTransform(ctx, world, tip).translation() + [2e-3, -1e-3, 1e-3]
-    cmd = np.r_[p_cmd, rng.normal(0, 0.02, 3), rng.normal(0, 0.2, 3), 2.0, 0.0]
+    cmd = _command(p_cmd, rng.normal(0, 0.02, 3), rng.normal(0, 0.2, 3), fz=2.0)
     context = dut.CreateDefaultContext()
-    context.SetDiscreteState(0, np.r_[q_prev, v_hat, v_dob, w])
+    context.SetDiscreteState(
+        dut.filter_state_index, dut.filter_state(q_prev, v_hat, v_dob, w, R_des)
+    )
     dut.state_input.FixValue(context, np.r_[q, np.zeros(n)])
     dut.wrench_input.FixValue(context, wrench)
     dut.command_input.FixValue(context, cmd)
@@ -117,16 +152,18 @@ def test_controller_update_is_the_documented_law(arm):
         [R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0], R_err[1, 0] - R_err[0, 1]]
     )
     kp, kd = np.array(gains.kp), np.array(gains.kd)
+    c = Command(cmd)
+    p, v, a = (np.array([getattr(c, f"{q}{i}") for i in "xyz"]) for q in ("", "v", "a"))
     a_ref = (
         np.r_[
             kp[3:] * e_rot - kd[3:] * V[:3],
-            kp[:3] * (cmd[:3] - X_WT.translation()) + kd[:3] * (cmd[3:6] - V[3:]) + cmd[6:9],
+            kp[:3] * (p - X_WT.translation()) + kd[:3] * (v - V[3:]) + a,
         ]
         - bias
     )
     R_WS = (X_WT.rotation() @ R_TS.rotation()).matrix()
     f_z = contact_force_W(R_WS, wrench[3:], models.tool_mass_kg)[2]
-    a_ref[5] -= gains.kf[2] * (cmd[9] - f_z)
+    a_ref[5] -= gains.kf[2] * (c.fz - f_z)
     inertia = np.array(gains.nominal_inertia)
     gravity = plant.CalcGravityGeneralizedForces(ctx)
     effort = np.array(
@@ -136,10 +173,13 @@ def test_controller_update_is_the_documented_law(arm):
     tau = np.clip(tau, -effort, effort)
     w = (w + g_d * dt * (tau + gravity + g_d * inertia * v_dob)) / (1 + g_d * dt)
     assert np.abs(e_rot).max() > 1e-4 and np.abs(bias).max() > 0  # every term is in play
-    np.testing.assert_allclose(update.get_vector(1).get_value(), tau, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(
-        update.get_vector(0).get_value(), np.r_[q, v_hat, v_dob, w], rtol=1e-9, atol=1e-9
+        update.get_vector(dut.torque_state_index).get_value(), tau, rtol=1e-9, atol=1e-9
     )
+    x_next = update.get_vector(dut.filter_state_index).get_value()
+    for block, want in ((Q_PREV, q), (V_HAT, v_hat), (V_DOB, v_dob), (DOB_W, w)):
+        np.testing.assert_allclose(dut.filter_block(x_next, block), want, rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(dut.desired_rotation(x_next), R_des)  # held
 
 
 def test_controller_force_feedback_pushes_into_the_plate(arm):
@@ -150,12 +190,12 @@ def test_controller_force_feedback_pushes_into_the_plate(arm):
     taus = {}
     for kf in (0.0, 0.15):
         dut = _controller(arm, ControllerGains(kf=(0, 0, kf, 0, 0, 0)))
-        c = dut.CreateDefaultContext()
-        dut.state_input.FixValue(c, np.r_[q0, np.zeros(6)])
+        c = _initialized_context(dut, q0)
         # a zero wrench reads as m g of contact force once the weight is removed; 2 N wanted
         dut.wrench_input.FixValue(c, np.zeros(6))
-        dut.command_input.FixValue(c, np.r_[p, np.zeros(6), 2.0, 0.0])
-        taus[kf] = dut.EvalUniquePeriodicDiscreteUpdate(c).get_vector(1).get_value()
+        dut.command_input.FixValue(c, _command(p, fz=2.0))
+        update = dut.EvalUniquePeriodicDiscreteUpdate(c)
+        taus[kf] = update.get_vector(dut.torque_state_index).get_value()
     # the difference is I J^-1 [0; 0, 0, -Kf (2 - f)]: a downward acceleration
     J = _tip_jacobian(plant, ctx, models)
     dq = np.linalg.solve(np.diag(ControllerGains().nominal_inertia), taus[0.15] - taus[0.0])
@@ -183,7 +223,7 @@ def test_dob_converges_to_a_constant_disturbance(arm):
     ctx = cplant.CreateDefaultContext()
     cplant.SetPositions(ctx, q0)
     p = cplant.CalcRelativeTransform(ctx, cplant.world_frame(), cmodels.tip_frame).translation()
-    cmd = builder.AddSystem(ConstantVectorSource(np.r_[p, np.zeros(6), 0.0, -1.0]))
+    cmd = builder.AddSystem(ConstantVectorSource(_command(p, stroke=-1.0)))
     disturbance = np.array([3.0, -2.0, 1.5, 0.4, -0.3, 0.05])
     dist = builder.AddSystem(ConstantVectorSource(disturbance))
     zero = builder.AddSystem(ConstantVectorSource(np.zeros(6)))
@@ -208,31 +248,87 @@ def test_stroke_order_source_emits_the_decoder_output():
     context = dut.CreateDefaultContext()
     np.testing.assert_allclose(dut.stroke_points_output.Eval(context), model.decode().reshape(-1))
     z = np.full(6, 0.5)
-    context.get_mutable_numeric_parameter(0).SetFromVector(z)
+    context.get_mutable_numeric_parameter(dut.z_point_parameter_index).SetFromVector(z)
     np.testing.assert_allclose(dut.stroke_points_output.Eval(context), model.decode(z).reshape(-1))
+
+
+def _touch_source(num_strokes, **kwargs):
+    kwargs.setdefault("contact_z_offset_m", -1e-4)
+    return TouchTrajectorySource(
+        touch=touch_model("pen-short"), num_strokes=num_strokes, p_WLetter=p_WPlate, **kwargs
+    )
 
 
 def test_touch_source_emits_the_decoder_trajectory():
     touch = touch_model("pen-short")
     points = stroke_order_model("T").decode()
-    dut = TouchTrajectorySource(
-        touch=touch, num_strokes=2, p_WLetter=p_WPlate, contact_z_offset_m=-1e-4
-    )
+    dut = _touch_source(2)
     context = dut.CreateDefaultContext()
-    # before initialization: the tool up at the letter's origin
-    np.testing.assert_array_equal(dut.command_output.Eval(context), [0] * 10 + [-1])
     dut.stroke_points_input.FixValue(context, points.reshape(-1))
-    sim = Simulator(dut, context)
-    sim.Initialize()  # runs the decode
     expected = to_robot_command(hierarchical_decode(points, touch))
     for k in (0, 700, 1500, len(expected.t) - 1):
         context.SetTime(expected.t[k])
-        cmd = dut.command_output.Eval(context)
+        cmd = Command(dut.command_output.Eval(context))
         want = expected.position[k] + p_WPlate + [0, 0, -1e-4]
-        np.testing.assert_allclose(cmd[:3], want, atol=1e-12)
-        np.testing.assert_allclose(cmd[3:6], expected.velocity[k], atol=1e-12)
-        np.testing.assert_allclose(cmd[9], expected.force[k], atol=1e-12)
-        assert cmd[10] == expected.stroke[k]
+        np.testing.assert_allclose([cmd.x, cmd.y, cmd.z], want, atol=1e-12)
+        np.testing.assert_allclose([cmd.vx, cmd.vy, cmd.vz], expected.velocity[k], atol=1e-12)
+        np.testing.assert_allclose(cmd.fz, expected.force[k], atol=1e-12)
+        assert cmd.stroke == expected.stroke[k]
+    # after the end, the last command holds
+    context.SetTime(expected.t[-1] + 1.0)
+    np.testing.assert_allclose(
+        dut.command_output.Eval(context)[POSITION], expected.position[-1] + p_WPlate + [0, 0, -1e-4]
+    )
+
+
+def test_touch_source_trajectory_follows_the_context():
+    """The trajectory is the context's: other stroke points or another seed in the same
+    context give their own trajectory (nothing goes stale), and a seed draws the z_traj
+    of `latents_for_seed`."""
+    touch = touch_model("pen-short")
+    dut = _touch_source(2)
+    context = dut.CreateDefaultContext()
+    points = stroke_order_model("T").decode()
+    dut.stroke_points_input.FixValue(context, points.reshape(-1))
+    first = dut.trajectory(context)
+    moved = points + np.r_[0.004, 0.0, 0.0, 0.004, 0.0, 0.0]
+    dut.stroke_points_input.FixValue(context, moved.reshape(-1))
+    np.testing.assert_allclose(
+        dut.trajectory(context).value(2.0)[0] - first.value(2.0)[0], 0.004, atol=1e-9
+    )
+    context.get_mutable_numeric_parameter(dut.seed_parameter_index).SetAtIndex(0, 3.0)
+    z_traj = latents_for_seed(3, touch=touch, num_pieces=sum(stroke_pieces(moved, touch))).z_traj
+    expected = to_robot_command(hierarchical_decode(moved, touch, z_traj=z_traj))
+    seeded = dut.trajectory(context)
+    assert seeded.end_time() == pytest.approx(expected.t[-1])
+    np.testing.assert_allclose(
+        seeded.value(expected.t[1500])[POSITION, 0],
+        expected.position[1500] + p_WPlate + [0, 0, -1e-4],
+        atol=1e-12,
+    )
+
+
+@pytest.mark.parametrize("offset_mm", [-8.0, -1.0, 0.0, 2.0])
+def test_touch_source_keeps_the_tool_up_above_the_surface(offset_mm):
+    """In contact the command is at the surface plus the offset; with the tool up it is
+    lift + offset above the surface, but never under the clearance, so the tool starts
+    above the work piece whatever the offset. The velocity stays the height's derivative."""
+    lift, clearance, z0 = 0.005, 0.002, p_WPlate[2]
+    dut = _touch_source(
+        2, contact_z_offset_m=offset_mm * 1e-3, lift_m=lift, min_clearance_m=clearance
+    )
+    context = dut.CreateDefaultContext()
+    dut.stroke_points_input.FixValue(context, stroke_order_model("T").decode().reshape(-1))
+    traj = dut.trajectory(context)
+    t = np.arange(0.0, traj.end_time(), 1e-3)
+    values = np.array([traj.value(s)[:, 0] for s in t])
+    z, vz = values[:, index(Command, "z")] - z0, values[:, index(Command, "vz")]
+    drawing = values[:, index(Command, "stroke")] >= 0
+    np.testing.assert_allclose(z[drawing], offset_mm * 1e-3, atol=1e-12)
+    up = max(lift + offset_mm * 1e-3, clearance)
+    assert z[0] == pytest.approx(up) and z.max() == pytest.approx(up)
+    assert z[0] > 0  # the start pose is above the surface
+    np.testing.assert_allclose(np.gradient(z, t)[1:-1], vz[1:-1], atol=0.02 * np.abs(vz).max())
 
 
 def test_wrist_force_sensor_reads_its_joint():
@@ -258,59 +354,109 @@ def test_contact_force_from_the_wrench():
     np.testing.assert_allclose(contact_force_W(R_WS, f_S, m), F_contact_W, atol=1e-12)
 
 
+def test_contact_force_reader_sums_the_tool_contact_with_its_sign():
+    """A 5 mm rigid sphere resting on a compliant box: the force on the tool is its weight
+    upwards when the tool is the sphere, and the same force downwards when the tool is
+    the box; the centroid is under the sphere; the contact is hydroelastic."""
+    from pydrake.geometry import (
+        AddCompliantHydroelasticProperties,
+        AddRigidHydroelasticProperties,
+        Box,
+        ProximityProperties,
+        Sphere,
+    )
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
+    from pydrake.multibody.tree import SpatialInertia
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_systems.contact_force_reader import ContactForceReader
+
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=1e-3, contact_model="hydroelastic"), builder
+    )
+    mass, radius = 0.2, 0.005
+    ball = plant.AddRigidBody("ball", SpatialInertia.SolidSphereWithMass(mass, radius))
+    rigid = ProximityProperties()
+    AddRigidHydroelasticProperties(0.001, rigid)
+    soft = ProximityProperties()
+    AddCompliantHydroelasticProperties(0.002, 1e7, soft)
+    for props in (rigid, soft):
+        props.AddProperty("material", "coulomb_friction", CoulombFriction(0.3, 0.3))
+    ball_id = plant.RegisterCollisionGeometry(ball, RigidTransform(), Sphere(radius), "ball", rigid)
+    box_id = plant.RegisterCollisionGeometry(
+        plant.world_body(), RigidTransform([0, 0, -0.005]), Box(0.05, 0.05, 0.01), "box", soft
+    )
+    plant.Finalize()
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    plant.SetFreeBodyPose(
+        plant.GetMyMutableContextFromRoot(sim.get_mutable_context()),
+        ball,
+        RigidTransform([0.01, -0.02, radius - 1e-4]),
+    )
+    sim.AdvanceTo(1.0)  # at rest on the box
+    results = plant.get_contact_results_output_port().Eval(
+        plant.GetMyContextFromRoot(sim.get_context())
+    )
+    for tool_ids, sign in (({ball_id}, 1.0), ({box_id}, -1.0)):
+        dut = ContactForceReader(tool_geometry_ids=tool_ids)
+        context = dut.CreateDefaultContext()
+        dut.contact_results_input.FixValue(context, results)
+        c = Contact(dut.contact_output.Eval(context))
+        np.testing.assert_allclose([c.fx, c.fy, c.fz], [0, 0, sign * mass * 9.81], atol=2e-3)
+        np.testing.assert_allclose([c.cx, c.cy], [0.01, -0.02], atol=2e-4)
+        assert abs(c.cz) < 1e-3 and 0 < c.area < np.pi * radius**2
+        assert c.num_hydroelastic == 1 and c.num_point == 0
+    # no contact: all zero
+    dut = ContactForceReader(tool_geometry_ids={ball_id})
+    context = dut.CreateDefaultContext()
+    from pydrake.multibody.plant import ContactResults
+
+    dut.contact_results_input.FixValue(context, ContactResults())
+    np.testing.assert_array_equal(dut.contact_output.Eval(context), np.zeros(size(Contact)))
+
+
 def test_logger_columns(arm):
     plant, models, q0 = arm
     dut = ForceLogger(
         sinks={},
         control_plant=plant,
         tip_frame=models.tip_frame,
-        sensor_frame=plant.GetFrameByName("tool_base"),
+        sensor_frame=models.sensor_frame,
         tool_mass_kg=models.tool_mass_kg,
     )
-    for name in (
-        "x",
-        "y",
-        "z",
-        "x_cmd",
-        "y_cmd",
-        "z_cmd",
-        "fz",
-        "fz_cmd",
-        "q1",
-        "q6",
-        "tau1",
-        "tau6",
-    ):
+    for name in ("x", "y", "z", "x_cmd", "y_cmd", "z_cmd", "fz", "fz_cmd", "q1", "q6", "tau6"):
         assert name in dut.columns
-    contact = np.zeros((2, CONTACT_SIZE))
-    contact[:, 2] = 1.25
-    command = np.tile(np.r_[0.4, 0.01, 0.1, 0.02, -0.03, 0, 0, 0, 0, 1.5, 2.0], (2, 1))
+    contact = Contact(np.zeros(size(Contact)))
+    contact.fz, contact.fx, contact.area = 1.25, -0.1, 3e-7
+    command = _command([0.4, 0.01, 0.1], v=[0.02, -0.03, 0], fz=1.5, stroke=2.0)
     table = dut.assemble(
         np.array([0.0, 1e-3]),
         state=np.tile(np.r_[q0, np.zeros(6)], (2, 1)),
         wrench=np.zeros((2, 6)),
-        contact=contact,
-        command=command,
+        contact=np.tile(contact[:], (2, 1)),
+        command=np.tile(command, (2, 1)),
         torque=np.tile(np.arange(6.0), (2, 1)),
     )
-    assert table.shape == (2, 1 + len(dut.columns))
-    row = dict(zip(["t", *dut.columns], table[1], strict=True))
+    assert table.data.shape == (2, 1 + len(dut.columns)) and len(table) == 2
+    row = dict(zip(table.header(), table.data[1], strict=True))
     assert row["t"] == 1e-3 and row["fz"] == 1.25 and row["fz_cmd"] == 1.5 and row["x_cmd"] == 0.4
-    assert (
-        row["vy_cmd"] == -0.03 and row["stroke"] == 2 and row["tau6"] == 5.0 and row["q2"] == q0[1]
-    )
+    assert row["fx"] == -0.1 and row["contact_area"] == 3e-7
+    assert row["vy_cmd"] == -0.03 and row["stroke"] == 2 and row["tau6"] == 5.0
+    assert row["q2"] == q0[1]
+    np.testing.assert_array_equal(table["fz"], [1.25, 1.25])
     np.testing.assert_allclose([row["x"], row["y"], row["z"]], p_WPlate + [0, 0, 0.005], atol=2e-5)
     # a zero wrench, less the tool's weight, reads as m g of contact force
     assert row["fz_sensor"] == pytest.approx(models.tool_mass_kg * 9.81)
 
 
 def _contact(xy, force=1.0, area=4e-7):
-    c = np.zeros(CONTACT_SIZE)
-    c[2] = force
-    c[3:6] = [p_WPlate[0] + xy[0], p_WPlate[1] + xy[1], p_WPlate[2]]
-    c[6] = area
-    c[7] = 1
-    return c
+    c = Contact(np.zeros(size(Contact)))
+    c.fz, c.area, c.num_hydroelastic = force, area, 1
+    c.cx, c.cy, c.cz = p_WPlate[0] + xy[0], p_WPlate[1] + xy[1], p_WPlate[2]
+    return c[:]
 
 
 def _step(dut, context, contact):
@@ -320,36 +466,39 @@ def _step(dut, context, contact):
 
 
 def test_mark_map_inks_a_known_contact():
-    dut = PlateMarkMap(p_WCenter=p_WPlate, size_m=0.02, pixels=100, mode="ink")
+    dut = PlateMarkMap(p_WCenter=p_WPlate, mode="ink")
+    image = MarkImage(size_m=0.02, pixels=100)
     context = dut.CreateDefaultContext()
     mark = _step(dut, context, _contact([0.005, -0.003]))
-    np.testing.assert_allclose(mark, [0.005, -0.003, np.sqrt(4e-7 / np.pi), 1.0])
-    img = dut.rasterize(mark[None])
+    want = Mark(np.zeros(size(Mark)))
+    want.x, want.y, want.radius, want.amount = 0.005, -0.003, np.sqrt(4e-7 / np.pi), 1.0
+    np.testing.assert_allclose(mark, want[:])
+    img = image.rasterize(mark[None], "ink")
     rows, cols = np.nonzero(img)
-    x = (cols + 0.5) * dut.pixel_m - 0.01
-    y = (rows + 0.5) * dut.pixel_m - 0.01
+    x = (cols + 0.5) * image.pixel_m - 0.01
+    y = (rows + 0.5) * image.pixel_m - 0.01
     assert img.max() == 1.0
-    assert np.allclose([x.mean(), y.mean()], [0.005, -0.003], atol=dut.pixel_m)
-    assert len(rows) * dut.pixel_m**2 == pytest.approx(4e-7, rel=0.5)  # the patch's area
+    assert np.allclose([x.mean(), y.mean()], [0.005, -0.003], atol=image.pixel_m)
+    assert len(rows) * image.pixel_m**2 == pytest.approx(4e-7, rel=0.5)  # the patch's area
     # a light touch (under the ink pressure) leaves nothing
     light = _step(dut, dut.CreateDefaultContext(), _contact([0.0, 0.0], force=0.01, area=4e-7))
-    assert light[3] == 0.0 and dut.rasterize(light[None]).max() == 0.0
+    assert Mark(light).amount == 0.0 and image.rasterize(light[None], "ink").max() == 0.0
     # no contact, no mark
-    assert np.all(_step(dut, context, np.zeros(CONTACT_SIZE)) == 0.0)
+    assert np.all(_step(dut, context, np.zeros(size(Contact))) == 0.0)
 
 
 def test_mark_map_wear_follows_archard():
     k = 1e-9
-    dut = PlateMarkMap(
-        p_WCenter=p_WPlate, size_m=0.02, pixels=100, mode="wear", wear_coefficient_per_pa=k
-    )
+    dut = PlateMarkMap(p_WCenter=p_WPlate, mode="wear", wear_coefficient_per_pa=k)
     context = dut.CreateDefaultContext()
     # slides 0.1 mm per update at 2 N over 1 mm^2: the first touch removes nothing yet
     marks = np.array(
         [_step(dut, context, _contact([x, 0.0], force=2.0, area=1e-6)) for x in (0.0, 1e-4, 2e-4)]
     )
-    np.testing.assert_allclose(marks[:, 3], [0.0, k * 2e6 * 1e-4, k * 2e6 * 1e-4], rtol=1e-9)
-    img = dut.rasterize(marks)
+    np.testing.assert_allclose(
+        marks[:, index(Mark, "amount")], [0.0, k * 2e6 * 1e-4, k * 2e6 * 1e-4], rtol=1e-9
+    )
+    img = MarkImage(size_m=0.02, pixels=100).rasterize(marks, "wear")
     # the pixel under all three patches: two sliding steps of dh = k p ds
     assert img.max() == pytest.approx(2 * k * (2.0 / 1e-6) * 1e-4, rel=1e-9)
 
@@ -357,17 +506,17 @@ def test_mark_map_wear_follows_archard():
 def test_mark_completeness_measures_the_covered_path():
     """A 20 mm stroke inked over its first 15 mm only is covered to 16 mm (the 1 mm
     tolerance): 80 % complete; pen-up rows of NaN between strokes add no length."""
-    dut = PlateMarkMap(p_WCenter=p_WPlate, size_m=0.06, pixels=100, mode="ink")
+    dut = PlateMarkMap(p_WCenter=p_WPlate, mode="ink")
     context = dut.CreateDefaultContext()
     marks = np.array(
         [_step(dut, context, _contact([x, 0.0])) for x in np.arange(0.0, 0.0151, 2e-4)]
     )
-    path = p_WPlate[:2] + np.c_[np.linspace(0.0, 0.02, 201), np.zeros(201)]
-    assert dut.completeness(marks, path) == pytest.approx(0.80, abs=0.01)
-    assert dut.completeness(marks, path[:100]) == pytest.approx(1.0)
+    path = np.c_[np.linspace(0.0, 0.02, 201), np.zeros(201)]  # in the plate frame
+    assert completeness(marks, path) == pytest.approx(0.80, abs=0.01)
+    assert completeness(marks, path[:100]) == pytest.approx(1.0)
     # a second, unmarked stroke of the same length, after a pen-up break
     other = path + [0.0, 0.01]
     both = np.vstack([path, np.full((3, 2), np.nan), other])
-    assert dut.completeness(marks, both) == pytest.approx(0.40, abs=0.01)
-    assert dut.completeness(np.zeros((5, 4)), path) == 0.0  # no ink at all
-    assert dut.completeness(marks, path[:1]) == 1.0  # a path of no length
+    assert completeness(marks, both) == pytest.approx(0.40, abs=0.01)
+    assert completeness(np.zeros((5, size(Mark))), path) == 0.0  # no ink at all
+    assert completeness(marks, path[:1]) == 1.0  # a path of no length
