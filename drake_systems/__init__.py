@@ -8,7 +8,7 @@ The names below are imported on first use, so that importing one module of the p
 (``drake_systems.scenario`` for a CLI's ``--help``) does not load Drake and torch.
 """
 
-import importlib
+from hcvae_common.lazy import lazy_exports
 
 _EXPORTS = {
     "ControllerGains": "drake_systems.scenario",
@@ -20,8 +20,4 @@ _EXPORTS = {
 }
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name: str):
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'drake_systems' has no attribute {name!r}")
-    return getattr(importlib.import_module(_EXPORTS[name]), name)
+__getattr__ = lazy_exports("drake_systems", _EXPORTS)

@@ -5,7 +5,7 @@ pictures, replay), the metrics, the reproduction report, and the command-line to
 are imported on first use (see `drake_systems`).
 """
 
-import importlib
+from hcvae_common.lazy import lazy_exports
 
 _EXPORTS = {
     "RunResult": "hcvae_app.run",
@@ -14,8 +14,4 @@ _EXPORTS = {
 }
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name: str):
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'hcvae_app' has no attribute {name!r}")
-    return getattr(importlib.import_module(_EXPORTS[name]), name)
+__getattr__ = lazy_exports("hcvae_app", _EXPORTS)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from hcvae.demonstrator import TOUCH_STYLES
+from hcvae.demonstrator import TOUCH_STYLES, TOUCHES
 from hcvae.generate import (
     UnknownModelError,
     available_letters,
@@ -16,12 +16,11 @@ from hcvae.generate import (
 from hcvae.letters import LETTERS, glyph
 from hcvae.preprocess import count_cycles
 
-TOUCHES = ["pen-short", "pen-long", "grinding-short", "grinding-long"]
-
 
 def test_every_letter_and_touch_is_shipped():
     assert available_letters() == sorted(LETTERS)
     assert available_touches() == sorted(TOUCHES)
+    assert TOUCHES == ("pen-short", "pen-long", "grinding-short", "grinding-long")
 
 
 def test_shipped_touches_follow_the_shipped_recipe():
@@ -108,3 +107,25 @@ def test_robot_command_is_continuous_at_1ms():
     assert (
         np.sqrt(np.mean((v_fd - cmd.velocity[:, 0]) ** 2)) < 0.05 * np.abs(cmd.velocity[:, 0]).max()
     )
+
+
+def test_one_seed_gives_the_latents_of_both_levels():
+    """latents_for_seed: reproducible, z_point independent of how many touch pieces are
+    drawn, z_traj one row per piece, and None for no seed."""
+    from hcvae.generate import latents_for_seed
+
+    letter, touch = stroke_order_model("A"), touch_model("pen-short")
+    a = latents_for_seed(5, letter=letter, touch=touch, num_pieces=3)
+    b = latents_for_seed(5, letter=letter)
+    c = latents_for_seed(5, touch=touch, num_pieces=3)
+    np.testing.assert_array_equal(a.z_point, b.z_point)
+    np.testing.assert_array_equal(a.z_traj, c.z_traj)
+    assert a.z_traj.shape == (3, len(touch.latent_mean)) and b.z_traj is None
+    assert not np.allclose(latents_for_seed(6, letter=letter).z_point, a.z_point)
+    none = latents_for_seed(None, letter=letter, touch=touch, num_pieces=3)
+    assert none.z_point is None and none.z_traj is None
+    with pytest.raises(ValueError, match=r"z_traj has 2 rows for \d+ touch pieces"):
+        from hcvae.generate import hierarchical_decode
+
+        points = stroke_order_model("A").decode()
+        hierarchical_decode(points, touch, z_traj=a.z_traj[:2])
