@@ -80,10 +80,6 @@ class LogTable:
     def header(self) -> list[str]:
         return ["t", *self.columns]
 
-    def rows(self, keep: np.ndarray) -> LogTable:
-        """The table of the rows where `keep` is true (or of the rows it indexes)."""
-        return LogTable(self.data[keep], self.columns)
-
 
 @dataclass
 class ForceLogger:

@@ -150,9 +150,8 @@ class ImpedanceDobController(LeafSystem):
     def disturbance_estimate(self, context) -> np.ndarray:
         """The DOB's current estimate of the disturbance torque, tau^_dis [N m]."""
         x = context.get_discrete_state(self._filter_index).get_value()
-        g_d = 2 * np.pi * self.gains.dob_cutoff_hz
         inertia = np.asarray(self.gains.nominal_inertia)
-        return self.filter_block(x, DOB_W) - g_d * inertia * self.filter_block(x, V_DOB)
+        return self.filter_block(x, DOB_W) - self._g_d * inertia * self.filter_block(x, V_DOB)
 
     def _filter_state_at_rest(self, q) -> np.ndarray:
         self._plant.SetPositions(self._plant_context, q)
@@ -228,6 +227,7 @@ class ImpedanceDobController(LeafSystem):
     def _precompute(self):
         g, dt = self.gains, self._period
         g_v, g_d = 2 * np.pi * g.velocity_filter_hz, 2 * np.pi * g.dob_cutoff_hz
+        self._g_d = g_d
         a, b = g_v * dt, g_d * dt
         self._filter_coefficients = np.array(
             [1 / (1 + a), a / dt / (1 + a), 1 / (1 + b), b / dt / (1 + b)]

@@ -33,13 +33,12 @@ class StrokeOrderSource(LeafSystem):
         if z.shape != (latent_dim,):
             raise ValueError(f"z_point must have {latent_dim} values, got {z.shape}")
         self._z_index = self.DeclareNumericParameter(BasicVector(z))
-        # the (start, end) points are a function of the parameters alone
         self.num_strokes = model.num_strokes
         self.stroke_points_output = self.DeclareVectorOutputPort(
             "stroke_points",
             6 * self.num_strokes,
             self._calc_stroke_points,
-            prerequisites_of_calc={self.all_parameters_ticket()},
+            prerequisites_of_calc={self.all_parameters_ticket()},  # z_point alone
         )
 
     @property

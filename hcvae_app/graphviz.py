@@ -2,8 +2,9 @@
 
 `find_dot` looks for a system ``dot`` on PATH, then for the ``graphviz-pure`` executable
 (a pip-installed port of Graphviz's dot with no system libraries, a dependency of this
-project) on PATH or beside this Python. Where neither exists, `write_diagram` writes the
-Graphviz source (``.dot``) instead and says so: a missing layout program never fails a run.
+project) on PATH or beside this Python. Where neither exists, or the program fails,
+`write_diagram` writes the Graphviz source (``.dot``) instead and says so: the layout
+never fails a run.
 """
 
 from __future__ import annotations
@@ -33,15 +34,33 @@ def find_dot() -> str | None:
     return str(beside) if beside.is_file() and os.access(beside, os.X_OK) else None
 
 
-def render(dot_source: str, fmt: str, program: str) -> bytes:
-    """The layout of `dot_source` as `fmt` ("svg" or "png") by `program`."""
+def picture_format(path: str | os.PathLike) -> str:
+    """The picture format that `path`'s suffix names ("svg" or "png").
+
+    Raises:
+        ValueError: any other suffix.
+    """
+    fmt = Path(path).suffix.removeprefix(".")
     if fmt not in FORMATS:
-        raise ValueError(f"unknown picture format {fmt!r}; available: {', '.join(FORMATS)}")
-    done = subprocess.run(
-        [program, f"-T{fmt}"], input=dot_source.encode(), capture_output=True, timeout=60
-    )
+        raise ValueError(f"{path}: the picture must be .svg or .png")
+    return fmt
+
+
+def render(dot_source: str, fmt: str, program: str) -> bytes:
+    """The layout of `dot_source` as `fmt` ("svg" or "png") by `program`.
+
+    Raises:
+        RuntimeError: the program failed or ran past a minute.
+    """
+    try:
+        done = subprocess.run(
+            [program, f"-T{fmt}"], input=dot_source.encode(), capture_output=True, timeout=60
+        )
+    except (OSError, subprocess.TimeoutExpired) as e:
+        raise RuntimeError(f"{program} could not run: {e}") from None
     if done.returncode != 0:
-        raise RuntimeError(f"{program} failed: {done.stderr.decode(errors='replace')[:200]}")
+        first = (done.stderr.decode(errors="replace").strip().splitlines() or ["no message"])[0]
+        raise RuntimeError(f"{program} failed: {first[:200]}")
     return done.stdout
 
 
@@ -58,25 +77,24 @@ def write_diagram(
 ) -> DiagramPicture:
     """Writes the picture of `diagram` to `path` (.svg or .png), atomically.
 
-    Where no layout program is found, writes the Graphviz source beside it as
-    ``<stem>.dot`` and returns a one-line note saying so.
+    Where no layout program is found, or the one found fails, writes the Graphviz
+    source beside it as ``<stem>.dot`` and returns a one-line note saying so.
     """
     path = Path(path)
-    fmt = path.suffix.removeprefix(".")
-    if fmt not in FORMATS:
-        raise ValueError(f"{path}: the picture must be .svg or .png")
+    fmt = picture_format(path)
     source = diagram.GetGraphvizString(max_depth=max_depth)
     program = find_dot()
-    if program is None:
+    try:
+        if program is None:
+            raise RuntimeError("no Graphviz 'dot' found (nor graphviz-pure)")
+        atomic_write_bytes(path, render(source, fmt, program))
+        return DiagramPicture(path)
+    except RuntimeError as why:
         dot_path = path.with_suffix(".dot")
         atomic_write_text(dot_path, source)
         return DiagramPicture(
-            dot_path,
-            f"no Graphviz 'dot' found (nor graphviz-pure): wrote the diagram's source to "
-            f"{dot_path} instead of {path.name}",
+            dot_path, f"{why}: wrote the diagram's source to {dot_path} instead of {path.name}"
         )
-    atomic_write_bytes(path, render(source, fmt, program))
-    return DiagramPicture(path)
 
 
 def station_diagram_picture(scenario, path: str | os.PathLike, *, max_depth: int = 1):
@@ -84,7 +102,6 @@ def station_diagram_picture(scenario, path: str | os.PathLike, *, max_depth: int
     its picture to `path` (see `write_diagram`)."""
     from drake_systems.diagram import build_diagram
 
-    if Path(path).suffix.removeprefix(".") not in FORMATS:
-        raise ValueError(f"{path}: the picture must be .svg or .png")
+    picture_format(path)  # before the diagram is built
     diagram, _ = build_diagram(scenario)
     return write_diagram(diagram, path, max_depth=max_depth)

@@ -13,12 +13,11 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from tqdm import tqdm
 
-from drake_systems.diagram import DiagramHandles, build_diagram, set_start_pose
+from drake_systems.diagram import DiagramHandles, build_diagram
 from drake_systems.force_logger import LogTable
 from drake_systems.reach import check_reach
 from drake_systems.scenario import Scenario
 from drake_systems.signals import Command, Contact, index, span
-from drake_systems.station import p_WPlate
 from hcvae.generate import stroke_order_model, touch_model
 from hcvae_app.marks import MarkImage
 from hcvae_app.metrics import run_metrics, run_warnings
@@ -93,17 +92,16 @@ def simulate(
         from pydrake.geometry import StartMeshcat
 
         meshcat = StartMeshcat()
-    # the station, with the arm at this context's first command
+    # the station; its default context, the simulator's, starts at its start pose
     diagram, h = build_diagram(scenario, meshcat=meshcat)
     simulator = Simulator(diagram)
     root = simulator.get_mutable_context()
-    q0 = set_start_pose(h, root)
+    q0 = h.plant.GetPositions(h.plant.GetMyContextFromRoot(root), h.models.arm)
     trajectory = h.command_trajectory(root)
     end_time = trajectory.end_time() if duration_s is None else float(duration_s)
     if reach_check:
-        times = np.arange(0.0, trajectory.end_time(), 0.05)
-        path = np.array([trajectory.value(t)[_POSITION, 0] for t in times])
-        check_reach(h.control_plant, h.control_models.tip_frame, path, q_seed=q0)
+        path = trajectory.vector_values(np.arange(0.0, trajectory.end_time(), 0.05))
+        check_reach(h.control_plant, h.control_models.tip_frame, path[_POSITION].T, q_seed=q0)
     # the run
     simulator.Initialize()
     if meshcat is not None:
@@ -115,7 +113,7 @@ def simulate(
     log = h.logger.table(root)
     marks = h.mark_map.marks(root)
     image = MarkImage()
-    metrics = run_metrics(log, marks, p_WPlate)
+    metrics = run_metrics(log, marks, h.mark_map.p_WCenter)
     summary = {
         "simulated_time_s": root.get_time(),
         "wall_time_s": wall,

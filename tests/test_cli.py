@@ -224,3 +224,22 @@ def test_main_job_end_to_end(args, tool, tmp_path):
     assert s["completed"] and s["scenario"]["tool"] == tool and s["warnings"] == []
     assert s["force_rmse_n"] < (0.1 if tool == "pen" else 0.4)
     assert s["position_rmse_xy_m"] < 0.5e-3 and s["mark_completeness"] > 0.95
+
+
+def test_a_failing_layout_program_gives_the_dot_source(tmp_path, monkeypatch):
+    """A layout program that exits with an error is treated like a missing one."""
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from hcvae_app import graphviz
+
+    builder = DiagramBuilder()
+    builder.AddSystem(ConstantVectorSource([1.0]))
+    diagram = builder.Build()
+    monkeypatch.setattr(graphviz, "find_dot", lambda: shutil.which("false"))
+    picture = graphviz.write_diagram(diagram, tmp_path / "d.svg")
+    assert picture.path == tmp_path / "d.dot" and not (tmp_path / "d.svg").exists()
+    assert picture.path.read_text().startswith("digraph")
+    assert picture.note.startswith(f"{shutil.which('false')} failed")
+    with pytest.raises(ValueError, match="must be .svg or .png"):
+        graphviz.write_diagram(diagram, tmp_path / "d.pdf")
