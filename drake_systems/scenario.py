@@ -8,10 +8,9 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field
 
-TOOLS = ("pen", "grinder")
+from hcvae.tool import TOOLS, check_tool
+
 CONTACT_SOLVERS = ("tamsi", "sap")
-# The tool a touch was learned with, by the first word of the touch's name.
-TOOL_OF_TOUCH = {"pen": "pen", "grinding": "grinder"}
 # The commanded height offsets a run accepts [mm]. Within it the tool starts and travels
 # above the surface (TouchTrajectorySource keeps a clearance), a positive offset may
 # leave no mark, and a deep negative one presses into the plate until the force control
@@ -19,19 +18,24 @@ TOOL_OF_TOUCH = {"pen": "pen", "grinding": "grinder"}
 HEIGHT_OFFSET_RANGE_MM = (-10.0, 10.0)
 
 
-def tool_of_touch(touch: str) -> str:
-    """The tool a touch model was learned with: "pen-short" -> "pen"."""
-    from hcvae.generate import resolve_touch
+def tool_of_touch(touch: str, model_dir: str | None = None) -> str:
+    """The tool a touch model was learned with, as its checkpoint records it (older
+    checkpoints: as its name implies, "pen-short" -> "pen").
 
-    name = resolve_touch(touch)
-    tool = TOOL_OF_TOUCH.get(name.split("-")[0])
-    if tool is None:
+    Raises:
+        UnknownModelError: no such touch model.
+        ValueError: the checkpoint records no tool and its name implies none.
+    """
+    from hcvae.generate import touch_model
+
+    model = touch_model(touch, model_dir)
+    if model.tool is None:
         raise ValueError(
-            f"touch {touch!r}: no known tool for it (its name must start with "
-            + " or ".join(f"'{k}-'" for k in TOOL_OF_TOUCH)
-            + "); pass the tool explicitly"
+            f"touch {touch!r} ({model.checkpoint.path}) records no tool; pass --tool "
+            + "|".join(TOOLS)
+            + " (or retrain it with --tool)"
         )
-    return tool
+    return model.tool
 
 
 @dataclass(frozen=True)
@@ -83,7 +87,8 @@ class Scenario:
     Args:
         char: the letter (a VAE_point model).
         touch: the touch (a CVAE_traj model), e.g. "pen-short" or "short".
-        tool: "pen" or "grinder"; None takes the tool the touch was learned with.
+        tool: "pen" or "grinder"; None takes the tool the touch was learned with (its
+            checkpoint's).
         height_offset_mm: the plate's real height minus where the commands expect it
             (Fig. 17's -1, 0, +1, +2 mm are offsets of the commanded height: a positive
             value commands the tool that much higher above the plate), within
@@ -94,7 +99,8 @@ class Scenario:
         seed: None decodes z = 0 at both levels; a seed samples them.
         gains: the controller gains.
         safety_force_n: the run stops when the contact force exceeds this.
-        model_dir: folder of the checkpoints (None: the shipped ones).
+        model_dir: a folder of checkpoints searched before the shipped ones (None: the
+            shipped ones only).
     """
 
     char: str = "A"
@@ -110,8 +116,8 @@ class Scenario:
     time_step_s: float = 1e-3  # the plant and every system, as in Table II's Ts
 
     def __post_init__(self):
-        if self.tool is not None and self.tool not in TOOLS:
-            raise ValueError(f"unknown tool {self.tool!r}; available: {', '.join(TOOLS)}")
+        if self.tool is not None:
+            check_tool(self.tool)
         if self.contact_solver not in CONTACT_SOLVERS:
             raise ValueError(
                 f"unknown contact solver {self.contact_solver!r}; available: {', '.join(CONTACT_SOLVERS)}"
@@ -129,7 +135,7 @@ class Scenario:
 
     @property
     def resolved_tool(self) -> str:
-        return self.tool if self.tool is not None else tool_of_touch(self.touch)
+        return self.tool if self.tool is not None else tool_of_touch(self.touch, self.model_dir)
 
     def effective_gains(self) -> ControllerGains:
         return self.gains if self.force_control else self.gains.without_force_feedback()

@@ -3,6 +3,7 @@
 The dict holds:
 - ``format_version`` and ``kind`` ("stroke_order" for VAE_point, "touch" for CVAE_traj);
 - ``name`` (the letter, or the touch such as "pen-short");
+- ``tool``: for a touch, the tool it was demonstrated with ("pen", "grinder"), or None;
 - ``config``: the model's dataclass as plain data;
 - ``state_dict`` and ``weights_dtype`` (weights may be stored in half precision);
 - ``normalization``: the statistics the adapter needs to map to and from SI units;
@@ -51,6 +52,7 @@ class Checkpoint:
     provenance: dict
     history: dict
     path: str = ""
+    tool: str | None = None
 
 
 def plain(value):
@@ -81,6 +83,7 @@ def save_checkpoint(
     latent: dict,
     provenance: dict,
     history: dict | None = None,
+    tool: str | None = None,
     half: bool = False,
     max_history_points: int = 2000,
 ) -> None:
@@ -98,6 +101,7 @@ def save_checkpoint(
             "format_version": FORMAT_VERSION,
             "kind": kind,
             "name": name,
+            "tool": tool,
             "config": model.config.to_dict(),
             "state_dict": {  # integer buffers (BatchNorm's batch count) keep their type
                 k: (v.detach().to(dtype) if v.is_floating_point() else v.detach()).clone()
@@ -169,4 +173,5 @@ def load_checkpoint(path: str | os.PathLike) -> Checkpoint:
         provenance=payload.get("provenance", {}),
         history=payload.get("history", {}),
         path=path,
+        tool=payload.get("tool"),
     )

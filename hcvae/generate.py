@@ -26,6 +26,7 @@ import torch
 from scipy.interpolate import CubicSpline
 
 from hcvae.checkpoint import Checkpoint, CheckpointError, load_checkpoint
+from hcvae.tool import tool_from_name
 
 PRETRAINED_DIR = Path(__file__).parent / "pretrained"
 TOUCH_ALIASES = {"short": "pen-short", "long": "pen-long"}
@@ -88,6 +89,8 @@ class TouchModel:
         self.latent_mean = np.asarray(ckpt.latent["mean"])
         self.latent_cov = np.asarray(ckpt.latent["cov"])
         self.checkpoint = ckpt
+        # the tool the touch was demonstrated with; older checkpoints imply it by name
+        self.tool: str | None = ckpt.tool or tool_from_name(ckpt.name)
 
     @property
     def seq_len(self) -> int:
@@ -118,16 +121,40 @@ class TouchModel:
         return out * self.scale
 
 
-def _names(folder: Path, prefix: str) -> list[str]:
-    return sorted(p.stem.removeprefix(prefix) for p in folder.glob(f"{prefix}*.pt"))
+def model_dirs(model_dir: str | os.PathLike | None = None) -> tuple[Path, ...]:
+    """Where models are looked for, in order: `model_dir` (a user's), then the shipped ones.
+
+    A user's folder may hold only some models, e.g. their own touch: the letters then come
+    from the shipped set, and the reverse."""
+    dirs = [Path(model_dir)] if model_dir is not None else []
+    if PRETRAINED_DIR.resolve() not in [d.resolve() for d in dirs]:
+        dirs.append(PRETRAINED_DIR)
+    return tuple(dirs)
+
+
+def _find(prefix: str, name: str, model_dir) -> Path | None:
+    for folder in model_dirs(model_dir):
+        path = folder / f"{prefix}{name}.pt"
+        if path.is_file():
+            return path
+    return None
+
+
+def _names(prefix: str, model_dir) -> list[str]:
+    names = {
+        p.stem.removeprefix(prefix) for d in model_dirs(model_dir) for p in d.glob(f"{prefix}*.pt")
+    }
+    return sorted(names)
 
 
 def available_letters(model_dir: str | os.PathLike | None = None) -> list[str]:
-    return _names(Path(model_dir or PRETRAINED_DIR), "point_")
+    """The letters with a model in `model_dir` or among the shipped ones."""
+    return _names("point_", model_dir)
 
 
 def available_touches(model_dir: str | os.PathLike | None = None) -> list[str]:
-    return _names(Path(model_dir or PRETRAINED_DIR), "touch_")
+    """The touches with a model in `model_dir` or among the shipped ones."""
+    return _names("touch_", model_dir)
 
 
 def resolve_touch(touch: str) -> str:
@@ -143,27 +170,31 @@ def _load(path: Path) -> Checkpoint:
     return _load_cached(str(path), path.stat().st_mtime)
 
 
+def _searched(model_dir) -> str:
+    return "" if model_dir is None else f" in {model_dir} or the shipped models"
+
+
 def stroke_order_model(char: str, model_dir: str | os.PathLike | None = None) -> StrokeOrderModel:
-    folder = Path(model_dir or PRETRAINED_DIR)
-    path = folder / f"point_{char}.pt"
-    if not path.is_file():
+    """The stroke-order model of `char`, from `model_dir` first, then the shipped ones."""
+    path = _find("point_", char, model_dir)
+    if path is None:
         raise UnknownModelError(
-            f"no stroke-order model for letter {char!r}; available: "
-            + (", ".join(available_letters(folder)) or f"none in {folder}")
+            f"no stroke-order model for letter {char!r}{_searched(model_dir)}; available: "
+            + (", ".join(available_letters(model_dir)) or "none")
         )
     return StrokeOrderModel(_load(path))
 
 
 def touch_model(touch: str, model_dir: str | os.PathLike | None = None) -> TouchModel:
-    folder = Path(model_dir or PRETRAINED_DIR)
+    """The touch model `touch` (or its alias), from `model_dir` first, then the shipped ones."""
     name = resolve_touch(touch)
-    path = folder / f"touch_{name}.pt"
-    if not path.is_file():
-        names = available_touches(folder)
+    path = _find("touch_", name, model_dir)
+    if path is None:
+        names = available_touches(model_dir)
         aliases = [f"{a} (= {n})" for a, n in TOUCH_ALIASES.items() if n in names]
         raise UnknownModelError(
-            f"no touch model {touch!r}; available: "
-            + (", ".join(names + aliases) or f"none in {folder}")
+            f"no touch model {touch!r}{_searched(model_dir)}; available: "
+            + (", ".join(names + aliases) or "none")
         )
     return TouchModel(_load(path))
 
@@ -330,8 +361,9 @@ def generate_letter(
     Args:
         seed: None decodes z_point = 0 and z_traj = 0; a seed samples both
             (`latents_for_seed`), reproducibly and as the simulated station does.
-        model_dir: folder of ``point_<char>.pt`` (default: the shipped models).
-        touch_dir: folder of ``touch_<name>.pt`` (default: `model_dir`).
+        model_dir: folder of ``point_<char>.pt``, searched before the shipped models.
+        touch_dir: folder of ``touch_<name>.pt`` (default: `model_dir`), searched before
+            the shipped models.
 
     Raises:
         UnknownModelError: no model for the letter or touch; the message lists them.

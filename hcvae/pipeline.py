@@ -27,9 +27,11 @@ from tqdm import tqdm
 
 from hcvae.checkpoint import save_checkpoint
 from hcvae.demonstrator import write_dataset
+from hcvae.importers import read_import_record
 from hcvae.plots import plot_loss_curves
 from hcvae.preprocess import letter_points, touch_demos
 from hcvae.recording import RecordingError, load_folder
+from hcvae.tool import TOOLS, check_tool, tool_from_name
 from hcvae.training import (
     POINT_SCHEDULES,
     TOUCH_SCHEDULES,
@@ -106,11 +108,13 @@ def train_one(
     half: bool,
     progress: bool,
     steps: int | None = None,
+    tool: str | None = None,
 ) -> dict:
     """Trains on `recordings` (from `load_folder`), saves the checkpoint and its
     loss-curve figure; returns the metrics.
 
-    `steps`, if given, replaces the schedule's number of steps."""
+    `steps`, if given, replaces the schedule's number of steps; `tool` is the tool a
+    touch was demonstrated with, recorded in its checkpoint."""
     recs = recordings
     if group == "letters":
         sched = _with_steps(POINT_SCHEDULES[schedule], steps)
@@ -154,10 +158,24 @@ def train_one(
         latent=result.latent,
         provenance=provenance,
         history=result.history,
+        tool=tool,
         half=half,
     )
     save_figure(plot_loss_curves(result.history, title), out_dir / "curves" / f"loss_{fname}.png")
-    return {"name": name, "kind": kind, "wall_time_s": result.wall_time_s, **result.metrics}
+    out = {"name": name, "kind": kind, "wall_time_s": result.wall_time_s, **result.metrics}
+    return out if tool is None else {**out, "tool": tool}
+
+
+def touch_tool(name: str, folder: Path, tool: str | None) -> str:
+    """The tool of the touch recorded in `folder`: `tool` if given, else the import
+    record's, else the one the name implies. Raises ValueError where none is known."""
+    found = tool or read_import_record(folder).get("tool") or tool_from_name(name)
+    if found is None:
+        raise ValueError(
+            f"touch {name!r} ({folder}): no tool known; pass --tool {'|'.join(TOOLS)} "
+            "(at import or training), or name the folder pen-... or grinding-..."
+        )
+    return check_tool(found)
 
 
 def _with_steps(schedule, steps: int | None):
@@ -197,6 +215,8 @@ def train_models(
     progress: bool = True,
     workers: int | None = None,
     threads: int | None = None,
+    steps: int | None = None,
+    tool: str | None = None,
 ) -> dict:
     """Trains the selected models and writes them, their loss curves and a summary to out_dir.
 
@@ -209,6 +229,10 @@ def train_models(
             process, with a progress bar per model.
         threads: torch threads per process; None takes cores / workers (with 1 worker,
             this process's current setting).
+        steps: optimiser steps for every model, instead of the schedule's (a quick try).
+        tool: the tool the touches were demonstrated with; None takes each touch
+            folder's import record (`hcvae.importers.IMPORT_RECORD`), then its name's
+            prefix ("pen-...", "grinding-..."). A touch with no known tool is an error.
 
     Returns the summary (also written as ``training_summary.json``).
     """
@@ -218,6 +242,10 @@ def train_models(
         raise ValueError(f"workers must be at least 1, got {workers}")
     if threads is not None and threads < 1:
         raise ValueError(f"threads must be at least 1, got {threads}")
+    if steps is not None and steps < 1:
+        raise ValueError(f"steps must be at least 1, got {steps}")
+    if tool is not None:
+        check_tool(tool)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if not os.access(out_dir, os.W_OK):
@@ -242,7 +270,8 @@ def train_models(
                 seed=seed,
                 data_label=label,
                 half=half,
-                steps=SHIPPED_STEPS.get(name) if shipped_recipe else None,
+                steps=steps or (SHIPPED_STEPS.get(name) if shipped_recipe else None),
+                tool=touch_tool(name, found[group][name], tool) if group == "touch" else None,
             )
             for group, name in select(found, models)
         ]

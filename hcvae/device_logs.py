@@ -1,0 +1,144 @@
+"""The demonstrator's recordings as devices log them, for testing the importers
+(`hcvae.importers`) against a known truth.
+
+- `tablet_log`: integer device units, raw pressure with 0 for pen up, a jittered clock.
+- `robot_log`: a robot's kinesthetic-teaching log, the work surface placed anywhere in the
+  base frame (flat, tilted, or a cylinder the recording is wrapped around), tip position
+  noise, a jittered clock, and the wrench in the base or tool frame, on the tool or on
+  the surface.
+
+Each returns the CSV text and the truth the importer should recover.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from hcvae.recording import CHANNEL
+
+
+def _jittered_clock(t: np.ndarray, period: float, jitter: float, rng) -> np.ndarray:
+    """Times from t[0] to t[-1], each step `period` * (1 +- `jitter`), uniformly."""
+    steps = period * (1.0 + rng.uniform(-jitter, jitter, int(1.2 * (t[-1] - t[0]) / period) + 10))
+    clock = t[0] + np.r_[0.0, np.cumsum(steps)]
+    return clock[clock <= t[-1]]
+
+
+def _at(times: np.ndarray, t: np.ndarray, data: np.ndarray) -> np.ndarray:
+    return np.stack([np.interp(times, t, data[:, c]) for c in range(data.shape[1])], axis=1)
+
+
+def _csv(header: list[str], columns: list[np.ndarray], fmt: list[str], delimiter=",") -> str:
+    buf = io.StringIO()
+    buf.write(delimiter.join(header) + "\n")
+    np.savetxt(buf, np.column_stack(columns), delimiter=delimiter, fmt=fmt)
+    return buf.getvalue()
+
+
+def tablet_log(
+    recording: np.ndarray,
+    rng: np.random.Generator,
+    *,
+    period_s: float = 0.005,
+    jitter: float = 0.15,
+    units_per_mm: float = 100.0,
+    units_per_newton: float = 1000.0,
+    flip_y: bool = True,
+    delimiter: str = ",",
+) -> str:
+    """A pen tablet's CSV (columns t [ms], x, y, p) of a (T, 13) recording."""
+    t = recording[:, 0]
+    clock = _jittered_clock(t, period_s, jitter, rng)
+    xyf = _at(clock, t, recording[:, [CHANNEL["x"], CHANNEL["y"], CHANNEL["fz"]]])
+    y = -xyf[:, 1] if flip_y else xyf[:, 1]
+    p = np.where(xyf[:, 2] > 0.05, np.round(xyf[:, 2] * units_per_newton), 0.0)
+    return _csv(
+        ["t", "x", "y", "p"],
+        [
+            np.round(clock * 1e3, 3),
+            np.round(xyf[:, 0] * 1e3 * units_per_mm),
+            np.round(y * 1e3 * units_per_mm),
+            p,
+        ],
+        ["%.3f", "%d", "%d", "%d"],
+        delimiter,
+    )
+
+
+@dataclass(frozen=True)
+class RobotLogTruth:
+    """What a robot log was made from.
+
+    Attributes:
+        t: (T,) the log's times.
+        fz: (T,) the true normal force on the tool [N].
+        normal: the surface normal in the base frame at the recording's origin.
+    """
+
+    t: np.ndarray
+    fz: np.ndarray
+    normal: np.ndarray
+
+
+def robot_log(
+    recording: np.ndarray,
+    rng: np.random.Generator,
+    *,
+    surface: str = "flat",
+    tilt_deg: float = 0.0,
+    radius_m: float = 0.15,
+    period_s: float = 0.01,
+    jitter: float = 0.3,
+    position_noise_m: float = 0.0,
+    wrench_frame: str = "tool",
+    force_on: str = "tool",
+    p_BO: tuple[float, float, float] = (0.5, 0.1, 0.25),
+    yaw_deg: float = 30.0,
+) -> tuple[str, RobotLogTruth]:
+    """A robot's log of a (T, 13) recording drawn on a surface placed in its base frame.
+
+    Args:
+        surface: "flat" (the plane tilted by `tilt_deg` about its x axis) or "cylinder"
+            (convex, radius `radius_m`, axis along its x; the recording's y is wrapped
+            around it), then turned by `yaw_deg` about the base z and put at `p_BO`.
+    """
+    t = recording[:, 0]
+    clock = _jittered_clock(t, period_s, jitter, rng)
+    rec = _at(clock, t, recording)
+    x, y, z = (rec[:, CHANNEL[c]] for c in ("x", "y", "z"))
+    fx, fy, fz = (rec[:, CHANNEL[c]] for c in ("fx", "fy", "fz"))
+    R_WT = Rotation.from_euler("XYZ", rec[:, [CHANNEL[c] for c in ("roll", "pitch", "yaw")]])
+    if surface == "flat":
+        p_S = np.c_[x, y, z]
+        R_SL = Rotation.identity(len(clock))  # the local surface frame
+    elif surface == "cylinder":
+        phi = y / radius_m
+        p_S = np.c_[x, (radius_m + z) * np.sin(phi), (radius_m + z) * np.cos(phi) - radius_m]
+        R_SL = Rotation.from_rotvec(np.c_[-phi, np.zeros_like(phi), np.zeros_like(phi)])
+    else:
+        raise ValueError(f"unknown surface {surface!r}")
+    # the force on the tool in the local frame: the normal force, and the friction that
+    # the recording gives as the tool's force on the surface, reversed
+    f_L = np.c_[-fx, -fy, fz]
+    R_BS = Rotation.from_euler("z", yaw_deg, degrees=True) * Rotation.from_euler(
+        "x", tilt_deg, degrees=True
+    )
+    p_B = R_BS.apply(p_S) + np.asarray(p_BO) + rng.normal(0.0, position_noise_m, p_S.shape)
+    R_BL = R_BS * R_SL
+    f_B = R_BL.apply(f_L)
+    R_BT = R_BL * R_WT
+    f = R_BT.inv().apply(f_B) if wrench_frame == "tool" else f_B
+    if force_on == "surface":
+        f = -f
+    torque = rng.normal(0.0, 0.01, f.shape)  # the importer does not use the log's torques
+    q = R_BT.as_quat()  # x, y, z, w
+    text = _csv(
+        ["t", "x", "y", "z", "qw", "qx", "qy", "qz", "fx", "fy", "fz", "tx", "ty", "tz"],
+        [clock, *p_B.T, q[:, 3], q[:, 0], q[:, 1], q[:, 2], *f.T, *torque.T],
+        ["%.5f"] + ["%.6f"] * 3 + ["%.7f"] * 4 + ["%.5f"] * 6,
+    )
+    return text, RobotLogTruth(t=clock, fz=fz, normal=R_BS.apply([0.0, 0.0, 1.0]))

@@ -1,0 +1,680 @@
+"""Importers: a pen tablet's log, or a robot's own log of kinesthetic teaching, to the
+recording format of `hcvae.recording` (one file per demonstration).
+
+Both write positions and forces in a work-surface frame W (the surface is z = 0, z points
+out of it towards the tool, ``fz`` is positive when pressing), resampled to a regular
+period, because training needs both. What each source gives and how W is found:
+
+- **tablet** (`import_tablet`): ``t, x, y, p`` in device units. W is the tablet's own
+  plane: x to the right, y up (``flip_y`` for devices whose y points down), z out of the
+  screen; its origin is the centre of the bounding box of the file's pen-down samples.
+  ``p = 0`` is pen up; ``fz = p * newtons_per_unit``. A tablet measures no height, tilt
+  or friction: ``z``, ``roll, pitch, yaw`` and ``fx, fy`` are written as 0.
+- **robot** (`import_robot`): the tool tip and its orientation in the robot's base frame
+  B and the wrist wrench. W is fitted: the contact samples' best plane, its normal
+  pointing to the side the tool comes from (`fit_surface`). W's x axis is B's x axis
+  projected onto the plane (B's y where x is nearly normal to it); its origin is the
+  contact samples' centroid.
+
+Every problem of an input file is a `RecordingError` naming the file, and the row (the
+header is row 1) and column where there is one. `import_files` reads and checks every
+input before it writes anything, then writes each recording atomically, with an
+`IMPORT_RECORD` beside them: the source, the options, the tool and each file's report.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from hcvae.preprocess import CONTACT_THRESHOLD_N, MIN_STROKE_S
+from hcvae.recording import COLUMNS, RecordingError, save_recording
+from hcvae_common.atomic import atomic_write_text
+
+IMPORT_RECORD = "import.json"
+SOURCES = ("tablet", "robot")
+TABLET_COLUMNS = ("t", "x", "y", "p")
+ROBOT_COLUMNS = ("t", "x", "y", "z", "qw", "qx", "qy", "qz", "fx", "fy", "fz", "tx", "ty", "tz")
+TIME_UNITS = {"ms": 1e-3, "s": 1.0}
+QUATERNION_TOLERANCE = 1e-2  # |‖q‖ - 1| beyond this is not a rotation, but a bad column
+GAP_PERIODS = 3.0  # a clock gap longer than this many periods is a pause of the device
+# A plausible sample period and motion span: outside them the units are wrong.
+PERIOD_RANGE_S = (1e-4, 0.5)
+SPAN_RANGE_M = (1e-3, 1.0)
+
+
+@dataclass(frozen=True)
+class Imported:
+    """One imported demonstration: (T, 13) `data` in `hcvae.recording.COLUMNS` order, and
+    a report of what was found (period, contact, the surface fit)."""
+
+    source: str
+    data: np.ndarray
+    report: dict
+
+
+def _fail(path: str, message: str, row: int | None = None, column: str | None = None):
+    where = path + (f": row {row}" if row is not None else "")
+    where += f", column '{column}'" if column is not None else ""
+    return RecordingError(f"{where}: {message}")
+
+
+# ----------------------------------------------------------------------------- CSV input
+
+
+def read_columns(
+    path: str | os.PathLike, names: Sequence[str], rename: Mapping[str, str] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Reads the columns `names` of a CSV file (`rename` maps a name to the file's
+    header), delimited by ``,`` or ``;`` (detected from the header; with ``;``, a
+    decimal comma is read too). Other columns are ignored.
+
+    Returns (data (R, len(names)), the file's row number of each row).
+
+    Raises:
+        RecordingError: unreadable or empty file, a missing column or value, a value
+            that is not a number, NaN or inf.
+    """
+    path = str(path)
+    rename = dict(rename or {})
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            text = f.read()
+    except OSError as e:
+        raise _fail(path, f"cannot read: {e.strerror}") from None
+    except UnicodeDecodeError:
+        raise _fail(path, "not a text (CSV) file") from None
+    first = text.split("\n", 1)[0]
+    delimiter = ";" if first.count(";") > first.count(",") else ","
+    reader = csv.reader(io.StringIO(text), delimiter=delimiter)
+    header = next(reader, None)
+    if header is None or not any(h.strip() for h in header):
+        raise _fail(path, "empty file (expected a header row)")
+    header = [h.strip() for h in header]
+    wanted = [rename.get(n, n) for n in names]
+    missing = [w for w in wanted if w not in header]
+    if missing:
+        raise _fail(
+            path, f"missing column(s) {', '.join(missing)} (the header has: {', '.join(header)})", 1
+        )
+    index = [header.index(w) for w in wanted]
+    rows, numbers = [], []
+    for number, row in enumerate(reader, start=2):
+        if not row or all(not c.strip() for c in row):
+            continue
+        rows.append(row)
+        numbers.append(number)
+    if len(rows) < 2:
+        raise _fail(path, "fewer than 2 samples")
+    data = np.empty((len(rows), len(names)))
+    for j, (name, i) in enumerate(zip(wanted, index, strict=True)):
+        cells = [r[i] if i < len(r) else "" for r in rows]
+        if delimiter == ";":
+            cells = [c.replace(",", ".") for c in cells]
+        try:
+            data[:, j] = np.array(cells, dtype=float)
+        except ValueError:  # find the cell, for the message
+            for k, c in enumerate(cells):
+                try:
+                    float(c)
+                except ValueError:
+                    what = "missing value" if not c.strip() else f"not a number: {c.strip()!r}"
+                    raise _fail(path, what, numbers[k], name) from None
+        bad = np.flatnonzero(~np.isfinite(data[:, j]))
+        if bad.size:
+            k = int(bad[0])
+            raise _fail(path, f"value is {cells[k].strip()}", numbers[k], name)
+    return data, np.asarray(numbers)
+
+
+def _check_time(path: str, t: np.ndarray, numbers: np.ndarray, column: str) -> float:
+    """Checks that time increases; returns the median period [s]."""
+    dt = np.diff(t)
+    bad = np.flatnonzero(dt <= 0)
+    if bad.size:
+        k = int(bad[0]) + 1
+        raise _fail(
+            path, f"time does not increase ({t[k - 1]:g} then {t[k]:g})", numbers[k], column
+        )
+    period = float(np.median(dt))
+    lo, hi = PERIOD_RANGE_S
+    if not lo <= period <= hi:
+        raise _fail(
+            path,
+            f"median sample period {period:g} s is implausible (expected {lo:g} to {hi:g} s): "
+            "is the time unit right (--time-unit)?",
+        )
+    return period
+
+
+def _resample(t: np.ndarray, values: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """Linear interpolation of (T, C) `values` at times `t` onto a grid of `period` from
+    t[0]. Returns (grid, values on it, mask of grid points inside clock gaps)."""
+    n = int(math.floor((t[-1] - t[0]) / period + 1e-9)) + 1
+    grid = t[0] + np.arange(n) * period
+    out = np.stack([np.interp(grid, t, values[:, c]) for c in range(values.shape[1])], axis=1)
+    dt = np.diff(t)
+    gaps = np.flatnonzero(dt > GAP_PERIODS * np.median(dt))
+    in_gap = np.zeros(n, dtype=bool)
+    for g in gaps:
+        in_gap |= (grid > t[g]) & (grid < t[g + 1])
+    return grid, out, in_gap
+
+
+def _contact_runs(on: np.ndarray, period: float) -> list[slice]:
+    """Runs of True at least MIN_STROKE_S long."""
+    edges = np.flatnonzero(np.diff(np.r_[0, on.astype(int), 0]))
+    min_rows = max(1, int(round(MIN_STROKE_S / period)))
+    return [slice(a, b) for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= min_rows]
+
+
+def _rows(t, pos, rpy, force_on_surface) -> np.ndarray:
+    """(T, 13) recording rows; `force_on_surface` (T, 3) in W, its moment about W's origin."""
+    moment = np.cross(pos, force_on_surface)
+    f = force_on_surface
+    return np.c_[t - t[0], pos, rpy, f[:, 0], f[:, 1], -f[:, 2], moment]
+
+
+# ----------------------------------------------------------------------------- tablet
+
+
+@dataclass(frozen=True)
+class TabletOptions:
+    """How to read a pen tablet's CSV.
+
+    Args:
+        columns: the file's names for ``t, x, y, p`` where they differ, e.g.
+            (("t", "time"), ("p", "pressure")).
+        time_unit: "ms" or "s".
+        units_per_mm: device units per millimetre of x and y.
+        newtons_per_unit: the pressure's scale to N; None scales each file so that its
+            median pen-down pressure is 1 N (a pen's usual force), and says so.
+        flip_y: the device's y points down.
+        period_ms: the written period; None takes the file's median period.
+    """
+
+    columns: tuple[tuple[str, str], ...] = ()
+    time_unit: str = "ms"
+    units_per_mm: float = 1.0
+    newtons_per_unit: float | None = None
+    flip_y: bool = False
+    period_ms: float | None = None
+
+    def __post_init__(self):
+        if self.time_unit not in TIME_UNITS:
+            raise ValueError(f"unknown time unit {self.time_unit!r}; available: ms, s")
+        for name, value in (("units_per_mm", self.units_per_mm), ("period_ms", self.period_ms)):
+            if value is not None and not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be positive, got {value}")
+        if self.newtons_per_unit is not None and not (
+            math.isfinite(self.newtons_per_unit) and self.newtons_per_unit > 0
+        ):
+            raise ValueError(f"newtons_per_unit must be positive, got {self.newtons_per_unit}")
+        unknown = [k for k, _ in self.columns if k not in TABLET_COLUMNS]
+        if unknown:
+            raise ValueError(
+                f"--columns: unknown column {unknown[0]!r}; the tablet's are {', '.join(TABLET_COLUMNS)}"
+            )
+
+
+def import_tablet(path: str | os.PathLike, options: TabletOptions = TabletOptions()) -> Imported:
+    """One tablet log to one recording (see the module's docstring for the frame)."""
+    path = str(path)
+    raw, numbers = read_columns(path, TABLET_COLUMNS, dict(options.columns))
+    t = raw[:, 0] * TIME_UNITS[options.time_unit]
+    names = dict(options.columns)
+    period_in = _check_time(path, t, numbers, names.get("t", "t"))
+    p = raw[:, 3]
+    negative = np.flatnonzero(p < 0)
+    if negative.size:
+        raise _fail(
+            path, f"negative pressure {p[negative[0]]:g}", numbers[negative[0]], names.get("p", "p")
+        )
+    down = p > 0
+    if not down.any():
+        raise _fail(path, "no contact: the pressure is 0 (pen up) in every sample")
+    xy = raw[:, 1:3] * (1e-3 / options.units_per_mm)
+    if options.flip_y:
+        xy[:, 1] = -xy[:, 1]
+    lo, hi = xy[down].min(axis=0), xy[down].max(axis=0)
+    span = float(np.max(hi - lo))
+    if not SPAN_RANGE_M[0] <= span <= SPAN_RANGE_M[1]:
+        raise _fail(
+            path,
+            f"the pen-down motion spans {span * 1e3:.4g} mm at {options.units_per_mm:g} units "
+            "per mm, which is no handwriting: pass the device's --units-per-mm",
+        )
+    xy -= (lo + hi) / 2
+    notes = []
+    if options.newtons_per_unit is None:
+        scale = 1.0 / float(np.median(p[down]))
+        notes.append(
+            "pressure scaled so that the median pen-down pressure is 1 N "
+            "(pass --newtons-per-unit for a calibrated force)"
+        )
+    else:
+        scale = options.newtons_per_unit
+    period = options.period_ms * 1e-3 if options.period_ms else period_in
+    grid, values, in_gap = _resample(t, np.c_[xy, p * scale], period)
+    fz = np.where(in_gap, 0.0, values[:, 2])  # no samples: the pen is away from the tablet
+    # the pen is up where either neighbouring raw sample is, not half-pressed
+    up = np.interp(grid, t, (~down).astype(float)) > 0
+    fz[up] = 0.0
+    pos = np.c_[values[:, :2], np.zeros(len(grid))]
+    force = np.c_[np.zeros((len(grid), 2)), -fz]
+    data = _rows(grid, pos, np.zeros((len(grid), 3)), force)
+    weak = np.mean(fz[fz > 0] < CONTACT_THRESHOLD_N) if (fz > 0).any() else 0.0
+    if weak > 0.05:
+        notes.append(
+            f"{weak:.0%} of the pen-down samples press less than the {CONTACT_THRESHOLD_N} N "
+            "contact threshold, so training counts them as pen up"
+        )
+    report = {
+        "rows": int(len(t)),
+        "samples": int(len(grid)),
+        "period_in_s": period_in,
+        "period_s": period,
+        "jitter_s": float(np.std(np.diff(t))),
+        "pen_down_fraction": float(np.mean(fz > 0)),
+        "newtons_per_unit": scale,
+        "extent_mm": ((hi - lo) * 1e3).tolist(),
+        "notes": notes,
+    }
+    return Imported(source=path, data=data, report=report)
+
+
+# ----------------------------------------------------------------------------- robot
+
+
+@dataclass(frozen=True)
+class RobotOptions:
+    """How to read a robot's log of kinesthetic teaching.
+
+    Args:
+        wrench_frame: "base" or "tool": the frame the log's wrench is expressed in.
+        force_on: "tool" (the force the surface applies on the tool, the default) or
+            "surface" (the force the tool applies on the surface).
+        surface_normal: the surface's normal in the base frame, pointing out of the
+            surface towards the tool; None fits it (`fit_surface`).
+        period_ms: the written period; None takes the file's median period.
+    """
+
+    wrench_frame: str = "base"
+    force_on: str = "tool"
+    surface_normal: tuple[float, float, float] | None = None
+    period_ms: float | None = None
+
+    def __post_init__(self):
+        if self.wrench_frame not in ("base", "tool"):
+            raise ValueError(f"unknown wrench frame {self.wrench_frame!r}; available: base, tool")
+        if self.force_on not in ("tool", "surface"):
+            raise ValueError(f"unknown --force-on {self.force_on!r}; available: tool, surface")
+        if self.surface_normal is not None:
+            n = np.asarray(self.surface_normal, dtype=float)
+            if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
+                raise ValueError(f"surface normal {self.surface_normal} is not a direction")
+        if self.period_ms is not None and not (
+            math.isfinite(self.period_ms) and self.period_ms > 0
+        ):
+            raise ValueError(f"period_ms must be positive, got {self.period_ms}")
+
+
+@dataclass(frozen=True)
+class SurfaceFit:
+    """The work surface found in a robot log.
+
+    Attributes:
+        origin: W's origin in the base frame [m], the contact samples' centroid.
+        rotation: R_BW (3, 3), columns W's x, y, z (the normal) in the base frame.
+        method: "plane fit", "plane fit + force" (the contact points lie along a line,
+            which does not fix the plane about it: the mean contact force does) or
+            "given".
+        rms_m, max_m: the contact samples' distance from the plane.
+        quadric_rms_m: their distance from the best quadric surface.
+        radius_m: the quadric's smallest radius of curvature (inf for a plane).
+        force_angle_deg: the angle between the mean contact force on the tool and the
+            normal.
+    """
+
+    origin: np.ndarray
+    rotation: np.ndarray
+    method: str
+    rms_m: float
+    max_m: float
+    quadric_rms_m: float
+    radius_m: float
+    force_angle_deg: float
+
+    @property
+    def normal(self) -> np.ndarray:
+        return self.rotation[:, 2]
+
+    @property
+    def looks_curved(self) -> bool:
+        """The quadric explains most of the distance from the plane: a curved surface
+        rather than noise about a flat one."""
+        return self.rms_m > 2e-4 and self.quadric_rms_m < 0.6 * self.rms_m
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d.update(origin=self.origin.tolist(), rotation=self.rotation.tolist())
+        d["normal"] = self.normal.tolist()
+        d["radius_m"] = None if not math.isfinite(self.radius_m) else self.radius_m
+        d["looks_curved"] = self.looks_curved
+        return d
+
+
+def _frame_about(normal: np.ndarray) -> np.ndarray:
+    """R_BW with z = normal and x = the base x projected on the plane (base y where x is
+    nearly normal to it)."""
+    z = normal / np.linalg.norm(normal)
+    ref = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = ref - (ref @ z) * z
+    x /= np.linalg.norm(x)
+    return np.c_[x, np.cross(z, x), z]
+
+
+def fit_surface(
+    contact_points: np.ndarray,
+    contact_forces: np.ndarray,
+    free_points: np.ndarray,
+    normal: np.ndarray | None = None,
+) -> SurfaceFit:
+    """The work surface through (K, 3) contact points (base frame).
+
+    The plane is the least-squares one (SVD). Its normal points to the side of the mean
+    free (out-of-contact) point, where the tool approaches from, or, with none, along the
+    mean force on the tool. Where the points lie along a line (the second singular value
+    under 3x the third, e.g. one straight stroke), the plane's rotation about that line
+    is taken from the mean contact force on the tool instead, whose component along the
+    line (friction) is removed.
+    """
+    centroid = contact_points.mean(axis=0)
+    centred = contact_points - centroid
+    f_mean = contact_forces.mean(axis=0)
+    if normal is not None:
+        n, method = np.asarray(normal, float) / np.linalg.norm(normal), "given"
+    else:
+        _, s, vt = np.linalg.svd(centred, full_matrices=False)
+        n, method = vt[2], "plane fit"
+        if s[1] < 3.0 * s[2]:
+            along = vt[0]
+            across_force = f_mean - (f_mean @ along) * along
+            if np.linalg.norm(across_force) > 1e-9:
+                n, method = across_force / np.linalg.norm(across_force), "plane fit + force"
+        side = (free_points.mean(axis=0) - centroid) @ n if len(free_points) else f_mean @ n
+        if side < 0:
+            n = -n
+    rotation = _frame_about(n)
+    local = centred @ rotation
+    h = local[:, 2]
+    u, v = local[:, 0], local[:, 1]
+    design = np.c_[u * u, u * v, v * v, u, v, np.ones_like(u)]
+    coef, *_ = np.linalg.lstsq(design, h, rcond=None)
+    hessian = np.array([[2 * coef[0], coef[1]], [coef[1], 2 * coef[2]]])
+    k = float(np.max(np.abs(np.linalg.eigvalsh(hessian))))
+    cos = float(f_mean @ n / max(np.linalg.norm(f_mean), 1e-12))
+    return SurfaceFit(
+        origin=centroid,
+        rotation=rotation,
+        method=method,
+        rms_m=float(np.sqrt(np.mean(h * h))),
+        max_m=float(np.max(np.abs(h))),
+        quadric_rms_m=float(np.sqrt(np.mean((h - design @ coef) ** 2))),
+        radius_m=1.0 / k if k > 1e-9 else math.inf,
+        force_angle_deg=math.degrees(math.acos(max(-1.0, min(1.0, cos)))),
+    )
+
+
+@dataclass(frozen=True)
+class RobotSamples:
+    """A robot log read and checked, in the base frame B, before the surface is known.
+
+    Attributes:
+        t: (T,) times; p_B: (T, 3) tip positions; R_BT: the tool orientations;
+        f_tool: (T, 3) the force on the tool in B; contact: (T,) contact samples;
+        free: (T,) samples clearly out of contact; threshold: the contact force.
+    """
+
+    source: str
+    t: np.ndarray
+    period: float
+    p_B: np.ndarray
+    R_BT: Rotation
+    f_tool: np.ndarray
+    contact: np.ndarray
+    free: np.ndarray
+    threshold: float
+
+
+def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions()) -> RobotSamples:
+    """Reads and checks one robot log, and finds its contact samples: where the force
+    on the tool is at least max(`CONTACT_THRESHOLD_N`, 10 % of its 99th percentile) for
+    `MIN_STROKE_S` or longer (a robot presses with several N, and its sensor's noise
+    is larger than a pen's)."""
+    path = str(path)
+    raw, numbers = read_columns(path, ROBOT_COLUMNS)
+    col = {c: i for i, c in enumerate(ROBOT_COLUMNS)}
+    t = raw[:, col["t"]]
+    period = _check_time(path, t, numbers, "t")
+    q = raw[:, [col["qw"], col["qx"], col["qy"], col["qz"]]]
+    norms = np.linalg.norm(q, axis=1)
+    bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_TOLERANCE)
+    if bad.size:
+        k = int(bad[0])
+        raise _fail(
+            path,
+            f"the quaternion (qw, qx, qy, qz) has norm {norms[k]:.4g}, not 1",
+            numbers[k],
+            "qw",
+        )
+    R_BT = Rotation.from_quat(q[:, [1, 2, 3, 0]] / norms[:, None])  # scipy: scalar last
+    f = raw[:, [col["fx"], col["fy"], col["fz"]]]
+    f_B = R_BT.apply(f) if options.wrench_frame == "tool" else f
+    f_tool = f_B if options.force_on == "tool" else -f_B
+    magnitude = np.linalg.norm(f_tool, axis=1)
+    threshold = max(CONTACT_THRESHOLD_N, 0.1 * float(np.percentile(magnitude, 99)))
+    runs = _contact_runs(magnitude >= threshold, period)
+    if not runs:
+        raise _fail(
+            path, f"no contact: the force never stays over {threshold:.3g} N for {MIN_STROKE_S} s"
+        )
+    contact = np.zeros(len(t), dtype=bool)
+    for r in runs:
+        contact[r] = True
+    return RobotSamples(
+        source=path,
+        t=t,
+        period=period,
+        p_B=raw[:, [col["x"], col["y"], col["z"]]],
+        R_BT=R_BT,
+        f_tool=f_tool,
+        contact=contact,
+        free=magnitude < 0.5 * threshold,
+        threshold=threshold,
+    )
+
+
+def fit_robot_surface(
+    samples: Sequence[RobotSamples], options: RobotOptions = RobotOptions()
+) -> SurfaceFit:
+    """The surface of the contact samples of one or more logs (`fit_surface`).
+
+    Raises:
+        RecordingError: the force on the tool points into the fitted surface (a wrong
+            ``force_on`` or ``wrench_frame``).
+    """
+    fit = fit_surface(
+        np.concatenate([s.p_B[s.contact] for s in samples]),
+        np.concatenate([s.f_tool[s.contact] for s in samples]),
+        np.concatenate([s.p_B[s.free] for s in samples]),
+        None if options.surface_normal is None else np.asarray(options.surface_normal, float),
+    )
+    if fit.method != "given" and fit.force_angle_deg > 90.0:
+        names = ", ".join(s.source for s in samples)
+        raise RecordingError(
+            f"{names}: the contact force on the tool points into the surface "
+            f"({fit.force_angle_deg:.0f} deg from its normal): check --force-on and --wrench-frame"
+        )
+    return fit
+
+
+def robot_recording(
+    samples: RobotSamples, fit: SurfaceFit, options: RobotOptions = RobotOptions()
+) -> Imported:
+    """One robot log's recording in the surface frame W of `fit`, resampled."""
+    R_BW = fit.rotation
+    p_W = (samples.p_B - fit.origin) @ R_BW
+    f_W = samples.f_tool @ R_BW  # on the tool, in W
+    R_WT = Rotation.from_matrix(R_BW.T) * samples.R_BT
+    t = samples.t
+    period = options.period_ms * 1e-3 if options.period_ms else samples.period
+    grid, values, in_gap = _resample(t, np.c_[p_W, f_W], period)
+    rpy = Slerp(t, R_WT)(grid).as_euler("XYZ")  # intrinsic X-Y-Z, as the format says
+    data = _rows(grid, values[:, :3], rpy, -values[:, 3:])
+    notes = []
+    if fit.looks_curved:
+        notes.append(
+            f"the contact points are not on a plane: {fit.rms_m * 1e3:.2f} mm RMS from it, "
+            f"{fit.quadric_rms_m * 1e3:.2f} mm from a curved surface of radius "
+            f"{fit.radius_m * 1e3:.0f} mm; positions are written in the plane's frame"
+        )
+    if fit.force_angle_deg > 30.0:
+        notes.append(
+            f"the mean contact force is {fit.force_angle_deg:.0f} deg from the surface normal "
+            "(friction, or a wrong --wrench-frame)"
+        )
+    if in_gap.any():
+        notes.append(f"{int(in_gap.sum())} samples interpolated across clock gaps")
+    fz = data[:, COLUMNS.index("fz")]
+    pressing = fz >= samples.threshold
+    report = {
+        "rows": int(len(t)),
+        "samples": int(len(grid)),
+        "period_in_s": samples.period,
+        "period_s": period,
+        "jitter_s": float(np.std(np.diff(t))),
+        "contact_threshold_n": samples.threshold,
+        "contact_fraction": float(np.mean(pressing)),
+        "contact_force_n": {
+            "median": float(np.median(fz[pressing])) if pressing.any() else 0.0,
+            "max": float(np.max(fz)),
+        },
+        "surface": fit.to_dict(),
+        "notes": notes,
+    }
+    return Imported(source=samples.source, data=data, report=report)
+
+
+def import_robot(path: str | os.PathLike, options: RobotOptions = RobotOptions()) -> Imported:
+    """One robot log to one recording, in the frame of the surface fitted to it."""
+    samples = read_robot_log(path, options)
+    return robot_recording(samples, fit_robot_surface([samples], options), options)
+
+
+# ----------------------------------------------------------------------------- folders
+
+
+def read_import_record(folder: str | os.PathLike) -> dict:
+    """The `IMPORT_RECORD` of a folder of recordings, or {} where there is none."""
+    path = Path(folder) / IMPORT_RECORD
+    if not path.is_file():
+        return {}
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise RecordingError(f"{path}: unreadable import record ({e})") from None
+    return record if isinstance(record, dict) else {}
+
+
+def input_files(inputs: Sequence[str | os.PathLike]) -> list[Path]:
+    """The CSV files named, a folder standing for its ``*.csv``."""
+    files: list[Path] = []
+    for item in inputs:
+        p = Path(item)
+        if p.is_dir():
+            found = sorted(p.glob("*.csv"))
+            if not found:
+                raise RecordingError(f"{p}: no .csv files in this folder")
+            files += found
+        elif p.is_file():
+            files.append(p)
+        else:
+            raise RecordingError(f"{p}: no such file or folder")
+    stems = [f.stem for f in files]
+    twice = sorted({s for s in stems if stems.count(s) > 1})
+    if twice:
+        raise RecordingError(f"two input files are both named {twice[0]}.csv; rename one")
+    return files
+
+
+@dataclass(frozen=True)
+class ImportSummary:
+    out_dir: Path
+    files: list[Path] = field(default_factory=list)
+    reports: dict = field(default_factory=dict)
+
+
+def import_files(
+    source: str,
+    inputs: Sequence[str | os.PathLike],
+    out_dir: str | os.PathLike,
+    options: TabletOptions | RobotOptions | None = None,
+    *,
+    tool: str | None = None,
+    shared_surface: bool = False,
+) -> ImportSummary:
+    """Imports every input file of `source` ("tablet" or "robot") into `out_dir`.
+
+    Every file is read and checked first; only then is anything written, each recording
+    atomically (`save_recording`), and then `IMPORT_RECORD`, which keeps the tool (for
+    a touch's checkpoint, see `hcvae.pipeline.touch_tool`) and each file's report. A bad
+    input therefore leaves `out_dir` as it was.
+    """
+    if source not in SOURCES:
+        raise ValueError(f"unknown source {source!r}; available: {', '.join(SOURCES)}")
+    if tool is not None:
+        from hcvae.tool import check_tool
+
+        check_tool(tool)
+    if options is None:
+        options = TabletOptions() if source == "tablet" else RobotOptions()
+    files = input_files(inputs)
+    if source == "tablet":
+        imported = [import_tablet(f, options) for f in files]
+    else:
+        samples = [read_robot_log(f, options) for f in files]
+        if shared_surface:
+            fit = fit_robot_surface(samples, options)
+            imported = [robot_recording(s, fit, options) for s in samples]
+        else:
+            imported = [
+                robot_recording(s, fit_robot_surface([s], options), options) for s in samples
+            ]
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for item in imported:
+        target = out / f"{Path(item.source).stem}.csv"
+        save_recording(target, item.data)
+        written.append(target)
+    reports = {Path(i.source).name: i.report for i in imported}
+    previous = read_import_record(out)
+    record = {
+        "source": source,
+        "options": asdict(options),
+        "shared_surface": shared_surface,
+        "tool": tool if tool is not None else previous.get("tool"),
+        "files": {**previous.get("files", {}), **reports},
+    }
+    atomic_write_text(out / IMPORT_RECORD, json.dumps(record, indent=2) + "\n")
+    return ImportSummary(out_dir=out, files=written, reports=reports)

@@ -1,0 +1,12 @@
+"""Import a pen tablet's or a robot's logs into the recording format.
+
+The same as the installed `hcvae-import` entry point (`hcvae_app/commands/import_recordings.py`);
+run with `--help` for its options.
+"""
+
+import sys
+
+from hcvae_app.commands.import_recordings import main
+
+if __name__ == "__main__":
+    sys.exit(main())
