@@ -159,7 +159,7 @@ def _check_time(path: str, t: np.ndarray, numbers: np.ndarray, column: str) -> f
 def _resample(t: np.ndarray, values: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
     """Linear interpolation of (T, C) `values` at times `t` onto a grid of `period` from
     t[0]. Returns (grid, values on it, mask of grid points inside clock gaps)."""
-    n = int(math.floor((t[-1] - t[0]) / period + 1e-9)) + 1
+    n = int(math.floor((t[-1] - t[0]) / period * (1 + 1e-9))) + 1
     grid = t[0] + np.arange(n) * period
     out = np.stack([np.interp(grid, t, values[:, c]) for c in range(values.shape[1])], axis=1)
     dt = np.diff(t)

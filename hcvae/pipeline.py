@@ -17,6 +17,7 @@ import os
 import platform
 import tempfile
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from datetime import UTC, datetime
 from pathlib import Path
@@ -26,9 +27,10 @@ import torch
 from tqdm import tqdm
 
 from hcvae.checkpoint import save_checkpoint
+from hcvae.data_report import ModelReport, inspect_folder, inspect_model
 from hcvae.demonstrator import write_dataset
 from hcvae.importers import read_import_record
-from hcvae.plots import plot_loss_curves
+from hcvae.plots import plot_data_report, plot_loss_curves
 from hcvae.preprocess import letter_points, touch_demos
 from hcvae.recording import RecordingError, load_folder
 from hcvae.tool import TOOLS, check_tool, tool_from_name
@@ -62,6 +64,58 @@ def discover(data_dir: str | os.PathLike) -> dict[str, dict[str, Path]]:
             f"and/or {data_dir}/touch/<touch>/*.csv"
         )
     return found
+
+
+def model_folders(data_dir: str | os.PathLike) -> dict[str, dict[str, Path]]:
+    """`discover`, or, for a single model's folder (``.../letters/<name>`` or
+    ``.../touch/<name>``, holding the CSV files), that one model."""
+    data_dir = Path(data_dir)
+    if data_dir.is_dir() and any(data_dir.glob("*.csv")):
+        group = data_dir.parent.name
+        if group not in ("letters", "touch"):
+            raise RecordingError(
+                f"{data_dir}: a folder of recordings must sit in letters/ or touch/ "
+                "(letters/<letter>/*.csv, touch/<touch>/*.csv), so that its kind is known"
+            )
+        return {"letters": {}, "touch": {}, group: {data_dir.name: data_dir}}
+    return discover(data_dir)
+
+
+def inspect_data(
+    data_dir: str | os.PathLike,
+    *,
+    out_dir: str | os.PathLike | None = None,
+    tool: str | None = None,
+) -> list[ModelReport]:
+    """The data report (`hcvae.data_report`) of every model folder in `data_dir` (or of
+    the one model folder it is). With `out_dir`, writes ``data_report.json`` and a
+    figure per model there (``letters_<name>.png``, ``touch_<name>.png``)."""
+    if tool is not None:
+        check_tool(tool)
+    found = model_folders(data_dir)
+    reports, figures = [], {}
+    for group in ("letters", "touch"):
+        for name, folder in found[group].items():
+            known = None
+            if group == "touch":
+                known = tool or read_import_record(folder).get("tool") or tool_from_name(name)
+            report, recordings = inspect_folder(group, name, folder, known)
+            if group == "touch" and known is None:
+                report.warnings.append(
+                    f"no tool known for touch '{name}': training needs --tool {'|'.join(TOOLS)}"
+                )
+            reports.append(report)
+            if out_dir is not None:
+                figures[f"{group}_{name}.png"] = plot_data_report(report, recordings)
+    if out_dir is not None:
+        out = Path(out_dir)
+        for fname, fig in figures.items():
+            save_figure(fig, out / fname)
+        text = json.dumps(
+            {"data": str(data_dir), "models": [r.to_dict() for r in reports]}, indent=2
+        )
+        atomic_write_text(out / "data_report.json", text + "\n")
+    return reports
 
 
 def select(found: dict, models: str | list[str]) -> list[tuple[str, str]]:
@@ -109,6 +163,7 @@ def train_one(
     progress: bool,
     steps: int | None = None,
     tool: str | None = None,
+    data_summary: dict | None = None,
 ) -> dict:
     """Trains on `recordings` (from `load_folder`), saves the checkpoint and its
     loss-curve figure; returns the metrics.
@@ -139,6 +194,7 @@ def train_one(
     provenance = {
         "data": data_label,
         "recordings": len(recs),
+        "data_report": data_summary or {},
         "seed": seed,
         "schedule": schedule_dict(sched),
         "metrics": result.metrics,
@@ -217,6 +273,7 @@ def train_models(
     threads: int | None = None,
     steps: int | None = None,
     tool: str | None = None,
+    on_warning: Callable[[str], None] | None = None,
 ) -> dict:
     """Trains the selected models and writes them, their loss curves and a summary to out_dir.
 
@@ -233,6 +290,10 @@ def train_models(
         tool: the tool the touches were demonstrated with; None takes each touch
             folder's import record (`hcvae.importers.IMPORT_RECORD`), then its name's
             prefix ("pen-...", "grinding-..."). A touch with no known tool is an error.
+        on_warning: called with each warning of the data report (`inspect_model`), which
+            runs on every model's recordings before any model trains. A report's error
+            stops training (RecordingError); a model trains on the recordings the report
+            calls usable.
 
     Returns the summary (also written as ``training_summary.json``).
     """
@@ -259,22 +320,34 @@ def train_models(
         else:
             label = str(Path(data_dir).resolve())
         found = discover(data_dir)
-        jobs = [
-            dict(
-                group=group,
-                name=name,
-                # read (and so checked) here, before any model trains
-                recordings=load_folder(found[group][name]),
-                out_dir=out_dir,
-                schedule=schedule,
-                seed=seed,
-                data_label=label,
-                half=half,
-                steps=steps or (SHIPPED_STEPS.get(name) if shipped_recipe else None),
-                tool=touch_tool(name, found[group][name], tool) if group == "touch" else None,
+        jobs, data_warnings = [], {}
+        for group, name in select(found, models):
+            folder = found[group][name]
+            recordings = load_folder(folder)  # read (and so checked) before any model trains
+            job_tool = touch_tool(name, folder, tool) if group == "touch" else None
+            report = inspect_model(group, name, recordings, job_tool)
+            if report.errors:
+                raise RecordingError(f"{folder}: {report.errors[0]}")
+            for w in report.warnings:
+                if on_warning is not None:
+                    on_warning(f"{group}/{name}: {w}")
+            data_warnings[name] = report.warnings
+            usable = set(report.usable)
+            jobs.append(
+                dict(
+                    group=group,
+                    name=name,
+                    recordings=[r for r in recordings if r.source in usable],
+                    out_dir=out_dir,
+                    schedule=schedule,
+                    seed=seed,
+                    data_label=label,
+                    half=half,
+                    steps=steps or (SHIPPED_STEPS.get(name) if shipped_recipe else None),
+                    tool=job_tool,
+                    data_summary=report.summary(),
+                )
             )
-            for group, name in select(found, models)
-        ]
         workers = default_workers(len(jobs)) if workers is None else min(workers, len(jobs))
         if workers == 1:
             previous_threads = torch.get_num_threads()
@@ -309,6 +382,7 @@ def train_models(
         # the sum of the models' own times: with several workers, more than the wall time
         "total_wall_time_s": float(sum(m["wall_time_s"] for m in models_all)),
         "models": models_all,
+        "data_warnings": data_warnings,
     }
     atomic_write_text(out_dir / "training_summary.json", json.dumps(summary, indent=2) + "\n")
     return summary

@@ -91,3 +91,55 @@ def plot_letter(letter, command=None):
     ax[1].set_title("generated force")
     fig.tight_layout()
     return fig
+
+
+def plot_data_report(report, recordings):
+    """A model folder's recordings as training sees them (`hcvae.data_report`).
+
+    Letters: each file's contact segments in the plane, coloured by stroke, start (o) and
+    end (x) marked; files training leaves out in grey. Touches: each file's longest
+    segment, resampled to 100 samples and offset to its start (eq. 4), in the plane and
+    its force against normalised time.
+    """
+    from hcvae.preprocess import XYF, contact_segments, offset_to_start, resample, touch_segment
+
+    by_source = {f.source: f for f in report.files}
+    if report.group == "letters":
+        fig, ax = new_figure(figsize=(5.5, 5.5))
+        for rec in recordings:
+            usable = by_source[rec.source].usable
+            for k, s in enumerate(contact_segments(rec)):
+                xy = rec.data[s][:, XYF[:2]] * 1e3
+                color = f"C{k % 10}" if usable else "0.7"
+                ax.plot(xy[:, 0], xy[:, 1], color=color, lw=0.6, alpha=0.8 if usable else 0.5)
+                ax.plot(*xy[0], "o", color=color, ms=3)
+                ax.plot(*xy[-1], "x", color=color, ms=4)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [mm]")
+        ax.set_ylabel("y [mm]")
+        ax.set_title(
+            f"letter '{report.name}': {len(report.usable)} of {len(recordings)} recordings, "
+            f"{report.stroke_count} strokes (grey: left out)",
+            fontsize=9,
+        )
+        return fig
+    fig, ax = new_figure(1, 2, figsize=(10, 4.2), gridspec_kw={"width_ratios": [1, 1.3]})
+    tau = np.linspace(0, 1, 100)
+    for i, rec in enumerate(recordings):
+        if not by_source[rec.source].usable:
+            continue
+        t, xyf = touch_segment(rec)
+        traj = offset_to_start(resample(t, xyf, 100)) if len(t) >= 4 else xyf - xyf[:1]
+        ax[0].plot(traj[:, 0] * 1e3, traj[:, 1] * 1e3, lw=0.6, color=f"C{i % 10}")
+        ax[1].plot(tau[: len(traj)], traj[:, 2] + xyf[0, 2], lw=0.6, color=f"C{i % 10}")
+    ax[0].set_aspect("equal")
+    ax[0].set_xlabel("x - x_start [mm]")
+    ax[0].set_ylabel("y - y_start [mm]")
+    ax[0].set_title(f"touch '{report.name}': the lines as CVAE_traj sees them", fontsize=9)
+    ax[1].set_xlabel("normalised time")
+    ax[1].set_ylabel("fz [N]")
+    ax[1].set_ylim(bottom=0)
+    ax[1].ticklabel_format(axis="y", useOffset=False)
+    ax[1].set_title(f"force (tool: {report.tool or 'unknown'})", fontsize=9)
+    fig.tight_layout()
+    return fig

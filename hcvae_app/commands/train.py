@@ -8,6 +8,12 @@ Examples:
     python tools/train.py --model all --out hcvae/pretrained
     python tools/train.py --data my_recordings --model pen-short --out my_models
     python tools/train.py --model A --schedule paper --out runs/paper_A
+    python tools/train.py --data my_data --model wipe --tool grinder --steps 300 --out runs/try
+
+Before training, the data report (hcvae-inspect) checks every model's recordings: its
+warnings are printed, and a model trains on the recordings it calls usable (e.g. a
+letter's recordings with the most common number of strokes); where training cannot work
+it stops with the reason.
 """
 
 from __future__ import annotations
@@ -46,6 +52,18 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="torch threads per process (default: cores / workers)",
     )
+    parser.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="optimiser steps per model, instead of the schedule's (a quick try)",
+    )
+    parser.add_argument(
+        "--tool",
+        default=None,
+        help="pen or grinder: the tool the touches were demonstrated with (default: the "
+        "import record's, else the name's prefix pen-/grinding-)",
+    )
     args = parser.parse_args(argv)
 
     def run():
@@ -60,6 +78,9 @@ def main(argv: list[str] | None = None) -> int:
             half=not args.fp32,
             workers=args.workers,
             threads=args.threads,
+            steps=args.steps,
+            tool=args.tool,
+            on_warning=lambda w: print(f"warning: {w}", file=sys.stderr, flush=True),
         )
         for m in summary["models"]:
             print(
