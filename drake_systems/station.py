@@ -84,3 +84,17 @@ def make_control_plant(tool: str, time_step: float = 0.0) -> tuple[MultibodyPlan
     models = add_station_models(plant, tool)
     plant.Finalize()
     return plant, models
+
+
+def plate_half_extent_m(plant: MultibodyPlant, scene_graph, models: StationModels) -> np.ndarray:
+    """(x, y) half sizes [m] of the plate's top surface, from its collision box (the
+    one place its size is given is models_urdf/plate.urdf)."""
+    from pydrake.geometry import Box
+
+    inspector = scene_graph.model_inspector()
+    body = plant.GetBodyByName("plate", models.plate)
+    for geometry in plant.GetCollisionGeometriesForBody(body):
+        shape = inspector.GetShape(geometry)
+        if isinstance(shape, Box):
+            return np.array([shape.width() / 2, shape.depth() / 2])
+    raise ValueError("the plate has no box collision geometry")

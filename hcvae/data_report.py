@@ -36,9 +36,12 @@ from hcvae.recording import Recording, load_folder
 from hcvae.tool import FORCE_RANGE_N
 
 # A touch's longest segment is "a line" when no sample strays further from its chord
-# than this fraction of the chord's length (the shipped touches stray up to ~0.35: the
-# grinder's reciprocation overshoots the line's ends).
-LINE_DEVIATION_LIMIT = 0.5
+# than this fraction of the chord's length. Any circle strays at least 0.5 (its radius
+# from its diameter); the demonstrator's touches stray up to ~0.2 (the grinder's
+# reciprocation overshooting a short line's ends), and their decoded strokes up to 0.2
+# of the letters' strokes (docs/BENCHMARKS.md). `hcvae_app.fit` applies the same rule to
+# the decoded command.
+LINE_DEVIATION_LIMIT = 0.35
 MIN_LINE_M = 1e-3  # shorter chords are no line
 # A letter's stroke is straight when it bulges less than this fraction of its length
 # (a hand's bow: ~0.02).

@@ -142,3 +142,37 @@ def robot_log(
         ["%.5f"] + ["%.6f"] * 3 + ["%.7f"] * 4 + ["%.5f"] * 6,
     )
     return text, RobotLogTruth(t=clock, fz=fz, normal=R_BS.apply([0.0, 0.0, 1.0]))
+
+
+def wiping_recording(
+    rng: np.random.Generator,
+    *,
+    diameter_m: float = 0.15,
+    loops: float = 2.5,
+    force_n: tuple[float, float] = (5.0, 30.0),
+    period_s: float = 0.01,
+    duration_s: float = 8.0,
+) -> np.ndarray:
+    """A kinesthetic wiping demonstration in the recording format (T, 13): approach,
+    circles `diameter_m` across pressed with a force drifting within `force_n`, retreat.
+    What the issue's real wiping data looks like: not a line drawn with a touch."""
+    n_air, n = int(1.0 / period_s), int(duration_s / period_s)
+    phase = 2 * np.pi * loops * np.linspace(0, 1, n)
+    r = diameter_m / 2
+    xy = np.c_[r * np.cos(phase) - r, r * np.sin(phase)] + rng.normal(0, 2e-4, (n, 2))
+    lo, hi = force_n
+    fz = lo + (hi - lo) * 0.5 * (1 + np.sin(np.linspace(0, 3 * np.pi, n) + rng.uniform(0, 6)))
+    ramp = np.minimum(1.0, np.minimum(np.arange(n), np.arange(n)[::-1]) / 20)
+    fz *= ramp
+    z_air = np.linspace(0.05, 0.0, n_air)
+    xy_all = np.r_[np.tile(xy[0], (n_air, 1)), xy, np.tile(xy[-1], (n_air, 1))]
+    z = np.r_[z_air, -2e-5 * fz, z_air[::-1]]
+    f = np.r_[np.zeros(n_air), fz, np.zeros(n_air)]
+    total = len(f)
+    v = np.gradient(xy_all, period_s, axis=0)
+    speed = np.linalg.norm(v, axis=1, keepdims=True)
+    fxy = 0.3 * f[:, None] * np.where(speed > 1e-4, v / np.maximum(speed, 1e-9), 0.0)
+    pos = np.c_[xy_all, z]
+    moment = np.cross(pos, np.c_[fxy, -f])
+    rpy = np.tile([0.0, 0.0, 0.0], (total, 1))
+    return np.c_[np.arange(total) * period_s, pos, rpy, fxy, f, moment]

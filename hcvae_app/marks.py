@@ -1,8 +1,9 @@
-"""The plate's picture and mark completeness, from the marks a run logged
+"""The plate's picture, mark completeness and mark precision, from the marks a run logged
 (`drake_systems.plate_mark_map.PlateMarkMap`)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,6 +25,18 @@ class MarkImage:
 
     size_m: float = 0.06
     pixels: int = 200
+
+    @classmethod
+    def covering(
+        cls, marks: np.ndarray, *, min_size_m: float = 0.06, pixel_m: float = 3e-4, step_m=0.01
+    ) -> MarkImage:
+        """The image of at least `min_size_m` that holds every mark (grown in `step_m`
+        steps), so that marks far off the letter show in the picture instead of falling
+        off its edge."""
+        on = marks[marks[:, _AMOUNT] > 0]
+        reach = float(np.max(np.abs(on[:, [_X, _Y]]) + on[:, [_RADIUS]])) if len(on) else 0.0
+        size = max(min_size_m, step_m * math.ceil(2 * reach / step_m))
+        return cls(size_m=size, pixels=int(round(size / pixel_m)))
 
     @property
     def pixel_m(self) -> float:
@@ -79,3 +92,35 @@ def completeness(marks: np.ndarray, path_xy: np.ndarray, tolerance_m: float = 1e
         return 0.0
     dist, _ = cKDTree(centres).query(mid)
     return min(1.0, float(ds[dist <= tolerance_m].sum() / ds.sum()))
+
+
+# The band around the commanded letter's strokes within which a mark counts as the
+# letter's [m]: the touches' own motion about the line (up to ~4 mm for the shipped
+# ones, docs/DESIGN.md) plus the tool's mark radius and the tracking error.
+MARK_BAND_M = 0.005
+
+
+def precision(
+    image: np.ndarray, spec: MarkImage, stroke_points: np.ndarray, band_m: float = MARK_BAND_M
+) -> float | None:
+    """The share of the marked area (pixels of `image` > 0, laid out by `spec`) within
+    `band_m` of the letter's strokes, the (M, 6) stroke points' start-end segments in the
+    plate frame. None where nothing is marked.
+
+    Completeness asks whether the letter was drawn; precision asks whether what was drawn
+    is the letter. A touch that draws circles around every stroke covers the letter (100 %
+    complete) and much else (low precision).
+    """
+    rows, cols = np.nonzero(image > 0)
+    if not rows.size:
+        return None
+    coords = (np.arange(spec.pixels) + 0.5) * spec.pixel_m - spec.size_m / 2
+    p = np.c_[coords[cols], coords[rows]]
+    nearest = np.full(len(p), np.inf)
+    for s in stroke_points:
+        a, b = s[:2], s[3:5]
+        d = b - a
+        length2 = float(d @ d)
+        u = np.clip(((p - a) @ d) / length2, 0.0, 1.0) if length2 > 0 else np.zeros(len(p))
+        nearest = np.minimum(nearest, np.linalg.norm(p - (a + u[:, None] * d), axis=1))
+    return float(np.mean(nearest <= band_m))

@@ -1,5 +1,5 @@
-"""What a run measured: tracking over the commanded strokes, contact, and how much of the
-commanded path the plate's marks cover."""
+"""What a run measured: tracking over the commanded strokes, contact, how much of the
+commanded path the plate's marks cover, and how much of the marks is the letter."""
 
 from __future__ import annotations
 
@@ -7,12 +7,21 @@ import numpy as np
 
 from drake_systems.force_logger import LogTable
 from hcvae.preprocess import CONTACT_THRESHOLD_N
-from hcvae_app.marks import completeness
+from hcvae_app.marks import MARK_BAND_M, MarkImage, completeness, precision
 
 
-def run_metrics(log: LogTable, marks: np.ndarray, p_WPlate: np.ndarray) -> dict:
-    """Tracking metrics over the commanded-contact phase (stroke index >= 0), and the
-    share of the commanded path that the `marks` (plate frame at `p_WPlate`) cover.
+def run_metrics(
+    log: LogTable,
+    marks: np.ndarray,
+    p_WPlate: np.ndarray,
+    stroke_points: np.ndarray,
+    mark_image: tuple[np.ndarray, MarkImage] | None = None,
+) -> dict:
+    """Tracking metrics over the commanded-contact phase (stroke index >= 0), the share
+    of the commanded path that the `marks` (plate frame at `p_WPlate`) cover, and the
+    share of the marked area within `MARK_BAND_M` of the letter's strokes (the (M, 6)
+    `stroke_points`, plate frame), measured on `mark_image` (image, layout; default: the
+    marks rasterized by `MarkImage.covering`).
 
     Contact is counted where the measured normal force exceeds the paper's threshold
     (`hcvae.preprocess.CONTACT_THRESHOLD_N`), as in the demonstrations.
@@ -38,13 +47,21 @@ def run_metrics(log: LogTable, marks: np.ndarray, p_WPlate: np.ndarray) -> dict:
             }
         )
     out["mark_completeness"] = completeness(marks, path)
+    if mark_image is None:
+        spec = MarkImage.covering(marks)
+        mark_image = (spec.rasterize(marks, "ink"), spec)
+    out["mark_precision"] = precision(mark_image[0], mark_image[1], stroke_points)
+    out["mark_band_m"] = MARK_BAND_M
     out["max_force_n"] = float(np.max(fz)) if len(fz) else 0.0
     return out
 
 
+PRECISION_WARNING = 0.9  # below it, a run is told that its mark is not the letter
+
+
 def run_warnings(metrics: dict) -> list[str]:
     """What a user should be told about a run that completed: results that look like a
-    success but leave no mark."""
+    success but leave no mark, or a mark that is not the letter."""
     warnings = []
     if metrics.get("drawing_samples", 0) and metrics.get("contact_fraction", 0.0) == 0.0:
         warnings.append(
@@ -54,5 +71,12 @@ def run_warnings(metrics: dict) -> list[str]:
     elif metrics.get("mark_completeness", 1.0) < 0.5:
         warnings.append(
             f"the marks cover only {metrics['mark_completeness']:.0%} of the commanded path"
+        )
+    mark_precision = metrics.get("mark_precision")
+    if mark_precision is not None and mark_precision < PRECISION_WARNING:
+        warnings.append(
+            f"only {mark_precision:.0%} of the marked area lies within "
+            f"{metrics.get('mark_band_m', MARK_BAND_M) * 1e3:g} mm of the letter's strokes: "
+            "the mark is not the letter"
         )
     return warnings

@@ -27,7 +27,7 @@ def write_outputs(result, *, diagram, meshcat=None, visualizer=None) -> list[str
     if picture.note:
         notes.append(picture.note)
     result.summary["diagram"] = picture.path.name
-    result.summary["notes"] = notes
+    result.summary["notes"] = result.summary.get("notes", []) + notes
     atomic_write_text(out / "summary.json", json.dumps(result.summary, indent=2) + "\n")
     save_figure(plot_plate(result), out / "plate.png")
     save_figure(plot_forces(result), out / "forces.png")

@@ -25,15 +25,31 @@ def plot_plate(result, ax=None, title: str | None = None):
     if ax is None:
         fig, ax = new_figure(figsize=(5, 5))
     im = draw_mark(ax, result.mark_image, result.mark_extent_m, result.mark_mode)
+    s = result.summary
+    for k, p in enumerate(np.asarray(s.get("stroke_points", []))):
+        ax.plot(
+            [p[0] * 1e3, p[3] * 1e3],
+            [p[1] * 1e3, p[4] * 1e3],
+            "--",
+            color="0.4",
+            lw=0.6,
+            label="commanded strokes" if k == 0 else None,
+        )
+    half = s.get("plate_half_extent_m")
+    if half is not None and max(half) < result.mark_extent_m[1]:  # the plate's edge shows
+        hx, hy = (v * 1e3 for v in half)
+        ax.plot([-hx, hx, hx, -hx, -hx], [-hy, -hy, hy, hy, -hy], color="k", lw=1.0)
     label = "ink" if result.mark_mode == "ink" else "wear"
     if fig is not None and label == "wear":
         fig.colorbar(im, ax=ax, label="removed depth [µm]", shrink=0.8)
     ax.set_xlabel("x on plate [mm]")
     ax.set_ylabel("y on plate [mm]")
-    s = result.summary
-    ax.set_title(
-        title or f"'{s['scenario']['char']}' {s['touch_model']}, {s['scenario']['tool']} ({label})"
-    )
+    default = f"'{s['scenario']['char']}' {s['touch_model']}, {s['scenario']['tool']} ({label})"
+    if s.get("mark_precision") is not None:
+        default += (
+            f"\nprecision {s['mark_precision']:.0%}, completeness {s['mark_completeness']:.0%}"
+        )
+    ax.set_title(title or default, fontsize=10)
     return fig if fig is not None else ax
 
 

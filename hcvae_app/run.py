@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +18,9 @@ from drake_systems.force_logger import LogTable
 from drake_systems.reach import check_reach
 from drake_systems.scenario import Scenario
 from drake_systems.signals import Command, Contact, index, span
+from drake_systems.station import plate_half_extent_m
 from hcvae.generate import stroke_order_model, touch_model
+from hcvae_app.fit import check_fit
 from hcvae_app.marks import MarkImage
 from hcvae_app.metrics import run_metrics, run_warnings
 
@@ -74,6 +76,7 @@ def simulate(
     progress: bool = True,
     record_html: bool = True,
     reach_check: bool = True,
+    fit_check: bool = True,
     duration_s: float | None = None,
 ) -> RunResult:
     """Builds and runs the station for `scenario`; writes the run's files to `out_dir`
@@ -83,6 +86,8 @@ def simulate(
         UnknownModelError, ValueError: unknown letter, touch or tool.
         PermissionError: `out_dir` cannot be written (found before simulating).
         OutOfReachError: a command outside the arm's reach (found before simulating).
+        FitError: the touch does not fit the letter's strokes, the plate or the tool
+            (`hcvae_app.fit.check_fit`, before simulating; `fit_check=False` skips it).
         SimulationFailure: NaN or a force over the safety limit; the log so far is written.
     """
     validate(scenario)
@@ -99,6 +104,23 @@ def simulate(
     q0 = h.plant.GetPositions(h.plant.GetMyContextFromRoot(root), h.models.arm)
     trajectory = h.command_trajectory(root)
     end_time = trajectory.end_time() if duration_s is None else float(duration_s)
+    stroke_points = h.stroke_points(root)
+    notes = []
+    fit = None
+    if fit_check:
+        fit = check_fit(
+            trajectory.vector_values(np.arange(0.0, trajectory.end_time(), 2e-3)),
+            stroke_points,
+            p_WPlate=h.mark_map.p_WCenter,
+            plate_half_extent_m=plate_half_extent_m(h.plant, h.scene_graph, h.models),
+            tool=scenario.resolved_tool,
+            safety_force_n=scenario.safety_force_n,
+            touch_name=h.touch.touch.name,
+            touch_length_range_m=h.touch.touch.length_range_m,
+        )
+        notes += fit.notes
+    else:
+        notes.append("the touch's fit to the letter was not checked (fit_check=False)")
     if reach_check:
         path = trajectory.vector_values(np.arange(0.0, trajectory.end_time(), 0.05))
         check_reach(h.control_plant, h.control_models.tip_frame, path[_POSITION].T, q_seed=q0)
@@ -112,8 +134,9 @@ def simulate(
     # the results
     log = h.logger.table(root)
     marks = h.mark_map.marks(root)
-    image = MarkImage()
-    metrics = run_metrics(log, marks, h.mark_map.p_WCenter)
+    image = MarkImage.covering(marks)
+    mark_image = image.rasterize(marks, h.mark_map.mode)
+    metrics = run_metrics(log, marks, h.mark_map.p_WCenter, stroke_points, (mark_image, image))
     summary = {
         "simulated_time_s": root.get_time(),
         "wall_time_s": wall,
@@ -126,7 +149,10 @@ def simulate(
         "command_duration_s": trajectory.end_time(),
         "scenario": scenario.to_dict(),
         "q0": q0.tolist(),
-        "stroke_points": h.stroke_points(root).tolist(),
+        "stroke_points": stroke_points.tolist(),
+        "fit": None if fit is None else asdict(fit),
+        "plate_half_extent_m": plate_half_extent_m(h.plant, h.scene_graph, h.models).tolist(),
+        "notes": notes,
         "touch_model": h.touch.touch.name,
         "checkpoints": {
             "stroke_order": h.stroke_order.model.checkpoint.path,
@@ -137,7 +163,7 @@ def simulate(
         summary=summary,
         log=log,
         marks=marks,
-        mark_image=image.rasterize(marks, h.mark_map.mode),
+        mark_image=mark_image,
         mark_extent_m=image.extent_m,
         mark_mode=h.mark_map.mode,
         out_dir=out,

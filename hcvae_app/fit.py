@@ -1,0 +1,129 @@
+"""Before a run: does the touch fit the strokes it is asked to draw?
+
+A touch model learned from data that is not a line drawn with a touch (wiping circles,
+say) decodes that motion around every stroke, and a simulation of it would mark the plate
+with something that is not the letter. `check_fit` finds that in the decoded command, in
+milliseconds, and refuses the run with the reason; what only deserves a word goes into
+the run's notes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_systems.signals import Command, index
+from hcvae.data_report import LINE_DEVIATION_LIMIT
+from hcvae.tool import FORCE_RANGE_N
+
+_X, _Y, _FZ, _STROKE = (index(Command, f) for f in ("x", "y", "fz", "stroke"))
+# How close to the plate's edge a drawing may come [m]: the tool's tip needs the surface
+# under its whole contact patch.
+EDGE_MARGIN_M = 0.005
+
+
+class FitError(ValueError):
+    """The touch does not fit the strokes, the work piece or the tool; the run is refused."""
+
+
+@dataclass(frozen=True)
+class FitReport:
+    """What `check_fit` measured.
+
+    Attributes:
+        stray_ratio: per stroke, how far the decoded command strays from the stroke's
+            line, as a fraction of the stroke's length.
+        max_force_n: the largest commanded force.
+        extent_m: the largest |x|, |y| of the drawing in the plate frame.
+        notes: what is worth a word but does not stop the run.
+    """
+
+    stray_ratio: list[float]
+    max_force_n: float
+    extent_m: list[float]
+    notes: list[str]
+
+
+def distance_to_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The distance of (P, 2) points from the segment a-b."""
+    d = b - a
+    length = float(np.linalg.norm(d))
+    if length < 1e-12:
+        return np.linalg.norm(p - a, axis=1)
+    u = d / length
+    s = np.clip((p - a) @ u, 0.0, length)
+    return np.linalg.norm(p - (a + s[:, None] * u), axis=1)
+
+
+def check_fit(
+    command: np.ndarray,
+    stroke_points: np.ndarray,
+    *,
+    p_WPlate: np.ndarray,
+    plate_half_extent_m: np.ndarray,
+    tool: str,
+    safety_force_n: float,
+    touch_name: str,
+    touch_length_range_m: tuple[float, float],
+) -> FitReport:
+    """Checks the decoded command against the strokes, the plate and the tool.
+
+    Args:
+        command: (`Command` fields, T) samples of the command trajectory.
+        stroke_points: (M, 6) VAE_point's strokes, in the plate frame.
+
+    Raises:
+        FitError: the command strays from a stroke's line by more than
+            `LINE_DEVIATION_LIMIT` of its length (the data report's rule for a line),
+            leaves the plate, or asks for more force than the tool's range or the safety
+            limit. The message gives every reason.
+    """
+    xy = np.c_[command[_X] - p_WPlate[0], command[_Y] - p_WPlate[1]]
+    stroke = np.round(command[_STROKE]).astype(int)
+    reasons, notes, strays = [], [], []
+    for k, p in enumerate(stroke_points):
+        on = stroke == k
+        a, b = p[:2], p[3:5]
+        length = float(np.linalg.norm(b - a))
+        stray = float(distance_to_segment(xy[on], a, b).max()) if on.any() else 0.0
+        strays.append(stray / max(length, 1e-3))
+        if stray > LINE_DEVIATION_LIMIT * max(length, 1e-3):
+            reasons.append(
+                f"stroke {k + 1} ({length * 1e3:.0f} mm) is drawn up to {stray * 1e3:.0f} mm "
+                "away from its line"
+            )
+    drawing = stroke >= 0
+    extent = np.abs(xy[drawing]).max(axis=0) if drawing.any() else np.zeros(2)
+    room = plate_half_extent_m - EDGE_MARGIN_M
+    if np.any(extent > room):
+        reasons.append(
+            f"the drawing reaches {extent.max() * 1e3:.0f} mm from the plate's centre, past "
+            f"its usable half-size of {room.min() * 1e3:.0f} mm"
+        )
+    fz = command[_FZ]
+    peak = float(fz.max()) if fz.size else 0.0
+    hi = FORCE_RANGE_N[tool][1]
+    if peak > hi:
+        reasons.append(f"it commands up to {peak:.1f} N, over the {tool}'s range of {hi:g} N")
+    if peak > safety_force_n:
+        reasons.append(f"it commands {peak:.1f} N, over the safety limit of {safety_force_n:g} N")
+    lengths = np.linalg.norm(stroke_points[:, 3:5] - stroke_points[:, :2], axis=1)
+    lo = touch_length_range_m[0]
+    too_short = [k + 1 for k, length in enumerate(lengths) if length < 0.5 * lo]
+    if too_short:
+        notes.append(
+            f"stroke(s) {', '.join(map(str, too_short))} are shorter than half the touch's "
+            f"shortest demonstrated line ({lo * 1e3:.0f} mm): the touch is extrapolated there"
+        )
+    if reasons:
+        strayed = [r for r in reasons if "away from its line" in r]
+        hint = (
+            " (its demonstrations are probably not lines drawn with a touch: see hcvae-inspect)"
+            if strayed
+            else ""
+        )
+        raise FitError(
+            f"touch '{touch_name}' does not fit this letter: " + "; ".join(reasons) + hint
+        )
+    return FitReport(stray_ratio=strays, max_force_n=peak, extent_m=extent.tolist(), notes=notes)
