@@ -46,6 +46,9 @@ TABLET_COLUMNS = ("t", "x", "y", "p")
 ROBOT_COLUMNS = ("t", "x", "y", "z", "qw", "qx", "qy", "qz", "fx", "fy", "fz", "tx", "ty", "tz")
 TIME_UNITS = {"ms": 1e-3, "s": 1.0}
 QUATERNION_TOLERANCE = 1e-2  # |‖q‖ - 1| beyond this is not a rotation, but a bad column
+# The mean contact force on the tool may lean this far from the surface normal (friction
+# up to mu = 1); more means the wrench is read in the wrong frame.
+MAX_FORCE_ANGLE_DEG = 45.0
 GAP_PERIODS = 3.0  # a clock gap longer than this many periods is a pause of the device
 # A plausible sample period and motion span: outside them the units are wrong.
 PERIOD_RANGE_S = (1e-4, 0.5)
@@ -343,6 +346,8 @@ class SurfaceFit:
         radius_m: the quadric's smallest radius of curvature (inf for a plane).
         force_angle_deg: the angle between the mean contact force on the tool and the
             normal.
+        normal_uncertainty_deg: the plane fit's standard error of the normal's tilt, from
+            the residual and the points' spread (None where the force fixed it).
     """
 
     origin: np.ndarray
@@ -353,6 +358,7 @@ class SurfaceFit:
     quadric_rms_m: float
     radius_m: float
     force_angle_deg: float
+    normal_uncertainty_deg: float | None = None
 
     @property
     def normal(self) -> np.ndarray:
@@ -401,12 +407,14 @@ def fit_surface(
     centroid = contact_points.mean(axis=0)
     centred = contact_points - centroid
     f_mean = contact_forces.mean(axis=0)
+    spread = None
     if normal is not None:
         n, method = np.asarray(normal, float) / np.linalg.norm(normal), "given"
     else:
         _, s, vt = np.linalg.svd(centred, full_matrices=False)
-        n, method = vt[2], "plane fit"
+        n, method, spread = vt[2], "plane fit", float(s[1])
         if s[1] < 3.0 * s[2]:
+            spread = None
             along = vt[0]
             across_force = f_mean - (f_mean @ along) * along
             if np.linalg.norm(across_force) > 1e-9:
@@ -423,15 +431,17 @@ def fit_surface(
     hessian = np.array([[2 * coef[0], coef[1]], [coef[1], 2 * coef[2]]])
     k = float(np.max(np.abs(np.linalg.eigvalsh(hessian))))
     cos = float(f_mean @ n / max(np.linalg.norm(f_mean), 1e-12))
+    rms = float(np.sqrt(np.mean(h * h)))
     return SurfaceFit(
         origin=centroid,
         rotation=rotation,
         method=method,
-        rms_m=float(np.sqrt(np.mean(h * h))),
+        rms_m=rms,
         max_m=float(np.max(np.abs(h))),
         quadric_rms_m=float(np.sqrt(np.mean((h - design @ coef) ** 2))),
         radius_m=1.0 / k if k > 1e-9 else math.inf,
         force_angle_deg=math.degrees(math.acos(max(-1.0, min(1.0, cos)))),
+        normal_uncertainty_deg=None if spread is None else math.degrees(rms / spread),
     )
 
 
@@ -519,11 +529,18 @@ def fit_robot_surface(
         np.concatenate([s.p_B[s.free] for s in samples]),
         None if options.surface_normal is None else np.asarray(options.surface_normal, float),
     )
+    names = ", ".join(s.source for s in samples)
     if fit.method != "given" and fit.force_angle_deg > 90.0:
-        names = ", ".join(s.source for s in samples)
         raise RecordingError(
             f"{names}: the contact force on the tool points into the surface "
             f"({fit.force_angle_deg:.0f} deg from its normal): check --force-on and --wrench-frame"
+        )
+    if fit.method == "plane fit" and fit.force_angle_deg > MAX_FORCE_ANGLE_DEG:
+        raise RecordingError(
+            f"{names}: the mean contact force is {fit.force_angle_deg:.0f} deg from the fitted "
+            f"surface's normal, which would take a friction coefficient over "
+            f"{math.tan(math.radians(fit.force_angle_deg)):.1f}: check --wrench-frame "
+            "(or give --surface-normal)"
         )
     return fit
 
@@ -551,7 +568,13 @@ def robot_recording(
     if fit.force_angle_deg > 30.0:
         notes.append(
             f"the mean contact force is {fit.force_angle_deg:.0f} deg from the surface normal "
-            "(friction, or a wrong --wrench-frame)"
+            "(strong friction, or a wrong --wrench-frame)"
+        )
+    if fit.normal_uncertainty_deg is not None and fit.normal_uncertainty_deg > 1.0:
+        notes.append(
+            f"the contact points fix the surface's normal only to about "
+            f"{fit.normal_uncertainty_deg:.1f} deg (noise against their spread): "
+            "consider --shared-surface or --surface-normal"
         )
     if in_gap.any():
         notes.append(f"{int(in_gap.sum())} samples interpolated across clock gaps")

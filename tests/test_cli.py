@@ -19,6 +19,8 @@ COMMANDS = {
     "train": "hcvae-train",
     "show_diagram": "hcvae-show-diagram",
     "reproduce_paper": "hcvae-reproduce",
+    "import_recordings": "hcvae-import",
+    "inspect_data": "hcvae-inspect",
 }
 
 
