@@ -49,7 +49,10 @@ QUATERNION_TOLERANCE = 1e-2  # |‖q‖ - 1| beyond this is not a rotation, but 
 # The mean contact force on the tool may lean this far from the surface normal (friction
 # up to mu = 1); more means the wrench is read in the wrong frame.
 MAX_FORCE_ANGLE_DEG = 45.0
-GAP_PERIODS = 3.0  # a clock gap longer than this many periods is a pause of the device
+GAP_PERIODS = 3.0
+# The F statistic over which the quadric's better fit is curvature, not chance (F(3, N)
+# exceeds 10 by chance with p < 1e-5 for the hundreds of contact samples of a file).
+CURVED_F = 10.0  # a clock gap longer than this many periods is a pause of the device
 # A plausible sample period and motion span: outside them the units are wrong.
 PERIOD_RANGE_S = (1e-4, 0.5)
 SPAN_RANGE_M = (1e-3, 1.0)
@@ -348,6 +351,8 @@ class SurfaceFit:
             normal.
         normal_uncertainty_deg: the plane fit's standard error of the normal's tilt, from
             the residual and the points' spread (None where the force fixed it).
+        curvature_f: the F statistic of the quadric against the plane (3 more
+            parameters): how much better than chance the curved surface fits.
     """
 
     origin: np.ndarray
@@ -359,6 +364,7 @@ class SurfaceFit:
     radius_m: float
     force_angle_deg: float
     normal_uncertainty_deg: float | None = None
+    curvature_f: float = 0.0
 
     @property
     def normal(self) -> np.ndarray:
@@ -366,9 +372,9 @@ class SurfaceFit:
 
     @property
     def looks_curved(self) -> bool:
-        """The quadric explains most of the distance from the plane: a curved surface
-        rather than noise about a flat one."""
-        return self.rms_m > 2e-4 and self.quadric_rms_m < 0.6 * self.rms_m
+        """The quadric fits far better than chance would make it (F > `CURVED_F`): a
+        curved surface rather than noise about a flat one."""
+        return self.rms_m > 5e-5 and self.curvature_f > CURVED_F
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -432,6 +438,9 @@ def fit_surface(
     k = float(np.max(np.abs(np.linalg.eigvalsh(hessian))))
     cos = float(f_mean @ n / max(np.linalg.norm(f_mean), 1e-12))
     rms = float(np.sqrt(np.mean(h * h)))
+    rss_plane, rss_quadric = float(h @ h), float(np.sum((h - design @ coef) ** 2))
+    dof = max(1, len(h) - 6)
+    f_stat = ((rss_plane - rss_quadric) / 3) / max(rss_quadric / dof, 1e-30)
     return SurfaceFit(
         origin=centroid,
         rotation=rotation,
@@ -442,6 +451,7 @@ def fit_surface(
         radius_m=1.0 / k if k > 1e-9 else math.inf,
         force_angle_deg=math.degrees(math.acos(max(-1.0, min(1.0, cos)))),
         normal_uncertainty_deg=None if spread is None else math.degrees(rms / spread),
+        curvature_f=float(f_stat),
     )
 
 
@@ -561,16 +571,17 @@ def robot_recording(
     notes = []
     if fit.looks_curved:
         notes.append(
-            f"the contact points are not on a plane: {fit.rms_m * 1e3:.2f} mm RMS from it, "
-            f"{fit.quadric_rms_m * 1e3:.2f} mm from a curved surface of radius "
-            f"{fit.radius_m * 1e3:.0f} mm; positions are written in the plane's frame"
+            f"the work piece looks curved: the contact points are {fit.rms_m * 1e3:.2f} mm RMS "
+            f"from the plane, {fit.quadric_rms_m * 1e3:.2f} mm from a curved surface of radius "
+            f"about {fit.radius_m * 1e3:.0f} mm; positions and fz are written in the plane's "
+            "frame, which is only an approximation there"
         )
     if fit.force_angle_deg > 30.0:
         notes.append(
             f"the mean contact force is {fit.force_angle_deg:.0f} deg from the surface normal "
             "(strong friction, or a wrong --wrench-frame)"
         )
-    if fit.normal_uncertainty_deg is not None and fit.normal_uncertainty_deg > 1.0:
+    if fit.normal_uncertainty_deg is not None and fit.normal_uncertainty_deg > 0.5:
         notes.append(
             f"the contact points fix the surface's normal only to about "
             f"{fit.normal_uncertainty_deg:.1f} deg (noise against their spread): "

@@ -161,7 +161,7 @@ def test_a_curved_work_piece_shows_in_the_residual(tmp_path, letter):
     assert cylinder["looks_curved"] and not flat["looks_curved"]
     assert abs(cylinder["radius_m"] - 0.15) < 0.015
     assert cylinder["rms_m"] > 10 * flat["rms_m"]
-    assert any("not on a plane" in n for n in reports["cylinder"]["notes"])
+    assert any("looks curved" in n for n in reports["cylinder"]["notes"])
 
 
 def test_one_line_per_file_fixes_its_plane_by_the_force_and_a_shared_surface_by_all(tmp_path):
