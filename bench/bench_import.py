@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import shutil
 import tempfile
 import time
 from datetime import UTC, datetime
@@ -39,6 +40,8 @@ from hcvae.importers import RobotOptions, TabletOptions, import_files, import_ro
 from hcvae.letters import LETTERS
 from hcvae.recording import CHANNEL
 from hcvae_common.atomic import atomic_write_text
+
+PICTURE = Path("docs/figures/wipe_unchecked_plate.png")  # what the fit check prevents
 
 
 def _angle(a, b) -> float:
@@ -260,9 +263,15 @@ def real_data_case(tmp: Path) -> dict:
         out["refused"] = None
     except FitError as e:
         out["refused"] = str(e)
+    run_dir = tmp / "wipe_run"
     try:
         r = simulate(
-            scenario, progress=False, record_html=False, fit_check=False, reach_check=False
+            scenario,
+            out_dir=run_dir,
+            progress=False,
+            record_html=False,
+            fit_check=False,
+            reach_check=False,
         )
         s = r.summary
         out["unchecked"] = {
@@ -283,6 +292,10 @@ def real_data_case(tmp: Path) -> dict:
         }
     except Exception as e:  # noqa: BLE001 (a benchmark records what happened)
         out["unchecked"] = {"error": f"{type(e).__name__}: {e}"}
+    if (run_dir / "plate.png").is_file():
+        PICTURE.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(run_dir / "plate.png", PICTURE)
+        out["unchecked_picture"] = str(PICTURE)
     return out
 
 

@@ -126,7 +126,7 @@ def model_dirs(model_dir: str | os.PathLike | None = None) -> tuple[Path, ...]:
 
     A user's folder may hold only some models, e.g. their own touch: the letters then come
     from the shipped set, and the reverse."""
-    dirs = [Path(model_dir)] if model_dir is not None else []
+    dirs = [Path(model_dir).resolve()] if model_dir is not None else []
     if PRETRAINED_DIR.resolve() not in [d.resolve() for d in dirs]:
         dirs.append(PRETRAINED_DIR)
     return tuple(dirs)

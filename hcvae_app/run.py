@@ -120,7 +120,7 @@ def simulate(
         )
         notes += fit.notes
     else:
-        notes.append("the touch's fit to the letter was not checked (fit_check=False)")
+        notes.append("the touch's fit to the letter, plate and tool was not checked")
     if reach_check:
         path = trajectory.vector_values(np.arange(0.0, trajectory.end_time(), 0.05))
         check_reach(h.control_plant, h.control_models.tip_frame, path[_POSITION].T, q_seed=q0)

@@ -46,12 +46,19 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--solver", default="tamsi", help="contact solver: tamsi or sap")
     parser.add_argument(
-        "--models", default=None, help="folder of checkpoints (default: the shipped ones)"
+        "--models",
+        default=None,
+        help="folder of checkpoints, searched before the shipped ones (default: the shipped ones)",
     )
     parser.add_argument(
         "--out", type=Path, default=None, help="output folder (default: runs/<char>-<touch>)"
     )
     parser.add_argument("--no-html", action="store_true", help="skip the Meshcat replay.html")
+    parser.add_argument(
+        "--no-fit-check",
+        action="store_true",
+        help="draw even where the touch does not fit the letter, plate or tool (the summary says so)",
+    )
     args = parser.parse_args(argv)
 
     from hcvae_app.run import SimulationFailure
@@ -75,7 +82,9 @@ def run(args: argparse.Namespace) -> None:
         model_dir=args.models,
     )
     out = args.out or Path("runs") / f"{args.char}-{args.touch}"
-    result = simulate(scenario, out_dir=out, record_html=not args.no_html)
+    result = simulate(
+        scenario, out_dir=out, record_html=not args.no_html, fit_check=not args.no_fit_check
+    )
     s = result.summary
     print(
         f"simulated {s['simulated_time_s']:.2f} s in {s['wall_time_s']:.1f} s "
