@@ -94,6 +94,7 @@ def robot_log(
     period_s: float = 0.01,
     jitter: float = 0.3,
     position_noise_m: float = 0.0,
+    force_noise_n: float = 0.0,
     wrench_frame: str = "tool",
     force_on: str = "tool",
     p_BO: tuple[float, float, float] = (0.5, 0.1, 0.25),
@@ -105,6 +106,8 @@ def robot_log(
         surface: "flat" (the plane tilted by `tilt_deg` about its x axis) or "cylinder"
             (convex, radius `radius_m`, axis along its x; the recording's y is wrapped
             around it), then turned by `yaw_deg` about the base z and put at `p_BO`.
+        position_noise_m, force_noise_n: the tip position's and the wrench's noise (the
+            recording's own force noise comes on top).
     """
     t = recording[:, 0]
     clock = _jittered_clock(t, period_s, jitter, rng)
@@ -132,6 +135,7 @@ def robot_log(
     f_B = R_BL.apply(f_L)
     R_BT = R_BL * R_WT
     f = R_BT.inv().apply(f_B) if wrench_frame == "tool" else f_B
+    f = f + rng.normal(0.0, force_noise_n, f.shape)  # the wrist sensor's own noise
     if force_on == "surface":
         f = -f
     torque = rng.normal(0.0, 0.01, f.shape)  # the importer does not use the log's torques

@@ -215,3 +215,28 @@ def test_a_user_touch_with_the_shipped_letters_runs_and_lists_its_checkpoints(da
     }
     assert s["scenario"]["tool"] == "pen"
     assert result.summary["mark_precision"] > 0.9 and result.summary["mark_completeness"] > 0.9
+
+
+def test_a_checkpoint_with_no_tool_and_no_telling_name_is_an_error(tmp_path):
+    """An older checkpoint that records no tool, under a name that implies none: the run
+    asks for --tool instead of drawing with a silent pen."""
+    import io
+
+    import torch
+
+    from drake_systems.scenario import Scenario
+
+    payload = torch.load(PRETRAINED_DIR / "touch_pen-short.pt", weights_only=True)
+    payload.pop("tool")
+    payload["name"] = "mystery"
+    buf = io.BytesIO()
+    torch.save(payload, buf)
+    (tmp_path / "touch_mystery.pt").write_bytes(buf.getvalue())
+    with pytest.raises(ValueError, match="records no tool; pass --tool pen|grinder"):
+        _ = Scenario(touch="mystery", model_dir=str(tmp_path)).resolved_tool
+    assert (
+        Scenario(touch="mystery", tool="grinder", model_dir=str(tmp_path)).resolved_tool
+        == "grinder"
+    )
+    assert touch_model("mystery", tmp_path).tool is None
+    assert touch_model("pen-short").tool == "pen"  # the shipped ones record theirs

@@ -114,8 +114,8 @@ def test_tablet_pauses_between_strokes_are_pen_up(tmp_path, letter):
 )
 @pytest.mark.parametrize("wrench_frame, force_on", [("tool", "tool"), ("base", "surface")])
 def test_robot_round_trip(tmp_path, letter, surface, kw, wrench_frame, force_on):
-    """A letter taught on a surface anywhere in the base frame, with 1 mm tip noise and a
-    jittered 10 ms clock: the normal within 1.5 deg (2 deg on the cylinder, whose mean
+    """A letter taught on a surface anywhere in the base frame, with 1 mm tip noise, 0.05 N
+    wrench noise and a jittered 10 ms clock: the normal within 1.5 deg (2 deg on the cylinder, whose mean
     normal the plane only approximates; bench_import measures the 1 deg target over 15
     letters), fz within 2 % of the truth, and the strokes."""
     rng = np.random.default_rng(4)
@@ -124,6 +124,7 @@ def test_robot_round_trip(tmp_path, letter, surface, kw, wrench_frame, force_on)
         rng,
         surface=surface,
         position_noise_m=1e-3,
+        force_noise_n=0.05,
         wrench_frame=wrench_frame,
         force_on=force_on,
         **kw,
@@ -139,9 +140,13 @@ def test_robot_round_trip(tmp_path, letter, surface, kw, wrench_frame, force_on)
     fz = got.data[:, CHANNEL["fz"]]
     true_fz = np.interp(got.data[:, 0] + truth.t[0], truth.t, truth.fz)
     pressing = true_fz > 0.25
-    error = np.sqrt(np.mean((fz[pressing] - true_fz[pressing]) ** 2)) / np.median(true_fz[pressing])
-    # on the cylinder fz is the force along the plane's normal, not the local one
-    assert error < (0.05 if surface == "cylinder" else 0.02)
+    level = np.median(true_fz[pressing])
+    error = fz[pressing] - true_fz[pressing]
+    # within 2 % of the truth, beside the wrench noise the log itself carries; on the
+    # cylinder fz is the force along the plane's normal, not the local one
+    tolerance = 0.05 if surface == "cylinder" else 0.02
+    assert abs(np.mean(error)) / level < tolerance
+    assert np.sqrt(np.mean(error**2)) < tolerance * level + 1.2 * 0.05
     assert len(stroke_points(Recording(got.data))) == 3
     assert np.all(np.diff(got.data[:, 0]) > 0)
     assert np.ptp(np.diff(got.data[:, 0])) < 1e-9  # resampled to a regular period
