@@ -101,7 +101,7 @@ def build_diagram(
     """
     tool = scenario.resolved_tool
     letter_model = stroke_order_model(scenario.char, scenario.model_dir)
-    touch = touch_model(scenario.touch, scenario.model_dir)
+    touch = touch_model(scenario.touch, scenario.model_dir, scenario.touch_method)
     builder = DiagramBuilder()
     # the plant: discrete at Ts, hydroelastic contact only
     config = MultibodyPlantConfig(

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field
 
+from hcvae.baselines import METHODS as TOUCH_METHODS
 from hcvae.tool import TOOLS, check_tool
 
 CONTACT_SOLVERS = ("tamsi", "sap")
@@ -18,7 +19,7 @@ CONTACT_SOLVERS = ("tamsi", "sap")
 HEIGHT_OFFSET_RANGE_MM = (-10.0, 10.0)
 
 
-def tool_of_touch(touch: str, model_dir: str | None = None) -> str:
+def tool_of_touch(touch: str, model_dir: str | None = None, method: str = "cvae") -> str:
     """The tool a touch model was learned with, as its checkpoint records it (older
     checkpoints: as its name implies, "pen-short" -> "pen").
 
@@ -28,10 +29,10 @@ def tool_of_touch(touch: str, model_dir: str | None = None) -> str:
     """
     from hcvae.generate import touch_model
 
-    model = touch_model(touch, model_dir)
+    model = touch_model(touch, model_dir, method)
     if model.tool is None:
         raise ValueError(
-            f"touch {touch!r} ({model.checkpoint.path}) records no tool; pass --tool "
+            f"touch {touch!r} ({model.path}) records no tool; pass --tool "
             + "|".join(TOOLS)
             + " (or retrain it with --tool)"
         )
@@ -101,6 +102,8 @@ class Scenario:
         safety_force_n: the run stops when the contact force exceeds this.
         model_dir: a folder of checkpoints searched before the shipped ones (None: the
             shipped ones only).
+        touch_method: the touch model's kind: "cvae" (CVAE_traj), or a movement-primitive
+            baseline, "promp" or "dmp" (`hcvae.baselines`).
     """
 
     char: str = "A"
@@ -113,11 +116,16 @@ class Scenario:
     gains: ControllerGains = field(default_factory=ControllerGains)
     safety_force_n: float = 60.0
     model_dir: str | None = None
+    touch_method: str = "cvae"
     time_step_s: float = 1e-3  # the plant and every system, as in Table II's Ts
 
     def __post_init__(self):
         if self.tool is not None:
             check_tool(self.tool)
+        if self.touch_method not in TOUCH_METHODS:
+            raise ValueError(
+                f"unknown touch method {self.touch_method!r}; available: {', '.join(TOUCH_METHODS)}"
+            )
         if self.contact_solver not in CONTACT_SOLVERS:
             raise ValueError(
                 f"unknown contact solver {self.contact_solver!r}; available: {', '.join(CONTACT_SOLVERS)}"
@@ -135,7 +143,9 @@ class Scenario:
 
     @property
     def resolved_tool(self) -> str:
-        return self.tool if self.tool is not None else tool_of_touch(self.touch, self.model_dir)
+        if self.tool is not None:
+            return self.tool
+        return tool_of_touch(self.touch, self.model_dir, self.touch_method)
 
     def effective_gains(self) -> ControllerGains:
         return self.gains if self.force_control else self.gains.without_force_feedback()

@@ -16,7 +16,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_systems.signals import Command, index, size
 from hcvae.generate import (
-    TouchModel,
+    TouchGenerator,
     hierarchical_decode,
     latents_for_seed,
     stroke_pieces,
@@ -60,7 +60,7 @@ class TouchTrajectorySource(LeafSystem):
     def __init__(
         self,
         *,
-        touch: TouchModel,
+        touch: TouchGenerator,
         num_strokes: int,
         p_WLetter: np.ndarray,
         contact_z_offset_m: float = 0.0,

@@ -20,6 +20,7 @@ import os
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 import torch
@@ -75,6 +76,29 @@ class StrokeOrderModel:
         return out * self.scale + self.mean
 
 
+class TouchGenerator(Protocol):
+    """What the hierarchy and the station need of a touch model: CVAE_traj's adapter
+    (`TouchModel`) and the movement-primitive baselines (`hcvae.baselines`) are all one.
+
+    Attributes:
+        name: the touch ("pen-short"); tool: what it was demonstrated with, or None;
+        seq_len: samples of one decoded trajectory; length_range_m: the demonstrated
+        line lengths (longer strokes are drawn as several touches); path: its file.
+    """
+
+    name: str
+    tool: str | None
+    seq_len: int
+    length_range_m: tuple[float, float]
+    path: str
+
+    def duration(self, length_m: float) -> float: ...
+
+    def sample_latent(self, rng: np.random.Generator, n: int) -> np.ndarray: ...
+
+    def decode(self, end_offsets: np.ndarray, z: np.ndarray | None = None) -> np.ndarray: ...
+
+
 class TouchModel:
     """Inference adapter of CVAE_traj: (end offset, z) -> offset trajectory in SI units."""
 
@@ -95,6 +119,10 @@ class TouchModel:
     @property
     def seq_len(self) -> int:
         return self.net.config.seq_len
+
+    @property
+    def path(self) -> str:
+        return self.checkpoint.path
 
     def sample_latent(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """n centred z from the Gaussian fitted to the training encodings."""
@@ -133,10 +161,14 @@ def model_dirs(model_dir: str | os.PathLike | None = None) -> tuple[Path, ...]:
 
 
 def _find(prefix: str, name: str, model_dir) -> Path | None:
+    """The first ``<prefix><name>.pt`` in `model_dirs`; a baseline (a name with a
+    ".<method>" suffix) may also sit in a folder's ``baselines/``, where the shipped ones
+    are."""
     for folder in model_dirs(model_dir):
-        path = folder / f"{prefix}{name}.pt"
-        if path.is_file():
-            return path
+        for where in (folder, folder / "baselines") if "." in name else (folder,):
+            path = where / f"{prefix}{name}.pt"
+            if path.is_file():
+                return path
     return None
 
 
@@ -185,17 +217,38 @@ def stroke_order_model(char: str, model_dir: str | os.PathLike | None = None) ->
     return StrokeOrderModel(_load(path))
 
 
-def touch_model(touch: str, model_dir: str | os.PathLike | None = None) -> TouchModel:
-    """The touch model `touch` (or its alias), from `model_dir` first, then the shipped ones."""
+def touch_model(
+    touch: str, model_dir: str | os.PathLike | None = None, method: str = "cvae"
+) -> TouchGenerator:
+    """The touch model `touch` (or its alias), from `model_dir` first, then the shipped ones.
+
+    Args:
+        method: "cvae" (CVAE_traj, ``touch_<name>.pt``) or a movement-primitive baseline,
+            "promp" or "dmp" (``touch_<name>.<method>.pt``, `hcvae.baselines`); all of
+            them are `TouchGenerator`s.
+    """
+    from hcvae.baselines import METHODS, load_baseline
+
+    if method not in METHODS:
+        raise ValueError(f"unknown touch method {method!r}; available: {', '.join(METHODS)}")
     name = resolve_touch(touch)
-    path = _find("touch_", name, model_dir)
+    suffix = "" if method == "cvae" else f".{method}"
+    path = _find("touch_", name + suffix, model_dir)
     if path is None:
-        names = available_touches(model_dir)
+        names = [
+            n
+            for n in available_touches(model_dir)
+            if method == "cvae" or _find("touch_", n + suffix, model_dir) is not None
+        ]
         aliases = [f"{a} (= {n})" for a, n in TOUCH_ALIASES.items() if n in names]
+        what = "touch model" if method == "cvae" else f"{method} touch"
         raise UnknownModelError(
-            f"no touch model {touch!r}{_searched(model_dir)}; available: "
+            f"no {what} {touch!r}{_searched(model_dir)}; available: "
             + (", ".join(names + aliases) or "none")
+            + ("" if method == "cvae" else f" (fit one with hcvae-train --method {method})")
         )
+    if method != "cvae":
+        return load_baseline(path)
     return TouchModel(_load(path))
 
 
@@ -265,7 +318,7 @@ def latents_for_seed(
     seed: int | None,
     *,
     letter: StrokeOrderModel | None = None,
-    touch: TouchModel | None = None,
+    touch: TouchGenerator | None = None,
     num_pieces: int = 0,
 ) -> Latents:
     """The one map from a seed to the latents of both levels.
@@ -291,7 +344,7 @@ def latents_for_seed(
     return Latents(z_point=z_point, z_traj=z_traj)
 
 
-def stroke_pieces(points: np.ndarray, touch: TouchModel) -> list[int]:
+def stroke_pieces(points: np.ndarray, touch: TouchGenerator) -> list[int]:
     """How many touches end to end draw each stroke of (M, 6) points: a stroke longer
     than the touch's longest demonstration is split into equal pieces that are not."""
     hi = touch.length_range_m[1]
@@ -301,7 +354,7 @@ def stroke_pieces(points: np.ndarray, touch: TouchModel) -> list[int]:
 
 def hierarchical_decode(
     points: np.ndarray,
-    touch: TouchModel,
+    touch: TouchGenerator,
     *,
     z_traj: np.ndarray | None = None,
 ) -> list[Stroke]:
@@ -355,6 +408,7 @@ def generate_letter(
     *,
     model_dir: str | os.PathLike | None = None,
     touch_dir: str | os.PathLike | None = None,
+    touch_method: str = "cvae",
 ) -> GeneratedLetter:
     """Writes letter `char` with touch `touch` (e.g. "pen-short", or "short").
 
@@ -364,12 +418,13 @@ def generate_letter(
         model_dir: folder of ``point_<char>.pt``, searched before the shipped models.
         touch_dir: folder of ``touch_<name>.pt`` (default: `model_dir`), searched before
             the shipped models.
+        touch_method: "cvae" (CVAE_traj) or a baseline, "promp" or "dmp".
 
     Raises:
         UnknownModelError: no model for the letter or touch; the message lists them.
     """
     letter = stroke_order_model(char, model_dir)
-    tm = touch_model(touch, touch_dir or model_dir)
+    tm = touch_model(touch, touch_dir or model_dir, touch_method)
     points = letter.decode(latents_for_seed(seed, letter=letter).z_point)  # step 1
     z_traj = latents_for_seed(seed, touch=tm, num_pieces=sum(stroke_pieces(points, tm))).z_traj
     strokes = hierarchical_decode(points, tm, z_traj=z_traj)

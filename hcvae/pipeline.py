@@ -26,6 +26,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from hcvae.baselines import METHODS, baseline_filename, fit_baseline
 from hcvae.checkpoint import save_checkpoint
 from hcvae.data_report import ModelReport, inspect_folder, inspect_model
 from hcvae.demonstrator import write_dataset
@@ -164,6 +165,7 @@ def train_one(
     steps: int | None = None,
     tool: str | None = None,
     data_summary: dict | None = None,
+    method: str = "cvae",
 ) -> dict:
     """Trains on `recordings` (from `load_folder`), saves the checkpoint and its
     loss-curve figure; returns the metrics.
@@ -171,6 +173,16 @@ def train_one(
     `steps`, if given, replaces the schedule's number of steps; `tool` is the tool a
     touch was demonstrated with, recorded in its checkpoint."""
     recs = recordings
+    if group == "touch" and method != "cvae":  # a movement-primitive baseline: seconds
+        model = fit_baseline(method, touch_demos(recs), name=name, tool=tool)
+        model.save(out_dir / baseline_filename(name, method))
+        return {
+            "name": name,
+            "kind": f"touch ({method})",
+            "wall_time_s": model.fit_time_s,
+            "tool": tool,
+            "method": method,
+        }
     if group == "letters":
         sched = _with_steps(POINT_SCHEDULES[schedule], steps)
         result = train_stroke_order(
@@ -274,6 +286,7 @@ def train_models(
     steps: int | None = None,
     tool: str | None = None,
     on_warning: Callable[[str], None] | None = None,
+    method: str = "cvae",
 ) -> dict:
     """Trains the selected models and writes them, their loss curves and a summary to out_dir.
 
@@ -290,6 +303,8 @@ def train_models(
         tool: the tool the touches were demonstrated with; None takes each touch
             folder's import record (`hcvae.importers.IMPORT_RECORD`), then its name's
             prefix ("pen-...", "grinding-..."). A touch with no known tool is an error.
+        method: the touch models' kind: "cvae" (CVAE_traj), or a movement-primitive
+            baseline, "promp" or "dmp" (`hcvae.baselines`; letters are always VAE_point).
         on_warning: called with each warning of the data report (`inspect_model`), which
             runs on every model's recordings before any model trains. A report's error
             stops training (RecordingError); a model trains on the recordings the report
@@ -303,6 +318,8 @@ def train_models(
         raise ValueError(f"workers must be at least 1, got {workers}")
     if threads is not None and threads < 1:
         raise ValueError(f"threads must be at least 1, got {threads}")
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; available: {', '.join(METHODS)}")
     if steps is not None and steps < 1:
         raise ValueError(f"steps must be at least 1, got {steps}")
     if tool is not None:
@@ -346,6 +363,7 @@ def train_models(
                     steps=steps or (SHIPPED_STEPS.get(name) if shipped_recipe else None),
                     tool=job_tool,
                     data_summary=report.summary(),
+                    method=method,
                 )
             )
         workers = default_workers(len(jobs)) if workers is None else min(workers, len(jobs))
@@ -369,8 +387,8 @@ def train_models(
     # the summary describes every model in out_dir: entries of models not retrained now stay
     path = out_dir / "training_summary.json"
     previous = json.loads(path.read_text()).get("models", []) if path.exists() else []
-    trained = {m["name"] for m in results}
-    models_all = [m for m in previous if m["name"] not in trained] + results
+    trained = {(m["name"], m["kind"]) for m in results}
+    models_all = [m for m in previous if (m["name"], m["kind"]) not in trained] + results
     summary = {
         "data": label,
         "schedule": schedule,
@@ -378,7 +396,7 @@ def train_models(
         "workers": workers,
         "threads": threads,
         "this_run_wall_time_s": time.perf_counter() - t0,
-        "this_run_models": sorted(trained),
+        "this_run_models": sorted(name for name, _ in trained),
         # the sum of the models' own times: with several workers, more than the wall time
         "total_wall_time_s": float(sum(m["wall_time_s"] for m in models_all)),
         "models": models_all,

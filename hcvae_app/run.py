@@ -65,7 +65,7 @@ def check_out_dir(out_dir: str | os.PathLike) -> Path:
 def validate(scenario: Scenario) -> None:
     """Raises the one-line user errors (unknown letter, touch or tool) before any work."""
     stroke_order_model(scenario.char, scenario.model_dir)
-    touch_model(scenario.touch, scenario.model_dir)
+    touch_model(scenario.touch, scenario.model_dir, scenario.touch_method)
     _ = scenario.resolved_tool
 
 
@@ -156,7 +156,7 @@ def simulate(
         "touch_model": h.touch.touch.name,
         "checkpoints": {
             "stroke_order": h.stroke_order.model.checkpoint.path,
-            "touch": h.touch.touch.checkpoint.path,
+            "touch": h.touch.touch.path,
         },
     }
     result = RunResult(

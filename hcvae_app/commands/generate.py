@@ -19,7 +19,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--touch", default="short")
     parser.add_argument("--seed", type=int, default=None)
     parser.add_argument(
-        "--models", default=None, help="folder of checkpoints (default: the shipped ones)"
+        "--models",
+        default=None,
+        help="folder of checkpoints, searched before the shipped ones (default: the shipped ones)",
+    )
+    parser.add_argument(
+        "--touch-method",
+        default="cvae",
+        help="the touch model's kind: cvae (CVAE_traj), or the baselines promp or dmp",
     )
     parser.add_argument(
         "--out", type=Path, default=None, help="figure path (default: runs/<char>-<touch>.png)"
@@ -32,7 +39,13 @@ def main(argv: list[str] | None = None) -> int:
     from hcvae_common.figures import save_figure
 
     def run():
-        letter = generate_letter(args.char, args.touch, seed=args.seed, model_dir=args.models)
+        letter = generate_letter(
+            args.char,
+            args.touch,
+            seed=args.seed,
+            model_dir=args.models,
+            touch_method=args.touch_method,
+        )
         command = to_robot_command(letter.strokes)
         out = args.out or Path("runs") / f"{args.char}-{args.touch}.png"
         save_figure(plot_letter(letter, command), out)

@@ -8,6 +8,7 @@ Examples:
     python tools/run_diagram.py --char A --touch short
     python tools/run_diagram.py --char W --touch grinding-short --height-offset-mm 1
     python tools/run_diagram.py --char W --touch grinding-short --no-force-control
+    python tools/run_diagram.py --char W --touch pen-short --touch-method promp
 """
 
 from __future__ import annotations
@@ -27,6 +28,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--char", default="A", help="the letter (a stroke-order model)")
     parser.add_argument(
         "--touch", default="short", help="the touch model (short = pen-short, long = pen-long, ...)"
+    )
+    parser.add_argument(
+        "--touch-method",
+        default="cvae",
+        help="the touch model's kind: cvae (CVAE_traj), or the baselines promp or dmp",
     )
     parser.add_argument(
         "--tool", default=None, help="pen or grinder (default: the touch's own tool)"
@@ -80,8 +86,10 @@ def run(args: argparse.Namespace) -> None:
         contact_solver=args.solver,
         seed=args.seed,
         model_dir=args.models,
+        touch_method=args.touch_method,
     )
-    out = args.out or Path("runs") / f"{args.char}-{args.touch}"
+    suffix = "" if args.touch_method == "cvae" else f"-{args.touch_method}"
+    out = args.out or Path("runs") / f"{args.char}-{args.touch}{suffix}"
     result = simulate(
         scenario, out_dir=out, record_html=not args.no_html, fit_check=not args.no_fit_check
     )

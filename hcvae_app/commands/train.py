@@ -9,6 +9,7 @@ Examples:
     python tools/train.py --data my_recordings --model pen-short --out my_models
     python tools/train.py --model A --schedule paper --out runs/paper_A
     python tools/train.py --data my_data --model wipe --tool grinder --steps 300 --out runs/try
+    python tools/train.py --model touches --method promp --out runs/baselines
 
 Before training, the data report (hcvae-inspect) checks every model's recordings: its
 warnings are printed, and a model trains on the recordings it calls usable (e.g. a
@@ -64,6 +65,11 @@ def main(argv: list[str] | None = None) -> int:
         help="pen or grinder: the tool the touches were demonstrated with (default: the "
         "import record's, else the name's prefix pen-/grinding-)",
     )
+    parser.add_argument(
+        "--method",
+        default="cvae",
+        help="touch models: cvae (CVAE_traj), or the movement-primitive baselines promp or dmp",
+    )
     args = parser.parse_args(argv)
 
     def run():
@@ -80,13 +86,16 @@ def main(argv: list[str] | None = None) -> int:
             threads=args.threads,
             steps=args.steps,
             tool=args.tool,
+            method=args.method,
             on_warning=lambda w: print(f"warning: {w}", file=sys.stderr, flush=True),
         )
         for m in summary["models"]:
-            print(
-                f"{m['kind']:>12} {m['name']:<16} {m['wall_time_s']:7.1f} s  "
-                f"active latent dims {m['active_units']}/{m['latent_dim']}"
+            latent = (
+                f"  active latent dims {m['active_units']}/{m['latent_dim']}"
+                if "active_units" in m
+                else ""
             )
+            print(f"{m['kind']:>14} {m['name']:<16} {m['wall_time_s']:7.1f} s{latent}")
         print(
             f"trained {len(summary['this_run_models'])} model(s) in {summary['this_run_wall_time_s']:.0f} s "
             f"({summary['workers']} worker(s) x {summary['threads']} thread(s)) -> {args.out}"
