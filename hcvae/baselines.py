@@ -41,7 +41,6 @@ METHODS = ("cvae", "promp", "dmp")
 BASELINE_METHODS = ("promp", "dmp")
 FORMAT_VERSION = 1
 N_WEIGHTS_PER_DIM = 40  # radial basis functions per dimension, for both (docs/BASELINES.md)
-_JITTER = 1e-10  # added to the weight covariances so that their Cholesky factor exists
 
 
 class BaselineError(ValueError):
@@ -77,10 +76,12 @@ class _Touch:
         return rng.standard_normal((n, len(self.mean)))
 
     def _weights(self, mean: np.ndarray, cov: np.ndarray, z: np.ndarray | None) -> np.ndarray:
+        """mean + S z with S S^T = cov: a symmetric square root, which exists for the
+        rank-deficient covariances of a few demonstrations (a Cholesky factor does not)."""
         if z is None:
             return mean
-        chol = np.linalg.cholesky(cov + _JITTER * np.eye(len(cov)))
-        return mean + chol @ z
+        values, vectors = np.linalg.eigh((cov + cov.T) / 2)
+        return mean + vectors @ (np.sqrt(np.clip(values, 0.0, None)) * (vectors.T @ z))
 
     def _common(self) -> dict:
         return {
