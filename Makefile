@@ -30,9 +30,12 @@ test-slow: setup
 lint: setup
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .
 
-# Retrain every shipped model from the seeded demonstrator (minutes on 2 cores).
+# Retrain every shipped model from the seeded demonstrator (minutes on 2 cores), and fit
+# the touches' movement-primitive baselines (seconds).
 train: setup
 	$(BIN)/hcvae-train --model all --out hcvae/pretrained
+	$(BIN)/hcvae-train --model touches --method promp --out hcvae/pretrained/baselines
+	$(BIN)/hcvae-train --model touches --method dmp --out hcvae/pretrained/baselines
 
 clean:
 	rm -rf $(VENV) runs

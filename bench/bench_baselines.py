@@ -22,7 +22,8 @@ The same on data we did not generate: LASA handwriting shapes (real, Tablet-PC, 
 demonstrations each, positions only) imported with the tablet importer as touches; CVAE_traj
 is trained on them here with the fast schedule for --lasa-steps steps.
 
-Also: 'W' drawn in simulation with each method's pen-short touch, plates side by side.
+Also: 'W' drawn in simulation with each method's pen-short touch, plates side by side,
+and Fig. 17's sweep (W, grinding-long, height offsets -1..+2 mm) with each method.
 
 Usage: .venv/bin/python bench/bench_baselines.py [--out bench/results/baselines.json]
        [--lasa-steps 1500] [--skip-lasa] [--skip-sim]
@@ -250,6 +251,46 @@ def simulate_w() -> dict:
     return out
 
 
+FIG17_OFFSETS_MM = (-1.0, 0.0, 1.0, 2.0)
+
+
+def fig17_sweep() -> dict:
+    """Fig. 17's sweep (W, grinding-long, height offsets -1..+2 mm, force control on) with
+    each method's touch: mark completeness and precision, force RMSE."""
+    from drake_systems.scenario import Scenario
+    from hcvae_app.run import SimulationFailure, simulate
+
+    out = {}
+    for method in METHODS:
+        rows = []
+        for offset in FIG17_OFFSETS_MM:
+            scenario = Scenario(
+                char="W", touch="grinding-long", height_offset_mm=offset, touch_method=method
+            )
+            try:
+                s = simulate(scenario, progress=False, record_html=False).summary
+                failure = None
+            except SimulationFailure as e:
+                s, failure = (e.result.summary if e.result is not None else {}), str(e)
+            rows.append(
+                {
+                    "height_offset_mm": offset,
+                    "failure": failure,
+                    **{
+                        k: s.get(k)
+                        for k in (
+                            "mark_completeness",
+                            "mark_precision",
+                            "force_rmse_n",
+                            "contact_fraction",
+                        )
+                    },
+                }
+            )
+        out[method] = rows
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("bench/results/baselines.json"))
@@ -277,6 +318,9 @@ def main() -> None:
             print(f"lasa: {time.perf_counter() - t0:.1f} s", flush=True)
     if not args.skip_sim:
         result["simulation_W"] = simulate_w()
+        t0 = time.perf_counter()
+        result["fig17"] = fig17_sweep()
+        print(f"fig17: {time.perf_counter() - t0:.1f} s", flush=True)
     atomic_write_text(args.out, json.dumps(result, indent=2) + "\n")
     for name, rows in result["touch"].items():
         for m in METHODS:
