@@ -5,16 +5,25 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common import RandomDistribution
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    DiscreteTimeDelay,
+    Gain,
+    RandomSource,
+    Saturation,
+)
 
 from drake_systems.contact_force_reader import ContactForceReader
 from drake_systems.force_logger import ForceLogger
 from drake_systems.impedance_dob_controller import ImpedanceDobController
 from drake_systems.plate_mark_map import PlateMarkMap
 from drake_systems.reach import Q_SEED, OutOfReachError, solve_tip_ik
-from drake_systems.scenario import Scenario
+from drake_systems.scenario import Faults, Scenario
 from drake_systems.signals import Command, span
 from drake_systems.station import (
     LIFT_M,
@@ -87,6 +96,56 @@ def set_start_pose(handles: DiagramHandles, root_context: Context) -> np.ndarray
     return q0
 
 
+def add_sensor_faults(builder: DiagramBuilder, wrench_port, faults: Faults, dt: float):
+    """The wrist sensor's signal as the controller receives it under `faults`: white
+    noise on each force axis, a bias along the tool axis, a delay of whole time steps;
+    Drake's RandomSource, Gain, ConstantVectorSource, Adder and DiscreteTimeDelay. Returns
+    the output port to read (the sensor's own where there is no sensor fault)."""
+    port = wrench_port
+    terms = []
+    if faults.sensor_noise_n > 0:
+        noise = builder.AddNamedSystem(
+            "sensor_noise",
+            RandomSource(RandomDistribution.kGaussian, num_outputs=6, sampling_interval_sec=dt),
+        )
+        scale = builder.AddNamedSystem(
+            "sensor_noise_rms", Gain(np.r_[np.zeros(3), np.full(3, faults.sensor_noise_n)])
+        )
+        builder.Connect(noise.get_output_port(0), scale.get_input_port())
+        terms.append(scale.get_output_port())
+    if faults.sensor_bias_n != 0:
+        # the wrench is (torque, force) in the sensor frame, whose z is the tool axis
+        bias = builder.AddNamedSystem(
+            "sensor_bias", ConstantVectorSource(np.r_[np.zeros(5), faults.sensor_bias_n])
+        )
+        terms.append(bias.get_output_port())
+    if terms:
+        adder = builder.AddNamedSystem("sensor_faults", Adder(1 + len(terms), 6))
+        for i, term in enumerate([port, *terms]):
+            builder.Connect(term, adder.get_input_port(i))
+        port = adder.get_output_port()
+    steps = int(round(faults.sensor_delay_ms * 1e-3 / dt))
+    if steps > 0:
+        delay = builder.AddNamedSystem("sensor_delay", DiscreteTimeDelay(dt, steps, 6))
+        builder.Connect(port, delay.get_input_port())
+        port = delay.get_output_port()
+    return port
+
+
+def add_torque_limit(builder: DiagramBuilder, torque_port, faults: Faults):
+    """The motors' torque under `faults`: a Saturation at the torque limit, which the
+    controller does not know of (its DOB sees the torque it commanded)."""
+    if not np.isfinite(faults.torque_limit_nm):
+        return torque_port
+    n = torque_port.size()
+    limit = builder.AddNamedSystem(
+        "torque_limit",
+        Saturation(np.full(n, -faults.torque_limit_nm), np.full(n, faults.torque_limit_nm)),
+    )
+    builder.Connect(torque_port, limit.get_input_port())
+    return limit.get_output_port()
+
+
 def build_diagram(
     scenario: Scenario, *, meshcat: Meshcat | None = None
 ) -> tuple[Diagram, DiagramHandles]:
@@ -111,7 +170,7 @@ def build_diagram(
     )
     plant, scene_graph = AddMultibodyPlant(config, builder)
     # the models: arm, wrist sensor weld, tool, plate
-    models = add_station_models(plant, tool)
+    models = add_station_models(plant, tool, scenario.faults)
     plant.Finalize()
     # the hierarchy: VAE_point decoder -> CVAE_traj decoder
     z_point = latents_for_seed(scenario.seed, letter=letter_model).z_point
@@ -138,21 +197,23 @@ def build_diagram(
         "wrist_force_sensor", WristForceSensor(sensor_joint_index=models.sensor_joint.index())
     )
     builder.Connect(plant.get_reaction_forces_output_port(), sensor.reaction_forces_input)
+    wrench = add_sensor_faults(builder, sensor.wrench_output, scenario.faults, scenario.time_step_s)
     controller = builder.AddNamedSystem(
         "impedance_dob_controller",
         ImpedanceDobController(
             control_plant=control_plant,
             tip_frame=control_models.tip_frame,
             sensor_frame=control_models.sensor_frame,
-            tool_mass_kg=models.tool_mass_kg,
+            tool_mass_kg=control_models.tool_mass_kg,  # the model's, whatever the real tool's
             gains=scenario.effective_gains(),
             period=scenario.time_step_s,
         ),
     )
     builder.Connect(plant.get_state_output_port(models.arm), controller.state_input)
-    builder.Connect(sensor.wrench_output, controller.wrench_input)
+    builder.Connect(wrench, controller.wrench_input)
     builder.Connect(touch_source.command_output, controller.command_input)
-    builder.Connect(controller.torque_output, plant.get_actuation_input_port(models.arm))
+    torque = add_torque_limit(builder, controller.torque_output, scenario.faults)
+    builder.Connect(torque, plant.get_actuation_input_port(models.arm))
     # the ground-truth contact, the mark on the plate and the log
     tool_ids = scene_graph.model_inspector().GetGeometries(
         plant.GetBodyFrameIdOrThrow(models.tool_body.index()), Role.kProximity
@@ -171,14 +232,14 @@ def build_diagram(
     logger = ForceLogger.AddToBuilder(
         builder=builder,
         state_port=plant.get_state_output_port(models.arm),
-        wrench_port=sensor.wrench_output,
+        wrench_port=wrench,
         contact_port=reader.contact_output,
         command_port=touch_source.command_output,
-        torque_port=controller.torque_output,
+        torque_port=torque,
         control_plant=control_plant,
         tip_frame=control_models.tip_frame,
         sensor_frame=control_models.sensor_frame,
-        tool_mass_kg=models.tool_mass_kg,
+        tool_mass_kg=control_models.tool_mass_kg,
         publish_period=scenario.time_step_s,
     )
     # visualization

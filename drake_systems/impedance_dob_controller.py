@@ -32,7 +32,8 @@ _K_DOB_KEEP = 24  # 1 / (1 + g_d dt), the DOB low-pass's weight on its previous 
 _K_DOB_GAIN = 25  # g_d dt
 _K_G_D = 26  # g_d [rad/s]
 _K_GRAVITY_Z = 27  # [m/s^2]
-_K_INERTIA = 28  # (n) the DOB's nominal inertias, then (n) the effort limits
+_K_DOB_ON = 28  # 1.0 to compensate the DOB's disturbance estimate, 0.0 to leave it out
+_K_INERTIA = 29  # (n) the DOB's nominal inertias, then (n) the effort limits
 
 
 class ImpedanceDobController(LeafSystem):
@@ -263,6 +264,7 @@ def _pack_constants(*, gains, R_TS, tool_mass_kg, dob_keep, dob_gain, g_d, effor
     k[_K_DOB_GAIN] = dob_gain
     k[_K_G_D] = g_d
     k[_K_GRAVITY_Z] = GRAVITY_W[2]
+    k[_K_DOB_ON] = float(gains.disturbance_observer)
     n = len(effort)
     k[_K_INERTIA : _K_INERTIA + n] = gains.nominal_inertia
     k[_K_INERTIA + n :] = effort
@@ -303,6 +305,7 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     R_TS = k[_K_R_TS : _K_R_TS + 9].reshape(3, 3)
     inertia, effort = k[_K_INERTIA : _K_INERTIA + n], k[_K_INERTIA + n : _K_INERTIA + 2 * n]
     kf_z, cd0, b, g_d = k[_K_KF_Z], k[_K_DOB_KEEP], k[_K_DOB_GAIN], k[_K_G_D]
+    dob_on = k[_K_DOB_ON]
     # the tip's spatial velocity V = J v^, [w; v]
     V = np.zeros(6)
     for i in range(6):
@@ -344,7 +347,7 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     tau = np.empty(n)
     for i in range(n):
         g_i_v = g_d * inertia[i] * v_dob[i]
-        t = inertia[i] * qdd_ref[i] + w[i] - g_i_v - tau_gravity[i]
+        t = inertia[i] * qdd_ref[i] + dob_on * (w[i] - g_i_v) - tau_gravity[i]
         t = min(max(t, -effort[i]), effort[i])
         tau[i] = t
         x_next[DOB_W * n + i] = cd0 * (w[i] + b * (t + tau_gravity[i] + g_i_v))

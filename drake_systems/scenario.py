@@ -6,7 +6,7 @@ Both are frozen dataclasses, saved into every run's summary.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 from hcvae.baselines import METHODS as TOUCH_METHODS
 from hcvae.tool import TOOLS, check_tool
@@ -54,6 +54,8 @@ class ControllerGains:
         acceleration_feedforward: add the command's acceleration to the reference.
         gravity_feedforward: add the model's gravity torque, so that the DOB only has to
             estimate what the model does not know.
+        disturbance_observer: compensate the DOB's disturbance estimate; False leaves
+            the impedance law on the nominal inertias alone (what the DOB buys).
     """
 
     kp: tuple[float, ...] = (500.0, 500.0, 100.0, 600.0, 600.0, 600.0)  # Table II
@@ -64,6 +66,7 @@ class ControllerGains:
     dob_cutoff_hz: float = 40.0
     acceleration_feedforward: bool = True
     gravity_feedforward: bool = True
+    disturbance_observer: bool = True
 
     def __post_init__(self):
         for name in ("kp", "kd", "kf", "nominal_inertia"):
@@ -79,6 +82,96 @@ class ControllerGains:
 
     def without_force_feedback(self) -> ControllerGains:
         return ControllerGains(**{**asdict(self), "kf": (0.0,) * 6})
+
+
+# The faults of a real cell a run can inject: name -> (Faults field, unit, no-fault value).
+FAULTS = {
+    "sensor-noise": ("sensor_noise_n", "N RMS", 0.0),
+    "sensor-bias": ("sensor_bias_n", "N", 0.0),
+    "sensor-delay": ("sensor_delay_ms", "ms", 0.0),
+    "tilt": ("tilt_deg", "deg", 0.0),
+    "friction": ("friction_factor", "x", 1.0),
+    "tool-mass": ("tool_mass_factor", "x", 1.0),
+    "link-mass": ("link_mass_factor", "x", 1.0),
+    "torque-limit": ("torque_limit_nm", "N m", math.inf),
+}
+
+
+@dataclass(frozen=True)
+class Faults:
+    """What differs between the real cell and the controller's model of it.
+
+    Args:
+        sensor_noise_n: white noise on each force axis of the wrist sensor [N RMS].
+        sensor_bias_n: a constant offset of the sensor's force along the tool axis [N].
+        sensor_delay_ms: the sensor's signal arrives this late (whole time steps).
+        tilt_deg: the work piece is tilted about its x axis by this much, unknown to
+            the commands.
+        friction_factor: the work piece's friction coefficients, times this.
+        tool_mass_factor: the tool's true mass and inertia against the controller's.
+        link_mass_factor: the arm's true link masses and inertias against its model's.
+        torque_limit_nm: the motors saturate at this torque, unknown to the controller.
+    """
+
+    sensor_noise_n: float = 0.0
+    sensor_bias_n: float = 0.0
+    sensor_delay_ms: float = 0.0
+    tilt_deg: float = 0.0
+    friction_factor: float = 1.0
+    tool_mass_factor: float = 1.0
+    link_mass_factor: float = 1.0
+    torque_limit_nm: float = math.inf
+
+    def __post_init__(self):
+        for name, (field_name, unit, _) in FAULTS.items():
+            value = getattr(self, field_name)
+            if not isinstance(value, int | float) or math.isnan(value):
+                raise ValueError(f"fault {name}: {value!r} is not a number [{unit}]")
+            if field_name in ("sensor_noise_n", "sensor_delay_ms") and value < 0:
+                raise ValueError(f"fault {name}: {value:g} {unit} must not be negative")
+            if field_name.endswith("_factor") or field_name == "torque_limit_nm":
+                if not value > 0:
+                    raise ValueError(f"fault {name}: {value:g} {unit} must be positive")
+            elif not math.isfinite(value):
+                raise ValueError(f"fault {name}: {value:g} {unit} must be finite")
+        if not abs(self.tilt_deg) <= 30:
+            raise ValueError(f"fault tilt: {self.tilt_deg:g} deg is more than 30 deg")
+
+    @classmethod
+    def parse(cls, specs: list[str] | tuple[str, ...]) -> Faults:
+        """Faults from ``NAME:VALUE`` strings (e.g. "sensor-noise:0.05"); "none" adds none.
+
+        Raises:
+            ValueError: an unknown fault name, or a value that is not a number.
+        """
+        values = {}
+        for spec in specs:
+            if spec.strip() == "none":
+                continue
+            name, sep, text = spec.partition(":")
+            if name not in FAULTS or not sep:
+                raise ValueError(
+                    f"unknown fault {spec!r}; expected NAME:VALUE with NAME one of "
+                    + ", ".join(FAULTS)
+                    + " (or none)"
+                )
+            try:
+                values[FAULTS[name][0]] = float(text)
+            except ValueError:
+                raise ValueError(f"fault {name}: {text!r} is not a number") from None
+        return cls(**values)
+
+    def active(self) -> dict[str, float]:
+        """The faults that differ from the nominal cell, by name."""
+        return {
+            name: getattr(self, f)
+            for name, (f, _, nominal) in FAULTS.items()
+            if getattr(self, f) != nominal
+        }
+
+    def label(self) -> str:
+        """ "none", or the active faults as NAME:VALUE joined by "+"."""
+        return "+".join(f"{k}:{v:g}" for k, v in self.active().items()) or "none"
 
 
 @dataclass(frozen=True)
@@ -104,6 +197,8 @@ class Scenario:
             shipped ones only).
         touch_method: the touch model's kind: "cvae" (CVAE_traj), or a movement-primitive
             baseline, "promp" or "dmp" (`hcvae.baselines`).
+        dob: compensate the disturbance observer's estimate (False: what the DOB buys).
+        faults: what differs between the simulated cell and the controller's model.
     """
 
     char: str = "A"
@@ -117,6 +212,8 @@ class Scenario:
     safety_force_n: float = 60.0
     model_dir: str | None = None
     touch_method: str = "cvae"
+    dob: bool = True
+    faults: Faults = field(default_factory=Faults)
     time_step_s: float = 1e-3  # the plant and every system, as in Table II's Ts
 
     def __post_init__(self):
@@ -148,9 +245,15 @@ class Scenario:
         return tool_of_touch(self.touch, self.model_dir, self.touch_method)
 
     def effective_gains(self) -> ControllerGains:
-        return self.gains if self.force_control else self.gains.without_force_feedback()
+        gains = self.gains if self.force_control else self.gains.without_force_feedback()
+        if not self.dob:
+            gains = replace(gains, disturbance_observer=False)
+        return gains
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["tool"] = self.resolved_tool
+        if not math.isfinite(self.faults.torque_limit_nm):  # JSON has no infinity
+            d["faults"]["torque_limit_nm"] = None
+        d["fault"] = self.faults.label()
         return d

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, ModelInstanceIndex, RigidBody, WeldJoint
@@ -22,6 +22,7 @@ TOOL_URLS = {
     "grinder": "package://hcvae_models/tools/grinder.urdf",
 }
 PLATE_URL = "package://hcvae_models/plate.urdf"
+DRAKE_NS = "http://drake.mit.edu"
 
 # Where the plate's top surface centre sits in the world, in front of the arm.
 p_WPlate = np.array([0.45, 0.0, 0.10])
@@ -52,18 +53,48 @@ def make_parser(plant: MultibodyPlant) -> Parser:
     return parser
 
 
-def add_station_models(plant: MultibodyPlant, tool: str) -> StationModels:
-    """Adds the arm welded to the world, `tool` welded to the flange, and the plate."""
+def _scaled_model(parser: Parser, url: str, *, mass: float = 1.0, friction: float = 1.0):
+    """Adds the URDF at `url` with its masses and inertias times `mass` and its friction
+    coefficients times `friction` (a fault: the real cell against its model)."""
+    import xml.etree.ElementTree as ET
+
+    if mass == 1.0 and friction == 1.0:
+        return parser.AddModelsFromUrl(url)
+    package, _, rest = url.removeprefix("package://").partition("/")
+    path = Path(parser.package_map().GetPath(package)) / rest
+    ET.register_namespace("drake", DRAKE_NS)
+    root = ET.parse(path).getroot()
+    for element in root.iter("mass"):
+        element.set("value", repr(float(element.get("value")) * mass))
+    for element in root.iter("inertia"):
+        for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+            if element.get(key) is not None:
+                element.set(key, repr(float(element.get(key)) * mass))
+    for tag in ("mu_dynamic", "mu_static"):
+        for element in root.iter(f"{{{DRAKE_NS}}}{tag}"):
+            element.set("value", repr(float(element.get("value")) * friction))
+    return parser.AddModelsFromString(ET.tostring(root, encoding="unicode"), "urdf")
+
+
+def add_station_models(plant: MultibodyPlant, tool: str, faults=None) -> StationModels:
+    """Adds the arm welded to the world, `tool` welded to the flange, and the plate.
+
+    `faults` (`scenario.Faults`) changes the real cell against the nominal models: link
+    and tool masses, the plate's friction and its tilt about its x axis. The controller's
+    own plant (`make_control_plant`) is always the nominal one.
+    """
     parser = make_parser(plant)
-    (arm,) = parser.AddModelsFromUrl(ARM_URL)
-    (tool_instance,) = parser.AddModelsFromUrl(TOOL_URLS[tool])
-    (plate,) = parser.AddModelsFromUrl(PLATE_URL)
+    f = faults
+    (arm,) = _scaled_model(parser, ARM_URL, mass=f.link_mass_factor if f else 1.0)
+    (tool_instance,) = _scaled_model(parser, TOOL_URLS[tool], mass=f.tool_mass_factor if f else 1.0)
+    (plate,) = _scaled_model(parser, PLATE_URL, friction=f.friction_factor if f else 1.0)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base_link", arm))
     sensor_joint = plant.WeldFrames(
         plant.GetFrameByName("flange", arm), plant.GetFrameByName("tool_base", tool_instance)
     )
+    tilt = RollPitchYaw(np.deg2rad(f.tilt_deg if f else 0.0), 0.0, 0.0)
     plant.WeldFrames(
-        plant.world_frame(), plant.GetFrameByName("plate", plate), RigidTransform(p_WPlate)
+        plant.world_frame(), plant.GetFrameByName("plate", plate), RigidTransform(tilt, p_WPlate)
     )
     tool_body = plant.GetBodyByName("tool_base", tool_instance)
     return StationModels(

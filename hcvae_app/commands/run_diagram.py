@@ -9,6 +9,7 @@ Examples:
     python tools/run_diagram.py --char W --touch grinding-short --height-offset-mm 1
     python tools/run_diagram.py --char W --touch grinding-short --no-force-control
     python tools/run_diagram.py --char W --touch pen-short --touch-method promp
+    python tools/run_diagram.py --char A --fault tilt:2 --fault sensor-noise:0.05 --no-dob
 """
 
 from __future__ import annotations
@@ -48,6 +49,20 @@ def main(argv: list[str] | None = None) -> int:
         "--no-force-control", action="store_true", help="control without force information"
     )
     parser.add_argument(
+        "--no-dob",
+        action="store_true",
+        help="switch the disturbance observer off (impedance on the nominal inertias alone)",
+    )
+    parser.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="NAME:VALUE",
+        help="a fault of the real cell, repeatable: sensor-noise:N_RMS, sensor-bias:N, "
+        "sensor-delay:MS, tilt:DEG, friction:FACTOR, tool-mass:FACTOR, link-mass:FACTOR, "
+        "torque-limit:NM (or none)",
+    )
+    parser.add_argument(
         "--seed", type=int, default=None, help="sample z_point and z_traj (default: z = 0)"
     )
     parser.add_argument("--solver", default="tamsi", help="contact solver: tamsi or sap")
@@ -74,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def run(args: argparse.Namespace) -> None:
     """Runs the scenario the arguments describe and reports it on stdout."""
-    from drake_systems.scenario import Scenario
+    from drake_systems.scenario import Faults, Scenario
     from hcvae_app.run import simulate
 
     scenario = Scenario(
@@ -87,6 +102,8 @@ def run(args: argparse.Namespace) -> None:
         seed=args.seed,
         model_dir=args.models,
         touch_method=args.touch_method,
+        dob=not args.no_dob,
+        faults=Faults.parse(args.fault),
     )
     suffix = "" if args.touch_method == "cvae" else f"-{args.touch_method}"
     out = args.out or Path("runs") / f"{args.char}-{args.touch}{suffix}"
