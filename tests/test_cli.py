@@ -21,6 +21,7 @@ COMMANDS = {
     "reproduce_paper": "hcvae-reproduce",
     "import_recordings": "hcvae-import",
     "inspect_data": "hcvae-inspect",
+    "sweep": "hcvae-sweep",
 }
 
 

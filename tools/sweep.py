@@ -1,0 +1,12 @@
+"""Run a grid of scenarios on Ray.
+
+The same as the installed `hcvae-sweep` entry point (`hcvae_app/commands/sweep.py`); run
+with `--help` for its options.
+"""
+
+import sys
+
+from hcvae_app.commands.sweep import main
+
+if __name__ == "__main__":
+    sys.exit(main())
