@@ -24,7 +24,6 @@ from pathlib import Path
 from drake_systems import (
     contact_force_reader,
     impedance_dob_controller,
-    plate_mark_map,
     touch_trajectory_source,
     wrist_force_sensor,
 )
@@ -35,7 +34,6 @@ from hcvae_common.atomic import atomic_write_text
 CALLBACKS = [
     (impedance_dob_controller.ImpedanceDobController, "_update"),
     (contact_force_reader.ContactForceReader, "_calc_contact"),
-    (plate_mark_map.PlateMarkMap, "_update"),
     (wrist_force_sensor.WristForceSensor, "_calc_wrench"),
     (touch_trajectory_source.TouchTrajectorySource, "_calc_command"),
 ]

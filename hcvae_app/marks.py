@@ -1,5 +1,5 @@
 """The plate's picture, mark completeness and mark precision, from the marks a run logged
-(`drake_systems.plate_mark_map.PlateMarkMap`)."""
+(`drake_systems.plate_mark_map.MarkModel`)."""
 
 from __future__ import annotations
 

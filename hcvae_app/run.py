@@ -111,7 +111,7 @@ def simulate(
         fit = check_fit(
             trajectory.vector_values(np.arange(0.0, trajectory.end_time(), 2e-3)),
             stroke_points,
-            p_WPlate=h.mark_map.p_WCenter,
+            p_WPlate=h.mark_model.p_WCenter,
             plate_half_extent_m=plate_half_extent_m(h.plant, h.scene_graph, h.models),
             tool=scenario.resolved_tool,
             safety_force_n=scenario.safety_force_n,
@@ -133,10 +133,10 @@ def simulate(
     wall = time.perf_counter() - wall0
     # the results
     log = h.logger.table(root)
-    marks = h.mark_map.marks(root)
+    marks = h.plate_marks(root)
     image = MarkImage.covering(marks)
-    mark_image = image.rasterize(marks, h.mark_map.mode)
-    metrics = run_metrics(log, marks, h.mark_map.p_WCenter, stroke_points, (mark_image, image))
+    mark_image = image.rasterize(marks, h.mark_model.mode)
+    metrics = run_metrics(log, marks, h.mark_model.p_WCenter, stroke_points, (mark_image, image))
     summary = {
         "simulated_time_s": root.get_time(),
         "wall_time_s": wall,
@@ -165,7 +165,7 @@ def simulate(
         marks=marks,
         mark_image=mark_image,
         mark_extent_m=image.extent_m,
-        mark_mode=h.mark_map.mode,
+        mark_mode=h.mark_model.mode,
         out_dir=out,
     )
     if out is not None:

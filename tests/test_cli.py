@@ -147,7 +147,7 @@ def test_show_diagram_with_no_dot_on_path_uses_the_pip_dot(tmp_path):
     assert r.returncode == 0, r.stderr
     svg = out.read_text()
     assert "<svg" in svg[:500]
-    for name in ("stroke_order", "touch", "impedance_dob_controller", "plate_mark_map"):
+    for name in ("stroke_order", "touch", "impedance_dob_controller", "contact_force_reader"):
         assert name in svg, name
 
 

@@ -520,3 +520,47 @@ def test_mark_completeness_measures_the_covered_path():
     assert completeness(marks, both) == pytest.approx(0.40, abs=0.01)
     assert completeness(np.zeros((5, size(Mark))), path) == 0.0  # no ink at all
     assert completeness(marks, path[:1]) == 1.0  # a path of no length
+
+
+def test_the_marks_after_the_run_are_the_online_mark_maps():
+    """The station computes its marks from the logged contact (MarkModel.marks_of); the
+    online PlateMarkMap, simulated on the same contact samples, logs the same marks, one
+    step later (its state is the previous step's mark)."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from drake_systems.plate_mark_map import MarkModel
+
+    rng = np.random.default_rng(0)
+    n, dt = 50, 1e-3
+    contacts = np.zeros((n, size(Contact)))
+    contacts[:, index(Contact, "fz")] = np.r_[np.zeros(5), rng.uniform(0.5, 4.0, 40), np.zeros(5)]
+    contacts[:, index(Contact, "cx")] = p_WPlate[0] + np.linspace(-0.01, 0.01, n)
+    contacts[:, index(Contact, "cy")] = p_WPlate[1] + 0.002 * np.sin(np.linspace(0, 6, n))
+    contacts[:, index(Contact, "area")] = np.where(contacts[:, index(Contact, "fz")] > 0, 2e-6, 0.0)
+    times = np.arange(n) * dt
+    for mode in ("ink", "wear"):
+        after = MarkModel(p_WCenter=p_WPlate, mode=mode).marks_of(contacts)
+        builder = DiagramBuilder()
+        source = builder.AddSystem(
+            TrajectorySource(
+                PiecewisePolynomial.ZeroOrderHold(
+                    np.r_[times, n * dt], np.c_[contacts.T, contacts[-1]]
+                )
+            )
+        )
+        online = PlateMarkMap.AddToBuilder(
+            builder=builder,
+            contact_port=source.get_output_port(),
+            p_WCenter=p_WPlate,
+            mode=mode,
+            period=dt,
+        )
+        diagram = builder.Build()
+        simulator = Simulator(diagram)
+        simulator.AdvanceTo((n - 0.5) * dt)
+        logged = online.marks(simulator.get_context())
+        assert np.allclose(logged[1:n], after[: n - 1], atol=1e-12), mode
+        assert after[:, index(Mark, "amount")].sum() > 0

@@ -7,7 +7,7 @@ from a YAML or JSON file (--grid), which the flags given override. A sweep start
 with the same --out skips the runs already finished.
 
 Examples:
-    hcvae-sweep --char A,W --touch pen-short --height-offset-mm -1,0,1,2 --force-control on,off --out runs/sweep
+    hcvae-sweep --char A,W --touch pen-short --height-offset-mm=-1,0,1,2 --force-control on,off --out runs/sweep
     hcvae-sweep --char A,W --fault none --fault sensor-noise:0.05 --fault tilt:2 --dob on,off --out runs/faults
     hcvae-sweep --grid study.yaml --out runs/study --address ray://head:10001
 """
@@ -33,7 +33,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--char", default=None, help="letters, e.g. A,W")
     parser.add_argument("--touch", default=None, help="touch models, e.g. pen-short,grinding-long")
     parser.add_argument("--tool", default=None, help="pen, grinder, or auto (the touch's own)")
-    parser.add_argument("--height-offset-mm", default=None, help="e.g. -1,0,1,2")
+    parser.add_argument(
+        "--height-offset-mm", default=None, help="e.g. =-1,0,1,2 (with =: the list starts with -)"
+    )
     parser.add_argument("--force-control", default=None, help="on, off or on,off")
     parser.add_argument("--dob", default=None, help="on, off or on,off")
     parser.add_argument(
