@@ -106,6 +106,24 @@ class _Touch:
     def _extra(self) -> dict:
         return {}
 
+    @classmethod
+    def _from_weights(cls, weights, demos, name, tool, n_weights_per_dim, t0):
+        """The fitted model: the weights' mean and covariance, and the demonstrations'
+        line lengths and duration fit (as CVAE_traj keeps them)."""
+        lengths = demos.lengths_m
+        cov = np.cov(weights.T) if len(weights) > 1 else np.zeros((weights.shape[1],) * 2)
+        return cls(
+            name=name,
+            tool=tool,
+            length_range_m=(float(lengths.min()), float(lengths.max())),
+            duration_fit=duration_fit(demos),
+            seq_len=demos.trajectories.shape[1],
+            mean=weights.mean(axis=0),
+            cov=cov,
+            n_weights_per_dim=n_weights_per_dim,
+            fit_time_s=time.perf_counter() - t0,
+        )
+
 
 def _time_grid(n: int) -> np.ndarray:
     return np.linspace(0.0, 1.0, n)
@@ -145,18 +163,7 @@ class ProMPTouch(_Touch):
         promp = ProMP(n_dims=3, n_weights_per_dim=n_weights_per_dim)
         grid = _time_grid(n)
         weights = np.array([promp.weights(grid, y) for y in train])
-        lengths = demos.lengths_m
-        return cls(
-            name=name,
-            tool=tool,
-            length_range_m=(float(lengths.min()), float(lengths.max())),
-            duration_fit=duration_fit(demos),
-            seq_len=n,
-            mean=weights.mean(axis=0),
-            cov=np.cov(weights.T),
-            n_weights_per_dim=n_weights_per_dim,
-            fit_time_s=time.perf_counter() - t0,
-        )
+        return cls._from_weights(weights, demos, name, tool, n_weights_per_dim, t0)
 
     def decode(self, end_offsets: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:
         """end_offsets (B, 3) -> (B, N, 3): the ProMP conditioned on starting at 0 and
@@ -218,19 +225,7 @@ class DMPTouch(_Touch):
             )
             dmp.imitate(grid, rotate_xy(y, -angle))
             weights.append(dmp.get_weights())
-        weights = np.array(weights)
-        lengths = demos.lengths_m
-        return cls(
-            name=name,
-            tool=tool,
-            length_range_m=(float(lengths.min()), float(lengths.max())),
-            duration_fit=duration_fit(demos),
-            seq_len=n,
-            mean=weights.mean(axis=0),
-            cov=np.cov(weights.T) if len(weights) > 1 else np.zeros((weights.shape[1],) * 2),
-            n_weights_per_dim=n_weights_per_dim,
-            fit_time_s=time.perf_counter() - t0,
-        )
+        return cls._from_weights(np.array(weights), demos, name, tool, n_weights_per_dim, t0)
 
     def decode(self, end_offsets: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:
         """end_offsets (B, 3) -> (B, N, 3): the DMP run from 0 to the goal (L, 0, dfz) in

@@ -12,9 +12,7 @@ import json
 import os
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -154,20 +152,18 @@ def plan_jobs(plan: Plan) -> list[Job]:
 
 
 def run_jobs(jobs: list[Job], n_jobs: int, progress: bool = True) -> dict[str, JobResult]:
-    results: dict[str, JobResult] = {}
-    with ProcessPoolExecutor(max_workers=n_jobs, mp_context=get_context("spawn")) as pool:
-        futures = {pool.submit(_run_job, j): j for j in jobs}
-        for f in tqdm(
-            as_completed(futures), total=len(futures), desc="simulations", disable=not progress
-        ):
-            job = futures[f]
-            try:
-                results[job.key] = f.result()
-            except Exception as e:  # a worker that died
-                results[job.key] = JobResult(job.key, False, error=f"worker failed: {e}")
-            if not results[job.key].ok and progress:
-                tqdm.write(f"run {job.key} failed: {results[job.key].error.splitlines()[0][:200]}")
-    return results
+    """The simulations on Ray, through the sweep runner's `map_on_ray` (one worker per
+    job slot); a run that fails is a result with its reason, and the others go on."""
+    from hcvae_app.sweep import map_on_ray
+
+    def report(_, result: JobResult) -> None:
+        if not result.ok and progress:
+            tqdm.write(f"run {result.key} failed: {result.error.splitlines()[0][:200]}")
+
+    done = map_on_ray(
+        _run_job, jobs, num_cpus=n_jobs, on_result=report, progress=progress, desc="simulations"
+    )
+    return {job.key: result for job, result in zip(jobs, done, strict=True)}
 
 
 def reproduce(

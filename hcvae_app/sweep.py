@@ -247,8 +247,8 @@ def map_on_ray(
         kwargs = dict(include_dashboard=False, log_to_driver=False, configure_logging=False)
         if address:
             ray.init(address=address, **kwargs)
-        else:
-            ray.init(num_cpus=num_cpus or os.cpu_count() or 1, **kwargs)
+        else:  # "local": a new instance of our own, not one another process started
+            ray.init(address="local", num_cpus=num_cpus or os.cpu_count() or 1, **kwargs)
         started = True
     try:
         task = ray.remote(num_cpus=1)(fn)

@@ -1,0 +1,69 @@
+"""Sweep throughput on Ray against the single-run speed, measured in the same run
+(issue: sweeps).
+
+- single: N scenarios run one after another in this process (one worker, warm);
+- sweep: the same N through `hcvae_app.sweep.run_sweep` on a local Ray with one worker
+  per core, Ray's start included.
+
+Target: sweep throughput >= 0.9 x cores x single-run throughput (Ray's overhead
+<= 10 %). Two simulations on two cores also slow each other through the shared memory
+and caches; both effects are in the ratio.
+
+Usage: .venv/bin/python bench/bench_sweep.py [--runs 12] [--out bench/results/sweep.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+from hcvae_app.run import simulate
+from hcvae_app.sweep import Grid, run_sweep, scenario_of
+from hcvae_common.atomic import atomic_write_text
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=12)
+    parser.add_argument("--out", type=Path, default=Path("bench/results/sweep.json"))
+    args = parser.parse_args()
+    letters = ["A", "E", "F", "H", "I", "K", "L", "M", "N", "T", "V", "W", "X", "Y", "Z"]
+    grid = Grid.from_mapping({"char": letters[: args.runs]})
+    rows = grid.rows()
+    cores = os.cpu_count() or 1
+    simulate(scenario_of(rows[0]), progress=False, record_html=False)  # warm up this process
+    t0 = time.perf_counter()
+    simulated = 0.0
+    for row in rows:
+        simulated += simulate(scenario_of(row), progress=False, record_html=False).summary["simulated_time_s"]
+    single = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        result = run_sweep(grid, Path(tmp) / "sweep", num_cpus=cores, progress=False)
+        sweep = time.perf_counter() - t0
+    ratio = (len(rows) / sweep) / (cores * len(rows) / single)
+    out = {
+        "date": datetime.now(UTC).isoformat(timespec="seconds"),
+        "machine": f"{platform.machine()}, {cores} cores",
+        "runs": len(rows),
+        "simulated_s": simulated,
+        "single_process_wall_s": single,
+        "sweep_wall_s": sweep,
+        "sweep_completed": sum(bool(r["completed"]) for r in result.rows),
+        "throughput_ratio_to_cores_x_single": ratio,
+    }
+    atomic_write_text(args.out, json.dumps(out, indent=2) + "\n")
+    print(
+        f"{len(rows)} runs: one process {single:.1f} s, sweep on {cores} workers {sweep:.1f} s; "
+        f"throughput {ratio:.2f} x (cores x single) -> {args.out}"
+    )
+
+
+if __name__ == "__main__":
+    main()

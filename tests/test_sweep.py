@@ -1,0 +1,100 @@
+"""Sweeps (app level): the grid, its checks before anything runs, resuming, crashes
+recorded, the table and heat maps; and the reproduction report's runs go through the
+same runner."""
+
+import json
+
+import pytest
+
+from hcvae_app.sweep import Grid, run_id, run_one, run_sweep, scenario_of
+
+
+def test_a_grid_from_flags_or_a_file_and_its_rows(tmp_path):
+    grid = Grid.from_mapping(
+        {
+            "char": ["A", "W"],
+            "height_offset_mm": ["-1", "2"],
+            "force_control": ["on", "off"],
+            "fault": ["none", "tilt:2"],
+        }
+    )
+    assert grid.size() == 16 and len(grid.rows()) == 16
+    assert grid.varying() == ["char", "height_offset_mm", "force_control", "fault"]
+    ids = [run_id(r) for r in grid.rows()]
+    assert len(set(ids)) == 16 and all("/" not in i and ":" not in i for i in ids)
+    s = scenario_of(grid.rows()[-1])
+    assert s.char == "W" and s.height_offset_mm == 2.0 and not s.force_control
+    assert s.faults.tilt_deg == 2.0
+    path = tmp_path / "g.yaml"
+    path.write_text("char: [A, W]\nforce_control: [on, off]\nseed: [none, 3]\n")
+    g = Grid.from_file(path)
+    assert g.char == ("A", "W") and g.force_control == (True, False) and g.seed == (None, 3)
+    (tmp_path / "g.json").write_text(json.dumps({"dob": ["off"], "touch": "grinding-long"}))
+    g = Grid.from_file(tmp_path / "g.json")
+    assert g.dob == (False,) and g.touch == ("grinding-long",)
+
+
+@pytest.mark.parametrize(
+    "data, words",
+    [
+        ({"char": ["A", "Q"]}, "no model for letter 'Q'"),
+        ({"touch": ["pen-huge"]}, "no touch model 'pen-huge'"),
+        ({"fault": ["none", "wobble:2"]}, "unknown fault 'wobble:2'"),
+        ({"fault": ["tilt:x"]}, "fault tilt: 'x' is not a number"),
+        ({"force_control": ["maybe"]}, "expected on or off"),
+        ({"colour": ["red"]}, "unknown grid axis 'colour'"),
+        ({"tool": ["hammer"]}, "unknown tool 'hammer'"),
+    ],
+)
+def test_a_bad_grid_is_refused_before_anything_runs(data, words, tmp_path, capsys):
+    from hcvae_app.commands.sweep import main
+
+    with pytest.raises(ValueError, match=words):
+        Grid.from_mapping(data).check()
+    flags = {
+        "char": "--char",
+        "touch": "--touch",
+        "force_control": "--force-control",
+        "tool": "--tool",
+    }
+    key = next(iter(data))
+    if key in flags:
+        code = main([flags[key], ",".join(data[key]), "--out", str(tmp_path / "s")])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1 and words in err[0]
+        assert not (tmp_path / "s").exists()
+
+
+def test_a_crash_is_a_result_and_the_sweep_goes_on(monkeypatch):
+    import hcvae_app.run as run_module
+
+    def boom(*args, **kwargs):
+        raise RuntimeError("solver exploded\nsecond line")
+
+    monkeypatch.setattr(run_module, "simulate", boom)
+    row = Grid().rows()[0]
+    out = run_one(row)
+    assert out["completed"] is False and out["failure"] == "crashed: RuntimeError: solver exploded"
+    assert out["char"] == "A"
+
+
+@pytest.mark.slow
+def test_a_sweep_on_ray_resumes_and_writes_the_table(tmp_path):
+    """Four short runs on a local Ray; a second start with one more offset runs only the
+    new ones; results.csv has a row per run, the heat maps exist."""
+    out = tmp_path / "sweep"
+    grid = Grid.from_mapping({"char": ["I", "L"], "height_offset_mm": [0, 2]})
+    first = run_sweep(grid, out, num_cpus=2, progress=False)
+    assert first.ran == 4 and first.skipped == 0
+    assert all(r["completed"] for r in first.rows)
+    bigger = Grid.from_mapping({"char": ["I", "L"], "height_offset_mm": [0, 2, 1]})
+    second = run_sweep(bigger, out, num_cpus=2, progress=False)
+    assert second.ran == 2 and second.skipped == 4
+    lines = (out / "results.csv").read_text().strip().splitlines()
+    assert len(lines) == 7 and lines[0].startswith("char,touch,tool,height_offset_mm")
+    assert "force_rmse_n" in lines[0] and "mark_completeness" in lines[0]
+    assert (out / "heatmap_force_rmse_n.png").stat().st_size > 1000
+    assert (out / "heatmap_mark_completeness.png").is_file()
+    # +2 mm without... is still drawn with force control: the table says how well
+    by = {(r["char"], r["height_offset_mm"]): r for r in second.rows}
+    assert by[("I", 0.0)]["force_rmse_n"] < 0.2
