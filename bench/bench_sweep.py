@@ -28,26 +28,49 @@ from hcvae_app.sweep import Grid, run_sweep, scenario_of
 from hcvae_common.atomic import atomic_write_text
 
 
+class _Subset:
+    """The first rows of a grid, as run_sweep takes a grid."""
+
+    def __init__(self, grid: Grid, rows: list[dict]):
+        self._grid, self._rows = grid, rows
+
+    def check(self) -> None:
+        self._grid.check()
+
+    def rows(self) -> list[dict]:
+        return self._rows
+
+    def __getattr__(self, name):
+        return getattr(self._grid, name)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=12)
+    parser.add_argument("--runs", type=int, default=30)
     parser.add_argument("--out", type=Path, default=Path("bench/results/sweep.json"))
     args = parser.parse_args()
     letters = ["A", "E", "F", "H", "I", "K", "L", "M", "N", "T", "V", "W", "X", "Y", "Z"]
-    grid = Grid.from_mapping({"char": letters[: args.runs]})
-    rows = grid.rows()
+    seeds = [None, *range(max(0, -(-args.runs // len(letters)) - 1))]
+    grid = Grid.from_mapping({"char": letters, "seed": seeds})
+    rows = grid.rows()[: args.runs]
+    grid_rows = rows
     cores = os.cpu_count() or 1
     simulate(scenario_of(rows[0]), progress=False, record_html=False)  # warm up this process
     t0 = time.perf_counter()
     simulated = 0.0
     for row in rows:
-        simulated += simulate(scenario_of(row), progress=False, record_html=False).summary["simulated_time_s"]
+        simulated += simulate(scenario_of(row), progress=False, record_html=False).summary[
+            "simulated_time_s"
+        ]
     single = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        result = run_sweep(grid, Path(tmp) / "sweep", num_cpus=cores, progress=False)
+        result = run_sweep(
+            _Subset(grid, grid_rows), Path(tmp) / "sweep", num_cpus=cores, progress=False
+        )
         sweep = time.perf_counter() - t0
     ratio = (len(rows) / sweep) / (cores * len(rows) / single)
+    in_tasks = sum(r["run_wall_s"] for r in result.rows)
     out = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
         "machine": f"{platform.machine()}, {cores} cores",
@@ -57,11 +80,18 @@ def main() -> None:
         "sweep_wall_s": sweep,
         "sweep_completed": sum(bool(r["completed"]) for r in result.rows),
         "throughput_ratio_to_cores_x_single": ratio,
+        "sum_of_task_walls_s": in_tasks,
+        # what Ray itself adds: the sweep's wall time against its tasks' own times spread
+        # over the workers (startup included); the rest of the gap to cores x single is
+        # the runs slowing each other on shared cores, memory and caches
+        "ray_overhead": sweep / (in_tasks / cores) - 1,
+        "parallel_slowdown_per_run": (in_tasks / len(rows)) / (single / len(rows)),
     }
     atomic_write_text(args.out, json.dumps(out, indent=2) + "\n")
     print(
         f"{len(rows)} runs: one process {single:.1f} s, sweep on {cores} workers {sweep:.1f} s; "
-        f"throughput {ratio:.2f} x (cores x single) -> {args.out}"
+        f"throughput {ratio:.2f} x (cores x single); Ray's own overhead {out['ray_overhead']:.1%}, "
+        f"each run {out['parallel_slowdown_per_run']:.2f}x slower beside another -> {args.out}"
     )
 
 
