@@ -16,9 +16,11 @@ from drake_systems.wrist_force_sensor import GRAVITY_W
 _CMD_P, _CMD_V, _CMD_A = index(Command, "x"), index(Command, "vx"), index(Command, "ax")
 _CMD_FZ = index(Command, "fz")
 
-# The filter state: blocks of n values (the joints) in this order, then R_desired (9).
+# The filter state: blocks of n values (the joints) in this order, then R_desired (9),
+# then the sensor tare (2: the sum of the force samples taken, and their count).
 Q_PREV, V_HAT, V_DOB, DOB_W = 0, 1, 2, 3
 _STATE_BLOCKS = 4
+_TARE = 9  # offset of the tare after the blocks
 
 # The packed constants the torque kernel reads (`_pack_constants`): fixed-size fields
 # first, then the per-joint ones.
@@ -33,7 +35,8 @@ _K_DOB_GAIN = 25  # g_d dt
 _K_G_D = 26  # g_d [rad/s]
 _K_GRAVITY_Z = 27  # [m/s^2]
 _K_DOB_ON = 28  # 1.0 to compensate the DOB's disturbance estimate, 0.0 to leave it out
-_K_INERTIA = 29  # (n) the DOB's nominal inertias, then (n) the effort limits
+_K_TARE_N = 29  # force samples averaged into the sensor's zero at the start (0: no tare)
+_K_INERTIA = 30  # (n) the DOB's nominal inertias, then (n) the effort limits
 
 
 class ImpedanceDobController(LeafSystem):
@@ -144,9 +147,15 @@ class ImpedanceDobController(LeafSystem):
         o = _STATE_BLOCKS * self._n
         return state[o : o + 9].reshape(3, 3)
 
-    def filter_state(self, q, v_hat, v_dob, w, R_desired) -> np.ndarray:
-        """A filter state vector from its blocks (R_desired as a 3 x 3 array)."""
-        return np.concatenate((q, v_hat, v_dob, w, np.asarray(R_desired).reshape(9)))
+    def filter_state(self, q, v_hat, v_dob, w, R_desired, tare=(0.0, 0.0)) -> np.ndarray:
+        """A filter state vector from its blocks (R_desired as a 3 x 3 array; the tare as
+        the sum of the force samples taken and their count)."""
+        return np.concatenate((q, v_hat, v_dob, w, np.asarray(R_desired).reshape(9), tare))
+
+    def sensor_zero(self, state: np.ndarray) -> float:
+        """The force [N] along the world z that the tare takes as the sensor's zero."""
+        o = _STATE_BLOCKS * self._n + _TARE
+        return float(state[o] / state[o + 1]) if state[o + 1] > 0 else 0.0
 
     def disturbance_estimate(self, context) -> np.ndarray:
         """The DOB's current estimate of the disturbance torque, tau^_dis [N m]."""
@@ -242,6 +251,7 @@ class ImpedanceDobController(LeafSystem):
             dob_gain=b,
             g_d=g_d,
             effort=self._effort,
+            tare_samples=int(round(g.sensor_tare_s / dt)),
         )
         self._origin = np.zeros(3)
         self._zeros = np.zeros(self._n)
@@ -249,7 +259,9 @@ class ImpedanceDobController(LeafSystem):
         self._gravity_ff = g.gravity_feedforward
 
 
-def _pack_constants(*, gains, R_TS, tool_mass_kg, dob_keep, dob_gain, g_d, effort) -> np.ndarray:
+def _pack_constants(
+    *, gains, R_TS, tool_mass_kg, dob_keep, dob_gain, g_d, effort, tare_samples=0
+) -> np.ndarray:
     """The torque kernel's constants as one array, laid out as the `_K_*` offsets say."""
     kp, kd = np.asarray(gains.kp), np.asarray(gains.kd)
     k = np.empty(_K_INERTIA + 2 * len(effort))
@@ -265,6 +277,7 @@ def _pack_constants(*, gains, R_TS, tool_mass_kg, dob_keep, dob_gain, g_d, effor
     k[_K_G_D] = g_d
     k[_K_GRAVITY_Z] = GRAVITY_W[2]
     k[_K_DOB_ON] = float(gains.disturbance_observer)
+    k[_K_TARE_N] = float(tare_samples)
     n = len(effort)
     k[_K_INERTIA : _K_INERTIA + n] = gains.nominal_inertia
     k[_K_INERTIA + n :] = effort
@@ -328,6 +341,7 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
             - bias[3 + i]
             + k[_K_ACC_FF] * cmd[_CMD_A + i]
         )
+    tare_sum, tare_count = x[o + _TARE], x[o + _TARE + 1]
     if kf_z != 0.0:
         # the contact force's z from the sensor's force f_S: -(R_WT R_TS f_S)_z - m g_z
         f_z = -k[_K_TOOL_MASS] * k[_K_GRAVITY_Z]
@@ -336,6 +350,12 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
             for m in range(3):
                 r += R_WT[2, m] * R_TS[m, j]
             f_z -= r * wrench[3 + j]
+        # the tare: the first samples, the tool in the air, are the sensor's zero
+        if tare_count < k[_K_TARE_N]:
+            tare_sum += f_z
+            tare_count += 1.0
+        if tare_count > 0.0:
+            f_z -= tare_sum / tare_count
         a_ref[5] -= kf_z * (cmd[_CMD_FZ] - f_z)
     qdd_ref = np.linalg.solve(J, a_ref)
     # the torque with disturbance compensation, clamped; then the DOB's low-pass state:
@@ -344,6 +364,8 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     x_next = np.empty(x.shape[0])
     x_next[: 3 * n] = filters
     x_next[o:] = x[o:]
+    x_next[o + _TARE] = tare_sum
+    x_next[o + _TARE + 1] = tare_count
     tau = np.empty(n)
     for i in range(n):
         g_i_v = g_d * inertia[i] * v_dob[i]

@@ -56,6 +56,9 @@ class ControllerGains:
             estimate what the model does not know.
         disturbance_observer: compensate the DOB's disturbance estimate; False leaves
             the impedance law on the nominal inertias alone (what the DOB buys).
+        sensor_tare_s: the controller takes the mean force the sensor reads over the
+            first this many seconds, the tool hovering in the air, as its zero (a real
+            cell tares its sensor before contact); 0 takes the sensor as it reads.
     """
 
     kp: tuple[float, ...] = (500.0, 500.0, 100.0, 600.0, 600.0, 600.0)  # Table II
@@ -67,6 +70,7 @@ class ControllerGains:
     acceleration_feedforward: bool = True
     gravity_feedforward: bool = True
     disturbance_observer: bool = True
+    sensor_tare_s: float = 0.2
 
     def __post_init__(self):
         for name in ("kp", "kd", "kf", "nominal_inertia"):
@@ -79,6 +83,8 @@ class ControllerGains:
             raise ValueError("nominal_inertia must be positive")
         if self.velocity_filter_hz <= 0 or self.dob_cutoff_hz <= 0:
             raise ValueError("filter cut-offs must be positive")
+        if not (math.isfinite(self.sensor_tare_s) and self.sensor_tare_s >= 0):
+            raise ValueError("sensor_tare_s must not be negative")
 
     def without_force_feedback(self) -> ControllerGains:
         return ControllerGains(**{**asdict(self), "kf": (0.0,) * 6})

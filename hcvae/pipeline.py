@@ -151,6 +151,19 @@ def select(found: dict, models: str | list[str]) -> list[tuple[str, str]]:
 SHIPPED_STEPS = {"pen-short": 1300, "pen-long": 1300}
 
 
+def cpu_model() -> str:
+    """The CPU's model name (Linux: /proc/cpuinfo), else the platform's processor: the
+    same seed and threads give bit-identical weights only on the same CPU."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.lower().startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def train_one(
     group: str,
     name: str,
@@ -215,6 +228,7 @@ def train_one(
         "torch": str(torch.__version__),
         "threads": torch.get_num_threads(),
         "machine": platform.machine(),
+        "cpu": cpu_model(),
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
     }
     save_checkpoint(

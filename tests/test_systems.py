@@ -129,8 +129,10 @@ def test_controller_update_is_the_documented_law(arm):
     p_cmd = plant.CalcRelativeTransform(ctx, world, tip).translation() + [2e-3, -1e-3, 1e-3]
     cmd = _command(p_cmd, rng.normal(0, 0.02, 3), rng.normal(0, 0.2, 3), fz=2.0)
     context = dut.CreateDefaultContext()
+    samples = round(gains.sensor_tare_s / dt)  # the tare is complete: its zero is 0.3 N
+    tare = (0.3 * samples, float(samples))
     context.SetDiscreteState(
-        dut.filter_state_index, dut.filter_state(q_prev, v_hat, v_dob, w, R_des)
+        dut.filter_state_index, dut.filter_state(q_prev, v_hat, v_dob, w, R_des, tare)
     )
     dut.state_input.FixValue(context, np.r_[q, np.zeros(n)])
     dut.wrench_input.FixValue(context, wrench)
@@ -162,7 +164,7 @@ def test_controller_update_is_the_documented_law(arm):
         - bias
     )
     R_WS = (X_WT.rotation() @ R_TS.rotation()).matrix()
-    f_z = contact_force_W(R_WS, wrench[3:], models.tool_mass_kg)[2]
+    f_z = contact_force_W(R_WS, wrench[3:], models.tool_mass_kg)[2] - 0.3  # tared
     a_ref[5] -= gains.kf[2] * (c.fz - f_z)
     inertia = np.array(gains.nominal_inertia)
     gravity = plant.CalcGravityGeneralizedForces(ctx)
@@ -180,6 +182,40 @@ def test_controller_update_is_the_documented_law(arm):
     for block, want in ((Q_PREV, q), (V_HAT, v_hat), (V_DOB, v_dob), (DOB_W, w)):
         np.testing.assert_allclose(dut.filter_block(x_next, block), want, rtol=1e-9, atol=1e-9)
     np.testing.assert_array_equal(dut.desired_rotation(x_next), R_des)  # held
+
+
+def test_the_controller_tares_its_sensor_over_the_first_samples(arm):
+    """The first sensor_tare_s of samples (the tool in the air) become the sensor's zero;
+    later samples leave it alone."""
+    plant, models, q0 = arm
+    gains = ControllerGains(sensor_tare_s=0.003)  # three samples at 1 ms
+    dut = _controller(arm, gains)
+    context = dut.CreateDefaultContext()
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q0)
+    R_des = (
+        plant.CalcRelativeTransform(ctx, plant.world_frame(), models.tip_frame).rotation().matrix()
+    )
+    n = 6
+    x = dut.filter_state(q0, np.zeros(n), np.zeros(n), np.zeros(n), R_des)
+    dut.state_input.FixValue(context, np.r_[q0, np.zeros(n)])
+    dut.command_input.FixValue(context, _command(np.zeros(3), np.zeros(3), np.zeros(3), fz=0.0))
+    zeros = []
+    for bias in (0.5, 0.7, 0.9, 5.0, 5.0):
+        wrench = np.zeros(6)
+        wrench[5] = -bias  # the sensor reads a force along its z
+        dut.wrench_input.FixValue(context, wrench)
+        context.SetDiscreteState(dut.filter_state_index, x)
+        x = (
+            dut.EvalUniquePeriodicDiscreteUpdate(context)
+            .get_vector(dut.filter_state_index)
+            .get_value()
+            .copy()
+        )
+        zeros.append(dut.sensor_zero(x))
+    assert zeros[0] != zeros[1] != zeros[2]  # averaging the first three
+    assert zeros[2] == pytest.approx(zeros[3]) == pytest.approx(zeros[4])  # then fixed
+    assert dut.sensor_zero(dut.filter_state(q0, *(np.zeros(n),) * 3, R_des)) == 0.0
 
 
 def test_controller_force_feedback_pushes_into_the_plate(arm):

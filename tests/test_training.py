@@ -52,6 +52,8 @@ def test_pipeline_trains_on_a_users_folder(dataset, tmp_path, monkeypatch):
     ck = load_checkpoint(tmp_path / "point_I.pt")
     assert ck.provenance["data"] == str(dataset.resolve()) and ck.provenance["seed"] == 0
     assert ck.provenance["schedule"]["steps"] == 30
+    # what bit-identical retraining depends on: torch, the thread count and the CPU
+    assert ck.provenance["torch"] and ck.provenance["threads"] >= 1 and ck.provenance["cpu"]
     assert (tmp_path / "curves" / "loss_point_I.png").stat().st_size > 1000
     assert json.loads((tmp_path / "training_summary.json").read_text())["models"][0]["name"] == "I"
 
