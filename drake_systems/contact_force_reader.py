@@ -2,15 +2,23 @@
 
 from __future__ import annotations
 
-import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import LeafSystem
 
-from drake_systems.signals import Contact, index, size, span
+from drake_systems.signals import Contact, index, size
 
-_FORCE, _CENTROID = span(Contact, "fx", "fz"), span(Contact, "cx", "cz")
+_FX, _FY, _FZ, _CX, _CY, _CZ = (index(Contact, f) for f in ("fx", "fy", "fz", "cx", "cy", "cz"))
 _AREA, _N_HYDRO, _N_POINT = (index(Contact, f) for f in ("area", "num_hydroelastic", "num_point"))
+
+
+def _pack(fx, fy, fz, cx, cy, cz, area, n_hydro, n_point) -> list[float]:
+    """The values in `signals.Contact`'s order."""
+    value = [0.0] * size(Contact)
+    value[_FX], value[_FY], value[_FZ] = fx, fy, fz
+    value[_CX], value[_CY], value[_CZ] = cx, cy, cz
+    value[_AREA], value[_N_HYDRO], value[_N_POINT] = area, n_hydro, n_point
+    return value
 
 
 class ContactForceReader(LeafSystem):
@@ -42,26 +50,26 @@ class ContactForceReader(LeafSystem):
         )
 
     def _calc_contact(self, context, output):
+        # plain floats: numpy on 3-vectors costs more than this arithmetic, every 1 ms
         results = self.contact_results_input.Eval(context)
         n_hydro = results.num_hydroelastic_contacts()
         n_point = results.num_point_pair_contacts()
-        value = np.zeros(size(Contact))
-        value[_N_HYDRO], value[_N_POINT] = n_hydro, n_point
+        fx = fy = fz = cx = cy = cz = area = 0.0
         for i in range(n_hydro):
             info = results.hydroelastic_contact_info(i)
             surface = info.contact_surface()
-            # F_Ac_W acts on the body of geometry M
-            f = info.F_Ac_W().translational()
-            value[_FORCE] += f if surface.id_M() in self._tool_ids else -f
+            x, y, z = info.F_Ac_W().translational().tolist()
+            sign = 1.0 if surface.id_M() in self._tool_ids else -1.0
+            fx, fy, fz = fx + sign * x, fy + sign * y, fz + sign * z
             a = surface.total_area()
-            value[_CENTROID] += a * surface.centroid()
-            value[_AREA] += a
-        if value[_AREA] > 0:
-            value[_CENTROID] /= value[_AREA]
+            px, py, pz = surface.centroid().tolist()
+            cx, cy, cz, area = cx + a * px, cy + a * py, cz + a * pz, area + a
+        if area > 0:
+            cx, cy, cz = cx / area, cy / area, cz / area
         for i in range(n_point):
             info = results.point_pair_contact_info(i)
-            # contact_force is applied on body B
-            f = info.contact_force()
-            value[_FORCE] += f if info.point_pair().id_B in self._tool_ids else -f
-            value[_CENTROID] = info.contact_point()
-        output.SetFromVector(value)
+            x, y, z = info.contact_force().tolist()
+            sign = 1.0 if info.point_pair().id_B in self._tool_ids else -1.0
+            fx, fy, fz = fx + sign * x, fy + sign * y, fz + sign * z
+            cx, cy, cz = info.contact_point().tolist()
+        output.SetFromVector(_pack(fx, fy, fz, cx, cy, cz, area, n_hydro, n_point))
