@@ -2,8 +2,8 @@
 
 - tracking: the pen, force control on, height offset 0: force RMSE while drawing, tip
   position RMSE in x and y, maximum force against the safety limit;
-- speed: the whole diagram's real-time factor, and the share of wall time spent inside
-  our Python systems' callbacks (timed by wrapping them);
+- speed: the whole diagram's real-time factor (a plain run), and the share of wall time
+  spent inside our Python systems' callbacks (a second run, with them wrapped in timers);
 - the controller's update alone, its inputs cached, and the plant kinematics inside it;
 - Fig. 17: "W" with the grinding tool at height offsets -1, 0, +1, +2 mm, with and
   without force control: mark completeness, contact fraction, mean and max force.
@@ -60,15 +60,17 @@ def _timed(name, fn):
 
 
 def tracking_and_speed(char: str) -> dict:
+    """Tracking and the real-time factor from a plain run; the Python share from a second
+    run with the callbacks wrapped in timers (which slow it: its RTF is given apart)."""
+    scenario = Scenario(char=char, touch="pen-short", tool="pen")
+    plain = simulate(scenario, progress=False, record_html=False).summary
     SPENT.clear()
     OUTERMOST[0] = 0.0
     originals = [(cls, name, getattr(cls, name)) for cls, name in CALLBACKS]
     for cls, name, fn in originals:
         setattr(cls, name, _timed(f"{cls.__name__}.{name}", fn))
     try:
-        r = simulate(
-            Scenario(char=char, touch="pen-short", tool="pen"), progress=False, record_html=False
-        )
+        r = simulate(scenario, progress=False, record_html=False)
     finally:
         for cls, name, fn in originals:
             setattr(cls, name, fn)
@@ -85,7 +87,8 @@ def tracking_and_speed(char: str) -> dict:
         "contact_fraction": s["contact_fraction"],
         "simulated_time_s": s["simulated_time_s"],
         "wall_time_s": s["wall_time_s"],
-        "real_time_factor": s["real_time_factor"],
+        "real_time_factor": plain["real_time_factor"],
+        "timed_run_real_time_factor": s["real_time_factor"],
         "python_share": python_s / s["wall_time_s"],
         "python_us_per_step": {k: v / s["samples"] * 1e6 for k, v in sorted(SPENT.items())},
     }
