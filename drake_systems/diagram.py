@@ -21,7 +21,6 @@ from pydrake.systems.primitives import (
 from drake_systems.contact_force_reader import ContactForceReader
 from drake_systems.force_logger import ForceLogger
 from drake_systems.impedance_dob_controller import ImpedanceDobController
-from drake_systems.plate_mark_map import MarkModel
 from drake_systems.reach import Q_SEED, OutOfReachError, solve_tip_ik
 from drake_systems.scenario import Faults, Scenario
 from drake_systems.signals import Command, span
@@ -54,7 +53,6 @@ class DiagramHandles:
     sensor: WristForceSensor
     controller: ImpedanceDobController
     contact_reader: ContactForceReader
-    mark_model: MarkModel  # the plate's marks, computed from the logged contact
     logger: ForceLogger
     control_plant: MultibodyPlant  # the arm and tool alone, for kinematics
     control_models: StationModels
@@ -63,12 +61,6 @@ class DiagramHandles:
     def command_trajectory(self, root_context: Context):
         """The command trajectory that `root_context`'s stroke order and touch decode to."""
         return self.touch.trajectory(self.touch.GetMyContextFromRoot(root_context))
-
-    def plate_marks(self, root_context: Context) -> np.ndarray:
-        """The marks (K, `signals.Mark`, plate frame) of the contact logged so far in
-        `root_context`, one per logged sample (`MarkModel.marks_of`)."""
-        contacts = self.logger.sinks["contact"].FindLog(root_context).data().T
-        return self.mark_model.marks_of(contacts)
 
     def stroke_points(self, root_context: Context) -> np.ndarray:
         """The (M, 6) stroke points of `root_context` (VAE_point's output)."""
@@ -229,8 +221,7 @@ def build_diagram(
     )
     builder.Connect(plant.get_contact_results_output_port(), reader.contact_results_input)
     # the mark on the plate is computed after the run from the logged contact
-    # (`DiagramHandles.plate_marks`); `PlateMarkMap` computes it online where needed
-    mark_model = MarkModel(p_WCenter=p_WPlate, mode="ink" if tool == "pen" else "wear")
+    # (hcvae_app.marks.MarkModel)
     logger = ForceLogger.AddToBuilder(
         builder=builder,
         state_port=plant.get_state_output_port(models.arm),
@@ -264,7 +255,6 @@ def build_diagram(
         sensor=sensor,
         controller=controller,
         contact_reader=reader,
-        mark_model=mark_model,
         logger=logger,
         control_plant=control_plant,
         control_models=control_models,

@@ -25,8 +25,8 @@ Contact = namedview(
     ("fx", "fy", "fz", "cx", "cy", "cz", "area", "num_hydroelastic", "num_point"),
 )
 
-# The mark one contact sample leaves (PlateMarkMap): the patch centre in the plate frame
-# [m], its radius [m], and the amount (ink: 1 or 0; wear: removed depth [m]).
+# The mark one contact sample leaves (hcvae_app.marks.MarkModel): the patch centre in the
+# plate frame [m], its radius [m], and the amount (ink: 1 or 0; wear: removed depth [m]).
 Mark = namedview("Mark", ("x", "y", "radius", "amount"))
 
 

@@ -16,6 +16,7 @@ import numpy as np
 from drake_systems.signals import Command, index
 from hcvae.data_report import LINE_DEVIATION_LIMIT
 from hcvae.tool import FORCE_RANGE_N
+from hcvae_app.marks import distance_to_segment
 
 _X, _Y, _FZ, _STROKE = (index(Command, f) for f in ("x", "y", "fz", "stroke"))
 # How close to the plate's edge a drawing may come [m]: the tool's tip needs the surface
@@ -45,17 +46,6 @@ class FitReport:
     notes: list[str]
 
 
-def distance_to_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The distance of (P, 2) points from the segment a-b."""
-    d = b - a
-    length = float(np.linalg.norm(d))
-    if length < 1e-12:
-        return np.linalg.norm(p - a, axis=1)
-    u = d / length
-    s = np.clip((p - a) @ u, 0.0, length)
-    return np.linalg.norm(p - (a + s[:, None] * u), axis=1)
-
-
 def check_fit(
     command: np.ndarray,
     stroke_points: np.ndarray,
@@ -81,7 +71,7 @@ def check_fit(
     """
     xy = np.c_[command[_X] - p_WPlate[0], command[_Y] - p_WPlate[1]]
     stroke = np.round(command[_STROKE]).astype(int)
-    reasons, notes, strays = [], [], []
+    reasons, notes, strays, strayed = [], [], [], False
     for k, p in enumerate(stroke_points):
         on = stroke == k
         a, b = p[:2], p[3:5]
@@ -89,6 +79,7 @@ def check_fit(
         stray = float(distance_to_segment(xy[on], a, b).max()) if on.any() else 0.0
         strays.append(stray / max(length, 1e-3))
         if stray > LINE_DEVIATION_LIMIT * max(length, 1e-3):
+            strayed = True
             reasons.append(
                 f"stroke {k + 1} ({length * 1e3:.0f} mm) is drawn up to {stray * 1e3:.0f} mm "
                 "away from its line"
@@ -117,7 +108,6 @@ def check_fit(
             f"shortest demonstrated line ({lo * 1e3:.0f} mm): the touch is extrapolated there"
         )
     if reasons:
-        strayed = [r for r in reasons if "away from its line" in r]
         hint = (
             " (its demonstrations are probably not lines drawn with a touch: see hcvae-inspect)"
             if strayed

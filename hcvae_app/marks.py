@@ -1,5 +1,6 @@
-"""The plate's picture, mark completeness and mark precision, from the marks a run logged
-(`drake_systems.plate_mark_map.MarkModel`)."""
+"""The marks a run leaves on the plate, computed after the run from its logged contact
+(`MarkModel`), and what is made of them: the plate's picture, mark completeness and mark
+precision."""
 
 from __future__ import annotations
 
@@ -9,9 +10,73 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from drake_systems.signals import Mark, index
+from drake_systems.signals import Contact, Mark, index, size
 
+MODES = ("ink", "wear")
+_FZ, _CX, _CY, _AREA = (index(Contact, f) for f in ("fz", "cx", "cy", "area"))
 _X, _Y, _RADIUS, _AMOUNT = (index(Mark, f) for f in ("x", "y", "radius", "amount"))
+
+
+def mode_of_tool(tool: str) -> str:
+    """The mark a tool leaves: ink for the pen, wear for the grinder."""
+    return "ink" if tool == "pen" else "wear"
+
+
+@dataclass(frozen=True)
+class MarkModel:
+    """The mark one contact sample leaves on the plate, in the plate frame centred at
+    `p_WCenter`. A run computes its marks after the run from the logged contact
+    (`marks_of`): they feed nothing back, and a Python system every 1 ms cost 38 us of a
+    ~200 us step (docs/DESIGN.md).
+
+    For a patch of normal force f and area A (mean pressure p = f / A, radius
+    sqrt(A / pi)), the mark is
+    - ``ink`` (the pen): 1 where p exceeds `ink_pressure_pa`, else 0;
+    - ``wear`` (the grinding tool): removed depth by Archard's law, dh = k p ds, with ds
+      the patch's sliding distance since the previous sample and k =
+      `wear_coefficient_per_pa` (the wear coefficient over the hardness).
+    """
+
+    p_WCenter: np.ndarray
+    mode: str = "ink"
+    ink_pressure_pa: float = 5e4
+    wear_coefficient_per_pa: float = 1e-9
+
+    def __post_init__(self):
+        if self.mode not in MODES:
+            raise ValueError(f"unknown mode {self.mode!r}; available: {', '.join(MODES)}")
+        object.__setattr__(self, "p_WCenter", np.asarray(self.p_WCenter, dtype=float))
+        object.__setattr__(self, "_center", [float(v) for v in self.p_WCenter])
+
+    def mark(self, contact, previous) -> list[float]:
+        """The mark (`signals.Mark`) of one contact sample, given the previous mark."""
+        # plain floats: numpy calls on 2-vectors cost more than this arithmetic
+        fn, area = contact[_FZ], contact[_AREA]
+        if fn <= 0 or area <= 0:
+            return [0.0] * size(Mark)
+        x, y = contact[_CX] - self._center[0], contact[_CY] - self._center[1]
+        pressure = fn / area
+        if self.mode == "ink":
+            amount = 1.0 if pressure >= self.ink_pressure_pa else 0.0
+        elif previous[_RADIUS] > 0:
+            amount = (
+                self.wear_coefficient_per_pa
+                * pressure
+                * math.hypot(x - previous[_X], y - previous[_Y])
+            )
+        else:
+            amount = 0.0
+        return [x, y, math.sqrt(area / math.pi), amount]
+
+    def marks_of(self, contacts: np.ndarray) -> np.ndarray:
+        """The marks (K, `signals.Mark`) of K contact samples (`signals.Contact`) in
+        order, as the samples of a run's log."""
+        out = np.zeros((len(contacts), size(Mark)))
+        previous = [0.0] * size(Mark)
+        for k, row in enumerate(contacts.tolist()):
+            previous = self.mark(row, previous)
+            out[k] = previous
+        return out
 
 
 @dataclass(frozen=True)
@@ -43,6 +108,11 @@ class MarkImage:
         return self.size_m / self.pixels
 
     @property
+    def centres_m(self) -> np.ndarray:
+        """The pixels' centres along either side, in the plate frame [m]."""
+        return (np.arange(self.pixels) + 0.5) * self.pixel_m - self.size_m / 2
+
+    @property
     def extent_m(self) -> tuple[float, float, float, float]:
         """(x_min, x_max, y_min, y_max) of the image in the plate frame [m]."""
         h = self.size_m / 2
@@ -53,7 +123,7 @@ class MarkImage:
         coverage for ``ink``, summed removed depth [m] for ``wear``. Each patch covers
         the pixels within its radius, at least the nearest pixel."""
         image = np.zeros((self.pixels, self.pixels))
-        coords = (np.arange(self.pixels) + 0.5) * self.pixel_m - self.size_m / 2
+        coords = self.centres_m
         for mark in marks[marks[:, _AMOUNT] > 0]:
             x, y, amount = mark[_X], mark[_Y], mark[_AMOUNT]
             r = max(mark[_RADIUS], 0.5 * self.pixel_m)
@@ -114,13 +184,18 @@ def precision(
     rows, cols = np.nonzero(image > 0)
     if not rows.size:
         return None
-    coords = (np.arange(spec.pixels) + 0.5) * spec.pixel_m - spec.size_m / 2
+    coords = spec.centres_m
     p = np.c_[coords[cols], coords[rows]]
-    nearest = np.full(len(p), np.inf)
-    for s in stroke_points:
-        a, b = s[:2], s[3:5]
-        d = b - a
-        length2 = float(d @ d)
-        u = np.clip(((p - a) @ d) / length2, 0.0, 1.0) if length2 > 0 else np.zeros(len(p))
-        nearest = np.minimum(nearest, np.linalg.norm(p - (a + u[:, None] * d), axis=1))
+    nearest = np.min([distance_to_segment(p, s[:2], s[3:5]) for s in stroke_points], axis=0)
     return float(np.mean(nearest <= band_m))
+
+
+def distance_to_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The distance of (P, 2) points from the segment a-b."""
+    d = b - a
+    length = float(np.linalg.norm(d))
+    if length < 1e-12:
+        return np.linalg.norm(p - a, axis=1)
+    u = d / length
+    s = np.clip((p - a) @ u, 0.0, length)
+    return np.linalg.norm(p - (a + s[:, None] * u), axis=1)

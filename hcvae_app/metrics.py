@@ -15,13 +15,14 @@ def run_metrics(
     marks: np.ndarray,
     p_WPlate: np.ndarray,
     stroke_points: np.ndarray,
-    mark_image: tuple[np.ndarray, MarkImage] | None = None,
+    mark_image: np.ndarray,
+    image: MarkImage,
 ) -> dict:
     """Tracking metrics over the commanded-contact phase (stroke index >= 0), the share
     of the commanded path that the `marks` (plate frame at `p_WPlate`) cover, and the
     share of the marked area within `MARK_BAND_M` of the letter's strokes (the (M, 6)
-    `stroke_points`, plate frame), measured on `mark_image` (image, layout; default: the
-    marks rasterized by `MarkImage.covering`).
+    `stroke_points`, plate frame), measured on `mark_image`, the marks rasterized on
+    `image`.
 
     Contact is counted where the measured normal force exceeds the paper's threshold
     (`hcvae.preprocess.CONTACT_THRESHOLD_N`), as in the demonstrations.
@@ -47,10 +48,7 @@ def run_metrics(
             }
         )
     out["mark_completeness"] = completeness(marks, path)
-    if mark_image is None:
-        spec = MarkImage.covering(marks)
-        mark_image = (spec.rasterize(marks, "ink"), spec)
-    out["mark_precision"] = precision(mark_image[0], mark_image[1], stroke_points)
+    out["mark_precision"] = precision(mark_image, image, stroke_points)
     out["mark_band_m"] = MARK_BAND_M
     out["max_force_n"] = float(np.max(fz)) if len(fz) else 0.0
     return out

@@ -18,10 +18,10 @@ from drake_systems.force_logger import LogTable
 from drake_systems.reach import check_reach
 from drake_systems.scenario import Scenario
 from drake_systems.signals import Command, Contact, index, span
-from drake_systems.station import plate_half_extent_m
+from drake_systems.station import p_WPlate, plate_half_extent_m
 from hcvae.generate import stroke_order_model, touch_model
 from hcvae_app.fit import check_fit
-from hcvae_app.marks import MarkImage
+from hcvae_app.marks import MarkImage, MarkModel, mode_of_tool
 from hcvae_app.metrics import run_metrics, run_warnings
 
 _FZ = index(Contact, "fz")
@@ -105,14 +105,15 @@ def simulate(
     trajectory = h.command_trajectory(root)
     end_time = trajectory.end_time() if duration_s is None else float(duration_s)
     stroke_points = h.stroke_points(root)
+    plate_half_extent = plate_half_extent_m(h.plant, h.scene_graph, h.models)
     notes = []
     fit = None
     if fit_check:
         fit = check_fit(
             trajectory.vector_values(np.arange(0.0, trajectory.end_time(), 2e-3)),
             stroke_points,
-            p_WPlate=h.mark_model.p_WCenter,
-            plate_half_extent_m=plate_half_extent_m(h.plant, h.scene_graph, h.models),
+            p_WPlate=p_WPlate,
+            plate_half_extent_m=plate_half_extent,
             tool=scenario.resolved_tool,
             safety_force_n=scenario.safety_force_n,
             touch_name=h.touch.touch.name,
@@ -133,10 +134,12 @@ def simulate(
     wall = time.perf_counter() - wall0
     # the results
     log = h.logger.table(root)
-    marks = h.plate_marks(root)
+    mode = mode_of_tool(scenario.resolved_tool)
+    contacts = h.logger.sinks["contact"].FindLog(root).data().T
+    marks = MarkModel(p_WCenter=p_WPlate, mode=mode).marks_of(contacts)
     image = MarkImage.covering(marks)
-    mark_image = image.rasterize(marks, h.mark_model.mode)
-    metrics = run_metrics(log, marks, h.mark_model.p_WCenter, stroke_points, (mark_image, image))
+    mark_image = image.rasterize(marks, mode)
+    metrics = run_metrics(log, marks, p_WPlate, stroke_points, mark_image, image)
     summary = {
         "simulated_time_s": root.get_time(),
         "wall_time_s": wall,
@@ -151,7 +154,7 @@ def simulate(
         "q0": q0.tolist(),
         "stroke_points": stroke_points.tolist(),
         "fit": None if fit is None else asdict(fit),
-        "plate_half_extent_m": plate_half_extent_m(h.plant, h.scene_graph, h.models).tolist(),
+        "plate_half_extent_m": plate_half_extent.tolist(),
         "notes": notes,
         "touch_model": h.touch.touch.name,
         "checkpoints": {
@@ -165,7 +168,7 @@ def simulate(
         marks=marks,
         mark_image=mark_image,
         mark_extent_m=image.extent_m,
-        mark_mode=h.mark_model.mode,
+        mark_mode=mode,
         out_dir=out,
     )
     if out is not None:

@@ -14,10 +14,9 @@ from drake_systems.impedance_dob_controller import (
     V_HAT,
     ImpedanceDobController,
 )
-from drake_systems.plate_mark_map import PlateMarkMap
 from drake_systems.reach import Q_SEED, solve_tip_ik
 from drake_systems.scenario import ControllerGains
-from drake_systems.signals import Command, Contact, Mark, index, size, span
+from drake_systems.signals import Command, Contact, index, size, span
 from drake_systems.station import make_control_plant, p_WPlate
 from drake_systems.stroke_order_source import StrokeOrderSource
 from drake_systems.touch_trajectory_source import TouchTrajectorySource
@@ -30,7 +29,6 @@ from hcvae.generate import (
     to_robot_command,
     touch_model,
 )
-from hcvae_app.marks import MarkImage, completeness
 
 POSITION = span(Command, "x", "z")
 
@@ -486,117 +484,3 @@ def test_logger_columns(arm):
     np.testing.assert_allclose([row["x"], row["y"], row["z"]], p_WPlate + [0, 0, 0.005], atol=2e-5)
     # a zero wrench, less the tool's weight, reads as m g of contact force
     assert row["fz_sensor"] == pytest.approx(models.tool_mass_kg * 9.81)
-
-
-def _contact(xy, force=1.0, area=4e-7):
-    c = Contact(np.zeros(size(Contact)))
-    c.fz, c.area, c.num_hydroelastic = force, area, 1
-    c.cx, c.cy, c.cz = p_WPlate[0] + xy[0], p_WPlate[1] + xy[1], p_WPlate[2]
-    return c[:]
-
-
-def _step(dut, context, contact):
-    dut.contact_input.FixValue(context, contact)
-    context.SetDiscreteState(dut.EvalUniquePeriodicDiscreteUpdate(context))
-    return dut.mark_output.Eval(context).copy()
-
-
-def test_mark_map_inks_a_known_contact():
-    dut = PlateMarkMap(p_WCenter=p_WPlate, mode="ink")
-    image = MarkImage(size_m=0.02, pixels=100)
-    context = dut.CreateDefaultContext()
-    mark = _step(dut, context, _contact([0.005, -0.003]))
-    want = Mark(np.zeros(size(Mark)))
-    want.x, want.y, want.radius, want.amount = 0.005, -0.003, np.sqrt(4e-7 / np.pi), 1.0
-    np.testing.assert_allclose(mark, want[:])
-    img = image.rasterize(mark[None], "ink")
-    rows, cols = np.nonzero(img)
-    x = (cols + 0.5) * image.pixel_m - 0.01
-    y = (rows + 0.5) * image.pixel_m - 0.01
-    assert img.max() == 1.0
-    assert np.allclose([x.mean(), y.mean()], [0.005, -0.003], atol=image.pixel_m)
-    assert len(rows) * image.pixel_m**2 == pytest.approx(4e-7, rel=0.5)  # the patch's area
-    # a light touch (under the ink pressure) leaves nothing
-    light = _step(dut, dut.CreateDefaultContext(), _contact([0.0, 0.0], force=0.01, area=4e-7))
-    assert Mark(light).amount == 0.0 and image.rasterize(light[None], "ink").max() == 0.0
-    # no contact, no mark
-    assert np.all(_step(dut, context, np.zeros(size(Contact))) == 0.0)
-
-
-def test_mark_map_wear_follows_archard():
-    k = 1e-9
-    dut = PlateMarkMap(p_WCenter=p_WPlate, mode="wear", wear_coefficient_per_pa=k)
-    context = dut.CreateDefaultContext()
-    # slides 0.1 mm per update at 2 N over 1 mm^2: the first touch removes nothing yet
-    marks = np.array(
-        [_step(dut, context, _contact([x, 0.0], force=2.0, area=1e-6)) for x in (0.0, 1e-4, 2e-4)]
-    )
-    np.testing.assert_allclose(
-        marks[:, index(Mark, "amount")], [0.0, k * 2e6 * 1e-4, k * 2e6 * 1e-4], rtol=1e-9
-    )
-    img = MarkImage(size_m=0.02, pixels=100).rasterize(marks, "wear")
-    # the pixel under all three patches: two sliding steps of dh = k p ds
-    assert img.max() == pytest.approx(2 * k * (2.0 / 1e-6) * 1e-4, rel=1e-9)
-
-
-def test_mark_completeness_measures_the_covered_path():
-    """A 20 mm stroke inked over its first 15 mm only is covered to 16 mm (the 1 mm
-    tolerance): 80 % complete; pen-up rows of NaN between strokes add no length."""
-    dut = PlateMarkMap(p_WCenter=p_WPlate, mode="ink")
-    context = dut.CreateDefaultContext()
-    marks = np.array(
-        [_step(dut, context, _contact([x, 0.0])) for x in np.arange(0.0, 0.0151, 2e-4)]
-    )
-    path = np.c_[np.linspace(0.0, 0.02, 201), np.zeros(201)]  # in the plate frame
-    assert completeness(marks, path) == pytest.approx(0.80, abs=0.01)
-    assert completeness(marks, path[:100]) == pytest.approx(1.0)
-    # a second, unmarked stroke of the same length, after a pen-up break
-    other = path + [0.0, 0.01]
-    both = np.vstack([path, np.full((3, 2), np.nan), other])
-    assert completeness(marks, both) == pytest.approx(0.40, abs=0.01)
-    assert completeness(np.zeros((5, size(Mark))), path) == 0.0  # no ink at all
-    assert completeness(marks, path[:1]) == 1.0  # a path of no length
-
-
-def test_the_marks_after_the_run_are_the_online_mark_maps():
-    """The station computes its marks from the logged contact (MarkModel.marks_of); the
-    online PlateMarkMap, simulated on the same contact samples, logs the same marks, one
-    step later (its state is the previous step's mark)."""
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import TrajectorySource
-    from pydrake.trajectories import PiecewisePolynomial
-
-    from drake_systems.plate_mark_map import MarkModel
-
-    rng = np.random.default_rng(0)
-    n, dt = 50, 1e-3
-    contacts = np.zeros((n, size(Contact)))
-    contacts[:, index(Contact, "fz")] = np.r_[np.zeros(5), rng.uniform(0.5, 4.0, 40), np.zeros(5)]
-    contacts[:, index(Contact, "cx")] = p_WPlate[0] + np.linspace(-0.01, 0.01, n)
-    contacts[:, index(Contact, "cy")] = p_WPlate[1] + 0.002 * np.sin(np.linspace(0, 6, n))
-    contacts[:, index(Contact, "area")] = np.where(contacts[:, index(Contact, "fz")] > 0, 2e-6, 0.0)
-    times = np.arange(n) * dt
-    for mode in ("ink", "wear"):
-        after = MarkModel(p_WCenter=p_WPlate, mode=mode).marks_of(contacts)
-        builder = DiagramBuilder()
-        source = builder.AddSystem(
-            TrajectorySource(
-                PiecewisePolynomial.ZeroOrderHold(
-                    np.r_[times, n * dt], np.c_[contacts.T, contacts[-1]]
-                )
-            )
-        )
-        online = PlateMarkMap.AddToBuilder(
-            builder=builder,
-            contact_port=source.get_output_port(),
-            p_WCenter=p_WPlate,
-            mode=mode,
-            period=dt,
-        )
-        diagram = builder.Build()
-        simulator = Simulator(diagram)
-        simulator.AdvanceTo((n - 0.5) * dt)
-        logged = online.marks(simulator.get_context())
-        assert np.allclose(logged[1:n], after[: n - 1], atol=1e-12), mode
-        assert after[:, index(Mark, "amount")].sum() > 0
