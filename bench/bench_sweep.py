@@ -9,7 +9,7 @@ Target: sweep throughput >= 0.9 x cores x single-run throughput (Ray's overhead
 <= 10 %). Two simulations on two cores also slow each other through the shared memory
 and caches; both effects are in the ratio.
 
-Usage: .venv/bin/python bench/bench_sweep.py [--runs 12] [--out bench/results/sweep.json]
+Usage: .venv/bin/python bench/bench_sweep.py [--latents 2] [--out bench/results/sweep.json]
 """
 
 from __future__ import annotations
@@ -23,37 +23,21 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
+from hcvae.letters import LETTERS
 from hcvae_app.run import simulate
 from hcvae_app.sweep import Grid, run_sweep, scenario_of
 from hcvae_common.atomic import atomic_write_text
 
 
-class _Subset:
-    """The first rows of a grid, as run_sweep takes a grid."""
-
-    def __init__(self, grid: Grid, rows: list[dict]):
-        self._grid, self._rows = grid, rows
-
-    def check(self) -> None:
-        self._grid.check()
-
-    def rows(self) -> list[dict]:
-        return self._rows
-
-    def __getattr__(self, name):
-        return getattr(self._grid, name)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=30)
+    parser.add_argument(
+        "--latents", type=int, default=2, help="the 15 letters with z = 0 and N - 1 seeds"
+    )
     parser.add_argument("--out", type=Path, default=Path("bench/results/sweep.json"))
     args = parser.parse_args()
-    letters = ["A", "E", "F", "H", "I", "K", "L", "M", "N", "T", "V", "W", "X", "Y", "Z"]
-    seeds = [None, *range(max(0, -(-args.runs // len(letters)) - 1))]
-    grid = Grid.from_mapping({"char": letters, "seed": seeds})
-    rows = grid.rows()[: args.runs]
-    grid_rows = rows
+    grid = Grid.from_mapping({"char": list(LETTERS), "seed": [None, *range(args.latents - 1)]})
+    rows = grid.rows()
     cores = os.cpu_count() or 1
     simulate(scenario_of(rows[0]), progress=False, record_html=False)  # warm up this process
     t0 = time.perf_counter()
@@ -65,9 +49,7 @@ def main() -> None:
     single = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        result = run_sweep(
-            _Subset(grid, grid_rows), Path(tmp) / "sweep", num_cpus=cores, progress=False
-        )
+        result = run_sweep(grid, Path(tmp) / "sweep", num_cpus=cores, progress=False)
         sweep = time.perf_counter() - t0
     ratio = (len(rows) / sweep) / (cores * len(rows) / single)
     in_tasks = sum(r["run_wall_s"] for r in result.rows)

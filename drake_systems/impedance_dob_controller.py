@@ -60,9 +60,11 @@ class ImpedanceDobController(LeafSystem):
       x''_ref = Kp (x_cmd - x) + Kd (x'_cmd - x') - Kf (f_cmd - f) n + x''_cmd,
       with n = +z the surface normal out of the plate (so a force deficit accelerates the
       tool into the plate), and a rotational part holding the tool orientation it had at
-      initialization;
+      initialization; f is the sensor's force less its zero, the mean it read over the
+      first `sensor_tare_s` (the tool hovering in the air), as a real cell tares it;
     - the joint acceleration q''_ref = J^-1 (x''_ref - J' q'), and the torque
-      tau = I q''_ref + tau^_dis (+ gravity), clamped to the effort limits;
+      tau = I q''_ref + tau^_dis (+ gravity), clamped to the effort limits (tau^_dis left
+      out where `disturbance_observer` is off);
     - the disturbance torque estimate tau^_dis = g_d / (s + g_d) (tau - I s q), whose
       own low-pass makes its velocity a pseudo-derivative at g_d.
 
@@ -73,8 +75,8 @@ class ImpedanceDobController(LeafSystem):
     - ``command`` (`signals.Command`).
 
     State, all in the Context: the filter state (blocks `Q_PREV`, `V_HAT`, `V_DOB`,
-    `DOB_W` of n values, then the desired tool orientation R_WTool, 9 values row-major)
-    and the torque. An initialization event sets them from the measured joint positions:
+    `DOB_W` of n values, then the desired tool orientation R_WTool, 9 values row-major,
+    then the tare's sum and count) and the torque. An initialization event sets them from the measured joint positions:
     the filters at rest there, the orientation held, the torque that holds the arm
     against gravity.
     """
@@ -130,7 +132,7 @@ class ImpedanceDobController(LeafSystem):
 
     @property
     def filter_state_index(self) -> int:
-        """The discrete-state group of the filters and R_desired."""
+        """The discrete-state group of the filters, R_desired and the tare."""
         return self._filter_index
 
     @property

@@ -90,16 +90,17 @@ class ControllerGains:
         return ControllerGains(**{**asdict(self), "kf": (0.0,) * 6})
 
 
-# The faults of a real cell a run can inject: name -> (Faults field, unit, no-fault value).
+# The faults of a real cell a run can inject: name -> (Faults field, unit). The no-fault
+# value of each is its field's default.
 FAULTS = {
-    "sensor-noise": ("sensor_noise_n", "N RMS", 0.0),
-    "sensor-bias": ("sensor_bias_n", "N", 0.0),
-    "sensor-delay": ("sensor_delay_ms", "ms", 0.0),
-    "tilt": ("tilt_deg", "deg", 0.0),
-    "friction": ("friction_factor", "x", 1.0),
-    "tool-mass": ("tool_mass_factor", "x", 1.0),
-    "link-mass": ("link_mass_factor", "x", 1.0),
-    "torque-limit": ("torque_limit_nm", "N m", math.inf),
+    "sensor-noise": ("sensor_noise_n", "N RMS"),
+    "sensor-bias": ("sensor_bias_n", "N"),
+    "sensor-delay": ("sensor_delay_ms", "ms"),
+    "tilt": ("tilt_deg", "deg"),
+    "friction": ("friction_factor", "x"),
+    "tool-mass": ("tool_mass_factor", "x"),
+    "link-mass": ("link_mass_factor", "x"),
+    "torque-limit": ("torque_limit_nm", "N m"),
 }
 
 
@@ -129,7 +130,7 @@ class Faults:
     torque_limit_nm: float = math.inf
 
     def __post_init__(self):
-        for name, (field_name, unit, _) in FAULTS.items():
+        for name, (field_name, unit) in FAULTS.items():
             value = getattr(self, field_name)
             if not isinstance(value, int | float) or math.isnan(value):
                 raise ValueError(f"fault {name}: {value!r} is not a number [{unit}]")
@@ -169,10 +170,11 @@ class Faults:
 
     def active(self) -> dict[str, float]:
         """The faults that differ from the nominal cell, by name."""
+        nominal = Faults()
         return {
             name: getattr(self, f)
-            for name, (f, _, nominal) in FAULTS.items()
-            if getattr(self, f) != nominal
+            for name, (f, _) in FAULTS.items()
+            if getattr(self, f) != getattr(nominal, f)
         }
 
     def label(self) -> str:

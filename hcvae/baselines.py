@@ -125,6 +125,9 @@ class _Touch:
         )
 
 
+_TIGHT = np.eye(3) * 1e-12  # a ProMP's conditioning points are met exactly
+
+
 def _time_grid(n: int) -> np.ndarray:
     return np.linspace(0.0, 1.0, n)
 
@@ -139,8 +142,10 @@ class ProMPTouch(_Touch):
         self.n_weights_per_dim = n_weights_per_dim
         from movement_primitives.promp import ProMP
 
-        self._promp = ProMP(n_dims=3, n_weights_per_dim=n_weights_per_dim)
-        self._promp.from_weight_distribution(self.mean, self.cov)
+        promp = ProMP(n_dims=3, n_weights_per_dim=n_weights_per_dim)
+        promp.from_weight_distribution(self.mean, self.cov)
+        # every offset trajectory starts at 0 (eq. 4): conditioned on that once, here
+        self._from_start = promp.condition_position(np.zeros(3), y_cov=_TIGHT, t=0.0, t_max=1.0)
 
     @classmethod
     def fit(
@@ -170,11 +175,11 @@ class ProMPTouch(_Touch):
         ending at the label; z (B, D) samples the conditional weights (None: the mean)."""
         end_offsets = np.atleast_2d(end_offsets)
         grid = _time_grid(self.seq_len)
-        tight = np.eye(3) * 1e-12  # the conditioning points are met exactly
         out = []
         for i, end in enumerate(end_offsets):
-            c = self._promp.condition_position(np.zeros(3), y_cov=tight, t=0.0, t_max=1.0)
-            c = c.condition_position(np.asarray(end, float), y_cov=tight, t=1.0, t_max=1.0)
+            c = self._from_start.condition_position(
+                np.asarray(end, float), y_cov=_TIGHT, t=1.0, t_max=1.0
+            )
             w = self._weights(c.weight_mean, c.weight_cov, None if z is None else z[i])
             out.append(c.trajectory_from_weights(grid, w))
         return np.array(out)

@@ -97,9 +97,7 @@ def inspect_data(
     reports, figures = [], {}
     for group in ("letters", "touch"):
         for name, folder in found[group].items():
-            known = None
-            if group == "touch":
-                known = tool or read_import_record(folder).get("tool") or tool_from_name(name)
+            known = known_tool(name, folder, tool) if group == "touch" else None
             report, recordings = inspect_folder(group, name, folder, known)
             if group == "touch" and known is None:
                 report.warnings.append(
@@ -248,10 +246,15 @@ def train_one(
     return out if tool is None else {**out, "tool": tool}
 
 
-def touch_tool(name: str, folder: Path, tool: str | None) -> str:
+def known_tool(name: str, folder: Path, tool: str | None) -> str | None:
     """The tool of the touch recorded in `folder`: `tool` if given, else the import
-    record's, else the one the name implies. Raises ValueError where none is known."""
-    found = tool or read_import_record(folder).get("tool") or tool_from_name(name)
+    record's, else the one the name implies, else None."""
+    return tool or read_import_record(folder).get("tool") or tool_from_name(name)
+
+
+def touch_tool(name: str, folder: Path, tool: str | None) -> str:
+    """`known_tool`; raises ValueError where none is known."""
+    found = known_tool(name, folder, tool)
     if found is None:
         raise ValueError(
             f"touch {name!r} ({folder}): no tool known; pass --tool {'|'.join(TOOLS)} "

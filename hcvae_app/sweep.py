@@ -138,28 +138,23 @@ class Grid:
         return [a for a in AXES if len(getattr(self, a)) > 1]
 
     def check(self) -> None:
-        """Raises ValueError for an unknown letter, touch, tool, touch method or fault,
-        before anything runs."""
-        from hcvae.generate import available_letters, available_touches, resolve_touch, touch_model
+        """Raises ValueError, before anything runs, for a letter, touch or touch method
+        with no model, or any row whose scenario is invalid (an offset out of range, a
+        bad fault or tool, a touch with no known tool)."""
+        from hcvae.generate import stroke_order_model, touch_model
 
-        letters, touches = available_letters(), available_touches()
         for c in self.char:
-            if c not in letters:
-                raise ValueError(
-                    f"grid: no model for letter {c!r}; available: {', '.join(letters)}"
-                )
+            stroke_order_model(c)  # raises, naming the letters available
         for t in self.touch:
-            if resolve_touch(t) not in touches:
-                raise ValueError(f"grid: no touch model {t!r}; available: {', '.join(touches)}")
             for m in self.touch_method:
-                touch_model(t, method=m)  # raises, naming what is available
-        for row in self.rows()[:1]:
-            scenario_of(row)
-        for f in self.fault:
-            scenario_of({**self.rows()[0], "fault": f})
-        for tool in self.tool:
-            if tool is not None:
-                scenario_of({**self.rows()[0], "tool": tool})
+                touch_model(t, method=m)  # raises, naming the touches available
+        tools_checked = set()
+        for row in self.rows():
+            scenario = scenario_of(row)
+            key = (row["touch"], row["tool"], row["touch_method"])
+            if key not in tools_checked:
+                _ = scenario.resolved_tool
+                tools_checked.add(key)
 
 
 def _read(axis: str, value):
@@ -337,7 +332,7 @@ def run_sweep(
 
 def write_table(results: Iterable[dict], path: Path) -> None:
     results = list(results)
-    columns = list(AXES) + [c for c in (*METRICS, "warnings", "run_wall_s")]
+    columns = [*AXES, *METRICS, "warnings", "run_wall_s"]
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore")
     writer.writeheader()

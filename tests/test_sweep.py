@@ -37,7 +37,8 @@ def test_a_grid_from_flags_or_a_file_and_its_rows(tmp_path):
 @pytest.mark.parametrize(
     "data, words",
     [
-        ({"char": ["A", "Q"]}, "no model for letter 'Q'"),
+        ({"char": ["A", "Q"]}, "no stroke-order model for letter 'Q'"),
+        ({"height_offset_mm": ["0", "50"]}, "height offset 50.0 mm is outside the accepted range"),
         ({"touch": ["pen-huge"]}, "no touch model 'pen-huge'"),
         ({"fault": ["none", "wobble:2"]}, "unknown fault 'wobble:2'"),
         ({"fault": ["tilt:x"]}, "fault tilt: 'x' is not a number"),
@@ -95,6 +96,5 @@ def test_a_sweep_on_ray_resumes_and_writes_the_table(tmp_path):
     assert "force_rmse_n" in lines[0] and "mark_completeness" in lines[0]
     assert (out / "heatmap_force_rmse_n.png").stat().st_size > 1000
     assert (out / "heatmap_mark_completeness.png").is_file()
-    # +2 mm without... is still drawn with force control: the table says how well
     by = {(r["char"], r["height_offset_mm"]): r for r in second.rows}
     assert by[("I", 0.0)]["force_rmse_n"] < 0.2

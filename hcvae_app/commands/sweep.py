@@ -51,12 +51,12 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run(args: argparse.Namespace) -> None:
-    from hcvae_app.sweep import Grid, run_sweep
+    from hcvae_app.sweep import AXES, Grid, run_sweep
 
     data = {}
     if args.grid is not None:
         grid = Grid.from_file(args.grid)
-        data = {a: list(getattr(grid, a)) for a in grid.__dataclass_fields__}
+        data = {a: list(getattr(grid, a)) for a in AXES}
     for axis, value in (
         ("char", args.char),
         ("touch", args.touch),
