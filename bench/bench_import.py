@@ -136,33 +136,59 @@ def tilted_plane(tmp: Path) -> dict:
     return out
 
 
+def _surface_of(tmp: Path, char: str, rng, **log_options) -> dict:
+    text, _ = robot_log(letter_recording(char, rng), rng, wrench_frame="tool", **log_options)
+    path = tmp / f"surface_{char}.csv"
+    path.write_text(text)
+    return import_robot(path, RobotOptions(wrench_frame="tool")).report["surface"]
+
+
 def cylinder(tmp: Path) -> dict:
+    """The residual and radius reported for a 150 mm cylinder; and, for the curvature
+    test's false alarms, the same F statistic on flat tilted planes."""
     out = {}
     for noise in (0.0, 1e-3):
         rows = []
         for i, char in enumerate(("A", "E", "M", "W")):
-            rng = np.random.default_rng([3, i])
-            text, _ = robot_log(
-                letter_recording(char, rng),
-                rng,
+            s = _surface_of(
+                tmp,
+                char,
+                np.random.default_rng([3, i]),
                 surface="cylinder",
                 radius_m=0.15,
                 position_noise_m=noise,
-                wrench_frame="tool",
             )
-            path = tmp / f"cyl_{char}.csv"
-            path.write_text(text)
-            s = import_robot(path, RobotOptions(wrench_frame="tool")).report["surface"]
             rows.append(
                 {
                     "char": char,
                     "rms_mm": s["rms_m"] * 1e3,
                     "quadric_rms_mm": s["quadric_rms_m"] * 1e3,
                     "radius_mm": None if s["radius_m"] is None else s["radius_m"] * 1e3,
+                    "curvature_f": s["curvature_f"],
                     "looks_curved": s["looks_curved"],
                 }
             )
         out[f"noise_{noise * 1e3:g}_mm"] = rows
+    flat = []
+    for noise in (1e-4, 1e-3):
+        for i, char in enumerate(LETTERS):
+            s = _surface_of(
+                tmp, char, np.random.default_rng([9, i]), tilt_deg=20.0, position_noise_m=noise
+            )
+            flat.append(
+                {
+                    "char": char,
+                    "noise_mm": noise * 1e3,
+                    "curvature_f": s["curvature_f"],
+                    "looks_curved": s["looks_curved"],
+                }
+            )
+    out["flat_planes"] = {
+        "imports": len(flat),
+        "max_curvature_f": max(r["curvature_f"] for r in flat),
+        "called_curved": sum(r["looks_curved"] for r in flat),
+        "rows": flat,
+    }
     return out
 
 

@@ -135,7 +135,8 @@ def robot_log(
     f_B = R_BL.apply(f_L)
     R_BT = R_BL * R_WT
     f = R_BT.inv().apply(f_B) if wrench_frame == "tool" else f_B
-    f = f + rng.normal(0.0, force_noise_n, f.shape)  # the wrist sensor's own noise
+    if force_noise_n > 0:  # the wrist sensor's own noise (no draws without it)
+        f = f + rng.normal(0.0, force_noise_n, f.shape)
     if force_on == "surface":
         f = -f
     torque = rng.normal(0.0, 0.01, f.shape)  # the importer does not use the log's torques

@@ -319,9 +319,9 @@ def test_wrong_units_and_wrong_force_sign_are_named(tmp_path, letter):
         )  # the log's wrench is in the tool frame
 
 
-def test_a_rewrite_keeps_the_old_file_until_the_new_one_is_complete(tmp_path, letter):
-    """Importing again over an earlier import replaces each file atomically: the earlier
-    files stay readable recordings, and the record keeps the earlier files' reports."""
+def test_importing_again_merges_the_record_and_leaves_no_temporary_files(tmp_path, letter):
+    """A second import into the same folder keeps the earlier files readable and their
+    reports and tool in the record, and leaves no temporary file behind."""
     first, second = tmp_path / "one.csv", tmp_path / "two.csv"
     first.write_text(_tablet_text(letter))
     second.write_text(_tablet_text(letter))
