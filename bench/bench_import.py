@@ -37,7 +37,7 @@ import numpy as np
 from hcvae.demonstrator import TOUCH_STYLES, letter_recording, touch_recording
 from hcvae.device_logs import robot_log, tablet_log, wiping_recording
 from hcvae.importers import RobotOptions, TabletOptions, import_files, import_robot
-from hcvae.letters import LETTERS
+from hcvae.letters import PAPER_LETTERS as LETTERS  # the figures in docs are for these
 from hcvae.recording import CHANNEL
 from hcvae_common.atomic import atomic_write_text
 

@@ -11,6 +11,7 @@ deviation and worst case, against the targets:
 
 Usage: .venv/bin/python bench/bench_robustness.py [--seeds 0,1,2] [--threads 1,2]
        [--models all|touches|letters] [--out bench/results/robustness.json]
+       [--shipped hcvae/pretrained/training_summary.json]
 """
 
 from __future__ import annotations
@@ -46,6 +47,14 @@ def main() -> None:
     parser.add_argument("--threads", default="1,2")
     parser.add_argument("--models", default="all")
     parser.add_argument("--out", type=Path, default=Path("bench/results/robustness.json"))
+    parser.add_argument(
+        "--shipped",
+        type=Path,
+        default=None,
+        help="a training_summary.json of a run of the shipped recipe (e.g. "
+        "hcvae/pretrained/training_summary.json, made by `make train`), counted as its seed "
+        "and thread count instead of training that case again",
+    )
     args = parser.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
     thread_counts = [int(t) for t in args.threads.split(",")]
@@ -57,9 +66,25 @@ def main() -> None:
         "command": f"bench/bench_robustness.py --seeds {args.seeds} --threads {args.threads} --models {args.models}",
         "runs": [],
     }
+    if args.shipped is not None:
+        shipped = json.loads(args.shipped.read_text())
+        out["runs"].append(
+            {
+                "seed": shipped["seed"],
+                "threads": shipped["threads"],
+                "workers": shipped["workers"],
+                "wall_time_s": shipped.get("this_run_wall_time_s"),
+                "models": {m["name"]: figures(m) for m in shipped["models"]},
+                "source": str(args.shipped),
+            }
+        )
+        out["command"] += f" --shipped {args.shipped}"
+    done = {(r["seed"], r["threads"]) for r in out["runs"]}
     for threads in thread_counts:
         workers = max(1, cores // threads)
         for seed in seeds:
+            if (seed, threads) in done:
+                continue
             with tempfile.TemporaryDirectory() as tmp:
                 t0 = time.perf_counter()
                 summary = train_models(

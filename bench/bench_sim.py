@@ -29,6 +29,7 @@ from drake_systems import (
 )
 from drake_systems.scenario import Scenario
 from hcvae_app.run import SimulationFailure, simulate
+from hcvae_app.speed import plant_alone_rtf
 from hcvae_common.atomic import atomic_write_text
 
 CALLBACKS = [
@@ -92,41 +93,6 @@ def tracking_and_speed(char: str) -> dict:
         "python_share": python_s / s["wall_time_s"],
         "python_us_per_step": {k: v / s["samples"] * 1e6 for k, v in sorted(SPENT.items())},
     }
-
-
-def plant_alone_rtf(solver: str = "tamsi", seconds: float = 1.0) -> float:
-    """The machine's reference: the plant alone, the pen pressed 0.2 mm into the plate by
-    Drake's C++ JointStiffnessController (no Python per step)."""
-    import numpy as np
-    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.controllers import JointStiffnessController
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource
-
-    from drake_systems.reach import Q_SEED, solve_tip_ik
-    from drake_systems.station import add_station_models, make_control_plant, p_WPlate
-
-    cplant, cmodels = make_control_plant("pen")
-    q = solve_tip_ik(cplant, cmodels.tip_frame, p_WPlate + [0, 0, -2e-4], Q_SEED)
-    builder = DiagramBuilder()
-    config = MultibodyPlantConfig(
-        time_step=1e-3, contact_model="hydroelastic", discrete_contact_approximation=solver
-    )
-    plant, _ = AddMultibodyPlant(config, builder)
-    models = add_station_models(plant, "pen")
-    plant.Finalize()
-    plant.SetDefaultPositions(models.arm, q)
-    ctl = builder.AddSystem(JointStiffnessController(plant, np.full(6, 300.0), np.full(6, 10.0)))
-    builder.Connect(plant.get_state_output_port(), ctl.get_input_port_estimated_state())
-    builder.Connect(ctl.get_output_port_actuation(), plant.get_actuation_input_port())
-    desired = builder.AddSystem(ConstantVectorSource(np.concatenate((q, np.zeros(6)))))
-    builder.Connect(desired.get_output_port(), ctl.get_input_port_desired_state())
-    sim = Simulator(builder.Build())
-    sim.AdvanceTo(0.2)
-    t0 = time.perf_counter()
-    sim.AdvanceTo(0.2 + seconds)
-    return seconds / (time.perf_counter() - t0)
 
 
 def controller_profile(repeats: int = 3000) -> dict:

@@ -23,7 +23,7 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-from hcvae.letters import LETTERS
+from hcvae.letters import PAPER_LETTERS as LETTERS  # the figures in docs are for these
 from hcvae_app.run import simulate
 from hcvae_app.sweep import Grid, run_sweep, scenario_of
 from hcvae_common.atomic import atomic_write_text

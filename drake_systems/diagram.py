@@ -22,21 +22,24 @@ from drake_systems.contact_force_reader import ContactForceReader
 from drake_systems.force_logger import ForceLogger
 from drake_systems.impedance_dob_controller import ImpedanceDobController
 from drake_systems.reach import Q_SEED, OutOfReachError, solve_tip_ik
-from drake_systems.scenario import Faults, Scenario
+from drake_systems.scenario import DEFAULT_SIZE_MM, Faults, Scenario
 from drake_systems.signals import Command, span
 from drake_systems.station import (
     LIFT_M,
     MIN_CLEARANCE_M,
     PRESS_DEPTH_M,
+    TEXT_MARGIN_M,
     StationModels,
     add_station_models,
     make_control_plant,
     p_WPlate,
+    plate_half_extent_m,
 )
 from drake_systems.stroke_order_source import StrokeOrderSource
 from drake_systems.touch_trajectory_source import TouchTrajectorySource
 from drake_systems.wrist_force_sensor import WristForceSensor
 from hcvae.generate import latents_for_seed, stroke_order_model, touch_model
+from hcvae.text import box_of, layout
 
 _POSITION = span(Command, "x", "z")
 
@@ -144,6 +147,35 @@ def add_torque_limit(builder: DiagramBuilder, torque_port, faults: Faults):
     return limit.get_output_port()
 
 
+def make_stroke_order_source(
+    scenario: Scenario, plant: MultibodyPlant, scene_graph: SceneGraph, models: StationModels
+) -> StrokeOrderSource:
+    """The stroke-order level for `scenario`: one letter at its model's size, or a text
+    laid out on the plate (`hcvae.text.layout`), each character with its own latent.
+
+    Raises:
+        UnknownModelError: a character has no model (the message lists the glyphs).
+        TextError: the text is empty or does not fit the plate at the size asked for.
+    """
+    chars = [c for c in scenario.characters if not c.isspace()]
+    letters = {c: stroke_order_model(c, scenario.model_dir) for c in dict.fromkeys(chars)}
+    if not scenario.is_text:
+        (model,) = letters.values()
+        z_point = latents_for_seed(scenario.seed, letter=model).z_point
+        return StrokeOrderSource(model=model, z_point=z_point)
+    boxes = {c: box_of(m.decode()) for c, m in letters.items()}
+    half = plate_half_extent_m(plant, scene_graph, models) - TEXT_MARGIN_M  # text_half_extent_m
+    size = (scenario.size_mm or DEFAULT_SIZE_MM) * 1e-3
+    placements = layout(scenario.characters, boxes, size_m=size, half_extent_m=half)
+    z_points = [
+        latents_for_seed(scenario.seed, letter=letters[p.char], index=p.index).z_point
+        for p in placements
+    ]
+    return StrokeOrderSource(
+        models=[letters[p.char] for p in placements], placements=placements, z_points=z_points
+    )
+
+
 def build_diagram(
     scenario: Scenario, *, meshcat: Meshcat | None = None
 ) -> tuple[Diagram, DiagramHandles]:
@@ -157,7 +189,6 @@ def build_diagram(
         OutOfReachError: the first command is outside the arm's reach.
     """
     tool = scenario.resolved_tool
-    letter_model = stroke_order_model(scenario.char, scenario.model_dir)
     touch = touch_model(scenario.touch, scenario.model_dir, scenario.touch_method)
     builder = DiagramBuilder()
     # the plant: discrete at Ts, hydroelastic contact only
@@ -170,16 +201,17 @@ def build_diagram(
     # the models: arm, wrist sensor weld, tool, plate
     models = add_station_models(plant, tool, scenario.faults)
     plant.Finalize()
-    # the hierarchy: VAE_point decoder -> CVAE_traj decoder
-    z_point = latents_for_seed(scenario.seed, letter=letter_model).z_point
+    # the hierarchy: VAE_point decoder(s) -> CVAE_traj decoder
     stroke_order = builder.AddNamedSystem(
-        "stroke_order", StrokeOrderSource(model=letter_model, z_point=z_point)
+        "stroke_order", make_stroke_order_source(scenario, plant, scene_graph, models)
     )
     touch_source = builder.AddNamedSystem(
         "touch",
         TouchTrajectorySource(
             touch=touch,
             num_strokes=stroke_order.num_strokes,
+            lines_per_stroke=stroke_order.lines_per_stroke,
+            glyph_of_stroke=stroke_order.glyph_of_stroke,
             p_WLetter=p_WPlate,
             contact_z_offset_m=scenario.height_offset_mm * 1e-3 - PRESS_DEPTH_M[tool],
             lift_m=LIFT_M,
@@ -245,7 +277,7 @@ def build_diagram(
             MeshcatVisualizerParams(publish_period=1 / 30, role=Role.kIllustration),
         )
     diagram = builder.Build()
-    diagram.set_name(f"hcvae_station_{scenario.char}_{touch.name}_{tool}")
+    diagram.set_name(f"hcvae_station_{scenario.label}_{touch.name}_{tool}")
     handles = DiagramHandles(
         plant=plant,
         scene_graph=scene_graph,

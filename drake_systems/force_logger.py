@@ -42,6 +42,7 @@ _FROM_SIGNALS = {
     "fy": ("contact", "fy"),
     "contact_area": ("contact", "area"),
     "stroke": ("command", "stroke"),
+    "glyph": ("command", "glyph"),
 }
 _LAYOUTS = {"command": Command, "contact": Contact}
 WRENCH_COLUMNS = ("sensor_tx", "sensor_ty", "sensor_tz", "sensor_fx", "sensor_fy", "sensor_fz")
@@ -51,7 +52,7 @@ def log_columns(num_joints: int) -> list[str]:
     """The columns of the log table after `t` (SI units, world frame)."""
     return (
         ["x", "y", "z", "x_cmd", "y_cmd", "z_cmd", "vx_cmd", "vy_cmd", "fz", "fz_cmd"]
-        + ["fz_sensor", "fx", "fy", "contact_area", "stroke"]
+        + ["fz_sensor", "fx", "fy", "contact_area", "stroke", "glyph"]
         + list(WRENCH_COLUMNS)
         + [f"q{i + 1}" for i in range(num_joints)]
         + [f"tau{i + 1}" for i in range(num_joints)]

@@ -182,6 +182,9 @@ class Faults:
         return "+".join(f"{k}:{v:g}" for k, v in self.active().items()) or "none"
 
 
+DEFAULT_SIZE_MM = 40.0  # a text's letter height by default: the demonstrator's letters'
+
+
 @dataclass(frozen=True)
 class Scenario:
     """One run of the letter-writing station.
@@ -207,6 +210,10 @@ class Scenario:
             baseline, "promp" or "dmp" (`hcvae.baselines`).
         dob: compensate the disturbance observer's estimate (False: what the DOB buys).
         faults: what differs between the simulated cell and the controller's model.
+        text: a text to write instead of `char` (`hcvae.text`): its characters in lines
+            that fit the plate, a space a gap.
+        size_mm: the letter height; None writes a single `char` at its model's own size
+            and a text at `DEFAULT_SIZE_MM`.
     """
 
     char: str = "A"
@@ -223,6 +230,8 @@ class Scenario:
     dob: bool = True
     faults: Faults = field(default_factory=Faults)
     time_step_s: float = 1e-3  # the plant and every system, as in Table II's Ts
+    text: str | None = None
+    size_mm: float | None = None
 
     def __post_init__(self):
         if self.tool is not None:
@@ -245,6 +254,25 @@ class Scenario:
             raise ValueError("safety_force_n must be positive")
         if not (math.isfinite(self.time_step_s) and self.time_step_s > 0):
             raise ValueError("time_step_s must be positive")
+        if self.text is not None and not self.text.strip():
+            raise ValueError("the text is empty")
+        if self.size_mm is not None and not (math.isfinite(self.size_mm) and self.size_mm > 0):
+            raise ValueError(f"the letter size must be positive, got {self.size_mm} mm")
+
+    @property
+    def is_text(self) -> bool:
+        """Whether the run lays characters out (a text, or a letter at a given size)."""
+        return self.text is not None or self.size_mm is not None
+
+    @property
+    def characters(self) -> str:
+        """What is written: the text, or the one letter."""
+        return self.text if self.text is not None else self.char
+
+    @property
+    def label(self) -> str:
+        """The run's name: the letter, or the text with spaces as underscores."""
+        return "_".join(self.characters.split())
 
     @property
     def resolved_tool(self) -> str:

@@ -12,9 +12,12 @@ from pydrake.common.containers import namedview
 
 # The tip command that TouchTrajectorySource emits and the controller follows: position,
 # velocity and acceleration of the tip in the world frame [m, m/s, m/s^2], the normal
-# force reference [N] (pressing positive), and the index of the stroke being drawn (-1
-# while the tool is up).
-Command = namedview("Command", ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "fz", "stroke"))
+# force reference [N] (pressing positive), the index of the line being drawn (a row of
+# the stroke points; -1 while the tool is up), and the index of the text's character
+# being drawn (-1 between characters).
+Command = namedview(
+    "Command", ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "fz", "stroke", "glyph")
+)
 
 # The tool's contact with the work piece that ContactForceReader sums from the plant's
 # contact results: the force on the tool in the world frame [N], the area-weighted patch

@@ -30,6 +30,12 @@ p_WPlate = np.array([0.45, 0.0, 0.10])
 # position control alone (no force information) gives about the demonstrated force.
 PRESS_DEPTH_M = {"pen": 3.2e-4, "grinder": 3.3e-4}
 LIFT_M = 0.005  # pen-up height above the surface
+# How close to the plate's edge a drawing may come [m]: the tool's tip needs the surface
+# under its whole contact patch.
+EDGE_MARGIN_M = 0.005
+# A text's characters are laid out this far inside the plate's edge [m]: the edge margin
+# and room for a touch's swing beyond its lines.
+TEXT_MARGIN_M = 0.012
 MIN_CLEARANCE_M = 0.002  # the least pen-up height above the surface, whatever the offset
 
 
@@ -117,13 +123,29 @@ def make_control_plant(tool: str, time_step: float = 0.0) -> tuple[MultibodyPlan
     return plant, models
 
 
-def plate_half_extent_m(plant: MultibodyPlant, scene_graph, models: StationModels) -> np.ndarray:
+def text_half_extent_m() -> np.ndarray:
+    """(x, y) half sizes [m] of the area a text is laid out in: the shipped plate's top
+    surface less `TEXT_MARGIN_M` (the same as `hcvae-run` lays a text out in, for the
+    tools that lay one out without building the station)."""
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.framework import DiagramBuilder
+
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    (plate,) = make_parser(plant).AddModelsFromUrl(PLATE_URL)
+    plant.Finalize()
+    return plate_half_extent_m(plant, scene_graph, plate) - TEXT_MARGIN_M
+
+
+def plate_half_extent_m(plant: MultibodyPlant, scene_graph, models) -> np.ndarray:
     """(x, y) half sizes [m] of the plate's top surface, from its collision box (the
-    one place its size is given is models_urdf/plate.urdf)."""
+    one place its size is given is models_urdf/plate.urdf). `models`: the station's
+    `StationModels`, or the plate's model instance."""
     from pydrake.geometry import Box
 
     inspector = scene_graph.model_inspector()
-    body = plant.GetBodyByName("plate", models.plate)
+    plate = models.plate if isinstance(models, StationModels) else models
+    body = plant.GetBodyByName("plate", plate)
     for geometry in plant.GetCollisionGeometriesForBody(body):
         shape = inspector.GetShape(geometry)
         if isinstance(shape, Box):

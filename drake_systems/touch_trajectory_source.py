@@ -23,7 +23,7 @@ from hcvae.generate import (
     to_robot_command,
 )
 
-_STROKE = index(Command, "stroke")
+_INDICES = (index(Command, "stroke"), index(Command, "glyph"))
 
 
 class TouchTrajectorySource(LeafSystem):
@@ -68,12 +68,23 @@ class TouchTrajectorySource(LeafSystem):
         min_clearance_m: float = 0.002,
         seed: int | None = None,
         dt: float = 1e-3,
+        lines_per_stroke: tuple[int, ...] | None = None,
+        glyph_of_stroke: tuple[int, ...] | None = None,
     ):
+        """`lines_per_stroke` and `glyph_of_stroke` are the StrokeOrderSource's: which
+        lines make each pen-down stroke (None: one each) and which character each
+        stroke belongs to (None: all the one letter's)."""
         super().__init__()
         if not 0 < min_clearance_m <= lift_m:
             raise ValueError("min_clearance_m must be in (0, lift_m]")
         self.touch = touch
         self.num_strokes = num_strokes
+        self.lines_per_stroke = (
+            (1,) * num_strokes if lines_per_stroke is None else tuple(lines_per_stroke)
+        )
+        if sum(self.lines_per_stroke) != num_strokes:
+            raise ValueError(f"lines_per_stroke {self.lines_per_stroke} is not {num_strokes} lines")
+        self.glyph_of_stroke = glyph_of_stroke
         self._p_WLetter = np.asarray(p_WLetter, dtype=float)
         self._z_contact = float(contact_z_offset_m)
         self._z_up = max(lift_m + self._z_contact, min_clearance_m)
@@ -115,8 +126,10 @@ class TouchTrajectorySource(LeafSystem):
         points = np.asarray(stroke_points, dtype=float).reshape(self.num_strokes, 6)
         pieces = sum(stroke_pieces(points, self.touch))
         z_traj = latents_for_seed(seed, touch=self.touch, num_pieces=pieces).z_traj
-        strokes = hierarchical_decode(points, self.touch, z_traj=z_traj)
-        cmd = to_robot_command(strokes, dt=self._dt, lift_m=self._lift)
+        strokes = hierarchical_decode(
+            points, self.touch, z_traj=z_traj, lines_per_stroke=self.lines_per_stroke
+        )
+        cmd = to_robot_command(strokes, dt=self._dt, lift_m=self._lift, glyphs=self.glyph_of_stroke)
         # the command's height runs from 0 (on the surface) to lift_m (up): map it
         # affinely onto [contact height, tool-up height] above the surface
         gain = (self._z_up - self._z_contact) / self._lift
@@ -125,7 +138,7 @@ class TouchTrajectorySource(LeafSystem):
         velocity, acceleration = cmd.velocity.copy(), cmd.acceleration.copy()
         velocity[:, 2] *= gain
         acceleration[:, 2] *= gain
-        values = np.c_[position, velocity, acceleration, cmd.force, cmd.stroke].T
+        values = np.c_[position, velocity, acceleration, cmd.force, cmd.stroke, cmd.glyph].T
         return PiecewisePolynomial.FirstOrderHold(cmd.t, values)
 
     def _calc_trajectory(self, context, value):
@@ -136,5 +149,6 @@ class TouchTrajectorySource(LeafSystem):
     def _calc_command(self, context, output):
         traj = self._trajectory_cache.Eval(context)
         value = traj.value(min(context.get_time(), traj.end_time()))[:, 0]
-        value[_STROKE] = round(value[_STROKE])  # between two samples, the nearer one's index
+        for i in _INDICES:  # between two samples, the nearer one's index
+            value[i] = round(value[i])
         output.SetFromVector(value)

@@ -2,8 +2,9 @@
 does not fit the method.
 
 The method assumes (Sec. II of the paper):
-- a letter is written in M straight strokes, the pen lifted between them, M the same in
-  every recording of the letter;
+- a letter is written in M strokes, the pen lifted between them, M the same in every
+  recording of the letter (a curved or cornered stroke is split into lines,
+  `hcvae.strokes`);
 - a touch is one straight line drawn with a small reciprocating motion about it, at a
   force the tool can press with.
 
@@ -29,6 +30,7 @@ from hcvae.preprocess import (
     XYF,
     contact_segments,
     count_cycles,
+    letter_lines,
     offset_to_start,
     resample,
 )
@@ -43,9 +45,6 @@ from hcvae.tool import FORCE_RANGE_N
 # the decoded command.
 LINE_DEVIATION_LIMIT = 0.35
 MIN_LINE_M = 1e-3  # shorter chords are no line
-# A letter's stroke is straight when it bulges less than this fraction of its length
-# (a hand's bow: ~0.02).
-STROKE_BULGE_LIMIT = 0.15
 COARSE_PERIOD_S = 0.02
 MIN_SEGMENT_SAMPLES = 20
 
@@ -113,6 +112,7 @@ class ModelReport:
     Attributes:
         group: "letters" or "touch".
         stroke_count: (letters) the most common number of strokes, the one trained on.
+        lines_per_stroke: (letters) the lines each of those strokes is split into.
         usable: the files that training uses.
         warnings: where the data does not fit the method; training goes on.
         errors: why training cannot work; training stops.
@@ -123,6 +123,7 @@ class ModelReport:
     tool: str | None
     files: list[FileReport]
     stroke_count: int | None = None
+    lines_per_stroke: list[int] | None = None
     warnings: list[str] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
 
@@ -191,7 +192,7 @@ def inspect_model(
         files.append(report)
     report = ModelReport(group=group, name=name, tool=tool, files=files)
     if group == "letters":
-        _check_letter(report)
+        _check_letter(report, recordings)
     else:
         _check_touch(report)
     for f in files:
@@ -208,7 +209,7 @@ def inspect_model(
     return report
 
 
-def _check_letter(report: ModelReport) -> None:
+def _check_letter(report: ModelReport, recordings: list[Recording]) -> None:
     counts = Counter(len(f.segments) for f in report.files if f.segments)
     if not counts:
         return
@@ -229,19 +230,16 @@ def _check_letter(report: ModelReport) -> None:
             f"letter '{report.name}': {len(usable)} usable recording(s); a stroke-order "
             "model needs at least 2 with the same number of strokes"
         )
-    curved = [
-        (f, k, s["stray_ratio"])
-        for f in usable
-        for k, s in enumerate(f.segments)
-        if s["stray_ratio"] > STROKE_BULGE_LIMIT and s["chord_m"] > MIN_LINE_M
-    ]
-    if curved:
-        f, k, r = max(curved, key=lambda c: c[2])
-        report.warnings.append(
-            f"{len(curved)} stroke(s) are not straight (worst: {_name(f.source)} stroke "
-            f"{k + 1} strays {r:.0%} of its length from its chord): the stroke-order model "
-            "keeps only each stroke's end points, so they are drawn as straight lines"
-        )
+    if len(usable) >= 2:
+        by_source = {r.source: r for r in recordings}
+        lines = letter_lines([by_source[f.source] for f in usable])
+        report.lines_per_stroke = list(lines.lines_per_stroke)
+        if lines.differing:
+            report.warnings.append(
+                f"{len(lines.differing)} recording(s) turn other corners than most "
+                f"({', '.join(_name(s) for s in lines.differing)}): their via points are "
+                f"placed where the others' are (lines per stroke: {report.lines_per_stroke})"
+            )
     _check_force(report, usable, "pen")
 
 

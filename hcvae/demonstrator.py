@@ -4,7 +4,8 @@ There is no human data in this project, so this stands in for the paper's OptiTr
 force-sensor sessions (Sec. III-A). It writes the recording format of `hcvae.recording`,
 so every later step runs exactly as it would on real recordings.
 
-- Letters: a pen writes each of the 15 letters 20 times, stroke by stroke, lifting the pen
+- Letters: a pen writes each of the 36 glyphs (`hcvae.letters`: the 26 capitals and the 10
+  digits, curves included) 20 times, stroke by stroke, lifting the pen
   between strokes, with human variation in position, size, slant, speed, pauses and force.
 - Touch: one line drawn with the fine reciprocating motion of Sec. II, for two tools (pen,
   grinding tool), two lengths (short, long) and three directions, 10 times each.
@@ -26,8 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hcvae.letters import LETTERS, glyph
+from hcvae.letters import LETTERS, glyph_strokes
 from hcvae.recording import save_recording
+from hcvae.strokes import arc_length, at_fractions
 
 PERIOD_S = 0.008  # the paper's capture period
 HOVER_M = 0.008  # pen-up height
@@ -155,9 +157,17 @@ def drifting_force(rng: np.random.Generator, n: int, level: float) -> np.ndarray
     return level * (1 + 0.03 * drift)
 
 
+def _along(path: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points of a polyline at arc-length fractions s, and its unit normals there."""
+    pts = at_fractions(path, s)
+    tangent = np.gradient(pts, axis=0)
+    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+    return pts, np.c_[-tangent[:, 1], tangent[:, 0]]
+
+
 def letter_recording(char: str, rng: np.random.Generator) -> np.ndarray:
     """One pen demonstration of `char`: (T, 13) in the recording format."""
-    strokes = glyph(char)  # (M, 2, 2), metres
+    strokes = glyph_strokes(char)  # polylines, metres
     # human variation, per repetition
     scale = rng.normal(1.0, 0.04)
     theta = np.deg2rad(rng.normal(0.0, 1.5))
@@ -165,23 +175,26 @@ def letter_recording(char: str, rng: np.random.Generator) -> np.ndarray:
     offset = rng.normal(0.0, 0.0015, 2)
     speed = 0.06 * rng.normal(1.0, 0.12)  # m/s while drawing
     force = rng.normal(1.0, 0.12)
-    pts = strokes * scale @ rot.T + offset
-    pts = pts + rng.normal(0.0, 4e-4, pts.shape)  # per-point placement
-    writer = _Writer(rng, pts[0, 0], friction=0.3)
+    paths = []
+    for path in strokes:
+        # per-stroke placement: its start and end land apart, the rest of it blends along
+        shift = rng.normal(0.0, 4e-4, (2, 2))
+        w = (arc_length(path) / max(arc_length(path)[-1], 1e-12))[:, None]
+        paths.append((path * scale @ rot.T + offset) + (1 - w) * shift[0] + w * shift[1])
+    writer = _Writer(rng, paths[0][0], friction=0.3)
     writer.hold(rng.uniform(0.15, 0.3))
-    for start, end in pts:
+    for path in paths:
+        start, end = path[0], path[-1]
         writer.move(np.r_[start, HOVER_M], max(0.2, np.linalg.norm(writer.p[:2] - start) / 0.12))
         writer.move(np.r_[start, 0.0], LIFT_S)
         f = force * rng.normal(1.0, 0.04)
         writer.hold(RAMP_S, np.array([0.0, f]))
-        length = np.linalg.norm(end - start)
+        length = arc_length(path)[-1]
         n = max(8, int(round(length / speed * rng.normal(1.0, 0.05) / PERIOD_S)))
         s = _minimum_jerk(np.arange(1, n + 1) / n)
-        direction = (end - start) / length
-        normal = np.array([-direction[1], direction[0]])
+        xy, normal = _along(path, s)
         bow = rng.normal(0.0, 3e-4) * np.sin(np.pi * s)  # a hand's slight curve
-        xy = start + s[:, None] * (end - start) + bow[:, None] * normal
-        writer.press_path(xy, drifting_force(rng, n, f))
+        writer.press_path(xy + bow[:, None] * normal, drifting_force(rng, n, f))
         writer.hold(RAMP_S, np.array([f, 0.0]))
         writer.move(np.r_[end, HOVER_M], LIFT_S)
         writer.hold(rng.uniform(0.05, 0.25))

@@ -58,9 +58,14 @@ class StrokeOrderModel:
         self.latent_mean = np.asarray(ckpt.latent["mean"])
         self.latent_cov = np.asarray(ckpt.latent["cov"])
         self.checkpoint = ckpt
+        # which of the decoded lines make one pen-down stroke (older checkpoints: one each)
+        self.lines_per_stroke: tuple[int, ...] = tuple(
+            ckpt.normalization.get("lines_per_stroke", [1] * self.num_strokes)
+        )
 
     @property
     def num_strokes(self) -> int:
+        """The decoded lines (rows of `decode`); a pen-down stroke is one or several."""
         return self.net.config.num_strokes
 
     def sample_latent(self, rng: np.random.Generator) -> np.ndarray:
@@ -73,7 +78,23 @@ class StrokeOrderModel:
         """(M, 6) rows (x_s, y_s, fz_s, x_e, y_e, fz_e) in m and N, for a centred z."""
         z = self.latent_mean + (0.0 if z is None else np.asarray(z))
         out = self.net.decode(torch.as_tensor(z, dtype=torch.float32)[None])[0].numpy()
-        return out * self.scale + self.mean
+        return join_lines(out * self.scale + self.mean, self.lines_per_stroke)
+
+
+def join_lines(points: np.ndarray, lines_per_stroke: tuple[int, ...]) -> np.ndarray:
+    """(M, 6) line points with the joints of consecutive lines of one stroke made one:
+    the decoder gives a line's end and the next one's start separately, and the pen,
+    which stays down there, takes their mean."""
+    if sum(lines_per_stroke) != len(points):
+        raise ValueError(f"lines_per_stroke {lines_per_stroke} is not {len(points)} lines")
+    out = np.array(points, dtype=float)
+    first = 0
+    for k in lines_per_stroke:
+        for i in range(first, first + k - 1):
+            joint = (out[i, 3:] + out[i + 1, :3]) / 2
+            out[i, 3:] = out[i + 1, :3] = joint
+        first += k
+    return out
 
 
 class TouchGenerator(Protocol):
@@ -176,7 +197,7 @@ def _names(prefix: str, model_dir) -> list[str]:
     names = {
         p.stem.removeprefix(prefix) for d in model_dirs(model_dir) for p in d.glob(f"{prefix}*.pt")
     }
-    return sorted(names)
+    return sorted(names, key=lambda n: (n[:1].isdigit(), n))  # letters, then digits
 
 
 def available_letters(model_dir: str | os.PathLike | None = None) -> list[str]:
@@ -211,8 +232,8 @@ def stroke_order_model(char: str, model_dir: str | os.PathLike | None = None) ->
     path = _find("point_", char, model_dir)
     if path is None:
         raise UnknownModelError(
-            f"no stroke-order model for letter {char!r}{_searched(model_dir)}; available: "
-            + (", ".join(available_letters(model_dir)) or "none")
+            f"no stroke-order model for character {char!r}{_searched(model_dir)}; glyphs "
+            "available: " + (" ".join(available_letters(model_dir)) or "none")
         )
     return StrokeOrderModel(_load(path))
 
@@ -264,6 +285,9 @@ class Stroke:
         xyf: (N, 3) rows (x [m], y [m], fz [N]), pressing force positive.
         start, end: the VAE_point start and end points (x, y, fz).
         pieces: how many touches make up the stroke.
+        via: (K + 1, 3) the stroke's via points, start to end: the K lines it is drawn
+            along (K = 1 for a straight stroke).
+        line: (N,) for each sample, the line (row of the letter's (M, 6) points) it draws.
     """
 
     t: np.ndarray
@@ -271,6 +295,8 @@ class Stroke:
     start: np.ndarray
     end: np.ndarray
     pieces: int = 1
+    via: np.ndarray | None = None
+    line: np.ndarray | None = None
 
 
 @dataclass
@@ -320,6 +346,7 @@ def latents_for_seed(
     letter: StrokeOrderModel | None = None,
     touch: TouchGenerator | None = None,
     num_pieces: int = 0,
+    index: int = 0,
 ) -> Latents:
     """The one map from a seed to the latents of both levels.
 
@@ -333,12 +360,16 @@ def latents_for_seed(
         letter: the stroke-order model whose z_point to draw (None: not drawn).
         touch: the touch model whose z_traj to draw (None: not drawn).
         num_pieces: how many touch pieces to draw z_traj for.
+        index: the character's position in a text: the k-th character's z_point comes
+            from the stream ``[seed, 0, k]`` (the first's from ``[seed, 0]``, a single
+            letter's), so that repeated characters of a text differ as handwriting does.
     """
     if seed is None:
         return Latents()
     z_point = z_traj = None
     if letter is not None:
-        z_point = letter.sample_latent(np.random.default_rng([seed, 0]))
+        stream = [seed, 0] if index == 0 else [seed, 0, index]
+        z_point = letter.sample_latent(np.random.default_rng(stream))
     if touch is not None:
         z_traj = touch.sample_latent(np.random.default_rng([seed, 1]), num_pieces)
     return Latents(z_point=z_point, z_traj=z_traj)
@@ -352,20 +383,35 @@ def stroke_pieces(points: np.ndarray, touch: TouchGenerator) -> list[int]:
     return [max(1, math.ceil(float(length) / (hi * 1.02))) for length in lengths]
 
 
+def _strokes_of(lines_per_stroke: tuple[int, ...] | None, num_lines: int) -> list[range]:
+    lines = (1,) * num_lines if lines_per_stroke is None else tuple(lines_per_stroke)
+    if sum(lines) != num_lines:
+        raise ValueError(f"lines_per_stroke {lines} is not {num_lines} lines")
+    bounds = np.r_[0, np.cumsum(lines)]
+    return [range(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+
+
 def hierarchical_decode(
     points: np.ndarray,
     touch: TouchGenerator,
     *,
     z_traj: np.ndarray | None = None,
+    lines_per_stroke: tuple[int, ...] | None = None,
 ) -> list[Stroke]:
-    """Steps 2-4 of the chain for (M, 6) stroke points: one batched CVAE_traj decode.
+    """Steps 2-4 of the chain for (M, 6) line points: one batched CVAE_traj decode.
+
+    Each line is drawn with the touch (as several pieces when it is longer than the
+    touch's demonstrations); the lines of one pen-down stroke follow each other with the
+    tool kept down.
 
     Args:
         z_traj: (sum of `stroke_pieces`, J) centred latents, one per piece in drawing
             order, or None for z = 0.
+        lines_per_stroke: how many consecutive lines make each pen-down stroke
+            (`StrokeOrderModel.lines_per_stroke`); None: each line is a stroke.
     """
-    pieces_per_stroke, starts, offsets = stroke_pieces(points, touch), [], []
-    for p, k in zip(points, pieces_per_stroke, strict=True):
+    pieces_per_line, starts, offsets = stroke_pieces(points, touch), [], []
+    for p, k in zip(points, pieces_per_line, strict=True):
         start, end = p[:3], p[3:]
         for i in range(k):
             a = start + (end - start) * i / k
@@ -374,28 +420,40 @@ def hierarchical_decode(
             offsets.append(b - a)  # step 2: x^end' = x^end - x^start
     if z_traj is not None and np.shape(z_traj)[0] != len(offsets):
         raise ValueError(f"z_traj has {np.shape(z_traj)[0]} rows for {len(offsets)} touch pieces")
-    trajs = touch.decode(np.asarray(offsets), z_traj) + np.asarray(starts)[:, None]  # steps 3-4
-    strokes, cursor = [], 0
+    trajs = touch.decode(np.asarray(offsets), z_traj)
+    # eq. (4)'s trajectories start at 0: the decoder's first sample is 0 up to its error,
+    # which is larger on lines shorter than it was shown (a curve's); it is faded out
+    # along the piece so that the piece starts where its line does
+    fade = np.linspace(1.0, 0.0, trajs.shape[1])[None, :, None]
+    trajs[..., :2] -= fade * trajs[:, :1, :2]
+    trajs = trajs + np.asarray(starts)[:, None]  # steps 3-4
+    first_piece = np.r_[0, np.cumsum(pieces_per_line)]
+    strokes = []
     n = touch.seq_len
-    for p, k in zip(points, pieces_per_stroke, strict=True):
-        parts, times, t0 = [], [], 0.0
-        for i in range(k):
-            traj = _join_force(trajs[cursor + i], first=i == 0, last=i == k - 1)
-            dur = touch.duration(float(np.linalg.norm(offsets[cursor + i][:2])))
+    for rows in _strokes_of(lines_per_stroke, len(points)):
+        a, b = first_piece[rows.start], first_piece[rows.stop]
+        parts, times, lines, t0 = [], [], [], 0.0
+        line_of_piece = np.repeat(np.arange(len(points)), pieces_per_line)
+        for j in range(a, b):
+            traj = _join_force(trajs[j], first=j == a, last=j == b - 1)
+            dur = touch.duration(float(np.linalg.norm(offsets[j][:2])))
             t = t0 + np.linspace(0.0, dur, n)
-            if i:  # the pieces share their joint sample
+            if j > a:  # the pieces share their joint sample
                 traj, t = traj[1:], t[1:]
             parts.append(traj)
             times.append(t)
+            lines.append(np.full(len(t), line_of_piece[j]))
             t0 = float(t[-1])
-        cursor += k
+        via = np.r_[points[rows.start, :3][None], points[list(rows), 3:]]
         strokes.append(
             Stroke(
                 t=np.concatenate(times),
                 xyf=np.concatenate(parts),
-                start=p[:3].copy(),
-                end=p[3:].copy(),
-                pieces=k,
+                start=via[0].copy(),
+                end=via[-1].copy(),
+                pieces=int(b - a),
+                via=via,
+                line=np.concatenate(lines),
             )
         )
     return strokes
@@ -427,8 +485,67 @@ def generate_letter(
     tm = touch_model(touch, touch_dir or model_dir, touch_method)
     points = letter.decode(latents_for_seed(seed, letter=letter).z_point)  # step 1
     z_traj = latents_for_seed(seed, touch=tm, num_pieces=sum(stroke_pieces(points, tm))).z_traj
-    strokes = hierarchical_decode(points, tm, z_traj=z_traj)
+    strokes = hierarchical_decode(
+        points, tm, z_traj=z_traj, lines_per_stroke=letter.lines_per_stroke
+    )
     return GeneratedLetter(char=char, touch=tm.name, strokes=strokes, points=points, seed=seed)
+
+
+@dataclass
+class GeneratedText:
+    """A text written with one touch: its characters' line points placed on the work
+    piece, and the strokes drawn (each with the character it belongs to)."""
+
+    text: str
+    touch: str
+    placements: list  # hcvae.text.Placement, one per character written
+    points: np.ndarray  # (M, 6) every character's lines, placed, in order
+    strokes: list[Stroke]
+    glyphs: list[int]  # for each stroke, its character's index in the text
+    seed: int | None = None
+
+
+def generate_text(
+    text: str,
+    touch: str,
+    seed: int | None = None,
+    *,
+    size_m: float,
+    half_extent_m: np.ndarray,
+    model_dir: str | os.PathLike | None = None,
+    touch_method: str = "cvae",
+) -> GeneratedText:
+    """Writes `text` with touch `touch`: each character by its stroke-order model, scaled
+    to `size_m` high and laid out in lines within `half_extent_m` (`hcvae.text.layout`),
+    then every line of the text drawn with the touch in one batched decode, as the
+    station does.
+
+    Raises:
+        UnknownModelError: a character or the touch has no model (the message lists them).
+        TextError: an empty text, or one that does not fit at this size.
+    """
+    from hcvae.text import box_of, layout, place
+
+    if not text.strip():
+        from hcvae.text import TextError
+
+        raise TextError("the text is empty")
+    chars = [c for c in text if not c.isspace()]
+    letters = {c: stroke_order_model(c, model_dir) for c in dict.fromkeys(chars)}
+    tm = touch_model(touch, model_dir, touch_method)
+    boxes = {c: box_of(m.decode()) for c, m in letters.items()}
+    placements = layout(text, boxes, size_m=size_m, half_extent_m=half_extent_m)
+    points, lines, glyphs = [], [], []
+    for p in placements:
+        m = letters[p.char]
+        z = latents_for_seed(seed, letter=m, index=p.index).z_point
+        points.append(place(m.decode(z), p))
+        lines.extend(m.lines_per_stroke)
+        glyphs.extend([p.index] * len(m.lines_per_stroke))
+    points = np.concatenate(points)
+    z_traj = latents_for_seed(seed, touch=tm, num_pieces=sum(stroke_pieces(points, tm))).z_traj
+    strokes = hierarchical_decode(points, tm, z_traj=z_traj, lines_per_stroke=tuple(lines))
+    return GeneratedText(text, tm.name, placements, points, strokes, glyphs, seed)
 
 
 # ----------------------------------------------------------------------------- robot command
@@ -445,7 +562,10 @@ class RobotCommand:
         velocity: (T, 3) [m/s].
         acceleration: (T, 3) [m/s^2].
         force: (T,) fz reference [N], pressing positive.
-        stroke: (T,) index of the stroke being drawn, -1 while the pen is up.
+        stroke: (T,) index of the line being drawn (a row of the letters' (M, 6) points,
+            counted over the whole text), -1 while the pen is up.
+        glyph: (T,) index of the character being drawn (from lowering onto its first
+            stroke to lifting off its last), -1 between characters.
     """
 
     t: np.ndarray
@@ -455,6 +575,7 @@ class RobotCommand:
     force: np.ndarray
     stroke: np.ndarray
     dt: float
+    glyph: np.ndarray | None = None
 
     @property
     def duration(self) -> float:
@@ -486,6 +607,7 @@ def to_robot_command(
     lower_s: float = 0.25,
     settle_s: float = 0.3,
     press_s: float = 0.3,
+    glyphs: list[int] | None = None,
 ) -> RobotCommand:
     """Joins strokes into one continuous command at `dt` (the paper's 1 ms).
 
@@ -498,17 +620,25 @@ def to_robot_command(
     force the touch reaches after its pen-down ramp, and that ramp (the demonstrator's
     hand putting the pen down in ~60 ms) is replaced by the press: an impedance-controlled
     arm settles a force in ~0.1 s, not 60 ms. The press counts as part of the stroke.
+
+    Args:
+        glyphs: for each stroke, the index of the character it belongs to (None: all 0).
     """
     if not strokes:
         raise ValueError("no strokes to command")
-    ps, vs, as_, fs, ks = [], [], [], [], []
+    glyphs = [0] * len(strokes) if glyphs is None else list(glyphs)
+    if len(glyphs) != len(strokes):
+        raise ValueError(f"{len(glyphs)} glyph indices for {len(strokes)} strokes")
+    ps, vs, as_, fs, ks, gs = [], [], [], [], [], []
+    glyph_now = -1  # hovering before the first character
 
     def push(p, v, a, f, k):
         ps.append(p)
         vs.append(v)
         as_.append(a)
         fs.append(f)
-        ks.append(np.full(len(p), k))
+        ks.append(np.broadcast_to(k, len(p)))
+        gs.append(np.full(len(p), glyph_now))
 
     first = np.r_[strokes[0].xyf[0, :2], lift_m]
     n0 = max(1, int(round(settle_s / dt)))
@@ -517,9 +647,13 @@ def to_robot_command(
     for k, s in enumerate(strokes):
         start = np.r_[s.xyf[0, :2], lift_m]
         dist = float(np.linalg.norm(start[:2] - here[:2]))
+        if k and glyphs[k] != glyphs[k - 1]:
+            glyph_now = -1  # travelling from one character to the next
         if dist > 1e-6:
             p, v, a = _quintic(here, start, max(0.2, 1.5 * dist / travel_speed), dt)
             push(p, v, a, np.zeros(len(p)), -1)
+        glyph_now = glyphs[k]
+        line = np.full(len(s.xyf), k) if s.line is None else s.line
         on_surface = np.r_[s.xyf[0, :2], 0.0]
         samples = _join_force(s.xyf[: len(s.xyf) // s.pieces], first=False, last=True)
         shaped = np.concatenate((samples, s.xyf[len(samples) :]))
@@ -530,19 +664,23 @@ def to_robot_command(
         n_press = int(round(press_s / dt))
         if n_press:
             still = np.zeros((n_press, 3))
-            push(np.tile(on_surface, (n_press, 1)), still, still, np.full(n_press, f_press), k)
+            push(
+                np.tile(on_surface, (n_press, 1)), still, still, np.full(n_press, f_press), line[0]
+            )
         # the stroke: a clamped cubic spline through the decoder's samples
         spline = CubicSpline(s.t, shaped, bc_type="clamped")
         n = max(1, int(round(s.t[-1] / dt)))
         tt = np.arange(1, n + 1) * (s.t[-1] / n)
         xyf, dxyf, ddxyf = spline(tt), spline(tt, 1), spline(tt, 2)
         zeros = np.zeros((n, 1))
+        # each sample draws the line of the decoder's sample nearest in time
+        nearest = np.minimum(np.searchsorted(s.t, tt), len(s.t) - 1)
         push(
             np.c_[xyf[:, :2], zeros],
             np.c_[dxyf[:, :2], zeros],
             np.c_[ddxyf[:, :2], zeros],
             np.maximum(xyf[:, 2], 0.0),
-            k,
+            line[nearest],
         )
         end = np.r_[xyf[-1, :2], 0.0]
         up = np.r_[xyf[-1, :2], lift_m]
@@ -560,4 +698,5 @@ def to_robot_command(
         force=np.concatenate(fs),
         stroke=np.concatenate(ks).astype(int),
         dt=dt,
+        glyph=np.concatenate(gs).astype(int),
     )

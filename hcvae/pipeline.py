@@ -32,7 +32,7 @@ from hcvae.data_report import ModelReport, inspect_folder, inspect_model
 from hcvae.demonstrator import write_dataset
 from hcvae.importers import read_import_record
 from hcvae.plots import plot_data_report, plot_loss_curves
-from hcvae.preprocess import letter_points, touch_demos
+from hcvae.preprocess import letter_lines, touch_demos
 from hcvae.recording import RecordingError, load_folder
 from hcvae.tool import TOOLS, check_tool, tool_from_name
 from hcvae.training import (
@@ -143,10 +143,14 @@ def select(found: dict, models: str | list[str]) -> list[tuple[str, str]]:
 
 
 # The shipped recipe (the built-in demonstrator, the fast schedule) trains the pen touches
-# for fewer steps than the schedule's: they meet their targets there, and the shipped set
-# stays within its training-time target (docs/DESIGN.md, "Training"). Each checkpoint's
-# provenance records the steps it was trained for.
-SHIPPED_STEPS = {"pen-short": 1300, "pen-long": 1300}
+# with a higher learning rate for fewer steps than the schedule's: measured to meet their
+# targets for every seed there (bench/bench_robustness.py), and the shipped set stays
+# within its training-time target (docs/DESIGN.md, "Training"). Each checkpoint's
+# provenance records the schedule it was trained with.
+SHIPPED_RECIPE: dict[str, dict] = {
+    "pen-short": {"steps": 2000, "lr": 2e-3},
+    "pen-long": {"steps": 2000, "lr": 2e-3},
+}
 
 
 def cpu_model() -> str:
@@ -177,12 +181,14 @@ def train_one(
     tool: str | None = None,
     data_summary: dict | None = None,
     method: str = "cvae",
+    recipe: dict | None = None,
 ) -> dict:
     """Trains on `recordings` (from `load_folder`), saves the checkpoint and its
     loss-curve figure; returns the metrics.
 
-    `steps`, if given, replaces the schedule's number of steps; `tool` is the tool a
-    touch was demonstrated with, recorded in its checkpoint."""
+    `recipe` (the shipped recipe's, `SHIPPED_RECIPE`) changes the schedule's fields, and
+    `steps`, if given, then replaces its number of steps; `tool` is the tool a touch was
+    demonstrated with, recorded in its checkpoint."""
     recs = recordings
     if group == "touch" and method != "cvae":  # a movement-primitive baseline: seconds
         model = fit_baseline(method, touch_demos(recs), name=name, tool=tool)
@@ -196,8 +202,10 @@ def train_one(
         }
     if group == "letters":
         sched = _with_steps(POINT_SCHEDULES[schedule], steps)
+        lines = letter_lines(recs)
         result = train_stroke_order(
-            letter_points(recs),
+            lines.points,
+            lines_per_stroke=lines.lines_per_stroke,
             schedule=sched,
             seed=seed,
             progress=progress,
@@ -205,7 +213,7 @@ def train_one(
         )
         kind, fname, title = "stroke_order", f"point_{name}", f"VAE_point '{name}'"
     else:
-        sched = _with_steps(TOUCH_SCHEDULES[schedule], steps)
+        sched = _with_steps(TOUCH_SCHEDULES[schedule], steps, recipe)
         result = train_touch(
             touch_demos(recs),
             schedule=sched,
@@ -263,7 +271,10 @@ def touch_tool(name: str, folder: Path, tool: str | None) -> str:
     return check_tool(found)
 
 
-def _with_steps(schedule, steps: int | None):
+def _with_steps(schedule, steps: int | None, recipe: dict | None = None):
+    """`schedule` with the shipped recipe's changes (`SHIPPED_RECIPE`), then `steps`."""
+    if recipe:
+        schedule = dataclasses.replace(schedule, **recipe, epochs=0)
     return schedule if steps is None else dataclasses.replace(schedule, steps=steps, epochs=0)
 
 
@@ -308,7 +319,7 @@ def train_models(
     """Trains the selected models and writes them, their loss curves and a summary to out_dir.
 
     Without `data_dir` the seeded demonstrator writes the recordings, and with the fast
-    schedule the models are trained by the shipped recipe (`SHIPPED_STEPS`).
+    schedule the models are trained by the shipped recipe (`SHIPPED_RECIPE`).
 
     Args:
         workers: processes that train models side by side; None takes
@@ -377,7 +388,8 @@ def train_models(
                     seed=seed,
                     data_label=label,
                     half=half,
-                    steps=steps or (SHIPPED_STEPS.get(name) if shipped_recipe else None),
+                    steps=steps,
+                    recipe=SHIPPED_RECIPE.get(name) if shipped_recipe else None,
                     tool=job_tool,
                     data_summary=report.summary(),
                     method=method,

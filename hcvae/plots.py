@@ -36,7 +36,8 @@ def plot_loss_curves(history: dict, title: str):
 
 
 def plot_letter(letter, command=None):
-    """The generated letter (path coloured by force) and its force profile per stroke."""
+    """The generated letter or text (`GeneratedLetter`, `GeneratedText`; path coloured by
+    force) and its force profile per line."""
     fig, ax = new_figure(1, 2, figsize=(10, 4.2), gridspec_kw={"width_ratios": [1, 1.4]})
     fmax = max(float(np.max(s.xyf[:, 2])) for s in letter.strokes)
     for i, s in enumerate(letter.strokes):
@@ -63,11 +64,11 @@ def plot_letter(letter, command=None):
     ax[0].set_aspect("equal")
     ax[0].set_xlabel("x [mm]")
     ax[0].set_ylabel("y [mm]")
-    ax[0].set_title(f"'{letter.char}' written with {letter.touch}")
+    ax[0].set_title(f"'{getattr(letter, 'text', None) or letter.char}' written with {letter.touch}")
     fig.colorbar(sc, ax=ax[0], label="fz [N]", shrink=0.8)
     if command is not None:
         ax[1].plot(command.t, command.force, lw=0.8, color="k")
-        for k in range(len(letter.strokes)):
+        for k in range(int(command.stroke.max()) + 1):  # the lines drawn
             on = command.stroke == k
             ax[1].fill_between(
                 command.t,

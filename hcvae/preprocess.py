@@ -1,7 +1,8 @@
 """Preprocessing of recordings, as in Sec. II-C and III-A of the paper.
 
 - Contact segmentation: a stroke is where the normal force is at least 0.25 N.
-- `VAE_point` data: each stroke's start and end point, with force, (M, 6) per letter.
+- `VAE_point` data: each stroke's start and end point, with force, (M, 6) per letter; a
+  curved or cornered stroke is first split into lines (`hcvae.strokes`).
 - `CVAE_traj` data: each touch resampled to N = 100 samples and offset to its start point
   (eq. 4), then rotated in 20 degree steps (10 demonstrations x 18 = 180 per direction).
 """
@@ -14,6 +15,7 @@ import numpy as np
 from scipy.signal import butter, filtfilt
 
 from hcvae.recording import CHANNEL, Recording, RecordingError
+from hcvae.strokes import consistent_via_points, scale_of
 
 CONTACT_THRESHOLD_N = 0.25
 MIN_STROKE_S = 0.04  # shorter contact blips are sensor noise, not strokes
@@ -40,17 +42,62 @@ def stroke_points(rec: Recording) -> np.ndarray:
     return np.array([np.r_[xyf[s.start], xyf[s.stop - 1]] for s in segments])
 
 
-def letter_points(recs: list[Recording]) -> np.ndarray:
-    """(R, M, 6) stroke points of R recordings of one letter; every one must have M strokes."""
-    points = [stroke_points(r) for r in recs]
-    counts = [len(p) for p in points]
+@dataclass(frozen=True)
+class LetterLines:
+    """The lines of R recordings of one letter (`hcvae.strokes`): every pen-down stroke
+    split at its via points into lines, with one structure for all recordings.
+
+    Attributes:
+        points: (R, S, 6) each line's (x_s, y_s, fz_s, x_e, y_e, fz_e), eq. (1), S lines
+            in drawing order; consecutive lines of one stroke share their joint.
+        lines_per_stroke: how many of the S lines each pen-down stroke has.
+        differing: the recordings whose corners differ from the common structure's in
+            some stroke (their via points sit at the common structure's places).
+    """
+
+    points: np.ndarray
+    lines_per_stroke: tuple[int, ...]
+    differing: tuple[str, ...] = ()
+
+
+def letter_lines(recs: list[Recording]) -> LetterLines:
+    """The lines of R recordings of one letter; every one must have the same number of
+    pen-down strokes (the data report leaves out those that do not)."""
+    paths = []
+    for r in recs:
+        segments = contact_segments(r)
+        if not segments:
+            raise RecordingError(
+                f"{r.source}: no contact (fz never reaches {CONTACT_THRESHOLD_N} N)"
+            )
+        paths.append([r.data[s][:, XYF] for s in segments])
+    counts = [len(p) for p in paths]
     m = int(np.median(counts))
     for r, c in zip(recs, counts, strict=True):
         if c != m:
             raise RecordingError(
                 f"{r.source}: {c} strokes where the other recordings of this letter have {m}"
             )
-    return np.stack(points)
+    heights = [scale_of(p) for p in paths]
+    split = [consistent_via_points([p[j] for p in paths], heights) for j in range(m)]
+    per_stroke = [vias for vias, _ in split]
+    common = np.all([same for _, same in split], axis=0)
+    points = np.stack(
+        [
+            np.concatenate([np.c_[v[:-1], v[1:]] for v in (per_stroke[j][i] for j in range(m))])
+            for i in range(len(recs))
+        ]
+    )
+    return LetterLines(
+        points,
+        tuple(len(per_stroke[j][0]) - 1 for j in range(m)),
+        tuple(r.source for r, ok in zip(recs, common, strict=True) if not ok),
+    )
+
+
+def letter_points(recs: list[Recording]) -> np.ndarray:
+    """(R, S, 6) line points of R recordings of one letter (`letter_lines`)."""
+    return letter_lines(recs).points
 
 
 def translate(

@@ -108,8 +108,11 @@ TOUCH_SCHEDULES = {
     "fast": Schedule(
         "fast",
         batch_size=16,
-        steps=2000,  # the grinder's force meets its target here (docs/BENCHMARKS.md)
-        lr=3e-3,
+        # the worst case over seeds meets the targets here (docs/BENCHMARKS.md, robust
+        # training): at 3e-3 the held-out error swings by 2-4x between evaluations, and
+        # the grinder's force needs the steps
+        steps=3000,
+        lr=1e-3,
         warmup_steps=50,
         cosine=True,
         beta=1e-4,
@@ -235,8 +238,12 @@ def train_stroke_order(
     heldout_fraction: float = 0.2,
     progress: bool = True,
     desc: str = "VAE_point",
+    lines_per_stroke: tuple[int, ...] | None = None,
 ) -> TrainResult:
-    """Trains VAE_point on (R, M, 6) stroke points of one letter (metres, newtons).
+    """Trains VAE_point on (R, M, 6) line points of one letter (metres, newtons).
+
+    `lines_per_stroke` (`hcvae.preprocess.LetterLines`) says which of the M lines make
+    one pen-down stroke; None: each line is a stroke of its own (the paper's letters).
 
     A fifth of the demonstrations is held out for early stopping; all are used for the
     normalisation statistics. The training set is translation-augmented (Sec. II-C).
@@ -297,7 +304,10 @@ def train_stroke_order(
         "latent_dim": model.config.latent_dim,
         "final_loss": history["loss"][-1],
     }
-    norm = {"mean": mean.tolist(), "scale": scale.tolist()}
+    lines = tuple(lines_per_stroke or (1,) * m)
+    if sum(lines) != m:
+        raise ValueError(f"lines_per_stroke {lines} does not add up to the {m} lines")
+    norm = {"mean": mean.tolist(), "scale": scale.tolist(), "lines_per_stroke": list(lines)}
     return TrainResult(model, norm, _latent_stats(mu), history, metrics, time.perf_counter() - t0)
 
 

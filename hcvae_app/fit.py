@@ -14,14 +14,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_systems.signals import Command, index
+from drake_systems.station import EDGE_MARGIN_M
 from hcvae.data_report import LINE_DEVIATION_LIMIT
 from hcvae.tool import FORCE_RANGE_N
 from hcvae_app.marks import distance_to_segment
 
 _X, _Y, _FZ, _STROKE = (index(Command, f) for f in ("x", "y", "fz", "stroke"))
-# How close to the plate's edge a drawing may come [m]: the tool's tip needs the surface
-# under its whole contact patch.
-EDGE_MARGIN_M = 0.005
 
 
 class FitError(ValueError):
@@ -34,7 +32,8 @@ class FitReport:
 
     Attributes:
         stray_ratio: per stroke, how far the decoded command strays from the stroke's
-            line, as a fraction of the stroke's length.
+            line, as a fraction of the stroke's length (at least the touch's shortest
+            demonstrated line).
         max_force_n: the largest commanded force.
         extent_m: the largest |x|, |y| of the drawing in the plate frame.
         notes: what is worth a word but does not stop the run.
@@ -65,20 +64,24 @@ def check_fit(
 
     Raises:
         FitError: the command strays from a stroke's line by more than
-            `LINE_DEVIATION_LIMIT` of its length (the data report's rule for a line),
+            `LINE_DEVIATION_LIMIT` of its length, or of the touch's shortest demonstrated
+            line where the stroke is shorter (the data report's rule for a line),
             leaves the plate, or asks for more force than the tool's range or the safety
             limit. The message gives every reason.
     """
     xy = np.c_[command[_X] - p_WPlate[0], command[_Y] - p_WPlate[1]]
     stroke = np.round(command[_STROKE]).astype(int)
     reasons, notes, strays, strayed = [], [], [], False
+    # a touch's own motion does not shrink below its shortest demonstrated line: a line
+    # shorter than that (a small letter's, a curve's) is judged at that length
+    floor = max(touch_length_range_m[0], 1e-3)
     for k, p in enumerate(stroke_points):
         on = stroke == k
         a, b = p[:2], p[3:5]
         length = float(np.linalg.norm(b - a))
         stray = float(distance_to_segment(xy[on], a, b).max()) if on.any() else 0.0
-        strays.append(stray / max(length, 1e-3))
-        if stray > LINE_DEVIATION_LIMIT * max(length, 1e-3):
+        strays.append(stray / max(length, floor))
+        if stray > LINE_DEVIATION_LIMIT * max(length, floor):
             strayed = True
             reasons.append(
                 f"stroke {k + 1} ({length * 1e3:.0f} mm) is drawn up to {stray * 1e3:.0f} mm "

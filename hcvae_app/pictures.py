@@ -44,7 +44,8 @@ def plot_plate(result, ax=None, title: str | None = None):
         fig.colorbar(im, ax=ax, label="removed depth [µm]", shrink=0.8)
     ax.set_xlabel("x on plate [mm]")
     ax.set_ylabel("y on plate [mm]")
-    default = f"'{s['scenario']['char']}' {s['touch_model']}, {s['scenario']['tool']} ({label})"
+    written = s["scenario"].get("text") or s["scenario"]["char"]
+    default = f"'{written}' {s['touch_model']}, {s['scenario']['tool']} ({label})"
     if s.get("mark_precision") is not None:
         default += (
             f"\nprecision {s['mark_precision']:.0%}, completeness {s['mark_completeness']:.0%}"

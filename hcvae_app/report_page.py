@@ -110,13 +110,35 @@ def render_markdown(m: dict) -> str:
         "All letters, drawn in simulation (Fig. 11)",
         "fig11_letters.png",
         f"Each letter written with {f11['touch']} on the simulated arm: the plate's mark and the commanded path.",
-        "all 15 letters are generated with one touch model; the touch fits each letter's strokes, vertical ones too.",
-        f"{f11['completed']} of {f11['letters']} runs completed; lowest contact fraction "
-        f"{_pct(f11['min_contact_fraction'])}; worst force RMSE {_n(f11['max_force_rmse_n'])}; worst tip "
-        f"position RMSE {_mm(f11['max_position_rmse_m'])}.",
+        "all 15 letters are generated with one touch model; the touch fits each letter's strokes, vertical ones too. "
+        "Beyond the paper, every capital and digit: curved strokes are learned as lines through via points.",
+        f"{f11['completed']} of {f11['letters']} runs completed; {f11['legible']} of {f11['letters']} "
+        "read back from their marks as the glyph written, among all of them (`hcvae_app.legibility`)"
+        + (f", the others as {f11['read_as']}" if f11["read_as"] else "")
+        + f"; lowest contact fraction {_pct(f11['min_contact_fraction'])}; worst force RMSE "
+        f"{_n(f11['max_force_rmse_n'])}; worst tip position RMSE {_mm(f11['max_position_rmse_m'])}.",
         "agrees."
-        if f11["completed"] == f11["letters"] and (f11["min_contact_fraction"] or 0) > 0.9
-        else "differs: see the failed or incomplete marks.",
+        if f11["completed"] == f11["letters"]
+        and f11["legible"] == f11["letters"]
+        and (f11["min_contact_fraction"] or 0) > 0.9
+        else "differs: see the failed, illegible or incomplete marks.",
+    )
+    w = S["word"]
+    section(
+        "A text in one run (beyond the paper)",
+        "word.png",
+        f"'{w['text']}' written by `hcvae-run --text`: laid out in lines on the plate, the pen up between characters.",
+        "not in the paper, which writes one letter at a time.",
+        (
+            f"{w['legible']} of {w['characters']} characters read back as written (read: '{w['read']}'); "
+            f"{w['simulated_time_s']:.0f} s simulated at real-time factor {w['real_time_factor']:.1f}; "
+            f"force RMSE {_n(w['force_rmse_n'])}, tip position RMSE {_mm(w['position_rmse_xy_m'])}."
+        )
+        if w["completed"]
+        else "the run failed.",
+        "-"
+        if not w["completed"]
+        else ("all legible." if w["legible"] == w["characters"] else "some illegible."),
     )
     f12 = S["fig12"]
     section(

@@ -56,6 +56,39 @@ def _summary_row(r):
     }
 
 
+def _word_figure(fig_dir, plan, r) -> dict:
+    """A text written in one run: its plate, each character read back from the marks."""
+    if r is None or not r.ok:
+        return {"text": plan.word, "completed": False}
+    glyphs = r.summary["glyphs"]
+    fig, ax = new_figure(1, 1, figsize=(7, 5))
+    draw_mark(ax, r.mark, r.mark_extent_m, r.mark_mode)
+    for g in glyphs:
+        x, y = np.asarray(g["centre_m"]) * 1e3
+        ax.annotate(
+            g["read_as"] or "?",
+            (x, y - 32 * g["scale"]),
+            ha="center",
+            fontsize=8,
+            color="C2" if g["legible"] else "C3",
+        )
+    ax.set_title(f"'{plan.word}' on the plate; below each character, what its marks read as")
+    ax.set_xlabel("x on plate [mm]")
+    ax.set_ylabel("y on plate [mm]")
+    save_figure(fig, fig_dir / "word.png", dpi=90)
+    return {
+        "text": plan.word,
+        "completed": True,
+        "characters": len(glyphs),
+        "legible": sum(g["legible"] for g in glyphs),
+        "read": "".join(g["read_as"] or "?" for g in glyphs),
+        "real_time_factor": r.summary["real_time_factor"],
+        "simulated_time_s": r.summary["simulated_time_s"],
+        "force_rmse_n": r.summary["force_rmse_n"],
+        "position_rmse_xy_m": r.summary["position_rmse_xy_m"],
+    }
+
+
 def simulation_figures(fig_dir, plan, results) -> dict:
     m: dict = {"runs": {k: _summary_row(r) for k, r in results.items() if r.ok}}
     # Fig. 11: all letters with one touch: the mark and the commanded path
@@ -71,7 +104,8 @@ def simulation_figures(fig_dir, plan, results) -> dict:
             _failed(a_mark, key, r)
             a_cmd.axis("off")
             continue
-        _mark(a_mark, r, f"'{c}' plate")
+        read = r.summary["glyphs"][0]["read_as"]
+        _mark(a_mark, r, f"'{c}' plate, read '{read}'")
         on = r.series["stroke"] >= 0
         a_cmd.plot(
             (r.series["x_cmd"][on] - p_WPlate[0]) * 1e3,
@@ -103,7 +137,13 @@ def simulation_figures(fig_dir, plan, results) -> dict:
         "min_contact_fraction": min((r.summary["contact_fraction"] for r in ok11), default=None),
         "max_force_rmse_n": max((r.summary["force_rmse_n"] for r in ok11), default=None),
         "max_position_rmse_m": max((r.summary["position_rmse_xy_m"] for r in ok11), default=None),
+        # read back from the marks among all the glyphs (hcvae_app.legibility)
+        "legible": sum(r.summary["glyphs"][0]["legible"] for r in ok11),
+        "read_as": {
+            g["char"]: g["read_as"] for r in ok11 for g in r.summary["glyphs"] if not g["legible"]
+        },
     }
+    m["word"] = _word_figure(fig_dir, plan, results.get("word"))
     # Fig. 12: letters x touches
     fig, axes = new_figure(
         len(plan.fig12_touches),

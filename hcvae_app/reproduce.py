@@ -38,6 +38,7 @@ class Plan:
     fig17_offsets: tuple[float, ...]
     pair_letter: str  # the letter of Figs. 13-14 and 17 (the paper's "W")
     generalisation_grid: tuple[int, int]  # (lengths, angles)
+    word: str = "HELLO WORLD"  # a text written in one run (beyond the paper)
 
     @staticmethod
     def full() -> Plan:
@@ -63,6 +64,7 @@ class Plan:
             (0.0, 2.0),
             "L",
             (5, 12),
+            "LIT",
         )
 
 
@@ -74,6 +76,7 @@ class Job:
     tool: str
     height_offset_mm: float = 0.0
     force_control: bool = True
+    text: str | None = None
 
 
 @dataclass
@@ -103,6 +106,7 @@ def _run_job(job: Job) -> JobResult:
         tool=job.tool,
         height_offset_mm=job.height_offset_mm,
         force_control=job.force_control,
+        text=job.text,
     )
     stopped = ""
     try:
@@ -117,7 +121,7 @@ def _run_job(job: Job) -> JobResult:
             False,
             error=f"{type(e).__name__}: {e} | {traceback.format_exc(limit=2)[-300:]}",
         )
-    keep = ("x", "y", "x_cmd", "y_cmd", "fz", "fz_cmd", "stroke")
+    keep = ("x", "y", "x_cmd", "y_cmd", "fz", "fz_cmd", "stroke", "glyph")
     every = 5  # 5 ms is plenty for the figures
     return JobResult(
         job.key,
@@ -144,6 +148,7 @@ def plan_jobs(plan: Plan) -> list[Job]:
     w = plan.pair_letter
     for t in ("pen-short", "grinding-short"):  # Figs. 13-14
         jobs.setdefault(f"{w}|{t}", Job(f"{w}|{t}", w, t, tool_of_touch(t)))
+    jobs["word"] = Job("word", plan.word[0], "pen-short", "pen", text=plan.word)
     for fc in (True, False):
         for h in plan.fig17_offsets:
             key = f"fig17|{h:+.0f}|{'force' if fc else 'position'}"

@@ -21,6 +21,7 @@ from drake_systems.signals import Command, Contact, index, span
 from drake_systems.station import p_WPlate, plate_half_extent_m
 from hcvae.generate import stroke_order_model, touch_model
 from hcvae_app.fit import check_fit
+from hcvae_app.legibility import glyph_boxes, read_glyph
 from hcvae_app.marks import MarkImage, MarkModel, mode_of_tool
 from hcvae_app.metrics import run_metrics, run_warnings
 
@@ -64,7 +65,9 @@ def check_out_dir(out_dir: str | os.PathLike) -> Path:
 
 def validate(scenario: Scenario) -> None:
     """Raises the one-line user errors (unknown letter, touch or tool) before any work."""
-    stroke_order_model(scenario.char, scenario.model_dir)
+    for c in dict.fromkeys(scenario.characters):
+        if not c.isspace():
+            stroke_order_model(c, scenario.model_dir)
     touch_model(scenario.touch, scenario.model_dir, scenario.touch_method)
     _ = scenario.resolved_tool
 
@@ -159,8 +162,11 @@ def simulate(
         "touch_model": h.touch.touch.name,
         "checkpoints": {
             "stroke_order": h.stroke_order.model.checkpoint.path,
+            "stroke_orders": sorted({m.checkpoint.path for m in h.stroke_order.models}),
             "touch": h.touch.touch.path,
         },
+        "glyphs": _glyphs(h, mark_image, image, stroke_points),
+        "glyph_of_line": h.stroke_order.glyph_of_line.tolist(),
     }
     result = RunResult(
         summary=summary,
@@ -181,6 +187,33 @@ def simulate(
     return result
 
 
+def _glyphs(h: DiagramHandles, mark_image, image: MarkImage, stroke_points) -> list[dict]:
+    """The characters written, in order: the log's ``glyph`` index, the character, where
+    it was placed (None for a single letter at its own size), and what its marks read as
+    among the demonstrator's glyphs (`hcvae_app.legibility`)."""
+    src = h.stroke_order
+    boxes = glyph_boxes(stroke_points, src.glyph_of_line)
+    placed = src.placements or [None]
+    out = []
+    for model, p in zip(src.models, placed, strict=True):
+        index = 0 if p is None else p.index
+        reading = read_glyph(mark_image, image, boxes[index])
+        out.append(
+            {
+                "index": index,
+                "char": model.name,
+                "centre_m": None if p is None else p.offset.tolist(),
+                "scale": 1.0 if p is None else p.scale,
+                "read_as": None if reading is None else reading.char,
+                "chamfer_mm": None if reading is None else reading.distance_m * 1e3,
+                "runner_up": None if reading is None else reading.runner_up,
+                "runner_up_mm": None if reading is None else reading.runner_up_m * 1e3,
+                "legible": reading is not None and reading.legible_as(model.name),
+            }
+        )
+    return out
+
+
 def _advance(
     simulator: Simulator, h: DiagramHandles, end_time: float, scenario: Scenario, progress: bool
 ) -> str | None:
@@ -195,7 +228,7 @@ def _advance(
     with tqdm(
         total=round(end_time, 3),
         unit="sim s",
-        desc=f"{scenario.char} {h.touch.touch.name}",
+        desc=f"{scenario.label} {h.touch.touch.name}",
         disable=not progress,
         bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]",
     ) as bar:

@@ -71,18 +71,25 @@ def test_generate_writes_a_plot(tmp_path):
 @pytest.mark.parametrize(
     "command, args, words",
     [
-        ("generate", ["--char", "Q"], "available: A, E, F, H, I, K, L, M, N, T, V, W, X, Y, Z"),
+        ("generate", ["--char", "q"], "glyphs available: A B C D E F G H I J K L M N O P Q R"),
+        ("generate", ["--text", "HI q"], "no stroke-order model for character 'q'"),
+        ("generate", ["--text", "  "], "the text is empty"),
+        ("generate", ["--text", "HI", "--size-mm", "500"], "it fits at up to"),
         ("generate", ["--touch", "brush"], "no touch model 'brush'"),
         ("train", ["--data", "/nonexistent/dir"], "no such data folder"),
         ("train", ["--model", "Q", "--schedule", "nope"], "unknown schedule 'nope'"),
-        ("run_diagram", ["--char", "Q"], "no stroke-order model for letter 'Q'; available: A, E"),
+        ("run_diagram", ["--char", "q"], "no stroke-order model for character 'q'; glyphs"),
+        ("run_diagram", ["--text", "HELLO world"], "no stroke-order model for character 'w'"),
+        ("run_diagram", ["--text", ""], "the text is empty"),
+        ("run_diagram", ["--text", "HELLO WORLD", "--size-mm", "90"], "fits at up to"),
+        ("run_diagram", ["--text", "HI", "--size-mm", "-5"], "the letter size must be positive"),
         ("run_diagram", ["--touch", "soft"], "no touch model 'soft'; available"),
         ("run_diagram", ["--tool", "brush"], "unknown tool 'brush'; available: pen, grinder"),
         ("run_diagram", ["--height-offset-mm", "nan"], "outside the accepted range [-10, 10] mm"),
         ("run_diagram", ["--height-offset-mm", "inf"], "outside the accepted range [-10, 10] mm"),
         ("run_diagram", ["--height-offset-mm", "-30"], "height offset -30.0 mm is outside"),
         ("run_diagram", ["--height-offset-mm", "600"], "height offset 600.0 mm is outside"),
-        ("show_diagram", ["--char", "Q"], "no stroke-order model for letter 'Q'"),
+        ("show_diagram", ["--char", "?"], "no stroke-order model for character '?'"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(command, args, words, tmp_path, capsys):

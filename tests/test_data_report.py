@@ -66,7 +66,7 @@ def test_stroke_counts_that_vary_leave_the_odd_files_out_and_name_them():
     assert report.errors == []
 
 
-def test_curved_strokes_are_named_as_drawn_straight():
+def test_curved_strokes_are_split_into_lines():
     recs = _letters("L", 3)
     bent = []
     for r in recs:  # bend every stroke into an arc bulging 30 % of its length
@@ -83,8 +83,9 @@ def test_curved_strokes_are_named_as_drawn_straight():
             d[a:b, CHANNEL["y"]] += 1.2 * np.sin(np.pi * s) * normal[1]
         bent.append(Recording(d, r.source))
     report = inspect_model("letters", "L", bent)
-    assert any("not straight" in w and "straight lines" in w for w in report.warnings)
-    assert not any("not straight" in w for w in inspect_model("letters", "L", recs).warnings)
+    # a curved stroke is no longer a problem: it is split into lines through via points
+    assert report.lines_per_stroke[0] > 1 and report.lines_per_stroke[1] > 1
+    assert inspect_model("letters", "L", recs).lines_per_stroke == [1, 1]
 
 
 def test_a_circular_touch_and_a_hard_press_are_flagged():

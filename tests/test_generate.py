@@ -13,42 +13,60 @@ from hcvae.generate import (
     to_robot_command,
     touch_model,
 )
-from hcvae.letters import LETTERS, glyph
+from hcvae.letters import LETTERS, glyph_strokes
 from hcvae.preprocess import count_cycles
 
 
 def test_every_letter_and_touch_is_shipped():
-    assert available_letters() == sorted(LETTERS)
+    assert available_letters() == list(LETTERS)  # capitals, then digits
+    assert len(LETTERS) == 36  # the 26 capitals and the 10 digits
     assert available_touches() == sorted(TOUCHES)
     assert TOUCHES == ("pen-short", "pen-long", "grinding-short", "grinding-long")
+
+
+def test_the_shipped_models_stay_under_40_mb():
+    from hcvae.generate import PRETRAINED_DIR
+
+    total = sum(p.stat().st_size for p in PRETRAINED_DIR.rglob("*") if p.is_file())
+    assert total < 40e6
 
 
 def test_shipped_touches_follow_the_shipped_recipe():
     """Each shipped touch model was trained for the steps `make train` gives it."""
     from hcvae.checkpoint import load_checkpoint
     from hcvae.generate import PRETRAINED_DIR
-    from hcvae.pipeline import SHIPPED_STEPS
-    from hcvae.training import TOUCH_SCHEDULES
+    from hcvae.pipeline import SHIPPED_RECIPE
+    from hcvae.training import TOUCH_SCHEDULES, schedule_dict
 
     for touch in TOUCHES:
         ck = load_checkpoint(PRETRAINED_DIR / f"touch_{touch}.pt")
-        want = SHIPPED_STEPS.get(touch, TOUCH_SCHEDULES["fast"].steps)
-        assert ck.provenance["schedule"]["steps"] == want, touch
+        want = {**schedule_dict(TOUCH_SCHEDULES["fast"]), **SHIPPED_RECIPE.get(touch, {})}
+        for key in ("steps", "lr", "batch_size", "bf16"):
+            assert ck.provenance["schedule"][key] == want[key], (touch, key)
         assert ck.provenance["data"] == "synthetic demonstrator, seed 0"
 
 
 @pytest.mark.parametrize("touch", TOUCHES)
 @pytest.mark.parametrize("char", LETTERS)
 def test_generation_of_every_shipped_letter_and_touch(char, touch):
+    from scipy.spatial import cKDTree
+
+    from hcvae.strokes import at_fractions
+
     letter = generate_letter(char, touch)
-    ref = glyph(char)
+    ref = glyph_strokes(char)
     assert len(letter.strokes) == len(ref)
-    for s, (a, b) in zip(letter.strokes, ref, strict=True):
+    for s, path in zip(letter.strokes, ref, strict=True):
         assert np.all(np.isfinite(s.xyf)) and np.all(np.diff(s.t) > 0)
         # the stroke starts at VAE_point's start, ends near its end, near the glyph's
         np.testing.assert_allclose(s.xyf[0, :2], s.start[:2], atol=1e-3)
         assert np.linalg.norm(s.xyf[-1, :2] - s.end[:2]) < 3e-3
+        a, b = path[0], path[-1]
         assert np.linalg.norm(s.start[:2] - a) < 5e-3 and np.linalg.norm(s.end[:2] - b) < 5e-3
+        # its lines follow the glyph's stroke, curves included
+        via = at_fractions(s.via[:, :2], np.linspace(0, 1, 200))
+        dense = at_fractions(path, np.linspace(0, 1, 400))
+        assert cKDTree(dense).query(via)[0].max() < 3e-3
         assert 0.1 < np.median(s.xyf[:, 2]) < 10.0
 
 
@@ -80,8 +98,8 @@ def test_seeded_generation_is_reproducible_and_varies():
 
 
 def test_unknown_names_list_the_available_ones():
-    with pytest.raises(UnknownModelError, match=r"letter 'Q'; available: A, E, F"):
-        generate_letter("Q", "short")
+    with pytest.raises(UnknownModelError, match=r"character 'q'; glyphs available: A B C"):
+        generate_letter("q", "short")
     with pytest.raises(
         UnknownModelError,
         match=r"touch model 'soft'; available: grinding-long.*short \(= pen-short\)",

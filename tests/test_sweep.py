@@ -37,7 +37,7 @@ def test_a_grid_from_flags_or_a_file_and_its_rows(tmp_path):
 @pytest.mark.parametrize(
     "data, words",
     [
-        ({"char": ["A", "Q"]}, "no stroke-order model for letter 'Q'"),
+        ({"char": ["A", "a"]}, "no stroke-order model for character 'a'"),
         ({"height_offset_mm": ["0", "50"]}, "height offset 50.0 mm is outside the accepted range"),
         ({"touch": ["pen-huge"]}, "no touch model 'pen-huge'"),
         ({"fault": ["none", "wobble:2"]}, "unknown fault 'wobble:2'"),

@@ -26,7 +26,9 @@ def test_stroke_order_training_lowers_the_loss(dataset):
 
 def test_touch_training_lowers_the_loss(dataset):
     demos = touch_demos(load_folder(dataset / "touch" / "pen-short"))
-    sched = dataclasses.replace(TOUCH_SCHEDULES["fast"], steps=60, batch_size=16, eval_every=20)
+    sched = dataclasses.replace(
+        TOUCH_SCHEDULES["fast"], steps=60, batch_size=16, eval_every=20, lr=3e-3
+    )
     r = train_touch(
         demos, schedule=sched, seed=0, progress=False, config=TouchCVAEConfig(hidden=32)
     )

@@ -1,7 +1,9 @@
-"""Generate a letter with the hierarchical CVAE (no simulation) and plot it with its force.
+"""Generate a letter or a text with the hierarchical CVAE (no simulation) and plot it with
+its force.
 
-Example:
+Examples:
     python tools/generate.py --char A --touch short --out runs/A-short.png
+    python tools/generate.py --text "HELLO WORLD" --size-mm 30
 """
 
 from __future__ import annotations
@@ -16,6 +18,13 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--char", default="A")
+    parser.add_argument("--text", default=None, help='a text instead of --char, e.g. "HELLO"')
+    parser.add_argument(
+        "--size-mm",
+        type=float,
+        default=None,
+        help="letter height [mm] (default: a letter at its model's size, a text at 40 mm)",
+    )
     parser.add_argument("--touch", default="short")
     parser.add_argument("--seed", type=int, default=None)
     parser.add_argument(
@@ -33,25 +42,43 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
 
-    from hcvae.generate import generate_letter, to_robot_command
+    from hcvae.generate import generate_letter, generate_text, to_robot_command
     from hcvae.plots import plot_letter
     from hcvae_common.cli import run_cli
     from hcvae_common.figures import save_figure
 
     def run():
-        letter = generate_letter(
-            args.char,
-            args.touch,
-            seed=args.seed,
-            model_dir=args.models,
-            touch_method=args.touch_method,
-        )
-        command = to_robot_command(letter.strokes)
-        out = args.out or Path("runs") / f"{args.char}-{args.touch}.png"
-        save_figure(plot_letter(letter, command), out)
+        if args.size_mm is not None and not args.size_mm > 0:
+            raise ValueError(f"--size-mm must be positive, got {args.size_mm}")
+        if args.text is None and args.size_mm is None:
+            written = generate_letter(
+                args.char,
+                args.touch,
+                seed=args.seed,
+                model_dir=args.models,
+                touch_method=args.touch_method,
+            )
+            command, name = to_robot_command(written.strokes), written.char
+        else:
+            from drake_systems.scenario import DEFAULT_SIZE_MM
+            from drake_systems.station import text_half_extent_m
+
+            written = generate_text(
+                args.char if args.text is None else args.text,
+                args.touch,
+                seed=args.seed,
+                size_m=(args.size_mm or DEFAULT_SIZE_MM) * 1e-3,
+                half_extent_m=text_half_extent_m(),
+                model_dir=args.models,
+                touch_method=args.touch_method,
+            )
+            command = to_robot_command(written.strokes, glyphs=written.glyphs)
+            name = "_".join(written.text.split())
+        out = args.out or Path("runs") / f"{name}-{args.touch}.png"
+        save_figure(plot_letter(written, command), out)
         print(
-            f"'{letter.char}' with {letter.touch}: {len(letter.strokes)} strokes, "
-            f"{command.duration:.2f} s of command -> {out}"
+            f"'{getattr(written, 'text', name)}' with {written.touch}: {len(written.strokes)} "
+            f"strokes, {command.duration:.2f} s of command -> {out}"
         )
 
     return run_cli(run)

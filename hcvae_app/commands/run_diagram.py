@@ -1,4 +1,4 @@
-"""Write a letter on the simulated arm: the learned stroke order and touch, replayed with
+"""Write a letter or a text on the simulated arm: the learned stroke order and touch, replayed with
 impedance/DOB control on a hydroelastic plate at 1 ms.
 
 Writes log.csv, summary.json, diagram.svg, plate.png, forces.png and replay.html to --out.
@@ -10,6 +10,7 @@ Examples:
     python tools/run_diagram.py --char W --touch grinding-short --no-force-control
     python tools/run_diagram.py --char W --touch pen-short --touch-method promp
     python tools/run_diagram.py --char A --fault tilt:2 --fault sensor-noise:0.05 --no-dob
+    python tools/run_diagram.py --text "HELLO WORLD" --size-mm 30
 """
 
 from __future__ import annotations
@@ -27,6 +28,18 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--char", default="A", help="the letter (a stroke-order model)")
+    parser.add_argument(
+        "--text",
+        default=None,
+        help='a text to write instead of --char, e.g. "HELLO WORLD": its characters in lines '
+        "that fit the plate",
+    )
+    parser.add_argument(
+        "--size-mm",
+        type=float,
+        default=None,
+        help="the letter height [mm] (default: a letter at its model's size, a text at 40 mm)",
+    )
     parser.add_argument(
         "--touch", default="short", help="the touch model (short = pen-short, long = pen-long, ...)"
     )
@@ -104,9 +117,11 @@ def run(args: argparse.Namespace) -> None:
         touch_method=args.touch_method,
         dob=not args.no_dob,
         faults=Faults.parse(args.fault),
+        text=args.text,
+        size_mm=args.size_mm,
     )
     suffix = "" if args.touch_method == "cvae" else f"-{args.touch_method}"
-    out = args.out or Path("runs") / f"{args.char}-{args.touch}{suffix}"
+    out = args.out or Path("runs") / f"{scenario.label}-{args.touch}{suffix}"
     result = simulate(
         scenario, out_dir=out, record_html=not args.no_html, fit_check=not args.no_fit_check
     )
