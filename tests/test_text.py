@@ -267,6 +267,7 @@ def test_a_letter_from_real_tablet_handwriting_looks_like_the_writers(tmp_path):
         data_dir=tmp_path / "data",
         models="letters",
         workers=1,
+        steps=300,
         progress=False,
     )
     for char in shapes:
