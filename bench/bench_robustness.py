@@ -73,7 +73,10 @@ def main() -> None:
                 "seed": shipped["seed"],
                 "threads": shipped["threads"],
                 "workers": shipped["workers"],
-                "wall_time_s": shipped.get("this_run_wall_time_s"),
+                # a full run's wall time only (make train may retrain some models apart)
+                "wall_time_s": shipped.get("this_run_wall_time_s")
+                if len(shipped.get("this_run_models", [])) == len(shipped["models"])
+                else None,
                 "models": {m["name"]: figures(m) for m in shipped["models"]},
                 "source": str(args.shipped),
             }
@@ -108,7 +111,8 @@ def main() -> None:
                 f"seed {seed}, {threads} thread(s) x {workers} worker(s): {wall:.0f} s", flush=True
             )
             atomic_write_text(args.out, json.dumps(out, indent=2) + "\n")  # kept as it goes
-    names = list(out["runs"][0]["models"])
+    # the models every run trained (a shipped run may hold more than --models)
+    names = [n for n in out["runs"][0]["models"] if all(n in r["models"] for r in out["runs"])]
     out["summary"] = {}
     for name in names:
         per = {}

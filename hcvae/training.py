@@ -93,8 +93,10 @@ POINT_SCHEDULES = {
     "fast": Schedule(
         "fast",
         batch_size=0,
-        steps=600,
-        lr=3e-3,
+        # at 600 steps and 3e-3, 'X' on seed 1 decoded z = 0 2.5 mm off its mean (the
+        # worst case over seeds, docs/BENCHMARKS.md)
+        steps=1000,
+        lr=1e-3,
         warmup_steps=50,
         cosine=True,
         beta=1e-2,
