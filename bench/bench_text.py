@@ -6,7 +6,7 @@
 - a 10-character text ("HELLO WORLD") simulated in one run: its real-time factor against
   the plant alone measured in the same run (target >= 2), and its characters read back;
 - decoding a 10-character text (both levels, no simulation): median of 20, target < 100 ms;
-- real handwriting: LASA's handwritten letters (one person, 7 repetitions each) imported
+- real handwriting: LASA's handwritten letters (7 repetitions of each shape) imported
   from a tablet and trained: how far the decoded letter is from the writer's mean.
 
 Usage: .venv/bin/python bench/bench_text.py [--out bench/results/text.json]

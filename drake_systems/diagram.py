@@ -22,7 +22,7 @@ from drake_systems.contact_force_reader import ContactForceReader
 from drake_systems.force_logger import ForceLogger
 from drake_systems.impedance_dob_controller import ImpedanceDobController
 from drake_systems.reach import Q_SEED, OutOfReachError, solve_tip_ik
-from drake_systems.scenario import DEFAULT_SIZE_MM, Faults, Scenario
+from drake_systems.scenario import Faults, Scenario
 from drake_systems.signals import Command, span
 from drake_systems.station import (
     LIFT_M,
@@ -165,7 +165,7 @@ def make_stroke_order_source(
         return StrokeOrderSource(model=model, z_point=z_point)
     boxes = {c: box_of(m.decode()) for c, m in letters.items()}
     half = plate_half_extent_m(plant, scene_graph, models) - TEXT_MARGIN_M  # text_half_extent_m
-    size = (scenario.size_mm or DEFAULT_SIZE_MM) * 1e-3
+    size = None if scenario.size_mm is None else scenario.size_mm * 1e-3
     placements = layout(scenario.characters, boxes, size_m=size, half_extent_m=half)
     z_points = [
         latents_for_seed(scenario.seed, letter=letters[p.char], index=p.index).z_point

@@ -182,9 +182,6 @@ class Faults:
         return "+".join(f"{k}:{v:g}" for k, v in self.active().items()) or "none"
 
 
-DEFAULT_SIZE_MM = 40.0  # a text's letter height by default: the demonstrator's letters'
-
-
 @dataclass(frozen=True)
 class Scenario:
     """One run of the letter-writing station.
@@ -213,7 +210,8 @@ class Scenario:
         text: a text to write instead of `char` (`hcvae.text`): its characters in lines
             that fit the plate, a space a gap.
         size_mm: the letter height; None writes a single `char` at its model's own size
-            and a text at `DEFAULT_SIZE_MM`.
+            and a text at 40 mm, or smaller where that does not fit the plate
+            (`hcvae.text.layout`).
     """
 
     char: str = "A"

@@ -510,13 +510,14 @@ def generate_text(
     touch: str,
     seed: int | None = None,
     *,
-    size_m: float,
+    size_m: float | None,
     half_extent_m: np.ndarray,
     model_dir: str | os.PathLike | None = None,
     touch_method: str = "cvae",
 ) -> GeneratedText:
     """Writes `text` with touch `touch`: each character by its stroke-order model, scaled
-    to `size_m` high and laid out in lines within `half_extent_m` (`hcvae.text.layout`),
+    to `size_m` high (None: `hcvae.text.layout`'s default) and laid out in lines within
+    `half_extent_m` (`hcvae.text.layout`),
     then every line of the text drawn with the touch in one batched decode, as the
     station does.
 

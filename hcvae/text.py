@@ -55,18 +55,23 @@ def _lines(text: str) -> list[list[tuple[int, str]]]:
     return words
 
 
+DEFAULT_SIZE_M = 0.04  # a text's letter height when none is asked for, if it fits
+MIN_SIZE_M = 0.008  # smaller letters would be lost in a touch's own motion
+
+
 def layout(
     text: str,
     boxes: dict[str, tuple[float, float]],
     *,
-    size_m: float,
+    size_m: float | None,
     half_extent_m: np.ndarray,
 ) -> list[Placement]:
     """Lays `text` out on a work piece of half-size `half_extent_m` (x, y), in lines.
 
     Args:
         boxes: each character's decoded (width, height) [m] at its model's own size.
-        size_m: the letter height.
+        size_m: the letter height; None takes `DEFAULT_SIZE_M`, or the largest height
+            that fits where that does not (but not under `MIN_SIZE_M`).
 
     Raises:
         TextError: an empty text, or one that does not fit at `size_m` (the message gives
@@ -74,6 +79,15 @@ def layout(
     """
     if not text.strip():
         raise TextError("the text is empty")
+    if size_m is None:
+        fits = largest_size(text, boxes, half_extent_m)
+        if fits < MIN_SIZE_M:
+            raise TextError(
+                f"the text {text!r} fits the work piece only in letters up to "
+                f"{np.floor(fits * 1e4) / 10:g} mm high, under the {MIN_SIZE_M * 1e3:g} mm "
+                "a touch can write"
+            )
+        size_m = min(DEFAULT_SIZE_M, fits)
     placements = _try_layout(text, boxes, size_m, np.asarray(half_extent_m, dtype=float))
     if placements is None:
         fits = largest_size(text, boxes, half_extent_m)

@@ -107,7 +107,7 @@ def test_a_curved_letter_is_drawn_along_its_lines_with_the_pen_down():
 
 
 def test_layout_breaks_lines_centres_them_and_names_the_size_that_fits():
-    boxes = {c: (0.03, 0.04) for c in "HELOWRD"}
+    boxes = {c: (0.03, 0.04) for c in "HELOWRDI"}
     p = layout("HELLO WORLD", boxes, size_m=0.035, half_extent_m=HALF)
     assert [q.char for q in p] == list("HELLOWORLD")
     assert [q.index for q in p] == [0, 1, 2, 3, 4, 6, 7, 8, 9, 10]
@@ -119,6 +119,12 @@ def test_layout_breaks_lines_centres_them_and_names_the_size_that_fits():
         layout("HELLO WORLD", boxes, size_m=0.08, half_extent_m=HALF)
     with pytest.raises(TextError, match="empty"):
         layout(" ", boxes, size_m=0.04, half_extent_m=HALF)
+    # no size asked for: 40 mm, or the largest that fits
+    auto = layout("HELLO WORLD", boxes, size_m=None, half_extent_m=HALF)
+    assert 0.03 < auto[0].scale * 0.04 < 0.04
+    assert layout("HI", boxes, size_m=None, half_extent_m=HALF)[0].scale == pytest.approx(1.0)
+    with pytest.raises(TextError, match="under the 8 mm"):
+        layout("HELLO " * 100, boxes, size_m=None, half_extent_m=HALF)
     # a smaller size keeps one line
     p = layout("HELLO WORLD", boxes, size_m=0.012, half_extent_m=HALF)
     assert len({round(float(q.offset[1]), 6) for q in p}) == 1

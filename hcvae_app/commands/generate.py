@@ -23,7 +23,8 @@ def main(argv: list[str] | None = None) -> int:
         "--size-mm",
         type=float,
         default=None,
-        help="letter height [mm] (default: a letter at its model's size, a text at 40 mm)",
+        help="letter height [mm] (default: a letter at its model's size, a text at 40 mm "
+        "or smaller to fit)",
     )
     parser.add_argument("--touch", default="short")
     parser.add_argument("--seed", type=int, default=None)
@@ -60,14 +61,13 @@ def main(argv: list[str] | None = None) -> int:
             )
             command, name = to_robot_command(written.strokes), written.char
         else:
-            from drake_systems.scenario import DEFAULT_SIZE_MM
             from drake_systems.station import text_half_extent_m
 
             written = generate_text(
                 args.char if args.text is None else args.text,
                 args.touch,
                 seed=args.seed,
-                size_m=(args.size_mm or DEFAULT_SIZE_MM) * 1e-3,
+                size_m=None if args.size_mm is None else args.size_mm * 1e-3,
                 half_extent_m=text_half_extent_m(),
                 model_dir=args.models,
                 touch_method=args.touch_method,

@@ -38,7 +38,8 @@ def main(argv: list[str] | None = None) -> int:
         "--size-mm",
         type=float,
         default=None,
-        help="the letter height [mm] (default: a letter at its model's size, a text at 40 mm)",
+        help="the letter height [mm] (default: a letter at its model's size, a text at 40 mm "
+        "or smaller to fit the plate)",
     )
     parser.add_argument(
         "--touch", default="short", help="the touch model (short = pen-short, long = pen-long, ...)"
