@@ -3,7 +3,8 @@
 Each character is written by its own stroke-order model (`hcvae.generate`), scaled to
 the letter height asked for and placed in a line; a space is a gap; lines break between
 words (a word too long for a line breaks between its characters). The layout is in the
-work piece's frame, centred on its origin.
+work piece's frame, centred on its origin. Where no size is asked for, the largest that
+fits with every word whole is taken (at most `DEFAULT_SIZE_M`).
 """
 
 from __future__ import annotations
@@ -99,19 +100,23 @@ def layout(
 
 
 def largest_size(text: str, boxes: dict, half_extent_m: np.ndarray) -> float:
-    """The largest letter height [m] at which `text` fits (bisection over the size)."""
+    """The largest letter height [m] at which `text` fits with its words whole, or,
+    where no size lets them, with the longest broken (bisection over the size)."""
     half = np.asarray(half_extent_m, dtype=float)
-    lo, hi = 0.0, float(2 * half.max())
-    for _ in range(40):
-        mid = (lo + hi) / 2
-        if _try_layout(text, boxes, mid, half) is None:
-            hi = mid
-        else:
-            lo = mid
+    for whole in (True, False):
+        lo, hi = 0.0, float(2 * half.max())
+        for _ in range(40):
+            mid = (lo + hi) / 2
+            if _try_layout(text, boxes, mid, half, whole_words=whole) is None:
+                hi = mid
+            else:
+                lo = mid
+        if lo >= MIN_SIZE_M:
+            return lo
     return lo
 
 
-def _try_layout(text, boxes, size_m, half) -> list[Placement] | None:
+def _try_layout(text, boxes, size_m, half, whole_words: bool = False) -> list[Placement] | None:
     if size_m <= 0:
         return None
     width = {c: boxes[c][0] * size_m / boxes[c][1] for c in set(text) if not c.isspace()}
@@ -128,6 +133,8 @@ def _try_layout(text, boxes, size_m, half) -> list[Placement] | None:
         items = [(i, c, k == 0) for k, (i, c) in enumerate(word)]
         if rows[-1] and row_width(rows[-1] + items) > 2 * half[0]:
             rows.append([])  # the word starts the next line
+        if whole_words and row_width(items) > 2 * half[0]:
+            return None
         for item in items:  # a word longer than a line breaks between its letters
             if rows[-1] and row_width(rows[-1] + [item]) > 2 * half[0]:
                 rows.append([])

@@ -122,6 +122,7 @@ def test_layout_breaks_lines_centres_them_and_names_the_size_that_fits():
     # no size asked for: 40 mm, or the largest that fits
     auto = layout("HELLO WORLD", boxes, size_m=None, half_extent_m=HALF)
     assert 0.03 < auto[0].scale * 0.04 < 0.04
+    assert len({round(float(q.offset[1]), 6) for q in auto}) == 2  # the words kept whole
     assert layout("HI", boxes, size_m=None, half_extent_m=HALF)[0].scale == pytest.approx(1.0)
     with pytest.raises(TextError, match="under the 8 mm"):
         layout("HELLO " * 100, boxes, size_m=None, half_extent_m=HALF)
