@@ -28,12 +28,11 @@ from drake_systems.station import (
     LIFT_M,
     MIN_CLEARANCE_M,
     PRESS_DEPTH_M,
-    TEXT_MARGIN_M,
     StationModels,
     add_station_models,
     make_control_plant,
     p_WPlate,
-    plate_half_extent_m,
+    text_half_extent_m,
 )
 from drake_systems.stroke_order_source import StrokeOrderSource
 from drake_systems.touch_trajectory_source import TouchTrajectorySource
@@ -147,9 +146,23 @@ def add_torque_limit(builder: DiagramBuilder, torque_port, faults: Faults):
     return limit.get_output_port()
 
 
-def make_stroke_order_source(
-    scenario: Scenario, plant: MultibodyPlant, scene_graph: SceneGraph, models: StationModels
-) -> StrokeOrderSource:
+def text_placements(scenario: Scenario, letters: dict | None = None) -> list:
+    """Where each character of `scenario`'s text goes on the plate (`hcvae.text.layout`
+    in `text_half_extent_m`); `letters` maps each character to its model (None: loaded).
+
+    Raises:
+        UnknownModelError: a character has no model. TextError: the text is empty or
+            does not fit at the size asked for.
+    """
+    chars = [c for c in scenario.characters if not c.isspace()]
+    if letters is None:
+        letters = {c: stroke_order_model(c, scenario.model_dir) for c in dict.fromkeys(chars)}
+    boxes = {c: box_of(letters[c].decode()) for c in dict.fromkeys(chars)}
+    size = None if scenario.size_mm is None else scenario.size_mm * 1e-3
+    return layout(scenario.characters, boxes, size_m=size, half_extent_m=text_half_extent_m())
+
+
+def make_stroke_order_source(scenario: Scenario) -> StrokeOrderSource:
     """The stroke-order level for `scenario`: one letter at its model's size, or a text
     laid out on the plate (`hcvae.text.layout`), each character with its own latent.
 
@@ -163,10 +176,7 @@ def make_stroke_order_source(
         (model,) = letters.values()
         z_point = latents_for_seed(scenario.seed, letter=model).z_point
         return StrokeOrderSource(model=model, z_point=z_point)
-    boxes = {c: box_of(m.decode()) for c, m in letters.items()}
-    half = plate_half_extent_m(plant, scene_graph, models) - TEXT_MARGIN_M  # text_half_extent_m
-    size = None if scenario.size_mm is None else scenario.size_mm * 1e-3
-    placements = layout(scenario.characters, boxes, size_m=size, half_extent_m=half)
+    placements = text_placements(scenario, letters)
     z_points = [
         latents_for_seed(scenario.seed, letter=letters[p.char], index=p.index).z_point
         for p in placements
@@ -202,9 +212,7 @@ def build_diagram(
     models = add_station_models(plant, tool, scenario.faults)
     plant.Finalize()
     # the hierarchy: VAE_point decoder(s) -> CVAE_traj decoder
-    stroke_order = builder.AddNamedSystem(
-        "stroke_order", make_stroke_order_source(scenario, plant, scene_graph, models)
-    )
+    stroke_order = builder.AddNamedSystem("stroke_order", make_stroke_order_source(scenario))
     touch_source = builder.AddNamedSystem(
         "touch",
         TouchTrajectorySource(

@@ -22,6 +22,10 @@ from hcvae_app.marks import distance_to_segment
 _X, _Y, _FZ, _STROKE = (index(Command, f) for f in ("x", "y", "fz", "stroke"))
 
 
+# the shipped touches' shortest demonstrated lines are 10 mm (short) and 20 mm (long)
+STRAY_FLOOR_CAP_M = 0.02
+
+
 class FitError(ValueError):
     """The touch does not fit the strokes, the work piece or the tool; the run is refused."""
 
@@ -73,8 +77,9 @@ def check_fit(
     stroke = np.round(command[_STROKE]).astype(int)
     reasons, notes, strays, strayed = [], [], [], False
     # a touch's own motion does not shrink below its shortest demonstrated line: a line
-    # shorter than that (a small letter's, a curve's) is judged at that length
-    floor = max(touch_length_range_m[0], 1e-3)
+    # shorter than that (a small letter's, a curve's) is judged at that length, but at no
+    # more than `STRAY_FLOOR_CAP_M` (a touch shown only on long strokes gets no more room)
+    floor = float(np.clip(touch_length_range_m[0], 1e-3, STRAY_FLOOR_CAP_M))
     for k, p in enumerate(stroke_points):
         on = stroke == k
         a, b = p[:2], p[3:5]

@@ -13,7 +13,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from tqdm import tqdm
 
-from drake_systems.diagram import DiagramHandles, build_diagram
+from drake_systems.diagram import DiagramHandles, build_diagram, text_placements
 from drake_systems.force_logger import LogTable
 from drake_systems.reach import check_reach
 from drake_systems.scenario import Scenario
@@ -64,10 +64,13 @@ def check_out_dir(out_dir: str | os.PathLike) -> Path:
 
 
 def validate(scenario: Scenario) -> None:
-    """Raises the one-line user errors (unknown letter, touch or tool) before any work."""
+    """Raises the one-line user errors (unknown letter, touch or tool, a text that does
+    not fit) before any work."""
     for c in dict.fromkeys(scenario.characters):
         if not c.isspace():
             stroke_order_model(c, scenario.model_dir)
+    if scenario.is_text:
+        text_placements(scenario)  # a text that does not fit is refused here
     touch_model(scenario.touch, scenario.model_dir, scenario.touch_method)
     _ = scenario.resolved_tool
 

@@ -100,7 +100,7 @@ def test_every_shipped_letter_and_touch_fits():
                 touch_name=touch,
                 touch_length_range_m=touch_model(touch).length_range_m,
             )
-            assert max(report.stray_ratio) < 0.25, (char, touch, report.stray_ratio)
+            assert max(report.stray_ratio) < 0.3, (char, touch, report.stray_ratio)
 
 
 def _marks(xy, radius=5e-4):
@@ -172,7 +172,7 @@ def test_the_wiping_case_end_to_end_is_refused_before_simulating(tmp_path, capsy
                 "--out",
                 str(models),
                 "--steps",
-                "20",
+                "100",
                 "--workers",
                 "1",
             ]
