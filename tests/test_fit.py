@@ -211,6 +211,7 @@ def test_a_user_touch_with_the_shipped_letters_runs_and_lists_its_checkpoints(da
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert s["checkpoints"] == {
         "stroke_order": str(PRETRAINED_DIR / "point_A.pt"),
+        "stroke_orders": [str(PRETRAINED_DIR / "point_A.pt")],
         "touch": str(models / "touch_my-touch.pt"),
     }
     assert s["scenario"]["tool"] == "pen"
