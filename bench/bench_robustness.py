@@ -46,6 +46,13 @@ def main() -> None:
     parser.add_argument("--seeds", default="0,1,2")
     parser.add_argument("--threads", default="1,2")
     parser.add_argument("--models", default="all")
+    parser.add_argument(
+        "--touch-schedule",
+        type=json.loads,
+        default=None,
+        help='changes to the touch schedule, as JSON, e.g. \'{"lr": 0.001, "steps": 2000}\' '
+        "(the recipe experiments of docs/DESIGN.md)",
+    )
     parser.add_argument("--out", type=Path, default=Path("bench/results/robustness.json"))
     parser.add_argument(
         "--shipped",
@@ -63,7 +70,8 @@ def main() -> None:
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
         "machine": f"{platform.machine()}, {cores} cores, {cpu_model()}",
         "torch": str(torch.__version__),
-        "command": f"bench/bench_robustness.py --seeds {args.seeds} --threads {args.threads} --models {args.models}",
+        "command": f"bench/bench_robustness.py --seeds {args.seeds} --threads {args.threads} --models {args.models}"
+        + (f" --touch-schedule '{json.dumps(args.touch_schedule)}'" if args.touch_schedule else ""),
         "runs": [],
     }
     if args.shipped is not None:
@@ -97,6 +105,7 @@ def main() -> None:
                     workers=workers,
                     threads=threads,
                     progress=False,
+                    touch_schedule=args.touch_schedule,
                 )
                 wall = time.perf_counter() - t0
             run = {

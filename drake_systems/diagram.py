@@ -37,8 +37,7 @@ from drake_systems.station import (
 from drake_systems.stroke_order_source import StrokeOrderSource
 from drake_systems.touch_trajectory_source import TouchTrajectorySource
 from drake_systems.wrist_force_sensor import WristForceSensor
-from hcvae.generate import latents_for_seed, stroke_order_model, touch_model
-from hcvae.text import box_of, layout
+from hcvae.generate import latents_for_seed, place_text, text_models, touch_model
 
 _POSITION = span(Command, "x", "z")
 
@@ -147,19 +146,17 @@ def add_torque_limit(builder: DiagramBuilder, torque_port, faults: Faults):
 
 
 def text_placements(scenario: Scenario, letters: dict | None = None) -> list:
-    """Where each character of `scenario`'s text goes on the plate (`hcvae.text.layout`
-    in `text_half_extent_m`); `letters` maps each character to its model (None: loaded).
+    """Where each character of `scenario`'s text goes on the plate
+    (`hcvae.generate.place_text` in `text_half_extent_m`); `letters` maps each character
+    to its model (None: loaded).
 
     Raises:
         UnknownModelError: a character has no model. TextError: the text is empty or
             does not fit at the size asked for.
     """
-    chars = [c for c in scenario.characters if not c.isspace()]
-    if letters is None:
-        letters = {c: stroke_order_model(c, scenario.model_dir) for c in dict.fromkeys(chars)}
-    boxes = {c: box_of(letters[c].decode()) for c in dict.fromkeys(chars)}
+    letters = text_models(scenario.characters, scenario.model_dir) if letters is None else letters
     size = None if scenario.size_mm is None else scenario.size_mm * 1e-3
-    return layout(scenario.characters, boxes, size_m=size, half_extent_m=text_half_extent_m())
+    return place_text(scenario.characters, letters, size_m=size, half_extent_m=text_half_extent_m())
 
 
 def make_stroke_order_source(scenario: Scenario) -> StrokeOrderSource:
@@ -170,8 +167,7 @@ def make_stroke_order_source(scenario: Scenario) -> StrokeOrderSource:
         UnknownModelError: a character has no model (the message lists the glyphs).
         TextError: the text is empty or does not fit the plate at the size asked for.
     """
-    chars = [c for c in scenario.characters if not c.isspace()]
-    letters = {c: stroke_order_model(c, scenario.model_dir) for c in dict.fromkeys(chars)}
+    letters = text_models(scenario.characters, scenario.model_dir)
     if not scenario.is_text:
         (model,) = letters.values()
         z_point = latents_for_seed(scenario.seed, letter=model).z_point

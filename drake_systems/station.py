@@ -6,6 +6,7 @@ downloaded at run time.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -123,10 +124,8 @@ def make_control_plant(tool: str, time_step: float = 0.0) -> tuple[MultibodyPlan
     return plant, models
 
 
-def text_half_extent_m() -> np.ndarray:
-    """(x, y) half sizes [m] of the area a text is laid out in: the shipped plate's top
-    surface less `TEXT_MARGIN_M` (the same as `hcvae-run` lays a text out in, for the
-    tools that lay one out without building the station)."""
+@functools.cache
+def _shipped_plate_half_extent_m() -> tuple[float, float]:
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
     from pydrake.systems.framework import DiagramBuilder
 
@@ -134,7 +133,14 @@ def text_half_extent_m() -> np.ndarray:
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
     (plate,) = make_parser(plant).AddModelsFromUrl(PLATE_URL)
     plant.Finalize()
-    return plate_half_extent_m(plant, scene_graph, plate) - TEXT_MARGIN_M
+    return tuple(plate_half_extent_m(plant, scene_graph, plate))
+
+
+def text_half_extent_m() -> np.ndarray:
+    """(x, y) half sizes [m] of the area a text is laid out in: the shipped plate's top
+    surface less `TEXT_MARGIN_M` (the same as `hcvae-run` lays a text out in, for the
+    tools that lay one out without building the station; the plate is read once)."""
+    return np.asarray(_shipped_plate_half_extent_m()) - TEXT_MARGIN_M
 
 
 def plate_half_extent_m(plant: MultibodyPlant, scene_graph, models) -> np.ndarray:

@@ -62,10 +62,9 @@ class StrokeOrderSource(LeafSystem):
         self.num_strokes = sum(m.num_strokes for m in self.models)
         self.lines_per_stroke = tuple(k for m in self.models for k in m.lines_per_stroke)
         # for each pen-down stroke, the index of the character it belongs to
+        indices = [p.index for p in self.placements] if self.placements else [0]
         self.glyph_of_stroke = tuple(
-            (p.index if self.placements else 0)
-            for m, p in zip(self.models, self.placements or [None] * len(self.models), strict=True)
-            for _ in m.lines_per_stroke
+            i for m, i in zip(self.models, indices, strict=True) for _ in m.lines_per_stroke
         )
         self.stroke_points_output = self.DeclareVectorOutputPort(
             "stroke_points",

@@ -283,20 +283,27 @@ class Stroke:
     Attributes:
         t: (N,) times [s] from the stroke's first contact.
         xyf: (N, 3) rows (x [m], y [m], fz [N]), pressing force positive.
-        start, end: the VAE_point start and end points (x, y, fz).
-        pieces: how many touches make up the stroke.
-        via: (K + 1, 3) the stroke's via points, start to end: the K lines it is drawn
-            along (K = 1 for a straight stroke).
+        via: (K + 1, 3) the stroke's VAE_point via points (x, y, fz), start to end: the K
+            lines it is drawn along (K = 1 for a straight stroke).
         line: (N,) for each sample, the line (row of the letter's (M, 6) points) it draws.
+        pieces: how many touches make up the stroke.
     """
 
     t: np.ndarray
     xyf: np.ndarray
-    start: np.ndarray
-    end: np.ndarray
+    via: np.ndarray
+    line: np.ndarray
     pieces: int = 1
-    via: np.ndarray | None = None
-    line: np.ndarray | None = None
+
+    @property
+    def start(self) -> np.ndarray:
+        """The VAE_point start point (x, y, fz)."""
+        return self.via[0]
+
+    @property
+    def end(self) -> np.ndarray:
+        """The VAE_point end point (x, y, fz)."""
+        return self.via[-1]
 
 
 @dataclass
@@ -428,12 +435,12 @@ def hierarchical_decode(
     trajs[..., :2] -= fade * trajs[:, :1, :2]
     trajs = trajs + np.asarray(starts)[:, None]  # steps 3-4
     first_piece = np.r_[0, np.cumsum(pieces_per_line)]
+    line_of_piece = np.repeat(np.arange(len(points)), pieces_per_line)
     strokes = []
     n = touch.seq_len
     for rows in _strokes_of(lines_per_stroke, len(points)):
         a, b = first_piece[rows.start], first_piece[rows.stop]
         parts, times, lines, t0 = [], [], [], 0.0
-        line_of_piece = np.repeat(np.arange(len(points)), pieces_per_line)
         for j in range(a, b):
             traj = _join_force(trajs[j], first=j == a, last=j == b - 1)
             dur = touch.duration(float(np.linalg.norm(offsets[j][:2])))
@@ -444,16 +451,13 @@ def hierarchical_decode(
             times.append(t)
             lines.append(np.full(len(t), line_of_piece[j]))
             t0 = float(t[-1])
-        via = np.r_[points[rows.start, :3][None], points[list(rows), 3:]]
         strokes.append(
             Stroke(
                 t=np.concatenate(times),
                 xyf=np.concatenate(parts),
-                start=via[0].copy(),
-                end=via[-1].copy(),
-                pieces=int(b - a),
-                via=via,
+                via=np.r_[points[rows.start, :3][None], points[list(rows), 3:]],
                 line=np.concatenate(lines),
+                pieces=int(b - a),
             )
         )
     return strokes
@@ -491,6 +495,31 @@ def generate_letter(
     return GeneratedLetter(char=char, touch=tm.name, strokes=strokes, points=points, seed=seed)
 
 
+def text_models(text: str, model_dir: str | os.PathLike | None = None) -> dict:
+    """The stroke-order model of each character of `text` (spaces aside), by character.
+
+    Raises:
+        UnknownModelError: a character has no model (the message lists the glyphs).
+    """
+    chars = dict.fromkeys(c for c in text if not c.isspace())
+    return {c: stroke_order_model(c, model_dir) for c in chars}
+
+
+def place_text(
+    text: str, letters: dict, *, size_m: float | None, half_extent_m: np.ndarray
+) -> list:
+    """Where each character of `text` goes (`hcvae.text.layout`), each scaled by the box
+    of its model's z = 0 decode; `letters` as `text_models` gives them.
+
+    Raises:
+        TextError: an empty text, or one that does not fit at this size.
+    """
+    from hcvae.text import box_of, layout
+
+    boxes = {c: box_of(m.decode()) for c, m in letters.items()}
+    return layout(text, boxes, size_m=size_m, half_extent_m=half_extent_m)
+
+
 @dataclass
 class GeneratedText:
     """A text written with one touch: its characters' line points placed on the work
@@ -525,17 +554,11 @@ def generate_text(
         UnknownModelError: a character or the touch has no model (the message lists them).
         TextError: an empty text, or one that does not fit at this size.
     """
-    from hcvae.text import box_of, layout, place
+    from hcvae.text import place
 
-    if not text.strip():
-        from hcvae.text import TextError
-
-        raise TextError("the text is empty")
-    chars = [c for c in text if not c.isspace()]
-    letters = {c: stroke_order_model(c, model_dir) for c in dict.fromkeys(chars)}
+    letters = text_models(text, model_dir)
     tm = touch_model(touch, model_dir, touch_method)
-    boxes = {c: box_of(m.decode()) for c, m in letters.items()}
-    placements = layout(text, boxes, size_m=size_m, half_extent_m=half_extent_m)
+    placements = place_text(text, letters, size_m=size_m, half_extent_m=half_extent_m)
     points, lines, glyphs = [], [], []
     for p in placements:
         m = letters[p.char]
@@ -654,7 +677,7 @@ def to_robot_command(
             p, v, a = _quintic(here, start, max(0.2, 1.5 * dist / travel_speed), dt)
             push(p, v, a, np.zeros(len(p)), -1)
         glyph_now = glyphs[k]
-        line = np.full(len(s.xyf), k) if s.line is None else s.line
+        line = s.line
         on_surface = np.r_[s.xyf[0, :2], 0.0]
         samples = _join_force(s.xyf[: len(s.xyf) // s.pieces], first=False, last=True)
         shaped = np.concatenate((samples, s.xyf[len(samples) :]))

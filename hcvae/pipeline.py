@@ -38,6 +38,7 @@ from hcvae.tool import TOOLS, check_tool, tool_from_name
 from hcvae.training import (
     POINT_SCHEDULES,
     TOUCH_SCHEDULES,
+    Schedule,
     schedule_dict,
     train_stroke_order,
     train_touch,
@@ -315,6 +316,7 @@ def train_models(
     tool: str | None = None,
     on_warning: Callable[[str], None] | None = None,
     method: str = "cvae",
+    touch_schedule: dict | None = None,
 ) -> dict:
     """Trains the selected models and writes them, their loss curves and a summary to out_dir.
 
@@ -337,9 +339,15 @@ def train_models(
             runs on every model's recordings before any model trains. A report's error
             stops training (RecordingError); a model trains on the recordings the report
             calls usable.
+        touch_schedule: changes to the touch models' schedule (`Schedule` fields, e.g.
+            {"lr": 1e-3, "steps": 2500}), on top of the shipped recipe: for trying a
+            recipe (`bench/bench_robustness.py --touch-schedule`).
 
     Returns the summary (also written as ``training_summary.json``).
     """
+    unknown = set(touch_schedule or {}) - {f.name for f in dataclasses.fields(Schedule)}
+    if unknown:
+        raise ValueError(f"unknown schedule field(s): {', '.join(sorted(unknown))}")
     if schedule not in POINT_SCHEDULES:
         raise ValueError(f"unknown schedule {schedule!r}; available: {', '.join(POINT_SCHEDULES)}")
     if workers is not None and workers < 1:
@@ -389,7 +397,10 @@ def train_models(
                     data_label=label,
                     half=half,
                     steps=steps,
-                    recipe=SHIPPED_RECIPE.get(name) if shipped_recipe else None,
+                    recipe={
+                        **(SHIPPED_RECIPE.get(name, {}) if shipped_recipe else {}),
+                        **(touch_schedule or {}),
+                    },
                     tool=job_tool,
                     data_summary=report.summary(),
                     method=method,

@@ -115,7 +115,8 @@ class ViaStructure:
 
 
 def scale_of(paths: list[np.ndarray]) -> float:
-    """The letter's height (y extent of all its strokes) [m], for the relative tolerances."""
+    """The letter's size [m] that the tolerances are relative to: the larger extent of
+    all its strokes (its height, for a capital or a digit)."""
     pts = np.concatenate([p[:, :2] for p in paths])
     return float(max(np.ptp(pts[:, 1]), np.ptp(pts[:, 0]), 1e-3))
 
@@ -154,9 +155,9 @@ def consistent_via_points(
     is_corner = members[0].corner
     anchors = [0, *[i for i, c in enumerate(is_corner) if c], len(template) - 1]
     out = []
-    for p, h in zip(paths, height_m, strict=True):
+    for p, st in zip(paths, structures, strict=True):
         snapped = template.copy()
-        own = _corner_fractions(p, CORNER_WINDOW * h) if len(anchors) > 2 else []
+        own = [f for f, c in zip(st.fractions, st.corner, strict=True) if c]
         for i in anchors[1:-1]:
             if own:
                 nearest = min(own, key=lambda x: abs(x - template[i]))

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from hcvae.letters import GLYPH_STROKES_MM, GLYPHS
+from hcvae.letters import GLYPHS, glyph_strokes
 from hcvae.strokes import arc_length, at_fractions
 from hcvae_app.marks import MarkImage
 
@@ -53,16 +53,16 @@ class Reading:
 
 def _reference(char: str, height_m: float) -> np.ndarray:
     """(P, 2) points along the glyph's strokes, its box centred on 0, `height_m` high."""
-    strokes = [np.asarray(s, float) for s in GLYPH_STROKES_MM[char]]
-    pts = np.concatenate(strokes)
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    scale = height_m / max(hi[1] - lo[1], 1e-9)
-    out = []
-    for s in strokes:
-        s = (s - (lo + hi) / 2) * scale
-        n = max(2, int(arc_length(s)[-1] / SAMPLE_M))
-        out.append(at_fractions(s, np.linspace(0, 1, n)))
-    return np.concatenate(out)
+    strokes = glyph_strokes(char)
+    scale = height_m / max(np.ptp(np.concatenate(strokes)[:, 1]), 1e-9)
+    return np.concatenate(
+        [
+            at_fractions(
+                s * scale, np.linspace(0, 1, max(2, int(arc_length(s)[-1] * scale / SAMPLE_M)))
+            )
+            for s in strokes
+        ]
+    )
 
 
 def read_glyph(
@@ -91,14 +91,13 @@ def read_glyph(
     marks_tree = cKDTree(marks)
     scores = {}
     for c in candidates:
-        ref = _reference(c, y1 - y0)
+        ref = _reference(c, y1 - y0) + centre
+        ref_tree = cKDTree(ref)
         best = np.inf
-        for dx in SHIFTS_M:
-            for dy in SHIFTS_M:
-                r = ref + centre + [dx, dy]
-                to_marks = marks_tree.query(r)[0].mean()
-                to_ref = cKDTree(r).query(marks)[0].mean()
-                best = min(best, float(to_marks + to_ref))
+        for shift in np.array([(dx, dy) for dx in SHIFTS_M for dy in SHIFTS_M]):
+            to_marks = marks_tree.query(ref + shift)[0].mean()
+            to_ref = ref_tree.query(marks - shift)[0].mean()  # the same pairs, shifted back
+            best = min(best, float(to_marks + to_ref))
         scores[c] = best
     ranked = sorted(scores, key=scores.get)
     second = ranked[1] if len(ranked) > 1 else ranked[0]

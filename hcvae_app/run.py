@@ -19,7 +19,7 @@ from drake_systems.reach import check_reach
 from drake_systems.scenario import Scenario
 from drake_systems.signals import Command, Contact, index, span
 from drake_systems.station import p_WPlate, plate_half_extent_m
-from hcvae.generate import stroke_order_model, touch_model
+from hcvae.generate import text_models, touch_model
 from hcvae_app.fit import check_fit
 from hcvae_app.legibility import glyph_boxes, read_glyph
 from hcvae_app.marks import MarkImage, MarkModel, mode_of_tool
@@ -66,11 +66,9 @@ def check_out_dir(out_dir: str | os.PathLike) -> Path:
 def validate(scenario: Scenario) -> None:
     """Raises the one-line user errors (unknown letter, touch or tool, a text that does
     not fit) before any work."""
-    for c in dict.fromkeys(scenario.characters):
-        if not c.isspace():
-            stroke_order_model(c, scenario.model_dir)
+    letters = text_models(scenario.characters, scenario.model_dir)
     if scenario.is_text:
-        text_placements(scenario)  # a text that does not fit is refused here
+        text_placements(scenario, letters)  # a text that does not fit is refused here
     touch_model(scenario.touch, scenario.model_dir, scenario.touch_method)
     _ = scenario.resolved_tool
 

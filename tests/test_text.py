@@ -3,8 +3,6 @@ simulated word is in the slow tests)."""
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -131,13 +129,10 @@ def test_layout_breaks_lines_centres_them_and_names_the_size_that_fits():
     assert len({round(float(q.offset[1]), 6) for q in p}) == 1
 
 
-def test_a_text_decodes_in_under_100_ms_and_marks_its_characters():
+def test_a_text_is_decoded_with_each_character_marked_in_the_command():
+    """(bench/bench_text.py measures the 100 ms decoding target; a test times nothing.)"""
     text = "HELLO WORLD"  # 10 characters
-    generate_text(text, "pen-short", size_m=0.025, half_extent_m=HALF)  # models loaded
-    t0 = time.perf_counter()
     written = generate_text(text, "pen-short", seed=1, size_m=0.025, half_extent_m=HALF)
-    elapsed = time.perf_counter() - t0
-    assert elapsed < 0.5  # the bench measures the 100 ms target; this only catches a blow-up
     command = to_robot_command(written.strokes, glyphs=written.glyphs)
     drawn = set(np.unique(command.glyph)) - {-1}
     assert drawn == {0, 1, 2, 3, 4, 6, 7, 8, 9, 10}
@@ -148,9 +143,18 @@ def test_a_text_decodes_in_under_100_ms_and_marks_its_characters():
     for g in drawn:
         lines = np.unique(command.stroke[(command.glyph == g) & (command.stroke >= 0)])
         assert len(lines) >= 1
-    # repeated letters differ with a seed (each character its own latent)
+    # repeated letters differ with a seed (each character its own latent): the L's first
+    # strokes, each in its own character's frame
     ls = [p for p in written.placements if p.char == "L"]
     assert len(ls) == 3
+    first = {g: k for k, g in reversed(list(enumerate(written.glyphs)))}
+    own = [(written.strokes[first[p.index]].via[:, :2] - p.offset) / p.scale for p in ls]
+    assert all(np.abs(a - b).max() > 1e-4 for a, b in zip(own[:-1], own[1:], strict=True))
+    # and without a seed they are one letter
+    plain = generate_text(text, "pen-short", size_m=0.025, half_extent_m=HALF)
+    first = {g: k for k, g in reversed(list(enumerate(plain.glyphs)))}
+    own = [(plain.strokes[first[p.index]].via[:, :2] - p.offset) / p.scale for p in ls]
+    np.testing.assert_allclose(own[0], own[1], atol=1e-9)
 
 
 def test_hierarchical_decode_rejects_a_wrong_structure():
