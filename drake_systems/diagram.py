@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from pydrake.common import RandomDistribution
@@ -21,25 +21,28 @@ from pydrake.systems.primitives import (
 from drake_systems.contact_force_reader import ContactForceReader
 from drake_systems.force_logger import ForceLogger
 from drake_systems.impedance_dob_controller import ImpedanceDobController
-from drake_systems.reach import Q_SEED, OutOfReachError, solve_tip_ik
-from drake_systems.scenario import Faults, Scenario
+from drake_systems.reach import OutOfReachError, solve_tip_ik
+from drake_systems.scenario import TABLE_II_INERTIA, ControllerGains, Faults, Scenario
 from drake_systems.signals import Command, span
 from drake_systems.station import (
     LIFT_M,
     MIN_CLEARANCE_M,
     PRESS_DEPTH_M,
+    TEXT_MARGIN_M,
+    Cell,
     StationModels,
     add_station_models,
+    make_cell,
     make_control_plant,
-    p_WPlate,
-    text_half_extent_m,
 )
 from drake_systems.stroke_order_source import StrokeOrderSource
 from drake_systems.touch_trajectory_source import TouchTrajectorySource
 from drake_systems.wrist_force_sensor import WristForceSensor
+from drake_systems.surfaces import surface_half_extent_m
 from hcvae.generate import latents_for_seed, place_text, text_models, touch_model
 
 _POSITION = span(Command, "x", "z")
+_NORMAL = span(Command, "nx", "nz")
 
 
 @dataclass(frozen=True)
@@ -48,6 +51,8 @@ class DiagramHandles:
 
     plant: MultibodyPlant
     scene_graph: SceneGraph
+    cell: Cell
+    gains: ControllerGains  # the controller's, its nominal inertia resolved
     models: StationModels
     stroke_order: StrokeOrderSource
     touch: TouchTrajectorySource
@@ -70,19 +75,53 @@ class DiagramHandles:
 
 def start_pose(handles: DiagramHandles, root_context: Context) -> np.ndarray:
     """The arm's joint positions with the tip at the first command of `root_context`,
-    the tool pointing down.
+    the tool along the surface normal there.
 
     Raises:
         OutOfReachError: the first command is outside the arm's reach.
     """
-    p_WTip = handles.command_trajectory(root_context).value(0.0)[_POSITION, 0]
-    q0 = solve_tip_ik(handles.control_plant, handles.control_models.tip_frame, p_WTip, Q_SEED)
+    first = handles.command_trajectory(root_context).value(0.0)[:, 0]
+    return _start_pose(handles.control_plant, handles.control_models, handles.cell, first)
+
+
+def _start_pose(control_plant, control_models, cell: Cell, first_command) -> np.ndarray:
+    p_WTip, normal = first_command[_POSITION], first_command[_NORMAL]
+    q0 = solve_tip_ik(
+        control_plant, control_models.tip_frame, p_WTip, cell.q_seed, axis_W=-normal
+    )
     if q0 is None:
         raise OutOfReachError(
             f"the first command point ({p_WTip[0]:.3f}, {p_WTip[1]:.3f}, {p_WTip[2]:.3f}) m is "
-            "outside the arm's reach with the tool pointing down"
+            f"outside the reach of {cell.arm.name} with the tool along the surface normal"
         )
     return q0
+
+
+def cell_of(scenario: Scenario) -> Cell:
+    """The arm, base pose and work piece of `scenario` (`station.make_cell`)."""
+    return make_cell(
+        scenario.arm,
+        scenario.flange,
+        tuple(scenario.base_pose),
+        scenario.surface,
+        None if scenario.work_piece is None else tuple(scenario.work_piece),
+        scenario.resolved_tool,
+    )
+
+
+def resolved_gains(scenario: Scenario, control_plant, q0) -> ControllerGains:
+    """The scenario's effective gains with the DOB's nominal inertia resolved: as given;
+    else Table II on the shipped arm6, and on any other arm the diagonal of its own
+    joint-space mass matrix (the tool included) at the start pose q0."""
+    gains = scenario.effective_gains()
+    if gains.nominal_inertia is not None:
+        return gains
+    if scenario.arm == "arm6":
+        return replace(gains, nominal_inertia=TABLE_II_INERTIA)
+    context = control_plant.CreateDefaultContext()
+    control_plant.SetPositions(context, q0)
+    inertia = np.diag(control_plant.CalcMassMatrix(context))
+    return replace(gains, nominal_inertia=tuple(float(v) for v in inertia))
 
 
 def set_start_pose(handles: DiagramHandles, root_context: Context) -> np.ndarray:
@@ -156,7 +195,8 @@ def text_placements(scenario: Scenario, letters: dict | None = None) -> list:
     """
     letters = text_models(scenario.characters, scenario.model_dir) if letters is None else letters
     size = None if scenario.size_mm is None else scenario.size_mm * 1e-3
-    return place_text(scenario.characters, letters, size_m=size, half_extent_m=text_half_extent_m())
+    half = surface_half_extent_m(scenario.surface) - TEXT_MARGIN_M
+    return place_text(scenario.characters, letters, size_m=size, half_extent_m=half)
 
 
 def make_stroke_order_source(scenario: Scenario) -> StrokeOrderSource:
@@ -196,6 +236,7 @@ def build_diagram(
     """
     tool = scenario.resolved_tool
     touch = touch_model(scenario.touch, scenario.model_dir, scenario.touch_method)
+    cell = cell_of(scenario)
     builder = DiagramBuilder()
     # the plant: discrete at Ts, hydroelastic contact only
     config = MultibodyPlantConfig(
@@ -204,8 +245,8 @@ def build_diagram(
         discrete_contact_approximation=scenario.contact_solver,
     )
     plant, scene_graph = AddMultibodyPlant(config, builder)
-    # the models: arm, wrist sensor weld, tool, plate
-    models = add_station_models(plant, tool, scenario.faults)
+    # the models: arm, wrist sensor weld, tool, work piece
+    models = add_station_models(plant, tool, scenario.faults, cell)
     plant.Finalize()
     # the hierarchy: VAE_point decoder(s) -> CVAE_traj decoder
     stroke_order = builder.AddNamedSystem("stroke_order", make_stroke_order_source(scenario))
@@ -216,7 +257,7 @@ def build_diagram(
             num_strokes=stroke_order.num_strokes,
             lines_per_stroke=stroke_order.lines_per_stroke,
             glyph_of_stroke=stroke_order.glyph_of_stroke,
-            p_WLetter=p_WPlate,
+            surface=cell.surface,
             contact_z_offset_m=scenario.height_offset_mm * 1e-3 - PRESS_DEPTH_M[tool],
             lift_m=LIFT_M,
             min_clearance_m=MIN_CLEARANCE_M,
@@ -225,8 +266,14 @@ def build_diagram(
         ),
     )
     builder.Connect(stroke_order.stroke_points_output, touch_source.stroke_points_input)
-    # the wrist force sensor and the controller
-    control_plant, control_models = make_control_plant(tool)
+    # the wrist force sensor and the controller, its DOB's nominal inertia at the start
+    # pose of the default latents
+    control_plant, control_models = make_control_plant(tool, cell)
+    first_command = touch_source.make_trajectory(
+        stroke_order.stroke_points(stroke_order.CreateDefaultContext()), scenario.seed
+    ).value(0.0)[:, 0]
+    q_start = _start_pose(control_plant, control_models, cell, first_command)
+    gains = resolved_gains(scenario, control_plant, q_start)
     sensor = builder.AddNamedSystem(
         "wrist_force_sensor", WristForceSensor(sensor_joint_index=models.sensor_joint.index())
     )
@@ -239,7 +286,7 @@ def build_diagram(
             tip_frame=control_models.tip_frame,
             sensor_frame=control_models.sensor_frame,
             tool_mass_kg=control_models.tool_mass_kg,  # the model's, whatever the real tool's
-            gains=scenario.effective_gains(),
+            gains=gains,
             period=scenario.time_step_s,
         ),
     )
@@ -269,6 +316,7 @@ def build_diagram(
         tip_frame=control_models.tip_frame,
         sensor_frame=control_models.sensor_frame,
         tool_mass_kg=control_models.tool_mass_kg,
+        surface=cell.surface,
         publish_period=scenario.time_step_s,
     )
     # visualization
@@ -285,6 +333,8 @@ def build_diagram(
     handles = DiagramHandles(
         plant=plant,
         scene_graph=scene_graph,
+        cell=cell,
+        gains=gains,
         models=models,
         stroke_order=stroke_order,
         touch=touch_source,
@@ -297,5 +347,5 @@ def build_diagram(
         meshcat_visualizer=visualizer,
     )
     # the start pose of the default context, the one a new context starts from
-    plant.SetDefaultPositions(models.arm, start_pose(handles, diagram.CreateDefaultContext()))
+    plant.SetDefaultPositions(models.arm, q_start)
     return diagram, handles

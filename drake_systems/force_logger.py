@@ -23,6 +23,7 @@ from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink, ZeroOrderHold
 
 from drake_systems.signals import Command, Contact, index
+from drake_systems.surfaces import Surface
 from drake_systems.wrist_force_sensor import contact_force_W
 
 HELD = ("wrench", "contact")  # logged through a ZeroOrderHold (see the module docstring)
@@ -34,12 +35,11 @@ _FROM_SIGNALS = {
     "x_cmd": ("command", "x"),
     "y_cmd": ("command", "y"),
     "z_cmd": ("command", "z"),
+    "u_cmd": ("command", "u"),
+    "v_cmd": ("command", "v"),
     "vx_cmd": ("command", "vx"),
     "vy_cmd": ("command", "vy"),
-    "fz": ("contact", "fz"),
     "fz_cmd": ("command", "fz"),
-    "fx": ("contact", "fx"),
-    "fy": ("contact", "fy"),
     "contact_area": ("contact", "area"),
     "stroke": ("command", "stroke"),
     "glyph": ("command", "glyph"),
@@ -49,9 +49,11 @@ WRENCH_COLUMNS = ("sensor_tx", "sensor_ty", "sensor_tz", "sensor_fx", "sensor_fy
 
 
 def log_columns(num_joints: int) -> list[str]:
-    """The columns of the log table after `t` (SI units, world frame)."""
+    """The columns of the log table after `t` (SI units; positions and velocities in the
+    world frame, u and v in the surface's coordinates, forces in the surface frame)."""
     return (
-        ["x", "y", "z", "x_cmd", "y_cmd", "z_cmd", "vx_cmd", "vy_cmd", "fz", "fz_cmd"]
+        ["x", "y", "z", "x_cmd", "y_cmd", "z_cmd", "u", "v", "u_cmd", "v_cmd"]
+        + ["vx_cmd", "vy_cmd", "fz", "fz_cmd"]
         + ["fz_sensor", "fx", "fy", "contact_area", "stroke", "glyph"]
         + list(WRENCH_COLUMNS)
         + [f"q{i + 1}" for i in range(num_joints)]
@@ -86,11 +88,14 @@ class LogTable:
 class ForceLogger:
     """The sinks of one diagram, and how to turn their logs into one `LogTable`.
 
-    Columns (`log_columns`): the tip position and its command, the measured normal
-    contact force ``fz`` (from the contact results, positive when pressing) and its
-    reference, the tangential contact force, the patch area, the stroke index, the force
-    estimated from the wrist sensor (the tool's weight removed), the sensor's raw wrench
-    (torque, force) in the sensor frame, and the joint positions and torques.
+    Columns (`log_columns`): the tip position and its command in the world, and in the
+    surface's coordinates (``u``, ``v``: on the plate, x and y of the plate frame), the
+    measured contact force along the surface normal ``fz`` (from the contact results, at
+    the patch's centre; positive when pressing) and its reference, the tangential
+    contact force along the command's u tangent (``fx``) and v tangent (``fy``), the
+    patch area, the stroke index, the normal force estimated from the wrist sensor (the
+    tool's weight removed; along the commanded normal), the sensor's raw wrench (torque,
+    force) in the sensor frame, and the joint positions and torques.
     """
 
     sinks: dict[str, VectorLogSink]
@@ -98,6 +103,7 @@ class ForceLogger:
     tip_frame: Frame
     sensor_frame: Frame
     tool_mass_kg: float
+    surface: Surface
 
     @staticmethod
     def AddToBuilder(
@@ -112,6 +118,7 @@ class ForceLogger:
         tip_frame: Frame,
         sensor_frame: Frame,
         tool_mass_kg: float,
+        surface: Surface,
         publish_period: float = 1e-3,
     ) -> ForceLogger:
         """Adds one VectorLogSink per signal, each recording every `publish_period`."""
@@ -132,7 +139,7 @@ class ForceLogger:
                 port = hold.get_output_port()
             sinks[name] = LogVectorOutput(port, builder, publish_period)
             sinks[name].set_name(f"log_{name}")
-        return ForceLogger(sinks, control_plant, tip_frame, sensor_frame, tool_mass_kg)
+        return ForceLogger(sinks, control_plant, tip_frame, sensor_frame, tool_mass_kg, surface)
 
     @property
     def columns(self) -> list[str]:
@@ -153,7 +160,7 @@ class ForceLogger:
         world = plant.world_frame()
         p_STip = plant.CalcRelativeTransform(ctx, self.sensor_frame, self.tip_frame).translation()
         tip = np.empty((len(t), 3))
-        f_sensor = np.empty(len(t))
+        f_sensor = np.empty((len(t), 3))
         force = slice(3, 6)  # a SpatialForce's coefficients are (torque, force)
         for k, q in enumerate(state[:, :nq]):
             plant.SetPositions(ctx, q)
@@ -161,9 +168,30 @@ class ForceLogger:
             tip[k] = X_WS.multiply(p_STip)
             f_sensor[k] = contact_force_W(
                 X_WS.rotation().matrix(), wrench[k, force], self.tool_mass_kg
-            )[2]
+            )
+        # forces in the commanded surface frame; the contact's normal force at its patch
+        t_cmd = command[:, index(Command, "tx") : index(Command, "tz") + 1]
+        n_cmd = command[:, index(Command, "nx") : index(Command, "nz") + 1]
+        b_cmd = np.cross(n_cmd, t_cmd)
+        f_contact = contact[:, index(Contact, "fx") : index(Contact, "fz") + 1]
+        f_normal = np.einsum("ki,ki->k", f_contact, n_cmd)
+        touching = contact[:, index(Contact, "area")] > 0
+        if touching.any():
+            centroid = contact[touching, index(Contact, "cx") : index(Contact, "cz") + 1]
+            f_normal[touching] = self.surface.normal_force(f_contact[touching], centroid)
+        uvh = self.surface.coordinates(tip)
         signals = {"command": command, "contact": contact}
-        values = {"x": tip[:, 0], "y": tip[:, 1], "z": tip[:, 2], "fz_sensor": f_sensor}
+        values = {
+            "x": tip[:, 0],
+            "y": tip[:, 1],
+            "z": tip[:, 2],
+            "u": uvh[:, 0],
+            "v": uvh[:, 1],
+            "fz": f_normal,
+            "fx": np.einsum("ki,ki->k", f_contact, t_cmd),
+            "fy": np.einsum("ki,ki->k", f_contact, b_cmd),
+            "fz_sensor": np.einsum("ki,ki->k", f_sensor, n_cmd),
+        }
         for column, (signal, field) in _FROM_SIGNALS.items():
             values[column] = signals[signal][:, index(_LAYOUTS[signal], field)]
         values.update(zip(WRENCH_COLUMNS, wrench.T, strict=True))

@@ -14,12 +14,13 @@ from drake_systems.wrist_force_sensor import GRAVITY_W
 
 # The command's fields, for the compiled kernel (numba reads module constants as literals)
 _CMD_P, _CMD_V, _CMD_A = index(Command, "x"), index(Command, "vx"), index(Command, "ax")
-_CMD_FZ = index(Command, "fz")
+_CMD_FZ, _CMD_T, _CMD_N = index(Command, "fz"), index(Command, "tx"), index(Command, "nx")
 
-# The filter state: blocks of n values (the joints) in this order, then R_desired (9),
-# then the sensor tare (2: the sum of the force samples taken, and their count).
-Q_PREV, V_HAT, V_DOB, DOB_W = 0, 1, 2, 3
-_STATE_BLOCKS = 4
+# The filter state: blocks of n values (the joints) in this order, then R_FT (9: the
+# tool's orientation in the surface frame, held), then the sensor tare (2: the sum of
+# the force samples taken, and their count).
+Q_PREV, V_HAT, V_DOB, DOB_W, POSTURE = 0, 1, 2, 3, 4
+_STATE_BLOCKS = 5
 _TARE = 9  # offset of the tare after the blocks
 
 # The packed constants the torque kernel reads (`_pack_constants`): fixed-size fields
@@ -36,7 +37,9 @@ _K_G_D = 26  # g_d [rad/s]
 _K_GRAVITY_Z = 27  # [m/s^2]
 _K_DOB_ON = 28  # 1.0 to compensate the DOB's disturbance estimate, 0.0 to leave it out
 _K_TARE_N = 29  # force samples averaged into the sensor's zero at the start (0: no tare)
-_K_INERTIA = 30  # (n) the DOB's nominal inertias, then (n) the effort limits
+_K_POSTURE_KP = 30  # the null-space posture gains (a 7-DOF arm's) [1/s^2]
+_K_POSTURE_KD = 31  # [1/s]
+_K_INERTIA = 32  # (n) the DOB's nominal inertias, then (n) the effort limits
 
 
 class ImpedanceDobController(LeafSystem):
@@ -56,15 +59,21 @@ class ImpedanceDobController(LeafSystem):
 
     - the tip's pose and velocity, from the joint positions and the pseudo-derivative
       velocity v^ = g s / (s + g) q (g of Table II);
+    - the surface frame F the command carries, R_WF = [t, n x t, n] (its u tangent t
+      and outward normal n; on the flat plate the identity);
     - the reference acceleration, translational part
-      x''_ref = Kp (x_cmd - x) + Kd (x'_cmd - x') - Kf (f_cmd - f) n + x''_cmd,
-      with n = +z the surface normal out of the plate (so a force deficit accelerates the
-      tool into the plate), and a rotational part holding the tool orientation it had at
-      initialization; f is the sensor's force less its zero, the mean it read over the
+      x''_ref = R_WF (Kp R_WF^T (x_cmd - x) + Kd R_WF^T (x'_cmd - x')) - Kf (f_cmd - f) n
+      + x''_cmd, Table II's diagonal gains applied in the surface frame (its z along the
+      normal), so that a force deficit accelerates the tool into the surface; f is the
+      contact force along n from the sensor, less its zero, the mean it read over the
       first `sensor_tare_s` (the tool hovering in the air), as a real cell tares it;
-    - the joint acceleration q''_ref = J^-1 (x''_ref - J' q'), and the torque
-      tau = I q''_ref + tau^_dis (+ gravity), clamped to the effort limits (tau^_dis left
-      out where `disturbance_observer` is off);
+    - the rotational part, towards R_WF R_FT: the tool's orientation in the surface frame
+      that it had at initialization, held as the frame turns along the surface;
+    - the joint acceleration q''_ref = J^-1 (x''_ref - J' q') for a 6-DOF arm; for a
+      7-DOF arm J^+ (x''_ref - J' q') + (1 - J^+ J)(Kp_post (q_0 - q) - Kd_post q'),
+      the posture q_0 of initialization held in the null space (J^+ = J^T (J J^T)^-1);
+    - the torque tau = I q''_ref + tau^_dis (+ gravity), clamped to the effort limits
+      (tau^_dis left out where `disturbance_observer` is off);
     - the disturbance torque estimate tau^_dis = g_d / (s + g_d) (tau - I s q), whose
       own low-pass makes its velocity a pseudo-derivative at g_d.
 
@@ -75,10 +84,11 @@ class ImpedanceDobController(LeafSystem):
     - ``command`` (`signals.Command`).
 
     State, all in the Context: the filter state (blocks `Q_PREV`, `V_HAT`, `V_DOB`,
-    `DOB_W` of n values, then the desired tool orientation R_WTool, 9 values row-major,
-    then the tare's sum and count) and the torque. An initialization event sets them from the measured joint positions:
-    the filters at rest there, the orientation held, the torque that holds the arm
-    against gravity.
+    `DOB_W`, `POSTURE` of n values, then the tool's orientation in the surface frame
+    R_FT, 9 values row-major, then the tare's sum and count) and the torque. An
+    initialization event sets them from the measured joint positions and the first
+    command: the filters at rest there, the posture and orientation held, the torque
+    that holds the arm against gravity.
     """
 
     def __init__(
@@ -100,8 +110,12 @@ class ImpedanceDobController(LeafSystem):
         self.gains = gains
         self._period = period
         n = control_plant.num_positions()
-        if n != 6 or control_plant.num_velocities() != 6:
-            raise ValueError(f"a 6-DOF arm is needed (its Jacobian is inverted), got {n} joints")
+        if n not in (6, 7) or control_plant.num_velocities() != n:
+            raise ValueError(f"a 6- or 7-DOF arm is needed, got {n} joints")
+        if gains.nominal_inertia is None or len(gains.nominal_inertia) != n:
+            raise ValueError(
+                f"nominal_inertia needs {n} values, one per joint, got {gains.nominal_inertia}"
+            )
         self._n = n
         self._effort = np.array(
             [
@@ -144,15 +158,19 @@ class ImpedanceDobController(LeafSystem):
         """Block `Q_PREV`, `V_HAT`, `V_DOB` or `DOB_W` of a filter state vector."""
         return state[block * self._n : (block + 1) * self._n]
 
-    def desired_rotation(self, state: np.ndarray) -> np.ndarray:
-        """The tool orientation R_WTool (3 x 3) held by a filter state vector."""
+    def held_rotation(self, state: np.ndarray) -> np.ndarray:
+        """The tool's orientation in the surface frame R_FT (3 x 3) held by a filter
+        state vector (on the flat plate, R_WTool)."""
         o = _STATE_BLOCKS * self._n
         return state[o : o + 9].reshape(3, 3)
 
-    def filter_state(self, q, v_hat, v_dob, w, R_desired, tare=(0.0, 0.0)) -> np.ndarray:
-        """A filter state vector from its blocks (R_desired as a 3 x 3 array; the tare as
-        the sum of the force samples taken and their count)."""
-        return np.concatenate((q, v_hat, v_dob, w, np.asarray(R_desired).reshape(9), tare))
+    def filter_state(
+        self, q, v_hat, v_dob, w, R_FT, tare=(0.0, 0.0), posture=None
+    ) -> np.ndarray:
+        """A filter state vector from its blocks (R_FT as a 3 x 3 array; the tare as the
+        sum of the force samples taken and their count; the posture q where None)."""
+        posture = q if posture is None else posture
+        return np.concatenate((q, v_hat, v_dob, w, posture, np.asarray(R_FT).reshape(9), tare))
 
     def sensor_zero(self, state: np.ndarray) -> float:
         """The force [N] along the world z that the tare takes as the sensor's zero."""
@@ -165,11 +183,12 @@ class ImpedanceDobController(LeafSystem):
         inertia = np.asarray(self.gains.nominal_inertia)
         return self.filter_block(x, DOB_W) - self._g_d * inertia * self.filter_block(x, V_DOB)
 
-    def _filter_state_at_rest(self, q) -> np.ndarray:
+    def _filter_state_at_rest(self, q, command=None) -> np.ndarray:
         self._plant.SetPositions(self._plant_context, q)
-        R = self._plant.CalcRelativeTransform(self._plant_context, self._world, self._tip)
+        R_WT = self._plant.CalcRelativeTransform(self._plant_context, self._world, self._tip)
+        R_WF = np.eye(3) if command is None else surface_frame(command)
         zeros = np.zeros(self._n)
-        return self.filter_state(q, zeros, zeros, zeros, R.rotation().matrix())
+        return self.filter_state(q, zeros, zeros, zeros, R_WF.T @ R_WT.rotation().matrix())
 
     def _holding_torque(self, q) -> np.ndarray:
         if not self.gains.gravity_feedforward:
@@ -180,7 +199,8 @@ class ImpedanceDobController(LeafSystem):
 
     def _initialize(self, context, discrete_state):
         q = self.state_input.Eval(context)[: self._n]
-        discrete_state.set_value(self._filter_index, self._filter_state_at_rest(q))
+        command = self.command_input.Eval(context)
+        discrete_state.set_value(self._filter_index, self._filter_state_at_rest(q, command))
         discrete_state.set_value(self._torque_index, self._holding_torque(q))
 
     def _update(self, context, discrete_state):
@@ -224,11 +244,13 @@ class ImpedanceDobController(LeafSystem):
         x = self._filter_state_at_rest(q)
         x.flags.writeable = False  # a context's state reads back read-only
         filters = _filter_step(x, np.r_[q, np.zeros(self._n)], self._filter_coefficients)
+        command = np.zeros(size(Command))
+        command[_CMD_T], command[_CMD_N + 2] = 1.0, 1.0
         try:
             _torque_step(
                 x,
                 filters,
-                np.zeros(size(Command)),
+                command,
                 self._zero_wrench,
                 *self._kinematics(filters[: 2 * self._n]),
                 self._torque_constants,
@@ -254,6 +276,7 @@ class ImpedanceDobController(LeafSystem):
             g_d=g_d,
             effort=self._effort,
             tare_samples=int(round(g.sensor_tare_s / dt)),
+            posture=(g.posture_kp, g.posture_kd),
         )
         self._origin = np.zeros(3)
         self._zeros = np.zeros(self._n)
@@ -261,8 +284,17 @@ class ImpedanceDobController(LeafSystem):
         self._gravity_ff = g.gravity_feedforward
 
 
+def surface_frame(command) -> np.ndarray:
+    """R_WF of a command: [t, n x t, n] from its tangent and normal, orthonormalized."""
+    c = np.asarray(command)
+    n = c[_CMD_N : _CMD_N + 3] / np.linalg.norm(c[_CMD_N : _CMD_N + 3])
+    t = c[_CMD_T : _CMD_T + 3] - np.dot(c[_CMD_T : _CMD_T + 3], n) * n
+    t /= np.linalg.norm(t)
+    return np.c_[t, np.cross(n, t), n]
+
+
 def _pack_constants(
-    *, gains, R_TS, tool_mass_kg, dob_keep, dob_gain, g_d, effort, tare_samples=0
+    *, gains, R_TS, tool_mass_kg, dob_keep, dob_gain, g_d, effort, tare_samples=0, posture=(0, 0)
 ) -> np.ndarray:
     """The torque kernel's constants as one array, laid out as the `_K_*` offsets say."""
     kp, kd = np.asarray(gains.kp), np.asarray(gains.kd)
@@ -280,6 +312,7 @@ def _pack_constants(
     k[_K_GRAVITY_Z] = GRAVITY_W[2]
     k[_K_DOB_ON] = float(gains.disturbance_observer)
     k[_K_TARE_N] = float(tare_samples)
+    k[_K_POSTURE_KP], k[_K_POSTURE_KD] = posture
     n = len(effort)
     k[_K_INERTIA : _K_INERTIA + n] = gains.nominal_inertia
     k[_K_INERTIA + n :] = effort
@@ -311,61 +344,98 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     """The next filter state and the clamped torque (k: see `_pack_constants`)."""
     n = J.shape[1]
     R_WT, p_WT = X_WT[:, :3], X_WT[:, 3]
+    q = filters[:n]
     v_hat = filters[n : 2 * n]
     v_dob = filters[2 * n : 3 * n]
     w = x[DOB_W * n : (DOB_W + 1) * n]
+    posture = x[POSTURE * n : (POSTURE + 1) * n]
     o = _STATE_BLOCKS * n
-    R_des = x[o : o + 9].reshape(3, 3)
+    R_FT = x[o : o + 9].reshape(3, 3)
     kp, kd = k[_K_KP : _K_KP + 6], k[_K_KD : _K_KD + 6]
     R_TS = k[_K_R_TS : _K_R_TS + 9].reshape(3, 3)
     inertia, effort = k[_K_INERTIA : _K_INERTIA + n], k[_K_INERTIA + n : _K_INERTIA + 2 * n]
     kf_z, cd0, b, g_d = k[_K_KF_Z], k[_K_DOB_KEEP], k[_K_DOB_GAIN], k[_K_G_D]
     dob_on = k[_K_DOB_ON]
+    # the surface frame R_WF = [t, n x t, n] the command carries, orthonormalized
+    nrm = cmd[_CMD_N : _CMD_N + 3] / np.sqrt(np.sum(cmd[_CMD_N : _CMD_N + 3] ** 2))
+    tan = cmd[_CMD_T : _CMD_T + 3] - np.sum(cmd[_CMD_T : _CMD_T + 3] * nrm) * nrm
+    tan = tan / np.sqrt(np.sum(tan**2))
+    R_WF = np.empty((3, 3))
+    R_WF[:, 0] = tan
+    R_WF[0, 1] = nrm[1] * tan[2] - nrm[2] * tan[1]
+    R_WF[1, 1] = nrm[2] * tan[0] - nrm[0] * tan[2]
+    R_WF[2, 1] = nrm[0] * tan[1] - nrm[1] * tan[0]
+    R_WF[:, 2] = nrm
     # the tip's spatial velocity V = J v^, [w; v]
     V = np.zeros(6)
     for i in range(6):
         for j in range(n):
             V[i] += J[i, j] * v_hat[j]
-    # the rotation error, vee(R - R^T) / 2 of R = R_desired R_WT^T
+    # the rotation error, vee(R - R^T) / 2 of R = R_desired R_WT^T, R_desired = R_WF R_FT
+    R_des = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            for m in range(3):
+                R_des[i, j] += R_WF[i, m] * R_FT[m, j]
     R = np.zeros((3, 3))
     for i in range(3):
         for j in range(3):
             for m in range(3):
                 R[i, j] += R_des[i, m] * R_WT[j, m]
     e_rot = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    # the translational errors in the surface frame, R_WF^T e
+    e_p, e_v = np.zeros(3), np.zeros(3)
+    for i in range(3):
+        for m in range(3):
+            e_p[i] += R_WF[m, i] * (cmd[_CMD_P + m] - p_WT[m])
+            e_v[i] += R_WF[m, i] * (cmd[_CMD_V + m] - V[3 + m])
+    a_F = np.empty(3)
+    for i in range(3):
+        a_F[i] = kp[3 + i] * e_p[i] + kd[3 + i] * e_v[i]
     # the reference acceleration [rotational; translational]
     a_ref = np.empty(6)
     for i in range(3):
         a_ref[i] = kp[i] * e_rot[i] - kd[i] * V[i] - bias[i]
         a_ref[3 + i] = (
-            kp[3 + i] * (cmd[_CMD_P + i] - p_WT[i])
-            + kd[3 + i] * (cmd[_CMD_V + i] - V[3 + i])
+            R_WF[i, 0] * a_F[0]
+            + R_WF[i, 1] * a_F[1]
+            + R_WF[i, 2] * a_F[2]
             - bias[3 + i]
             + k[_K_ACC_FF] * cmd[_CMD_A + i]
         )
     tare_sum, tare_count = x[o + _TARE], x[o + _TARE + 1]
     if kf_z != 0.0:
-        # the contact force's z from the sensor's force f_S: -(R_WT R_TS f_S)_z - m g_z
-        f_z = -k[_K_TOOL_MASS] * k[_K_GRAVITY_Z]
-        for j in range(3):
-            r = 0.0
-            for m in range(3):
-                r += R_WT[2, m] * R_TS[m, j]
-            f_z -= r * wrench[3 + j]
+        # the contact force along n from the sensor's force f_S: -n . (R_WT R_TS f_S) -
+        # m g . n, gravity along the world z
+        f_n = -k[_K_TOOL_MASS] * k[_K_GRAVITY_Z] * nrm[2]
+        for i in range(3):
+            for j in range(3):
+                r = 0.0
+                for m in range(3):
+                    r += R_WT[i, m] * R_TS[m, j]
+                f_n -= nrm[i] * r * wrench[3 + j]
         # the tare: the first samples, the tool in the air, are the sensor's zero
         if tare_count < k[_K_TARE_N]:
-            tare_sum += f_z
+            tare_sum += f_n
             tare_count += 1.0
         if tare_count > 0.0:
-            f_z -= tare_sum / tare_count
-        a_ref[5] -= kf_z * (cmd[_CMD_FZ] - f_z)
-    qdd_ref = np.linalg.solve(J, a_ref)
+            f_n -= tare_sum / tare_count
+        for i in range(3):
+            a_ref[3 + i] -= kf_z * (cmd[_CMD_FZ] - f_n) * nrm[i]
+    if n == 6:
+        qdd_ref = np.linalg.solve(J, a_ref)
+    else:
+        # J^+ a + (1 - J^+ J) a_post, J^+ = J^T (J J^T)^-1
+        JJt = J @ J.T
+        qdd_ref = J.T @ np.linalg.solve(JJt, a_ref)
+        a_post = k[_K_POSTURE_KP] * (posture - q) - k[_K_POSTURE_KD] * v_hat
+        qdd_ref += a_post - J.T @ np.linalg.solve(JJt, J @ a_post)
     # the torque with disturbance compensation, clamped; then the DOB's low-pass state:
     # w = g_d / (s + g_d) (tau_m + g_d I v^_d), tau^_dis = w - g_d I v^_d, with tau_m the
     # torque less the model's gravity compensation (backward Euler)
     x_next = np.empty(x.shape[0])
     x_next[: 3 * n] = filters
-    x_next[o:] = x[o:]
+    x_next[3 * n :] = x[3 * n :]
     x_next[o + _TARE] = tare_sum
     x_next[o + _TARE + 1] = tare_count
     tau = np.empty(n)

@@ -17,6 +17,8 @@ CONTACT_SOLVERS = ("tamsi", "sap")
 # leave no mark, and a deep negative one presses into the plate until the force control
 # holds it or the safety stop ends the run.
 HEIGHT_OFFSET_RANGE_MM = (-10.0, 10.0)
+# Table II's nominal inertias of the DOB [kg m^2], for the shipped arm6 (made to match)
+TABLE_II_INERTIA = (1.6, 0.72, 0.32, 0.3, 0.3, 0.04)
 
 
 def tool_of_touch(touch: str, model_dir: str | None = None, method: str = "cvae") -> str:
@@ -47,7 +49,9 @@ class ControllerGains:
         kp: proportional gains (x, y, z, rx, ry, rz) [1/s^2].
         kd: derivative gains [1/s].
         kf: force gains [m/(N s^2)]; only z (the surface normal) is used.
-        nominal_inertia: the DOB's nominal joint inertias I [kg m^2].
+        nominal_inertia: the DOB's nominal joint inertias I [kg m^2], one per joint; None
+            takes the arm's own: Table II for the shipped arm6, the diagonal of any other
+            arm's joint-space mass matrix at the start pose (`diagram.resolved_gains`).
         velocity_filter_hz: g, the cut-off of the pseudo-derivative velocity filter.
         dob_cutoff_hz: cut-off of the disturbance observer's low-pass filter (Table II
             gives none; the plate's stiff contact needs one faster than g, docs/DESIGN.md).
@@ -64,23 +68,30 @@ class ControllerGains:
     kp: tuple[float, ...] = (500.0, 500.0, 100.0, 600.0, 600.0, 600.0)  # Table II
     kd: tuple[float, ...] = (35.0, 35.0, 200.0, 60.0, 60.0, 60.0)  # Table II
     kf: tuple[float, ...] = (0.0, 0.0, 0.15, 0.0, 0.0, 0.0)  # Table II
-    nominal_inertia: tuple[float, ...] = (1.6, 0.72, 0.32, 0.3, 0.3, 0.04)  # Table II
+    nominal_inertia: tuple[float, ...] | None = None  # None: Table II on arm6
     velocity_filter_hz: float = 10.0  # Table II, g
     dob_cutoff_hz: float = 40.0
     acceleration_feedforward: bool = True
     gravity_feedforward: bool = True
     disturbance_observer: bool = True
     sensor_tare_s: float = 0.2
+    posture_kp: float = 25.0
+    posture_kd: float = 10.0
 
     def __post_init__(self):
-        for name in ("kp", "kd", "kf", "nominal_inertia"):
+        for name in ("kp", "kd", "kf"):
             v = getattr(self, name)
             if len(v) != 6:
                 raise ValueError(f"{name} needs 6 values, got {len(v)}")
             if any(x < 0 for x in v):
                 raise ValueError(f"{name} must be non-negative")
-        if min(self.nominal_inertia) <= 0:
-            raise ValueError("nominal_inertia must be positive")
+        if self.nominal_inertia is not None:
+            if len(self.nominal_inertia) not in (6, 7):
+                raise ValueError("nominal_inertia needs one value per joint (6 or 7)")
+            if min(self.nominal_inertia) <= 0:
+                raise ValueError("nominal_inertia must be positive")
+        if not (self.posture_kp >= 0 and self.posture_kd >= 0):
+            raise ValueError("the posture gains must not be negative")
         if self.velocity_filter_hz <= 0 or self.dob_cutoff_hz <= 0:
             raise ValueError("filter cut-offs must be positive")
         if not (math.isfinite(self.sensor_tare_s) and self.sensor_tare_s >= 0):
@@ -212,6 +223,14 @@ class Scenario:
         size_mm: the letter height; None writes a single `char` at its model's own size
             and a text at 40 mm, or smaller where that does not fit the plate
             (`hcvae.text.layout`).
+        arm: the arm: "arm6" (shipped), a name of `drake_systems.arm.ARM_NAMES`, or a
+            URDF/SDF path.
+        flange: the arm's link the tool is welded to (None: the chain's last link).
+        base_pose: where the arm's root is welded: x, y, z [m], roll, pitch, yaw [rad].
+        surface: the work piece (`drake_systems.surfaces`): "plate", "tilted:DEG",
+            "cylinder:RADIUS_M" or "mesh:PATH.obj".
+        work_piece: the work piece's centre in the world [m]; None chooses it
+            (`station.make_cell`).
     """
 
     char: str = "A"
@@ -230,8 +249,24 @@ class Scenario:
     time_step_s: float = 1e-3  # the plant and every system, as in Table II's Ts
     text: str | None = None
     size_mm: float | None = None
+    arm: str = "arm6"
+    flange: str | None = None
+    base_pose: tuple[float, ...] = (0.0,) * 6
+    surface: str = "plate"
+    work_piece: tuple[float, ...] | None = None
 
     def __post_init__(self):
+        from drake_systems.surfaces import SurfaceSpec
+
+        SurfaceSpec.parse(self.surface)  # raises SurfaceError, a ValueError
+        if len(self.base_pose) != 6 or not all(math.isfinite(v) for v in self.base_pose):
+            raise ValueError(
+                f"the base pose needs 6 finite numbers (x, y, z, roll, pitch, yaw), got {self.base_pose}"
+            )
+        if self.work_piece is not None and (
+            len(self.work_piece) != 3 or not all(math.isfinite(v) for v in self.work_piece)
+        ):
+            raise ValueError(f"the work piece's centre needs 3 finite numbers, got {self.work_piece}")
         if self.tool is not None:
             check_tool(self.tool)
         if self.touch_method not in TOUCH_METHODS:

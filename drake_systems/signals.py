@@ -11,12 +11,16 @@ from __future__ import annotations
 from pydrake.common.containers import namedview
 
 # The tip command that TouchTrajectorySource emits and the controller follows: position,
-# velocity and acceleration of the tip in the world frame [m, m/s, m/s^2], the normal
-# force reference [N] (pressing positive), the index of the line being drawn (a row of
-# the stroke points; -1 while the tool is up), and the index of the text's character
+# velocity and acceleration of the tip in the world frame [m, m/s, m/s^2], the force
+# reference along the surface normal [N] (pressing positive), the point's surface
+# coordinates (u, v) [m] (`drake_systems.surfaces`), the surface frame there in the
+# world (its u tangent t and outward normal n), the index of the line being drawn (a row
+# of the stroke points; -1 while the tool is up), and the index of the text's character
 # being drawn (-1 between characters).
 Command = namedview(
-    "Command", ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "fz", "stroke", "glyph")
+    "Command",
+    ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "fz", "u", "v")
+    + ("tx", "ty", "tz", "nx", "ny", "nz", "stroke", "glyph"),
 )
 
 # The tool's contact with the work piece that ContactForceReader sums from the plant's
@@ -29,7 +33,7 @@ Contact = namedview(
 )
 
 # The mark one contact sample leaves (hcvae_app.marks.MarkModel): the patch centre in the
-# plate frame [m], its radius [m], and the amount (ink: 1 or 0; wear: removed depth [m]).
+# surface's coordinates (u, v) [m], its radius [m], and the amount (ink: 1 or 0; wear: removed depth [m]).
 Mark = namedview("Mark", ("x", "y", "radius", "amount"))
 
 

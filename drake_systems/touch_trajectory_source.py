@@ -15,6 +15,7 @@ from pydrake.systems.framework import (
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_systems.signals import Command, index, size
+from drake_systems.surfaces import Surface
 from hcvae.generate import (
     TouchGenerator,
     hierarchical_decode,
@@ -50,11 +51,17 @@ class TouchTrajectorySource(LeafSystem):
     The ``latent_seed`` parameter (one value) selects z_traj through
     `hcvae.generate.latents_for_seed`; NaN decodes z_traj = 0.
 
-    Heights: the letter frame's origin sits at `p_WLetter` on the surface. In contact,
-    the commanded height is the surface plus `contact_z_offset_m`; with the tool up it
-    is the surface plus `lift_m` plus the offset, but never less than
-    `min_clearance_m` above the surface, so that the tool starts and travels above the
-    work piece whatever the offset.
+    The letter is drawn in the `surface`'s coordinates (u, v) (`drake_systems.surfaces`;
+    the letter frame's origin at the surface's centre), and each sample is mapped to the
+    world with the surface frame there (its u tangent and normal, the command's ``t``
+    and ``n``); velocities and accelerations through the map's derivative (the
+    curvature's own term, v^2 / R, is left out: 0.03 m/s^2 at 50 mm/s on a 0.1 m radius,
+    against the feedback's hundreds).
+
+    Heights, along the normal: in contact, the commanded height is the surface plus
+    `contact_z_offset_m`; with the tool up it is the surface plus `lift_m` plus the
+    offset, but never less than `min_clearance_m` above the surface, so that the tool
+    starts and travels above the work piece whatever the offset.
     """
 
     def __init__(
@@ -62,7 +69,7 @@ class TouchTrajectorySource(LeafSystem):
         *,
         touch: TouchGenerator,
         num_strokes: int,
-        p_WLetter: np.ndarray,
+        surface: Surface,
         contact_z_offset_m: float = 0.0,
         lift_m: float = 0.005,
         min_clearance_m: float = 0.002,
@@ -85,7 +92,7 @@ class TouchTrajectorySource(LeafSystem):
         if sum(self.lines_per_stroke) != num_strokes:
             raise ValueError(f"lines_per_stroke {self.lines_per_stroke} is not {num_strokes} lines")
         self.glyph_of_stroke = glyph_of_stroke
-        self._p_WLetter = np.asarray(p_WLetter, dtype=float)
+        self.surface = surface
         self._z_contact = float(contact_z_offset_m)
         self._z_up = max(lift_m + self._z_contact, min_clearance_m)
         self._lift = float(lift_m)
@@ -133,12 +140,26 @@ class TouchTrajectorySource(LeafSystem):
         # the command's height runs from 0 (on the surface) to lift_m (up): map it
         # affinely onto [contact height, tool-up height] above the surface
         gain = (self._z_up - self._z_contact) / self._lift
-        position = cmd.position + self._p_WLetter
-        position[:, 2] = self._p_WLetter[2] + self._z_contact + gain * cmd.position[:, 2]
-        velocity, acceleration = cmd.velocity.copy(), cmd.acceleration.copy()
-        velocity[:, 2] *= gain
-        acceleration[:, 2] *= gain
-        values = np.c_[position, velocity, acceleration, cmd.force, cmd.stroke, cmd.glyph].T
+        uv = cmd.position[:, :2]
+        h = self._z_contact + gain * cmd.position[:, 2]
+        uvh_rate = cmd.velocity * [1.0, 1.0, gain]
+        uvh_acc = cmd.acceleration * [1.0, 1.0, gain]
+        position = self.surface.point(uv, h)
+        J = self.surface.tangent_map(uv, h)
+        velocity = np.einsum("kij,kj->ki", J, uvh_rate)
+        acceleration = np.einsum("kij,kj->ki", J, uvh_acc)
+        frames = self.surface.frames(uv)
+        values = np.c_[
+            position,
+            velocity,
+            acceleration,
+            cmd.force,
+            uv,
+            frames[:, :, 0],
+            frames[:, :, 2],
+            cmd.stroke,
+            cmd.glyph,
+        ].T
         return PiecewisePolynomial.FirstOrderHold(cmd.t, values)
 
     def _calc_trajectory(self, context, value):

@@ -19,7 +19,7 @@ from hcvae.data_report import LINE_DEVIATION_LIMIT
 from hcvae.tool import FORCE_RANGE_N
 from hcvae_app.marks import distance_to_segment
 
-_X, _Y, _FZ, _STROKE = (index(Command, f) for f in ("x", "y", "fz", "stroke"))
+_U, _V, _FZ, _STROKE = (index(Command, f) for f in ("u", "v", "fz", "stroke"))
 
 
 # the shipped touches' shortest demonstrated lines are 10 mm (short) and 20 mm (long)
@@ -39,7 +39,7 @@ class FitReport:
             line, as a fraction of the stroke's length (at least the touch's shortest
             demonstrated line).
         max_force_n: the largest commanded force.
-        extent_m: the largest |x|, |y| of the drawing in the plate frame.
+        extent_m: the largest |u|, |v| of the drawing in the surface's coordinates.
         notes: what is worth a word but does not stop the run.
     """
 
@@ -53,18 +53,18 @@ def check_fit(
     command: np.ndarray,
     stroke_points: np.ndarray,
     *,
-    p_WPlate: np.ndarray,
-    plate_half_extent_m: np.ndarray,
+    half_extent_m: np.ndarray,
     tool: str,
     safety_force_n: float,
     touch_name: str,
     touch_length_range_m: tuple[float, float],
 ) -> FitReport:
-    """Checks the decoded command against the strokes, the plate and the tool.
+    """Checks the decoded command against the strokes, the work piece and the tool.
 
     Args:
         command: (`Command` fields, T) samples of the command trajectory.
-        stroke_points: (M, 6) VAE_point's strokes, in the plate frame.
+        stroke_points: (M, 6) VAE_point's strokes, in the surface's coordinates (u, v).
+        half_extent_m: |u|, |v| the work piece's surface reaches from its centre.
 
     Raises:
         FitError: the command strays from a stroke's line by more than
@@ -73,7 +73,7 @@ def check_fit(
             leaves the plate, or asks for more force than the tool's range or the safety
             limit. The message gives every reason.
     """
-    xy = np.c_[command[_X] - p_WPlate[0], command[_Y] - p_WPlate[1]]
+    xy = np.c_[command[_U], command[_V]]
     stroke = np.round(command[_STROKE]).astype(int)
     reasons, notes, strays, strayed = [], [], [], False
     # a touch's own motion does not shrink below its shortest demonstrated line: a line
@@ -94,10 +94,10 @@ def check_fit(
             )
     drawing = stroke >= 0
     extent = np.abs(xy[drawing]).max(axis=0) if drawing.any() else np.zeros(2)
-    room = plate_half_extent_m - EDGE_MARGIN_M
+    room = np.asarray(half_extent_m) - EDGE_MARGIN_M
     if np.any(extent > room):
         reasons.append(
-            f"the drawing reaches {extent.max() * 1e3:.0f} mm from the plate's centre, past "
+            f"the drawing reaches {extent.max() * 1e3:.0f} mm from the work piece's centre, past "
             f"its usable half-size of {room.min() * 1e3:.0f} mm"
         )
     fz = command[_FZ]

@@ -13,28 +13,28 @@ from hcvae_app.marks import MARK_BAND_M, MarkImage, completeness, precision
 def run_metrics(
     log: LogTable,
     marks: np.ndarray,
-    p_WPlate: np.ndarray,
     stroke_points: np.ndarray,
     mark_image: np.ndarray,
     image: MarkImage,
 ) -> dict:
     """Tracking metrics over the commanded-contact phase (stroke index >= 0), the share
-    of the commanded path that the `marks` (plate frame at `p_WPlate`) cover, and the
-    share of the marked area within `MARK_BAND_M` of the letter's strokes (the (M, 6)
-    `stroke_points`, plate frame), measured on `mark_image`, the marks rasterized on
-    `image`.
+    of the commanded path that the `marks` cover, and the share of the marked area
+    within `MARK_BAND_M` of the letter's strokes (the (M, 6) `stroke_points`), measured
+    on `mark_image`, the marks rasterized on `image`; all in the surface's coordinates
+    (u, v). The position errors ``position_rmse_x_m``, ``_y_m`` and ``_xy_m`` are those
+    of u, v and both (on the plate, x and y).
 
     Contact is counted where the measured normal force exceeds the paper's threshold
     (`hcvae.preprocess.CONTACT_THRESHOLD_N`), as in the demonstrations.
     """
     drawing = log["stroke"] >= 0
-    path = np.c_[log["x_cmd"] - p_WPlate[0], log["y_cmd"] - p_WPlate[1]]
+    path = np.c_[log["u_cmd"], log["v_cmd"]]
     path[~drawing] = np.nan  # pen-up travel is not part of the mark
     fz, fz_cmd = log["fz"], log["fz_cmd"]
     out = {"samples": int(len(log)), "drawing_samples": int(drawing.sum())}
     if drawing.any():
-        ex = log["x"][drawing] - log["x_cmd"][drawing]
-        ey = log["y"][drawing] - log["y_cmd"][drawing]
+        ex = log["u"][drawing] - log["u_cmd"][drawing]
+        ey = log["v"][drawing] - log["v_cmd"][drawing]
         ef = fz[drawing] - fz_cmd[drawing]
         out.update(
             {

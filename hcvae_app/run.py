@@ -13,12 +13,12 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from tqdm import tqdm
 
-from drake_systems.diagram import DiagramHandles, build_diagram, text_placements
+from drake_systems.diagram import DiagramHandles, build_diagram, cell_of, text_placements
 from drake_systems.force_logger import LogTable
 from drake_systems.reach import check_reach
 from drake_systems.scenario import Scenario
 from drake_systems.signals import Command, Contact, index, span
-from drake_systems.station import p_WPlate, plate_half_extent_m
+from drake_systems.surfaces import MeshSurface, Surface
 from hcvae.generate import text_models, touch_model
 from hcvae_app.fit import check_fit
 from hcvae_app.legibility import glyph_boxes, read_glyph
@@ -27,6 +27,8 @@ from hcvae_app.metrics import run_metrics, run_warnings
 
 _FZ = index(Contact, "fz")
 _POSITION = span(Command, "x", "z")
+_NORMAL = span(Command, "nx", "nz")
+_UV = span(Command, "u", "v")
 CHECK_PERIOD_S = 0.1  # the blow-up and safety checks run on the log this often
 
 
@@ -44,7 +46,7 @@ class SimulationFailure(RuntimeError):
 class RunResult:
     summary: dict
     log: LogTable
-    marks: np.ndarray  # (K, signals.Mark), plate frame
+    marks: np.ndarray  # (K, signals.Mark), in the surface's coordinates (u, v)
     mark_image: np.ndarray
     mark_extent_m: tuple
     mark_mode: str
@@ -65,12 +67,14 @@ def check_out_dir(out_dir: str | os.PathLike) -> Path:
 
 def validate(scenario: Scenario) -> None:
     """Raises the one-line user errors (unknown letter, touch or tool, a text that does
-    not fit) before any work."""
+    not fit, an arm or surface that cannot be used, a work piece out of reach) before
+    any work."""
     letters = text_models(scenario.characters, scenario.model_dir)
     if scenario.is_text:
         text_placements(scenario, letters)  # a text that does not fit is refused here
     touch_model(scenario.touch, scenario.model_dir, scenario.touch_method)
     _ = scenario.resolved_tool
+    cell_of(scenario)  # ArmError, SurfaceError, OutOfReachError
 
 
 def simulate(
@@ -89,8 +93,9 @@ def simulate(
     Raises:
         UnknownModelError, ValueError: unknown letter, touch or tool.
         PermissionError: `out_dir` cannot be written (found before simulating).
+        ArmError, SurfaceError: an arm or work piece that cannot be used.
         OutOfReachError: a command outside the arm's reach (found before simulating).
-        FitError: the touch does not fit the letter's strokes, the plate or the tool
+        FitError: the touch does not fit the letter's strokes, the work piece or the tool
             (`hcvae_app.fit.check_fit`, before simulating; `fit_check=False` skips it).
         SimulationFailure: NaN or a force over the safety limit; the log so far is written.
     """
@@ -109,15 +114,18 @@ def simulate(
     trajectory = h.command_trajectory(root)
     end_time = trajectory.end_time() if duration_s is None else float(duration_s)
     stroke_points = h.stroke_points(root)
-    plate_half_extent = plate_half_extent_m(h.plant, h.scene_graph, h.models)
+    surface = h.cell.surface
     notes = []
     fit = None
+    samples = trajectory.vector_values(np.arange(0.0, trajectory.end_time(), 2e-3))
+    if isinstance(surface, MeshSurface):
+        drawing = samples[index(Command, "stroke")] >= 0
+        surface.check_convex_under(samples[_UV][:, drawing].T)  # SurfaceError
     if fit_check:
         fit = check_fit(
-            trajectory.vector_values(np.arange(0.0, trajectory.end_time(), 2e-3)),
+            samples,
             stroke_points,
-            p_WPlate=p_WPlate,
-            plate_half_extent_m=plate_half_extent,
+            half_extent_m=surface.half_extent_uv,
             tool=scenario.resolved_tool,
             safety_force_n=scenario.safety_force_n,
             touch_name=h.touch.touch.name,
@@ -125,10 +133,16 @@ def simulate(
         )
         notes += fit.notes
     else:
-        notes.append("the touch's fit to the letter, plate and tool was not checked")
+        notes.append("the touch's fit to the letter, work piece and tool was not checked")
     if reach_check:
         path = trajectory.vector_values(np.arange(0.0, trajectory.end_time(), 0.05))
-        check_reach(h.control_plant, h.control_models.tip_frame, path[_POSITION].T, q_seed=q0)
+        check_reach(
+            h.control_plant,
+            h.control_models.tip_frame,
+            path[_POSITION].T,
+            q_seed=q0,
+            normals_W=path[_NORMAL].T,
+        )
     # the run
     simulator.Initialize()
     if meshcat is not None:
@@ -140,10 +154,12 @@ def simulate(
     log = h.logger.table(root)
     mode = mode_of_tool(scenario.resolved_tool)
     contacts = h.logger.sinks["contact"].FindLog(root).data().T
-    marks = MarkModel(p_WCenter=p_WPlate, mode=mode).marks_of(contacts)
+    marks = MarkModel(p_WCenter=np.zeros(3), mode=mode).marks_of(
+        surface_contacts(contacts, surface)
+    )
     image = MarkImage.covering(marks)
     mark_image = image.rasterize(marks, mode)
-    metrics = run_metrics(log, marks, p_WPlate, stroke_points, mark_image, image)
+    metrics = run_metrics(log, marks, stroke_points, mark_image, image)
     summary = {
         "simulated_time_s": root.get_time(),
         "wall_time_s": wall,
@@ -158,7 +174,23 @@ def simulate(
         "q0": q0.tolist(),
         "stroke_points": stroke_points.tolist(),
         "fit": None if fit is None else asdict(fit),
-        "plate_half_extent_m": plate_half_extent.tolist(),
+        "plate_half_extent_m": np.asarray(surface.half_extent_uv).tolist(),
+        "cell": h.cell.summary(),
+        "controller": {
+            "nominal_inertia": list(h.gains.nominal_inertia),
+            "nominal_inertia_from": (
+                "given"
+                if scenario.gains.nominal_inertia is not None
+                else "Table II"
+                if h.cell.arm.is_shipped
+                else "the arm's mass matrix diagonal at the start pose"
+            ),
+            "kp": list(h.gains.kp),
+            "kd": list(h.gains.kd),
+            "kf": list(h.gains.kf),
+            "posture_kp": h.gains.posture_kp if h.cell.arm.num_joints == 7 else None,
+            "posture_kd": h.gains.posture_kd if h.cell.arm.num_joints == 7 else None,
+        },
         "notes": notes,
         "touch_model": h.touch.touch.name,
         "checkpoints": {
@@ -186,6 +218,22 @@ def simulate(
         where = f"; the log so far is in {out / 'log.csv'}" if out else ""
         raise SimulationFailure(failure + where, result=result)
     return result
+
+
+def surface_contacts(contacts: np.ndarray, surface: Surface) -> np.ndarray:
+    """Contact samples (K, `signals.Contact`) with the patch centre in the surface's
+    coordinates (cx, cy = u, v; cz = the height h) and the force's z along the surface
+    normal there, what the marks are made of (on the plate, x and y about its centre)."""
+    out = np.array(contacts, dtype=float, copy=True)
+    touching = out[:, index(Contact, "area")] > 0
+    if touching.any():
+        centre = out[touching, index(Contact, "cx") : index(Contact, "cz") + 1]
+        force = out[touching, index(Contact, "fx") : index(Contact, "fz") + 1]
+        out[touching, index(Contact, "fz")] = surface.normal_force(force, centre)
+        out[touching, index(Contact, "cx") : index(Contact, "cz") + 1] = surface.coordinates(
+            centre
+        )
+    return out
 
 
 def _glyphs(h: DiagramHandles, mark_image, image: MarkImage, stroke_points) -> list[dict]:
