@@ -53,6 +53,7 @@ class DiagramHandles:
     scene_graph: SceneGraph
     cell: Cell
     gains: ControllerGains  # the controller's, its nominal inertia resolved
+    contact_solver: str  # the plant's, resolved (`resolved_solver`)
     models: StationModels
     stroke_order: StrokeOrderSource
     touch: TouchTrajectorySource
@@ -184,6 +185,24 @@ def add_torque_limit(builder: DiagramBuilder, torque_port, faults: Faults):
     return limit.get_output_port()
 
 
+def resolved_solver(scenario: Scenario, control_plant, q0) -> str:
+    """The scenario's contact solver; "auto" takes TAMSI, unless a joint's damping d is
+    too strong for its inertia for TAMSI's explicit damping at the time step (d dt >
+    M_jj / 2: the xArm 6's wrist, 1 N m s on 1e-4 kg m^2, grows 10x a step) and SAP,
+    which treats damping implicitly, is taken."""
+    if scenario.contact_solver != "auto":
+        return scenario.contact_solver
+    context = control_plant.CreateDefaultContext()
+    control_plant.SetPositions(context, q0)
+    inertia = np.diag(control_plant.CalcMassMatrix(context))
+    damping = np.zeros(len(inertia))
+    for i in control_plant.GetJointIndices():
+        joint = control_plant.get_joint(i)
+        if joint.num_velocities() == 1:
+            damping[joint.velocity_start()] = joint.default_damping()
+    return "sap" if np.any(damping * scenario.time_step_s > inertia / 2) else "tamsi"
+
+
 def text_placements(scenario: Scenario, letters: dict | None = None) -> list:
     """Where each character of `scenario`'s text goes on the plate
     (`hcvae.generate.place_text` in `text_half_extent_m`); `letters` maps each character
@@ -238,16 +257,6 @@ def build_diagram(
     touch = touch_model(scenario.touch, scenario.model_dir, scenario.touch_method)
     cell = cell_of(scenario)
     builder = DiagramBuilder()
-    # the plant: discrete at Ts, hydroelastic contact only
-    config = MultibodyPlantConfig(
-        time_step=scenario.time_step_s,
-        contact_model="hydroelastic",
-        discrete_contact_approximation=scenario.contact_solver,
-    )
-    plant, scene_graph = AddMultibodyPlant(config, builder)
-    # the models: arm, wrist sensor weld, tool, work piece
-    models = add_station_models(plant, tool, scenario.faults, cell)
-    plant.Finalize()
     # the hierarchy: VAE_point decoder(s) -> CVAE_traj decoder
     stroke_order = builder.AddNamedSystem("stroke_order", make_stroke_order_source(scenario))
     touch_source = builder.AddNamedSystem(
@@ -266,14 +275,26 @@ def build_diagram(
         ),
     )
     builder.Connect(stroke_order.stroke_points_output, touch_source.stroke_points_input)
-    # the wrist force sensor and the controller, its DOB's nominal inertia at the start
-    # pose of the default latents
+    # the start pose of the default latents; there the DOB's nominal inertia and the
+    # contact solver are resolved
     control_plant, control_models = make_control_plant(tool, cell)
     first_command = touch_source.make_trajectory(
         stroke_order.stroke_points(stroke_order.CreateDefaultContext()), scenario.seed
     ).value(0.0)[:, 0]
     q_start = _start_pose(control_plant, control_models, cell, first_command)
     gains = resolved_gains(scenario, control_plant, q_start)
+    solver = resolved_solver(scenario, control_plant, q_start)
+    # the plant: discrete at Ts, hydroelastic contact only
+    config = MultibodyPlantConfig(
+        time_step=scenario.time_step_s,
+        contact_model="hydroelastic",
+        discrete_contact_approximation=solver,
+    )
+    plant, scene_graph = AddMultibodyPlant(config, builder)
+    # the models: arm, wrist sensor weld, tool, work piece
+    models = add_station_models(plant, tool, scenario.faults, cell)
+    plant.Finalize()
+    # the wrist force sensor and the controller
     sensor = builder.AddNamedSystem(
         "wrist_force_sensor", WristForceSensor(sensor_joint_index=models.sensor_joint.index())
     )
@@ -335,6 +356,7 @@ def build_diagram(
         scene_graph=scene_graph,
         cell=cell,
         gains=gains,
+        contact_solver=solver,
         models=models,
         stroke_order=stroke_order,
         touch=touch_source,

@@ -285,7 +285,7 @@ def _advance(
             t = min(end_time, t + CHECK_PERIOD_S)
             try:
                 simulator.AdvanceTo(t)
-            except RuntimeError as e:  # the solver's own failure, e.g. on a NaN
+            except (RuntimeError, np.linalg.LinAlgError) as e:  # the solver's own failure, e.g. on a NaN
                 first_line = str(e).splitlines()[0]
                 return f"the simulation failed at t = {root.get_time():.3f} s: {first_line}"
             log = contact_sink.FindLog(root)

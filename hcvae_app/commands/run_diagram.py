@@ -11,6 +11,8 @@ Examples:
     python tools/run_diagram.py --char W --touch pen-short --touch-method promp
     python tools/run_diagram.py --char A --fault tilt:2 --fault sensor-noise:0.05 --no-dob
     python tools/run_diagram.py --text "HELLO WORLD" --size-mm 30
+    python tools/run_diagram.py --char A --arm iiwa --surface cylinder:0.1
+    python tools/run_diagram.py --char A --arm my_robot.urdf --flange tool0 --surface tilted:20
 """
 
 from __future__ import annotations
@@ -79,7 +81,40 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--seed", type=int, default=None, help="sample z_point and z_traj (default: z = 0)"
     )
-    parser.add_argument("--solver", default="tamsi", help="contact solver: tamsi or sap")
+    parser.add_argument(
+        "--solver",
+        default="auto",
+        help="contact solver: tamsi, sap or auto (TAMSI unless the arm's joint damping needs SAP)",
+    )
+    parser.add_argument(
+        "--arm",
+        default="arm6",
+        help="the arm: arm6 (shipped), xarm6, panda or iiwa (pybullet_data), or a URDF/SDF path "
+        "of any 6- or 7-DOF arm",
+    )
+    parser.add_argument(
+        "--flange",
+        default=None,
+        help="the arm's link the tool is welded to (default: the last link of its chain)",
+    )
+    parser.add_argument(
+        "--base-pose",
+        default="0,0,0,0,0,0",
+        metavar="X,Y,Z,ROLL,PITCH,YAW",
+        help="where the arm's root is welded [m, rad] (default: the origin)",
+    )
+    parser.add_argument(
+        "--surface",
+        default="plate",
+        help="the work piece: plate, tilted:DEG, cylinder:RADIUS_M or mesh:PATH.obj",
+    )
+    parser.add_argument(
+        "--work-piece",
+        default=None,
+        metavar="X,Y,Z",
+        help="the work piece's centre in the world [m] (default: arm6's shipped place, or a "
+        "place in the arm's dexterous workspace)",
+    )
     parser.add_argument(
         "--models",
         default=None,
@@ -101,6 +136,16 @@ def main(argv: list[str] | None = None) -> int:
     return run_cli(lambda: run(args), extra_errors=(SimulationFailure,))
 
 
+def _numbers(text: str, count: int, flag: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"{flag} {text}: expected {count} comma-separated numbers") from None
+    if len(values) != count:
+        raise ValueError(f"{flag} {text}: expected {count} comma-separated numbers")
+    return values
+
+
 def run(args: argparse.Namespace) -> None:
     """Runs the scenario the arguments describe and reports it on stdout."""
     from drake_systems.scenario import Faults, Scenario
@@ -120,6 +165,11 @@ def run(args: argparse.Namespace) -> None:
         faults=Faults.parse(args.fault),
         text=args.text,
         size_mm=args.size_mm,
+        arm=args.arm,
+        flange=args.flange,
+        base_pose=_numbers(args.base_pose, 6, "--base-pose"),
+        surface=args.surface,
+        work_piece=None if args.work_piece is None else _numbers(args.work_piece, 3, "--work-piece"),
     )
     suffix = "" if args.touch_method == "cvae" else f"-{args.touch_method}"
     out = args.out or Path("runs") / f"{scenario.label}-{args.touch}{suffix}"
