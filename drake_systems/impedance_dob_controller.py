@@ -15,6 +15,7 @@ from drake_systems.wrist_force_sensor import GRAVITY_W
 # The command's fields, for the compiled kernel (numba reads module constants as literals)
 _CMD_P, _CMD_V, _CMD_A = index(Command, "x"), index(Command, "vx"), index(Command, "ax")
 _CMD_FZ, _CMD_T, _CMD_N = index(Command, "fz"), index(Command, "tx"), index(Command, "nx")
+_CMD_W, _CMD_AL = index(Command, "wx"), index(Command, "alx")
 
 # The filter state: blocks of n values (the joints) in this order, then R_FT (9: the
 # tool's orientation in the surface frame, held), then the sensor tare (2: the sum of
@@ -22,6 +23,9 @@ _CMD_FZ, _CMD_T, _CMD_N = index(Command, "fz"), index(Command, "tx"), index(Comm
 Q_PREV, V_HAT, V_DOB, DOB_W, POSTURE = 0, 1, 2, 3, 4
 _STATE_BLOCKS = 5
 _TARE = 9  # offset of the tare after the blocks
+# offset of the task-space filters: the command's previous position (3) and velocity (3),
+# the tip's previous position (3) and velocity (3)
+_CMD_FILTER = 11
 
 # The packed constants the torque kernel reads (`_pack_constants`): fixed-size fields
 # first, then the per-joint ones.
@@ -39,7 +43,9 @@ _K_DOB_ON = 28  # 1.0 to compensate the DOB's disturbance estimate, 0.0 to leave
 _K_TARE_N = 29  # force samples averaged into the sensor's zero at the start (0: no tare)
 _K_POSTURE_KP = 30  # the null-space posture gains (a 7-DOF arm's) [1/s^2]
 _K_POSTURE_KD = 31  # [1/s]
-_K_INERTIA = 32  # (n) the DOB's nominal inertias, then (n) the effort limits
+_K_VCMD_KEEP = 32  # the command velocity's pseudo-derivative: weight on its previous value
+_K_VCMD_GAIN = 33  # and on the position difference
+_K_INERTIA = 34  # (n) the DOB's nominal inertias, then (n) the effort limits
 
 
 class ImpedanceDobController(LeafSystem):
@@ -165,12 +171,27 @@ class ImpedanceDobController(LeafSystem):
         return state[o : o + 9].reshape(3, 3)
 
     def filter_state(
-        self, q, v_hat, v_dob, w, R_FT, tare=(0.0, 0.0), posture=None
+        self,
+        q,
+        v_hat,
+        v_dob,
+        w,
+        R_FT,
+        tare=(0.0, 0.0),
+        posture=None,
+        p_cmd=(0.0, 0.0, 0.0),
+        p_tip=None,
     ) -> np.ndarray:
         """A filter state vector from its blocks (R_FT as a 3 x 3 array; the tare as the
-        sum of the force samples taken and their count; the posture q where None)."""
+        sum of the force samples taken and their count; the posture q where None; the
+        command's and the tip's velocity filters at rest at `p_cmd` and `p_tip`, the tip
+        at the command where None)."""
         posture = q if posture is None else posture
-        return np.concatenate((q, v_hat, v_dob, w, posture, np.asarray(R_FT).reshape(9), tare))
+        p_tip = p_cmd if p_tip is None else p_tip
+        return np.concatenate(
+            (q, v_hat, v_dob, w, posture, np.asarray(R_FT).reshape(9), tare)
+            + (p_cmd, np.zeros(3), p_tip, np.zeros(3))
+        )
 
     def sensor_zero(self, state: np.ndarray) -> float:
         """The force [N] along the world z that the tare takes as the sensor's zero."""
@@ -187,8 +208,17 @@ class ImpedanceDobController(LeafSystem):
         self._plant.SetPositions(self._plant_context, q)
         R_WT = self._plant.CalcRelativeTransform(self._plant_context, self._world, self._tip)
         R_WF = np.eye(3) if command is None else surface_frame(command)
+        p_cmd = np.zeros(3) if command is None else np.asarray(command)[_CMD_P : _CMD_P + 3]
         zeros = np.zeros(self._n)
-        return self.filter_state(q, zeros, zeros, zeros, R_WF.T @ R_WT.rotation().matrix())
+        return self.filter_state(
+            q,
+            zeros,
+            zeros,
+            zeros,
+            R_WF.T @ R_WT.rotation().matrix(),
+            p_cmd=p_cmd,
+            p_tip=R_WT.translation(),
+        )
 
     def _holding_torque(self, q) -> np.ndarray:
         if not self.gains.gravity_feedforward:
@@ -277,6 +307,7 @@ class ImpedanceDobController(LeafSystem):
             effort=self._effort,
             tare_samples=int(round(g.sensor_tare_s / dt)),
             posture=(g.posture_kp, g.posture_kd),
+            velocity_filter=(self._filter_coefficients[0], self._filter_coefficients[1]),
         )
         self._origin = np.zeros(3)
         self._zeros = np.zeros(self._n)
@@ -294,7 +325,17 @@ def surface_frame(command) -> np.ndarray:
 
 
 def _pack_constants(
-    *, gains, R_TS, tool_mass_kg, dob_keep, dob_gain, g_d, effort, tare_samples=0, posture=(0, 0)
+    *,
+    gains,
+    R_TS,
+    tool_mass_kg,
+    dob_keep,
+    dob_gain,
+    g_d,
+    effort,
+    tare_samples=0,
+    posture=(0, 0),
+    velocity_filter=(1.0, 0.0),
 ) -> np.ndarray:
     """The torque kernel's constants as one array, laid out as the `_K_*` offsets say."""
     kp, kd = np.asarray(gains.kp), np.asarray(gains.kd)
@@ -313,6 +354,7 @@ def _pack_constants(
     k[_K_DOB_ON] = float(gains.disturbance_observer)
     k[_K_TARE_N] = float(tare_samples)
     k[_K_POSTURE_KP], k[_K_POSTURE_KD] = posture
+    k[_K_VCMD_KEEP], k[_K_VCMD_GAIN] = velocity_filter
     n = len(effort)
     k[_K_INERTIA : _K_INERTIA + n] = gains.nominal_inertia
     k[_K_INERTIA + n :] = effort
@@ -383,19 +425,33 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
             for m in range(3):
                 R[i, j] += R_des[i, m] * R_WT[j, m]
     e_rot = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    # the command's and the tip's velocities through the pseudo-derivative at g, in task
+    # space: J v^ of the joints' lagging v^ misreads the tip's velocity by about J' q' of
+    # the lag wherever J changes fast (the tool turning along a curved surface: mm/s,
+    # which Table II's normal Kd of 200 turns into a millimetre of error)
+    c = o + _CMD_FILTER
+    v_cmd, v_tip = np.empty(3), np.empty(3)
+    for m in range(3):
+        v_cmd[m] = k[_K_VCMD_KEEP] * x[c + 3 + m] + k[_K_VCMD_GAIN] * (cmd[_CMD_P + m] - x[c + m])
+        v_tip[m] = k[_K_VCMD_KEEP] * x[c + 9 + m] + k[_K_VCMD_GAIN] * (p_WT[m] - x[c + 6 + m])
     # the translational errors in the surface frame, R_WF^T e
     e_p, e_v = np.zeros(3), np.zeros(3)
     for i in range(3):
         for m in range(3):
             e_p[i] += R_WF[m, i] * (cmd[_CMD_P + m] - p_WT[m])
-            e_v[i] += R_WF[m, i] * (cmd[_CMD_V + m] - V[3 + m])
+            e_v[i] += R_WF[m, i] * (v_cmd[m] - v_tip[m])
     a_F = np.empty(3)
     for i in range(3):
         a_F[i] = kp[3 + i] * e_p[i] + kd[3 + i] * e_v[i]
     # the reference acceleration [rotational; translational]
     a_ref = np.empty(6)
     for i in range(3):
-        a_ref[i] = kp[i] * e_rot[i] - kd[i] * V[i] - bias[i]
+        a_ref[i] = (
+            kp[i] * e_rot[i]
+            + kd[i] * (cmd[_CMD_W + i] - V[i])
+            - bias[i]
+            + k[_K_ACC_FF] * cmd[_CMD_AL + i]
+        )
         a_ref[3 + i] = (
             R_WF[i, 0] * a_F[0]
             + R_WF[i, 1] * a_F[1]
@@ -438,6 +494,11 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     x_next[3 * n :] = x[3 * n :]
     x_next[o + _TARE] = tare_sum
     x_next[o + _TARE + 1] = tare_count
+    for m in range(3):
+        x_next[c + m] = cmd[_CMD_P + m]
+        x_next[c + 3 + m] = v_cmd[m]
+        x_next[c + 6 + m] = p_WT[m]
+        x_next[c + 9 + m] = v_tip[m]
     tau = np.empty(n)
     for i in range(n):
         g_i_v = g_d * inertia[i] * v_dob[i]

@@ -14,13 +14,15 @@ from pydrake.common.containers import namedview
 # velocity and acceleration of the tip in the world frame [m, m/s, m/s^2], the force
 # reference along the surface normal [N] (pressing positive), the point's surface
 # coordinates (u, v) [m] (`drake_systems.surfaces`), the surface frame there in the
-# world (its u tangent t and outward normal n), the index of the line being drawn (a row
+# world (its u tangent t and outward normal n) and its angular velocity and acceleration
+# as the tip moves along the surface [rad/s, rad/s^2], the index of the line being drawn (a row
 # of the stroke points; -1 while the tool is up), and the index of the text's character
 # being drawn (-1 between characters).
 Command = namedview(
     "Command",
     ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "fz", "u", "v")
-    + ("tx", "ty", "tz", "nx", "ny", "nz", "stroke", "glyph"),
+    + ("tx", "ty", "tz", "nx", "ny", "nz", "wx", "wy", "wz", "alx", "aly", "alz")
+    + ("stroke", "glyph"),
 )
 
 # The tool's contact with the work piece that ContactForceReader sums from the plant's

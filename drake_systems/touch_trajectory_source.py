@@ -54,9 +54,8 @@ class TouchTrajectorySource(LeafSystem):
     The letter is drawn in the `surface`'s coordinates (u, v) (`drake_systems.surfaces`;
     the letter frame's origin at the surface's centre), and each sample is mapped to the
     world with the surface frame there (its u tangent and normal, the command's ``t``
-    and ``n``); velocities and accelerations through the map's derivative (the
-    curvature's own term, v^2 / R, is left out: 0.03 m/s^2 at 50 mm/s on a 0.1 m radius,
-    against the feedback's hundreds).
+    and ``n``); velocities and accelerations through the map's derivative, the latter
+    with the path's curvature.
 
     Heights, along the normal: in contact, the commanded height is the surface plus
     `contact_z_offset_m`; with the tool up it is the surface plus `lift_m` plus the
@@ -147,8 +146,13 @@ class TouchTrajectorySource(LeafSystem):
         position = self.surface.point(uv, h)
         J = self.surface.tangent_map(uv, h)
         velocity = np.einsum("kij,kj->ki", J, uvh_rate)
-        acceleration = np.einsum("kij,kj->ki", J, uvh_acc)
+        # d/dt (J rate) = J rate' + J' rate: the second term is the path's curvature (on a
+        # 0.1 m cylinder, 0.1 m/s of travel asks 0.1 m/s^2 towards the axis, 1 mm of error
+        # on Table II's soft normal axis without it); zero on the plate, whose J is fixed
+        J_rate = np.gradient(J, cmd.t, axis=0) if len(cmd.t) > 1 else np.zeros_like(J)
+        acceleration = np.einsum("kij,kj->ki", J, uvh_acc) + np.einsum("kij,kj->ki", J_rate, uvh_rate)
         frames = self.surface.frames(uv)
+        omega, alpha = _angular_rates(frames, cmd.t)
         values = np.c_[
             position,
             velocity,
@@ -157,6 +161,8 @@ class TouchTrajectorySource(LeafSystem):
             uv,
             frames[:, :, 0],
             frames[:, :, 2],
+            omega,
+            alpha,
             cmd.stroke,
             cmd.glyph,
         ].T
@@ -173,3 +179,13 @@ class TouchTrajectorySource(LeafSystem):
         for i in _INDICES:  # between two samples, the nearer one's index
             value[i] = round(value[i])
         output.SetFromVector(value)
+
+
+def _angular_rates(frames: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The angular velocity w = vee(R' R^T) and acceleration (K, 3) of frames (K, 3, 3)
+    sampled at t, by central differences (zero on the plate, whose frame is fixed)."""
+    if len(t) < 2:
+        return np.zeros((len(t), 3)), np.zeros((len(t), 3))
+    W = np.einsum("kij,klj->kil", np.gradient(frames, t, axis=0), frames)
+    omega = 0.5 * np.c_[W[:, 2, 1] - W[:, 1, 2], W[:, 0, 2] - W[:, 2, 0], W[:, 1, 0] - W[:, 0, 1]]
+    return omega, np.gradient(omega, t, axis=0)
