@@ -188,8 +188,10 @@ def add_torque_limit(builder: DiagramBuilder, torque_port, faults: Faults):
 def resolved_solver(scenario: Scenario, control_plant, q0) -> str:
     """The scenario's contact solver; "auto" takes TAMSI, unless a joint's damping d is
     too strong for its inertia for TAMSI's explicit damping at the time step (d dt >
-    M_jj / 2: the xArm 6's wrist, 1 N m s on 1e-4 kg m^2, grows 10x a step) and SAP,
-    which treats damping implicitly, is taken."""
+    M_jj / 2: the xArm 6's wrist, 1 N m s on 1e-4 kg m^2, grows 10x a step), where it
+    takes "lagged": Drake's SAP solver, which treats damping implicitly, with the same
+    Hunt-Crossley dissipation as TAMSI ("sap" itself models dissipation otherwise and
+    gave 4x the force error on the shipped letter, docs/DESIGN.md)."""
     if scenario.contact_solver != "auto":
         return scenario.contact_solver
     context = control_plant.CreateDefaultContext()
@@ -200,7 +202,7 @@ def resolved_solver(scenario: Scenario, control_plant, q0) -> str:
         joint = control_plant.get_joint(i)
         if joint.num_velocities() == 1:
             damping[joint.velocity_start()] = joint.default_damping()
-    return "sap" if np.any(damping * scenario.time_step_s > inertia / 2) else "tamsi"
+    return "lagged" if np.any(damping * scenario.time_step_s > inertia / 2) else "tamsi"
 
 
 def text_placements(scenario: Scenario, letters: dict | None = None) -> list:

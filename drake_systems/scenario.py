@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass, field, replace
 from hcvae.baselines import METHODS as TOUCH_METHODS
 from hcvae.tool import TOOLS, check_tool
 
-CONTACT_SOLVERS = ("auto", "tamsi", "sap")
+CONTACT_SOLVERS = ("auto", "tamsi", "sap", "similar", "lagged")
 # The commanded height offsets a run accepts [mm]. Within it the tool starts and travels
 # above the surface (TouchTrajectorySource keeps a clearance), a positive offset may
 # leave no mark, and a deep negative one presses into the plate until the force control
@@ -208,8 +208,9 @@ class Scenario:
             `HEIGHT_OFFSET_RANGE_MM`.
         force_control: use the force reference (Kf of Table II); False gives the paper's
             "control without force information".
-        contact_solver: "tamsi", "sap" or "auto" (TAMSI unless the arm's joint damping
-            needs SAP's implicit treatment: `diagram.resolved_solver`).
+        contact_solver: Drake's discrete contact approximation: "tamsi", "sap", "similar",
+            "lagged", or "auto" (TAMSI, unless the arm's joint damping needs the SAP
+            solver's implicit treatment: then "lagged"; `diagram.resolved_solver`).
         seed: None decodes z = 0 at both levels; a seed samples them.
         gains: the controller gains.
         safety_force_n: the run stops when the contact force exceeds this.

@@ -176,6 +176,7 @@ def simulate(
         "fit": None if fit is None else asdict(fit),
         "plate_half_extent_m": np.asarray(surface.half_extent_uv).tolist(),
         "cell": h.cell.summary(),
+        "contact_solver": h.contact_solver,
         "controller": {
             "nominal_inertia": list(h.gains.nominal_inertia),
             "nominal_inertia_from": (
