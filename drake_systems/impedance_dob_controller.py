@@ -193,6 +193,18 @@ class ImpedanceDobController(LeafSystem):
             + (p_cmd, np.zeros(3), p_tip, np.zeros(3))
         )
 
+    def task_velocities(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The command's and the tip's filtered velocities (3 each) of a filter state."""
+        c = _STATE_BLOCKS * self._n + _CMD_FILTER
+        return state[c + 3 : c + 6], state[c + 9 : c + 12]
+
+    def with_task_velocities(self, state: np.ndarray, v_cmd, v_tip) -> np.ndarray:
+        """`state` with the command's and the tip's filtered velocities set."""
+        out = np.array(state, dtype=float)
+        c = _STATE_BLOCKS * self._n + _CMD_FILTER
+        out[c + 3 : c + 6], out[c + 9 : c + 12] = v_cmd, v_tip
+        return out
+
     def sensor_zero(self, state: np.ndarray) -> float:
         """The force [N] along the world z that the tare takes as the sensor's zero."""
         o = _STATE_BLOCKS * self._n + _TARE

@@ -1,5 +1,7 @@
 """System level: each LeafSystem with fixed input ports on a context."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from pydrake.multibody.math import SpatialForce
@@ -15,7 +17,8 @@ from drake_systems.impedance_dob_controller import (
     ImpedanceDobController,
 )
 from drake_systems.reach import Q_SEED, solve_tip_ik
-from drake_systems.scenario import ControllerGains
+from drake_systems.scenario import TABLE_II_INERTIA, ControllerGains
+from drake_systems.surfaces import make_surface
 from drake_systems.signals import Command, Contact, index, size, span
 from drake_systems.station import make_control_plant, p_WPlate
 from drake_systems.stroke_order_source import StrokeOrderSource
@@ -33,12 +36,17 @@ from hcvae.generate import (
 POSITION = span(Command, "x", "z")
 
 
-def _command(p, v=(0, 0, 0), a=(0, 0, 0), fz=0.0, stroke=0.0) -> np.ndarray:
-    """A `signals.Command` vector from its named parts."""
+def _command(
+    p, v=(0, 0, 0), a=(0, 0, 0), fz=0.0, stroke=0.0, t=(1, 0, 0), n=(0, 0, 1), w=(0, 0, 0)
+) -> np.ndarray:
+    """A `signals.Command` vector from its named parts (the plate's frame by default)."""
     cmd = Command(np.zeros(size(Command)))
     cmd.x, cmd.y, cmd.z = p
     cmd.vx, cmd.vy, cmd.vz = v
     cmd.ax, cmd.ay, cmd.az = a
+    cmd.tx, cmd.ty, cmd.tz = t
+    cmd.nx, cmd.ny, cmd.nz = n
+    cmd.wx, cmd.wy, cmd.wz = w
     cmd.fz, cmd.stroke = fz, stroke
     return cmd[:]
 
@@ -52,6 +60,8 @@ def arm():
 
 def _controller(arm, gains=None):
     gains = gains or ControllerGains()
+    if gains.nominal_inertia is None:
+        gains = replace(gains, nominal_inertia=TABLE_II_INERTIA)
     plant, models, _ = arm
     return ImpedanceDobController(
         control_plant=plant,
@@ -62,10 +72,12 @@ def _controller(arm, gains=None):
     )
 
 
-def _initialized_context(dut, q):
-    """A context of the controller, initialized with the arm measured at rest at q."""
+def _initialized_context(dut, q, command=None):
+    """A context of the controller, initialized with the arm measured at rest at q (and
+    the plate's command frame)."""
     context = dut.CreateDefaultContext()
     dut.state_input.FixValue(context, np.r_[q, np.zeros(len(q))])
+    dut.command_input.FixValue(context, _command(np.zeros(3)) if command is None else command)
     dut.ExecuteInitializationEvents(context)
     return context
 
@@ -82,11 +94,11 @@ def test_controller_torque_for_a_known_error(arm):
     plant, models, q0 = arm
     gains = ControllerGains(kf=(0,) * 6, acceleration_feedforward=False)
     dut = _controller(arm, gains)
-    context = _initialized_context(dut, q0)
     ctx = plant.CreateDefaultContext()
     plant.SetPositions(ctx, q0)
     p_WTip = plant.CalcRelativeTransform(ctx, plant.world_frame(), models.tip_frame).translation()
     error = np.array([1e-3, -2e-3, 0.5e-3])
+    context = _initialized_context(dut, q0, _command(p_WTip + error))  # the command at rest
     dut.wrench_input.FixValue(context, np.zeros(6))
     dut.command_input.FixValue(context, _command(p_WTip + error))
     update = dut.EvalUniquePeriodicDiscreteUpdate(context)
@@ -94,7 +106,7 @@ def test_controller_torque_for_a_known_error(arm):
     # by hand: at rest, DOB at zero, tau = I J^-1 [0; Kp e] - gravity
     J = _tip_jacobian(plant, ctx, models)
     a_ref = np.r_[np.zeros(3), np.array(gains.kp[:3]) * error]
-    expected = np.array(gains.nominal_inertia) * np.linalg.solve(
+    expected = np.array(TABLE_II_INERTIA) * np.linalg.solve(
         J, a_ref
     ) - plant.CalcGravityGeneralizedForces(ctx)
     np.testing.assert_allclose(tau, expected, rtol=1e-6, atol=1e-9)
@@ -103,11 +115,13 @@ def test_controller_torque_for_a_known_error(arm):
 def test_controller_update_is_the_documented_law(arm):
     """The compiled update against the class docstring's law written out in numpy, on a
     state where every term is non-zero: velocities, rotation error, bias acceleration,
-    acceleration feed-forward, force feedback, the DOB's state."""
+    acceleration feed-forward, force feedback, the DOB's state, a tilted surface frame
+    turning at a commanded rate, the task-space velocity filters."""
+    from drake_systems.impedance_dob_controller import surface_frame
     from drake_systems.wrist_force_sensor import contact_force_W
 
     plant, models, q0 = arm
-    gains = ControllerGains()
+    gains = ControllerGains(nominal_inertia=TABLE_II_INERTIA)
     dut = _controller(arm, gains)
     rng = np.random.default_rng(3)
     n, dt = 6, 1e-3
@@ -122,16 +136,23 @@ def test_controller_update_is_the_documented_law(arm):
     ctx = plant.CreateDefaultContext()
     plant.SetPositions(ctx, q0)
     world, tip = plant.world_frame(), models.tip_frame
-    R_des = plant.CalcRelativeTransform(ctx, world, tip).rotation().matrix()
+    R_WT0 = plant.CalcRelativeTransform(ctx, world, tip).rotation().matrix()
     R_TS = plant.CalcRelativeTransform(ctx, tip, plant.GetFrameByName("tool_base"))
-    p_cmd = plant.CalcRelativeTransform(ctx, world, tip).translation() + [2e-3, -1e-3, 1e-3]
-    cmd = _command(p_cmd, rng.normal(0, 0.02, 3), rng.normal(0, 0.2, 3), fz=2.0)
+    p_tip0 = plant.CalcRelativeTransform(ctx, world, tip).translation()
+    p_cmd = p_tip0 + [2e-3, -1e-3, 1e-3]
+    normal = np.array([0.0, np.sin(0.2), np.cos(0.2)])  # a surface tilted 0.2 rad about x
+    omega = np.array([0.3, 0.0, 0.0])
+    cmd = _command(p_cmd, rng.normal(0, 0.02, 3), rng.normal(0, 0.2, 3), fz=2.0, n=normal, w=omega)
+    R_WF = surface_frame(cmd)
+    R_FT = R_WF.T @ R_WT0 @ RotationMatrixZ(0.01)
+    p_cmd_prev, v_cmd_prev = p_cmd - [1e-5, 2e-5, 0.0], rng.normal(0, 0.01, 3)
+    p_tip_prev, v_tip_prev = p_tip0 + rng.normal(0, 1e-5, 3), rng.normal(0, 0.01, 3)
     context = dut.CreateDefaultContext()
     samples = round(gains.sensor_tare_s / dt)  # the tare is complete: its zero is 0.3 N
     tare = (0.3 * samples, float(samples))
-    context.SetDiscreteState(
-        dut.filter_state_index, dut.filter_state(q_prev, v_hat, v_dob, w, R_des, tare)
-    )
+    x = dut.filter_state(q_prev, v_hat, v_dob, w, R_FT, tare, p_cmd=p_cmd_prev, p_tip=p_tip_prev)
+    x = dut.with_task_velocities(x, v_cmd_prev, v_tip_prev)
+    context.SetDiscreteState(dut.filter_state_index, x)
     dut.state_input.FixValue(context, np.r_[q, np.zeros(n)])
     dut.wrench_input.FixValue(context, wrench)
     dut.command_input.FixValue(context, cmd)
@@ -147,24 +168,29 @@ def test_controller_update_is_the_documented_law(arm):
         ctx, JacobianWrtVariable.kV, tip, [0, 0, 0], world, world
     ).get_coeffs()
     V = J @ v_hat
-    R_err = R_des @ X_WT.rotation().matrix().T
+    v_cmd = (v_cmd_prev + g_v * (p_cmd - p_cmd_prev)) / (1 + g_v * dt)
+    v_tip = (v_tip_prev + g_v * (X_WT.translation() - p_tip_prev)) / (1 + g_v * dt)
+    R_err = R_WF @ R_FT @ X_WT.rotation().matrix().T
     e_rot = 0.5 * np.array(
         [R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0], R_err[1, 0] - R_err[0, 1]]
     )
     kp, kd = np.array(gains.kp), np.array(gains.kd)
     c = Command(cmd)
-    p, v, a = (np.array([getattr(c, f"{q}{i}") for i in "xyz"]) for q in ("", "v", "a"))
+    a = np.array([c.ax, c.ay, c.az])
+    alpha = np.array([c.alx, c.aly, c.alz])
+    e_p_F = R_WF.T @ (p_cmd - X_WT.translation())
+    e_v_F = R_WF.T @ (v_cmd - v_tip)
     a_ref = (
         np.r_[
-            kp[3:] * e_rot - kd[3:] * V[:3],
-            kp[:3] * (p - X_WT.translation()) + kd[:3] * (v - V[3:]) + a,
+            kp[3:] * e_rot + kd[3:] * (omega - V[:3]) + alpha,
+            R_WF @ (kp[:3] * e_p_F + kd[:3] * e_v_F) + a,
         ]
         - bias
     )
     R_WS = (X_WT.rotation() @ R_TS.rotation()).matrix()
-    f_z = contact_force_W(R_WS, wrench[3:], models.tool_mass_kg)[2] - 0.3  # tared
-    a_ref[5] -= gains.kf[2] * (c.fz - f_z)
-    inertia = np.array(gains.nominal_inertia)
+    f_n = contact_force_W(R_WS, wrench[3:], models.tool_mass_kg) @ normal - 0.3  # tared
+    a_ref[3:] -= gains.kf[2] * (c.fz - f_n) * normal
+    inertia = np.array(TABLE_II_INERTIA)
     gravity = plant.CalcGravityGeneralizedForces(ctx)
     effort = np.array(
         [plant.get_joint_actuator(i).effort_limit() for i in plant.GetJointActuatorIndices()]
@@ -179,7 +205,80 @@ def test_controller_update_is_the_documented_law(arm):
     x_next = update.get_vector(dut.filter_state_index).get_value()
     for block, want in ((Q_PREV, q), (V_HAT, v_hat), (V_DOB, v_dob), (DOB_W, w)):
         np.testing.assert_allclose(dut.filter_block(x_next, block), want, rtol=1e-9, atol=1e-9)
-    np.testing.assert_array_equal(dut.desired_rotation(x_next), R_des)  # held
+    np.testing.assert_array_equal(dut.held_rotation(x_next), R_FT)  # held
+    np.testing.assert_allclose(dut.task_velocities(x_next), (v_cmd, v_tip), rtol=1e-9, atol=1e-12)
+
+
+def RotationMatrixZ(angle):
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+@pytest.mark.parametrize("posture_kp", [25.0, 0.0])
+def test_a_seven_dof_arm_holds_its_posture_while_pressed(posture_kp):
+    """The 7-DOF iiwa, its tip held where it starts and pressed by a constant 5 N up (as
+    by the work piece), started 0.15 rad along its null space off the posture: the
+    posture term brings the elbow back and holds it; without it the swing stays."""
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from drake_systems.station import add_station_models, make_cell
+
+    cell = make_cell("iiwa")
+    cplant, cmodels = make_control_plant("pen", cell)
+    q0 = cell.q_seed
+    ctx = cplant.CreateDefaultContext()
+    cplant.SetPositions(ctx, q0)
+    p_tip = cmodels.tip_frame.CalcPoseInWorld(ctx).translation()
+    J = _tip_jacobian(cplant, ctx, cmodels)
+    null = np.linalg.svd(J)[2][-1]
+    press = J.T @ np.r_[0.0, 0.0, 0.0, 0.0, 0.0, 5.0]  # a tip force as joint torques
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="tamsi"), builder
+    )
+    models = add_station_models(plant, "pen", cell=cell)
+    plant.Finalize()
+    plant.SetDefaultPositions(models.arm, q0 + 0.15 * null)
+    gains = ControllerGains(kf=(0,) * 6, posture_kp=posture_kp, posture_kd=10.0 if posture_kp else 0.0)
+    M = cplant.CalcMassMatrix(ctx)
+    gains = replace(gains, nominal_inertia=tuple(np.diag(M)))
+    dut = builder.AddSystem(
+        ImpedanceDobController(
+            control_plant=cplant,
+            tip_frame=cmodels.tip_frame,
+            sensor_frame=cmodels.sensor_frame,
+            tool_mass_kg=cmodels.tool_mass_kg,
+            gains=gains,
+        )
+    )
+    cmd = builder.AddSystem(ConstantVectorSource(_command(p_tip, stroke=-1.0)))
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(6)))
+    force = builder.AddSystem(ConstantVectorSource(press))
+    builder.Connect(plant.get_state_output_port(models.arm), dut.state_input)
+    builder.Connect(zero.get_output_port(), dut.wrench_input)
+    builder.Connect(cmd.get_output_port(), dut.command_input)
+    builder.Connect(dut.torque_output, plant.get_actuation_input_port(models.arm))
+    builder.Connect(force.get_output_port(), plant.get_applied_generalized_force_input_port())
+    sim = Simulator(builder.Build())
+    root = sim.get_mutable_context()
+    # the controller's posture is the start posture q0, not where the arm starts
+    sim.Initialize()
+    x = dut.GetMyContextFromRoot(root).get_discrete_state(dut.filter_state_index).get_value()
+    x = x.copy()
+    x[4 * 7 : 5 * 7] = q0
+    dut.GetMyMutableContextFromRoot(root).SetDiscreteState(dut.filter_state_index, x)
+    sim.AdvanceTo(2.0)
+    q = plant.GetPositions(plant.GetMyContextFromRoot(root), models.arm)
+    cplant.SetPositions(ctx, q)
+    tip = cmodels.tip_frame.CalcPoseInWorld(ctx).translation()
+    np.testing.assert_allclose(tip, p_tip, atol=5e-4)  # the task holds either way
+    swing = abs(np.dot(q - q0, null))
+    if posture_kp:
+        assert swing < 0.01
+    else:
+        assert swing > 0.1
 
 
 def test_the_controller_tares_its_sensor_over_the_first_samples(arm):
@@ -224,7 +323,7 @@ def test_controller_force_feedback_pushes_into_the_plate(arm):
     taus = {}
     for kf in (0.0, 0.15):
         dut = _controller(arm, ControllerGains(kf=(0, 0, kf, 0, 0, 0)))
-        c = _initialized_context(dut, q0)
+        c = _initialized_context(dut, q0, _command(p, fz=2.0))
         # a zero wrench reads as m g of contact force once the weight is removed; 2 N wanted
         dut.wrench_input.FixValue(c, np.zeros(6))
         dut.command_input.FixValue(c, _command(p, fz=2.0))
@@ -232,7 +331,7 @@ def test_controller_force_feedback_pushes_into_the_plate(arm):
         taus[kf] = update.get_vector(dut.torque_state_index).get_value()
     # the difference is I J^-1 [0; 0, 0, -Kf (2 - f)]: a downward acceleration
     J = _tip_jacobian(plant, ctx, models)
-    dq = np.linalg.solve(np.diag(ControllerGains().nominal_inertia), taus[0.15] - taus[0.0])
+    dq = np.linalg.solve(np.diag(TABLE_II_INERTIA), taus[0.15] - taus[0.0])
     a = J @ dq
     assert a[5] < 0 and abs(a[3]) < 1e-9 and abs(a[4]) < 1e-9
 
@@ -289,7 +388,10 @@ def test_stroke_order_source_emits_the_decoder_output():
 def _touch_source(num_strokes, **kwargs):
     kwargs.setdefault("contact_z_offset_m", -1e-4)
     return TouchTrajectorySource(
-        touch=touch_model("pen-short"), num_strokes=num_strokes, p_WLetter=p_WPlate, **kwargs
+        touch=touch_model("pen-short"),
+        num_strokes=num_strokes,
+        surface=make_surface("plate", p_WPlate),
+        **kwargs,
     )
 
 
@@ -460,8 +562,9 @@ def test_logger_columns(arm):
         tip_frame=models.tip_frame,
         sensor_frame=models.sensor_frame,
         tool_mass_kg=models.tool_mass_kg,
+        surface=make_surface("plate", p_WPlate),
     )
-    for name in ("x", "y", "z", "x_cmd", "y_cmd", "z_cmd", "fz", "fz_cmd", "q1", "q6", "tau6"):
+    for name in ("x", "y", "z", "u", "v", "u_cmd", "fz", "fz_cmd", "q1", "q6", "tau6"):
         assert name in dut.columns
     contact = Contact(np.zeros(size(Contact)))
     contact.fz, contact.fx, contact.area = 1.25, -0.1, 3e-7
