@@ -8,7 +8,7 @@ from pydrake.systems.analysis import Simulator
 
 from drake_systems.diagram import build_diagram, set_start_pose
 from drake_systems.reach import Q_SEED, solve_tip_ik
-from drake_systems.scenario import ControllerGains, Scenario
+from drake_systems.scenario import TABLE_II_INERTIA, ControllerGains, Scenario
 from drake_systems.signals import Command, Contact, index
 from drake_systems.station import make_control_plant, p_WPlate
 from hcvae.generate import latents_for_seed, stroke_order_model
@@ -23,7 +23,7 @@ def test_arm_inertia_matches_table_two(tool):
     ctx = plant.CreateDefaultContext()
     plant.SetPositions(ctx, q)
     diag = np.diag(plant.CalcMassMatrix(ctx))
-    np.testing.assert_allclose(diag, ControllerGains().nominal_inertia, rtol=0.3)
+    np.testing.assert_allclose(diag, TABLE_II_INERTIA, rtol=0.3)
     for i in plant.GetJointActuatorIndices():
         actuator = plant.get_joint_actuator(i)
         assert actuator.default_rotor_inertia() > 0 and actuator.effort_limit() < np.inf

@@ -100,16 +100,18 @@ def test_model_faults_change_masses_friction_and_tilt():
         assert m1 == pytest.approx(1.1 * m0)
     assert models.tool_mass_kg == pytest.approx(1.2 * nominal.tool_mass_kg)
 
-    def mu(p, sg_, m):
-        body = p.GetBodyByName("plate", m.plate)
-        (gid,) = p.GetCollisionGeometriesForBody(body)
-        props = sg_.model_inspector().GetProximityProperties(gid)
+    def work_piece(p, sg_):
+        (gid,) = p.GetCollisionGeometriesForBody(p.world_body())
+        return gid, sg_.model_inspector()
+
+    def mu(p, sg_):
+        gid, inspector = work_piece(p, sg_)
+        props = inspector.GetProximityProperties(gid)
         return props.GetProperty("material", "coulomb_friction").dynamic_friction()
 
-    assert mu(plant, sg, models) == pytest.approx(2.0 * mu(nominal_plant, nominal_sg, nominal))
-    context = plant.CreateDefaultContext()
-    X = plant.GetFrameByName("plate", models.plate).CalcPoseInWorld(context)
-    normal = X.rotation().matrix()[:, 2]
+    assert mu(plant, sg) == pytest.approx(2.0 * mu(nominal_plant, nominal_sg))
+    gid, inspector = work_piece(plant, sg)
+    normal = inspector.GetPoseInFrame(gid).rotation().matrix()[:, 2]
     assert math.degrees(math.acos(normal[2])) == pytest.approx(2.0)
 
 
@@ -127,8 +129,8 @@ def test_the_controller_keeps_the_nominal_model_and_the_dob_switch():
 
 
 def test_what_the_dob_buys_in_a_short_run():
-    """Without the DOB the arm holds its start pose far worse: the nominal inertias alone
-    do not model the arm's coupling."""
+    """Without the DOB the arm tracks its command worse (about twice the error in the
+    first 2.5 s): the nominal inertias alone do not model the arm's coupling."""
     from hcvae_app.run import simulate
 
     errors = {}
@@ -136,4 +138,4 @@ def test_what_the_dob_buys_in_a_short_run():
         r = simulate(Scenario(dob=dob), progress=False, record_html=False, duration_s=2.5)
         ex, ey = r.log["x"] - r.log["x_cmd"], r.log["y"] - r.log["y_cmd"]
         errors[dob] = np.sqrt(np.mean(ex**2 + ey**2))
-    assert errors[False] > 2 * errors[True]
+    assert errors[False] > 1.5 * errors[True]

@@ -16,14 +16,13 @@ from hcvae_app.fit import FitError, check_fit
 from hcvae_app.marks import MARK_BAND_M, MarkImage, precision
 from hcvae_app.metrics import run_warnings
 
-P_PLATE = np.array([0.45, 0.0, 0.1])
 STROKE = np.array([[-0.01, 0.0, 1.0, 0.01, 0.0, 1.0]])  # one 20 mm stroke along x
 
 
 def _command(xy, fz=1.0, stroke=0):
     c = np.zeros((size(Command), len(xy)))
-    c[index(Command, "x")] = xy[:, 0] + P_PLATE[0]
-    c[index(Command, "y")] = xy[:, 1] + P_PLATE[1]
+    c[index(Command, "u")] = xy[:, 0]
+    c[index(Command, "v")] = xy[:, 1]
     c[index(Command, "fz")] = fz
     c[index(Command, "stroke")] = stroke
     return c
@@ -33,8 +32,7 @@ def _check(command, tool="pen"):
     return check_fit(
         command,
         STROKE,
-        p_WPlate=P_PLATE,
-        plate_half_extent_m=np.array([0.1, 0.1]),
+        half_extent_m=np.array([0.1, 0.1]),
         tool=tool,
         safety_force_n=60.0,
         touch_name="t",
@@ -65,8 +63,7 @@ def test_force_past_the_tool_or_safety_and_a_drawing_off_the_plate_are_refused()
         check_fit(
             _command(off),
             shifted,
-            p_WPlate=P_PLATE,
-            plate_half_extent_m=np.array([0.1, 0.1]),
+            half_extent_m=np.array([0.1, 0.1]),
             tool="pen",
             safety_force_n=60.0,
             touch_name="t",
@@ -86,15 +83,14 @@ def test_every_shipped_letter_and_touch_fits():
             g = generate_letter(char, touch, seed=3)
             cmd = to_robot_command(g.strokes)
             c = np.zeros((size(Command), len(cmd.t)))
-            c[index(Command, "x")] = cmd.position[:, 0] + P_PLATE[0]
-            c[index(Command, "y")] = cmd.position[:, 1] + P_PLATE[1]
+            c[index(Command, "u")] = cmd.position[:, 0]
+            c[index(Command, "v")] = cmd.position[:, 1]
             c[index(Command, "fz")] = cmd.force
             c[index(Command, "stroke")] = cmd.stroke
             report = check_fit(
                 c,
                 g.points,
-                p_WPlate=P_PLATE,
-                plate_half_extent_m=np.array([0.1, 0.1]),
+                half_extent_m=np.array([0.1, 0.1]),
                 tool=tool,
                 safety_force_n=60.0,
                 touch_name=touch,

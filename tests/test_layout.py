@@ -17,6 +17,8 @@ DIAGRAM_MODULES = {
     "station",
     "reach",
     "force_logger",
+    "arm",
+    "surfaces",
 }
 
 
