@@ -20,7 +20,8 @@ def draw_mark(ax, image, extent_m, mode: str, vmax: float | None = None):
 
 
 def plot_plate(result, ax=None, title: str | None = None):
-    """The plate's mark map: ink coverage (pen) or removed depth (grinding tool)."""
+    """The work piece's mark map in its coordinates (u, v): ink coverage (pen) or removed
+    depth (grinding tool)."""
     fig = None
     if ax is None:
         fig, ax = new_figure(figsize=(5, 5))
@@ -42,8 +43,13 @@ def plot_plate(result, ax=None, title: str | None = None):
     label = "ink" if result.mark_mode == "ink" else "wear"
     if fig is not None and label == "wear":
         fig.colorbar(im, ax=ax, label="removed depth [µm]", shrink=0.8)
-    ax.set_xlabel("x on plate [mm]")
-    ax.set_ylabel("y on plate [mm]")
+    surface = s.get("cell", {}).get("surface", "plate")
+    if surface == "plate":
+        ax.set_xlabel("x on plate [mm]")
+        ax.set_ylabel("y on plate [mm]")
+    else:  # the surface's own coordinates; a cylinder unrolled
+        ax.set_xlabel(f"u on {surface} [mm]")
+        ax.set_ylabel(f"v on {surface} [mm]")
     written = s["scenario"].get("text") or s["scenario"]["char"]
     default = f"'{written}' {s['touch_model']}, {s['scenario']['tool']} ({label})"
     if s.get("mark_precision") is not None:

@@ -45,6 +45,8 @@ AXES = (
     "fault",
     "seed",
     "touch_method",
+    "arm",
+    "surface",
 )
 METRICS = (
     "completed",
@@ -83,6 +85,8 @@ class Grid:
         height_offset_mm: commanded height offsets. force_control, dob: on/off.
         fault: faults, one grid value each: "none" or NAME:VALUE (several joined by "+").
         seed: None for z = 0, or latent seeds. touch_method: cvae, promp, dmp.
+        arm: arms (a name or a URDF/SDF path). surface: work pieces (plate, tilted:DEG,
+            cylinder:RADIUS_M, mesh:PATH.obj), each placed as `hcvae-run` places it.
     """
 
     char: tuple[str, ...] = ("A",)
@@ -94,6 +98,8 @@ class Grid:
     fault: tuple[str, ...] = ("none",)
     seed: tuple[int | None, ...] = (None,)
     touch_method: tuple[str, ...] = ("cvae",)
+    arm: tuple[str, ...] = ("arm6",)
+    surface: tuple[str, ...] = ("plate",)
 
     @classmethod
     def from_mapping(cls, data: dict) -> Grid:
@@ -148,13 +154,19 @@ class Grid:
         for t in self.touch:
             for m in self.touch_method:
                 touch_model(t, method=m)  # raises, naming the touches available
-        tools_checked = set()
+        from drake_systems.diagram import cell_of
+
+        tools_checked, cells_checked = set(), set()
         for row in self.rows():
             scenario = scenario_of(row)
             key = (row["touch"], row["tool"], row["touch_method"])
             if key not in tools_checked:
                 _ = scenario.resolved_tool
                 tools_checked.add(key)
+            key = (row["arm"], row["surface"], scenario.resolved_tool)
+            if key not in cells_checked:
+                cell_of(scenario)  # an arm or surface that cannot be used, out of reach
+                cells_checked.add(key)
 
 
 def _read(axis: str, value):
@@ -184,6 +196,8 @@ def scenario_of(row: dict):
         faults=Faults.parse(str(row["fault"]).split("+")),
         seed=row["seed"],
         touch_method=row["touch_method"],
+        arm=row.get("arm", "arm6"),
+        surface=row.get("surface", "plate"),
     )
 
 
@@ -200,6 +214,11 @@ def run_id(row: dict) -> str:
         f"seed{row['seed']}" if row["seed"] is not None else "z0",
         row["touch_method"],
     ]
+    # the cell, where it is not the shipped one (older run names stay as they were)
+    if row.get("arm", "arm6") != "arm6":
+        parts.append(Path(row["arm"]).stem)
+    if row.get("surface", "plate") != "plate":
+        parts.append(Path(row["surface"]).stem if row["surface"].startswith("mesh:") else row["surface"])
     return re.sub(r"[^A-Za-z0-9.+=_-]", "_", "_".join(parts).replace(":", "="))
 
 

@@ -43,6 +43,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--seeds", default=None, help="latent seeds, e.g. 0,1,2 (none: z = 0)")
     parser.add_argument("--touch-method", default=None, help="cvae, promp, dmp")
+    parser.add_argument("--arm", default=None, help="arms, e.g. arm6,iiwa (or URDF/SDF paths)")
+    parser.add_argument(
+        "--surface", action="append", default=None, help="a work piece, repeatable: plate, "
+        "tilted:DEG, cylinder:RADIUS_M, mesh:PATH.obj",
+    )
     parser.add_argument("--out", type=Path, required=True, help="the sweep's folder")
     parser.add_argument("--address", default=None, help="join this Ray cluster (default: local)")
     parser.add_argument("--cpus", type=int, default=None, help="local Ray workers (default: cores)")
@@ -66,11 +71,14 @@ def run(args: argparse.Namespace) -> None:
         ("dob", args.dob),
         ("seed", args.seeds),
         ("touch_method", args.touch_method),
+        ("arm", args.arm),
     ):
         if value is not None:
             data[axis] = _list(value)
     if args.fault is not None:
         data["fault"] = args.fault
+    if args.surface is not None:
+        data["surface"] = args.surface
     if args.cpus is not None and args.cpus < 1:
         raise ValueError("--cpus must be at least 1")
     grid = Grid.from_mapping(data)

@@ -1,0 +1,246 @@
+"""Real arms and curved work pieces: the surfaces' frames and coordinates (system level),
+the arm loader's preparation and refusals, the command's surface frame, and a user's
+mistakes as one line and exit 2."""
+
+import math
+import textwrap
+
+import numpy as np
+import pytest
+
+from drake_systems.arm import ArmError, describe_arm
+from drake_systems.signals import Command, index, span
+from drake_systems.surfaces import SurfaceError, SurfaceSpec, make_surface
+
+CENTRE = np.array([0.4, -0.05, 0.12])
+
+
+def _dome(path, radius=0.25):
+    """A convex .obj work piece: a sphere of `radius` (an icosphere, 2562 vertices)."""
+    import trimesh
+
+    trimesh.creation.icosphere(subdivisions=4, radius=radius).export(path)
+    return path
+
+
+def test_plate_and_tilted_plate_frames():
+    plate = make_surface("plate", CENTRE)
+    uv = np.array([[0.01, -0.02], [0.0, 0.0]])
+    np.testing.assert_allclose(plate.point(uv, 0.003), np.c_[uv, [0.003, 0.003]] + CENTRE)
+    np.testing.assert_allclose(plate.frames(uv), np.broadcast_to(np.eye(3), (2, 3, 3)))
+    tilted = make_surface("tilted:30", CENTRE)
+    n = tilted.frames(uv)[:, :, 2]
+    np.testing.assert_allclose(n, np.tile([0, -0.5, math.sqrt(3) / 2], (2, 1)), atol=1e-12)
+    # (0, v) moves up the slope: along the plate's rotated y
+    p = tilted.point(np.array([[0.0, 0.02]]))[0] - CENTRE
+    np.testing.assert_allclose(p, 0.02 * np.array([0, math.sqrt(3) / 2, 0.5]), atol=1e-12)
+
+
+def test_cylinder_wraps_the_letter_around_its_axis():
+    r = 0.1
+    cyl = make_surface("cylinder:0.1", CENTRE)
+    theta = 0.3
+    uv = np.array([[0.02, r * theta]])  # v is the arc length around the axis
+    p = cyl.point(uv, 0.0)[0] - CENTRE
+    np.testing.assert_allclose(p, [0.02, r * math.sin(theta), r * math.cos(theta) - r], atol=1e-12)
+    R = cyl.frames(uv)[0]
+    np.testing.assert_allclose(R[:, 2], [0, math.sin(theta), math.cos(theta)], atol=1e-12)
+    np.testing.assert_allclose(R[:, 0], [1, 0, 0], atol=1e-12)  # u along the axis
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+    # a point above the surface maps back to its (u, v, h): the unrolled coordinates
+    h = 0.004
+    back = cyl.coordinates(cyl.point(uv, h))[0]
+    np.testing.assert_allclose(back, [0.02, r * theta, h], atol=1e-12)
+    # the letter stays within 60 degrees of the top
+    assert cyl.half_extent_uv[1] == pytest.approx(0.1)
+    assert make_surface("cylinder:0.05").half_extent_uv[1] == pytest.approx(0.05 * math.pi / 3)
+
+
+def test_a_mesh_is_written_on_along_its_tangent_plane(tmp_path):
+    dome = make_surface(f"mesh:{_dome(tmp_path / 'dome.obj')}", CENTRE)
+    # the centre is the mesh's top, its normal up
+    np.testing.assert_allclose(dome.point(np.zeros((1, 2)))[0], CENTRE, atol=1e-9)
+    np.testing.assert_allclose(dome.frames(np.zeros((1, 2)))[0][:, 2], [0, 0, 1], atol=1e-3)
+    # a point of the letter is the sphere's point straight under it, the normal radial
+    uv = np.array([[0.03, -0.02]])
+    p = dome.point(uv)[0] - CENTRE + [0, 0, 0.25]
+    assert np.linalg.norm(p) == pytest.approx(0.25, abs=2e-4)  # on the (faceted) sphere
+    np.testing.assert_allclose(p[:2], uv[0], atol=1e-9)
+    n = dome.frames(uv)[0][:, 2]
+    assert math.degrees(math.acos(n @ (p / np.linalg.norm(p)))) < 1.0
+    back = dome.coordinates(dome.point(uv, 0.002))[0]
+    np.testing.assert_allclose(back, [*uv[0], 0.002], atol=1e-9)
+    dome.check_convex_under(uv)  # convex: no complaint
+    with pytest.raises(SurfaceError, match="leaves the mesh"):
+        dome.point(np.array([[0.3, 0.0]]))
+
+
+def test_a_concave_mesh_under_the_drawing_is_refused(tmp_path):
+    import trimesh
+
+    # a box with a dent in its top: its convex hull (Drake's compliant .obj) fills it
+    box = trimesh.creation.box((0.2, 0.2, 0.05))
+    dent = trimesh.creation.box((0.04, 0.04, 0.04))
+    dent.apply_translation([0.03, 0.0, 0.025])
+    mesh = box.difference(dent) if trimesh.interfaces.blender.exists else None
+    if mesh is None:  # no boolean engine here: dent the top vertices by hand
+        grid = trimesh.creation.box((0.2, 0.2, 0.05)).subdivide().subdivide().subdivide()
+        v = grid.vertices.copy()
+        top = (v[:, 2] > 0.024) & (np.abs(v[:, 0] - 0.03) < 0.02) & (np.abs(v[:, 1]) < 0.02)
+        v[top, 2] -= 0.004
+        mesh = trimesh.Trimesh(v, grid.faces)
+    mesh.export(tmp_path / "dented.obj")
+    surface = make_surface(f"mesh:{tmp_path / 'dented.obj'}")
+    with pytest.raises(SurfaceError, match="concave under the drawing"):
+        surface.check_convex_under(np.array([[0.03, 0.0]]) - [0.0, 0.0])
+
+
+@pytest.mark.parametrize(
+    "spec, message",
+    [
+        ("sphere:1", "unknown surface kind 'sphere'"),
+        ("cylinder:0", "the radius must be positive"),
+        ("cylinder:-0.1", "the radius must be positive"),
+        ("cylinder:abc", "is not a number"),
+        ("tilted:95", "within"),
+        ("mesh:/no/such.obj", "no such file"),
+        ("mesh:part.stl", "an .obj file"),
+        ("plate:3", "plate takes no value"),
+    ],
+)
+def test_bad_surfaces_are_named(spec, message):
+    with pytest.raises(SurfaceError, match=message):
+        SurfaceSpec.parse(spec)
+
+
+def test_the_pybullet_arms_are_prepared():
+    xarm = describe_arm("xarm6")
+    assert xarm.num_joints == 6 and xarm.root == "link_base" and xarm.flange == "link6"
+    panda = describe_arm("panda")
+    assert panda.num_joints == 7 and panda.flange == "panda_hand"  # past link8 and the hand
+    assert set(panda.held) == {"panda_finger_joint1", "panda_finger_joint2"}
+    iiwa = describe_arm("iiwa")
+    assert iiwa.num_joints == 7 and iiwa.flange == "lbr_iiwa_link_7" and iiwa.held == ()
+    assert "<collision" not in iiwa.xml  # the tool is the one thing that touches
+
+
+def _urdf(tmp_path, joints: int, mesh: str | None = None) -> str:
+    """A chain of `joints` revolute joints, each link a 0.1 m capsule of 1 kg."""
+    links, body = [], []
+    visual = f'<visual><geometry><mesh filename="{mesh}"/></geometry></visual>' if mesh else ""
+    for i in range(joints + 1):
+        links.append(
+            f'<link name="l{i}"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" '
+            f'izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>{visual}</link>'
+        )
+    for i in range(joints):
+        axis = "0 0 1" if i % 2 == 0 else "0 1 0"
+        body.append(
+            f'<joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/>'
+            f'<origin xyz="0 0 0.1"/><axis xyz="{axis}"/>'
+            f'<limit lower="-3" upper="3" effort="50" velocity="2"/></joint>'
+        )
+    path = tmp_path / f"chain{joints}.urdf"
+    path.write_text(f'<robot name="chain">{"".join(links)}{"".join(body)}</robot>')
+    return str(path)
+
+
+def test_an_arm_is_refused_for_too_few_joints_or_a_missing_flange(tmp_path):
+    with pytest.raises(ArmError, match="5 revolute joints .* a 6- or 7-DOF arm is needed"):
+        describe_arm(_urdf(tmp_path, 5))
+    with pytest.raises(ArmError, match="--flange tool0: no such link"):
+        describe_arm(_urdf(tmp_path, 6), "tool0")
+    with pytest.raises(ArmError, match="no such file"):
+        describe_arm(str(tmp_path / "none.urdf"))
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot><link name='a'>")
+    with pytest.raises(ArmError, match="cannot read"):
+        describe_arm(str(bad))
+
+
+def test_a_missing_mesh_gives_no_visual_not_a_failed_load(tmp_path):
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from drake_systems.station import make_parser
+
+    arm = describe_arm(_urdf(tmp_path, 6, mesh="package://nowhere/link.stl"))
+    assert arm.dropped_visuals == 7 and "<visual" not in arm.xml
+    plant = MultibodyPlant(0.0)
+    (instance,) = make_parser(plant).AddModelsFromString(arm.xml, arm.format)
+    plant.Finalize()
+    assert plant.num_actuators() == 6 and plant.num_positions() == 6
+
+
+def test_the_command_carries_the_surface_frame_and_coordinates():
+    """On a cylinder the touch is drawn in (u, v): each command sample is the surface's
+    point at its (u, v) and height, with the surface's frame there."""
+    from drake_systems.touch_trajectory_source import TouchTrajectorySource
+    from hcvae.generate import stroke_order_model, touch_model
+
+    cyl = make_surface("cylinder:0.08", CENTRE)
+    dut = TouchTrajectorySource(
+        touch=touch_model("pen-short"), num_strokes=2, surface=cyl, contact_z_offset_m=-1e-4
+    )
+    context = dut.CreateDefaultContext()
+    dut.stroke_points_input.FixValue(context, stroke_order_model("T").decode().reshape(-1))
+    traj = dut.trajectory(context)
+    values = np.array([traj.value(t)[:, 0] for t in np.arange(0, traj.end_time(), 0.01)])
+    drawing = values[:, index(Command, "stroke")] >= 0
+    uv = values[:, span(Command, "u", "v")]
+    p = values[:, span(Command, "x", "z")]
+    np.testing.assert_allclose(p[drawing], cyl.point(uv[drawing], -1e-4), atol=1e-12)
+    frames = cyl.frames(uv)
+    np.testing.assert_allclose(values[:, span(Command, "nx", "nz")], frames[:, :, 2], atol=1e-12)
+    np.testing.assert_allclose(values[:, span(Command, "tx", "tz")], frames[:, :, 0], atol=1e-12)
+    assert np.ptp(uv[drawing, 1]) > 0.01  # the letter spans the arc: the normal turns
+    # the commanded velocity is the path's derivative
+    v = values[:, span(Command, "vx", "vz")]
+    t = np.arange(0, traj.end_time(), 0.01)
+    np.testing.assert_allclose(np.gradient(p, t, axis=0)[5:-5], v[5:-5], atol=0.01)
+
+
+def _cli_error(capsys, *args) -> str:
+    from hcvae_app.commands.run_diagram import main
+
+    assert main(["--char", "A", "--no-html", *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: "), err
+    return err[0]
+
+
+def test_bad_arms_and_surfaces_exit_2_with_one_line(capsys, tmp_path):
+    out = ["--out", str(tmp_path / "run")]
+    assert "no such file" in _cli_error(capsys, "--arm", str(tmp_path / "x.urdf"), *out)
+    assert "6- or 7-DOF" in _cli_error(capsys, "--arm", _urdf(tmp_path, 5), *out)
+    assert "no such link" in _cli_error(capsys, "--arm", "iiwa", "--flange", "tool0", *out)
+    assert "outside the reach" in _cli_error(capsys, "--work-piece", "3,0,0", *out)
+    assert "radius must be positive" in _cli_error(capsys, "--surface", "cylinder:0", *out)
+    assert "unknown surface kind" in _cli_error(capsys, "--surface", "cone:1", *out)
+    assert "6 comma-separated numbers" in _cli_error(capsys, "--base-pose", "1,2", *out)
+    assert not (tmp_path / "run").exists()  # refused before anything is written
+
+
+def test_the_log_gives_u_v_and_the_normal_force_on_a_tilted_plate():
+    """A short run on a 20-degree plate: u, v of the tip follow their command, the force
+    is along the tilted normal (pressing, near its reference), and the marks lie in the
+    surface's coordinates under the letter's first line."""
+    from drake_systems.scenario import Scenario
+    from hcvae_app.run import simulate
+
+    r = simulate(
+        Scenario(char="A", surface="tilted:20"), progress=False, record_html=False, duration_s=2.5
+    )
+    log = r.log
+    drawing = log["stroke"] >= 0
+    assert drawing.sum() > 500
+    np.testing.assert_allclose(log["u"][drawing], log["u_cmd"][drawing], atol=1e-3)
+    np.testing.assert_allclose(log["v"][drawing], log["v_cmd"][drawing], atol=1e-3)
+    assert abs(np.mean(log["fz"][drawing] - log["fz_cmd"][drawing])) < 0.2
+    # the world z of the contact force is the normal force's cos 20 share
+    assert r.summary["cell"]["surface"] == "tilted:20"
+    first = np.asarray(r.summary["stroke_points"])[0]
+    marked = r.marks[r.marks[:, 3] > 0]
+    assert len(marked) > 100
+    a, b = first[:2], first[3:5]
+    d = np.abs(np.cross(b - a, marked[:, :2] - a)) / np.linalg.norm(b - a)
+    assert np.median(d) < 2e-3
