@@ -24,8 +24,6 @@ import tempfile
 from datetime import UTC, datetime
 from pathlib import Path
 
-import numpy as np
-
 from hcvae.pipeline import cpu_model
 from hcvae_common.atomic import atomic_write_text
 
@@ -78,7 +76,9 @@ def figure(rows: list[dict], arms, surface_labels, path: Path) -> None:
     from hcvae_common.figures import new_figure, save_figure
 
     fig, axes = new_figure(
-        len(arms), len(surface_labels), figsize=(3.2 * len(surface_labels), 3.4 * len(arms)),
+        len(arms),
+        len(surface_labels),
+        figsize=(3.2 * len(surface_labels), 3.4 * len(arms)),
         squeeze=False,
     )
     for row in rows:
@@ -135,7 +135,11 @@ def main(argv=None) -> int:
     }
     result = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "machine": {"cpu": cpu_model(), "cores": os.cpu_count(), "python": platform.python_version()},
+        "machine": {
+            "cpu": cpu_model(),
+            "cores": os.cpu_count(),
+            "python": platform.python_version(),
+        },
         "command": "python bench/bench_arms.py",
         "targets": TARGETS,
         "met": met,

@@ -312,9 +312,9 @@ class _UrdfTree:
                 continue
             t = ET.SubElement(self.element, "transmission", name=f"{joint}_transmission")
             ET.SubElement(t, "type").text = "transmission_interface/SimpleTransmission"
-            ET.SubElement(ET.SubElement(t, "joint", name=joint), "hardwareInterface").text = (
-                "hardware_interface/EffortJointInterface"
-            )
+            ET.SubElement(
+                ET.SubElement(t, "joint", name=joint), "hardwareInterface"
+            ).text = "hardware_interface/EffortJointInterface"
             ET.SubElement(t, "actuator", name=f"{joint}_motor")
 
     def drop_collisions(self):

@@ -36,9 +36,9 @@ from drake_systems.station import (
     make_control_plant,
 )
 from drake_systems.stroke_order_source import StrokeOrderSource
+from drake_systems.surfaces import surface_half_extent_m
 from drake_systems.touch_trajectory_source import TouchTrajectorySource
 from drake_systems.wrist_force_sensor import WristForceSensor
-from drake_systems.surfaces import surface_half_extent_m
 from hcvae.generate import latents_for_seed, place_text, text_models, touch_model
 
 _POSITION = span(Command, "x", "z")
@@ -87,9 +87,7 @@ def start_pose(handles: DiagramHandles, root_context: Context) -> np.ndarray:
 
 def _start_pose(control_plant, control_models, cell: Cell, first_command) -> np.ndarray:
     p_WTip, normal = first_command[_POSITION], first_command[_NORMAL]
-    q0 = solve_tip_ik(
-        control_plant, control_models.tip_frame, p_WTip, cell.q_seed, axis_W=-normal
-    )
+    q0 = solve_tip_ik(control_plant, control_models.tip_frame, p_WTip, cell.q_seed, axis_W=-normal)
     if q0 is None:
         raise OutOfReachError(
             f"the first command point ({p_WTip[0]:.3f}, {p_WTip[1]:.3f}, {p_WTip[2]:.3f}) m is "

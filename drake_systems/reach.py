@@ -152,5 +152,7 @@ def find_work_piece(
             if score > best[0]:
                 best = (score, centre, q)
     if best[1] is None:
-        raise OutOfReachError("found no place in front of the arm that it reaches with the tool down")
+        raise OutOfReachError(
+            "found no place in front of the arm that it reaches with the tool down"
+        )
     return best[1], best[2]

@@ -268,7 +268,9 @@ class Scenario:
         if self.work_piece is not None and (
             len(self.work_piece) != 3 or not all(math.isfinite(v) for v in self.work_piece)
         ):
-            raise ValueError(f"the work piece's centre needs 3 finite numbers, got {self.work_piece}")
+            raise ValueError(
+                f"the work piece's centre needs 3 finite numbers, got {self.work_piece}"
+            )
         if self.tool is not None:
             check_tool(self.tool)
         if self.touch_method not in TOUCH_METHODS:

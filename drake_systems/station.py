@@ -256,9 +256,7 @@ def _control_plant(tool: str, arm: ArmDescription, X_WB: RigidTransform):
     )
 
 
-def make_control_plant(
-    tool: str, cell: Cell | None = None
-) -> tuple[MultibodyPlant, StationModels]:
+def make_control_plant(tool: str, cell: Cell | None = None) -> tuple[MultibodyPlant, StationModels]:
     """A finalized plant of the arm and tool alone, for the controller's kinematics."""
     cell = shipped_cell() if cell is None else cell
     return _control_plant(tool, cell.arm, cell.X_WB)

@@ -391,4 +391,3 @@ def make_surface(spec: str | SurfaceSpec, centre_W=(0.0, 0.0, 0.0)) -> Surface:
 def surface_half_extent_m(spec: str | SurfaceSpec) -> np.ndarray:
     """|u|, |v| [m] a drawing may reach on the surface of `spec`, wherever it is placed."""
     return np.asarray(make_surface(spec).half_extent_uv)
-

@@ -150,7 +150,9 @@ class TouchTrajectorySource(LeafSystem):
         # 0.1 m cylinder, 0.1 m/s of travel asks 0.1 m/s^2 towards the axis, 1 mm of error
         # on Table II's soft normal axis without it); zero on the plate, whose J is fixed
         J_rate = np.gradient(J, cmd.t, axis=0) if len(cmd.t) > 1 else np.zeros_like(J)
-        acceleration = np.einsum("kij,kj->ki", J, uvh_acc) + np.einsum("kij,kj->ki", J_rate, uvh_rate)
+        acceleration = np.einsum("kij,kj->ki", J, uvh_acc) + np.einsum(
+            "kij,kj->ki", J_rate, uvh_rate
+        )
         frames = self.surface.frames(uv)
         omega, alpha = _angular_rates(frames, cmd.t)
         values = np.c_[

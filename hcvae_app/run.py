@@ -231,9 +231,7 @@ def surface_contacts(contacts: np.ndarray, surface: Surface) -> np.ndarray:
         centre = out[touching, index(Contact, "cx") : index(Contact, "cz") + 1]
         force = out[touching, index(Contact, "fx") : index(Contact, "fz") + 1]
         out[touching, index(Contact, "fz")] = surface.normal_force(force, centre)
-        out[touching, index(Contact, "cx") : index(Contact, "cz") + 1] = surface.coordinates(
-            centre
-        )
+        out[touching, index(Contact, "cx") : index(Contact, "cz") + 1] = surface.coordinates(centre)
     return out
 
 
@@ -286,7 +284,10 @@ def _advance(
             t = min(end_time, t + CHECK_PERIOD_S)
             try:
                 simulator.AdvanceTo(t)
-            except (RuntimeError, np.linalg.LinAlgError) as e:  # the solver's own failure, e.g. on a NaN
+            except (
+                RuntimeError,
+                np.linalg.LinAlgError,
+            ) as e:  # the solver's own failure, e.g. on a NaN
                 first_line = str(e).splitlines()[0]
                 return f"the simulation failed at t = {root.get_time():.3f} s: {first_line}"
             log = contact_sink.FindLog(root)

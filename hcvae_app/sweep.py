@@ -218,7 +218,9 @@ def run_id(row: dict) -> str:
     if row.get("arm", "arm6") != "arm6":
         parts.append(Path(row["arm"]).stem)
     if row.get("surface", "plate") != "plate":
-        parts.append(Path(row["surface"]).stem if row["surface"].startswith("mesh:") else row["surface"])
+        parts.append(
+            Path(row["surface"]).stem if row["surface"].startswith("mesh:") else row["surface"]
+        )
     return re.sub(r"[^A-Za-z0-9.+=_-]", "_", "_".join(parts).replace(":", "="))
 
 

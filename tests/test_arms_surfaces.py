@@ -3,7 +3,6 @@ the arm loader's preparation and refusals, the command's surface frame, and a us
 mistakes as one line and exit 2."""
 
 import math
-import textwrap
 
 import numpy as np
 import pytest
@@ -78,21 +77,16 @@ def test_a_mesh_is_written_on_along_its_tangent_plane(tmp_path):
 def test_a_concave_mesh_under_the_drawing_is_refused(tmp_path):
     import trimesh
 
-    # a box with a dent in its top: its convex hull (Drake's compliant .obj) fills it
-    box = trimesh.creation.box((0.2, 0.2, 0.05))
-    dent = trimesh.creation.box((0.04, 0.04, 0.04))
-    dent.apply_translation([0.03, 0.0, 0.025])
-    mesh = box.difference(dent) if trimesh.interfaces.blender.exists else None
-    if mesh is None:  # no boolean engine here: dent the top vertices by hand
-        grid = trimesh.creation.box((0.2, 0.2, 0.05)).subdivide().subdivide().subdivide()
-        v = grid.vertices.copy()
-        top = (v[:, 2] > 0.024) & (np.abs(v[:, 0] - 0.03) < 0.02) & (np.abs(v[:, 1]) < 0.02)
-        v[top, 2] -= 0.004
-        mesh = trimesh.Trimesh(v, grid.faces)
-    mesh.export(tmp_path / "dented.obj")
+    # a slab whose top has a 4 mm dent: its convex hull (Drake's compliant .obj) fills it
+    slab = trimesh.creation.box((0.2, 0.2, 0.05)).subdivide().subdivide().subdivide()
+    v = slab.vertices.copy()
+    dent = (v[:, 2] > 0.024) & (np.abs(v[:, 0] - 0.03) < 0.02) & (np.abs(v[:, 1]) < 0.02)
+    v[dent, 2] -= 0.004
+    trimesh.Trimesh(v, slab.faces).export(tmp_path / "dented.obj")
     surface = make_surface(f"mesh:{tmp_path / 'dented.obj'}")
+    surface.check_convex_under(np.array([[-0.05, 0.0]]))  # the flat part is its own hull
     with pytest.raises(SurfaceError, match="concave under the drawing"):
-        surface.check_convex_under(np.array([[0.03, 0.0]]) - [0.0, 0.0])
+        surface.check_convex_under(np.array([[0.03, 0.0]]))
 
 
 @pytest.mark.parametrize(
@@ -167,6 +161,7 @@ def test_a_missing_mesh_gives_no_visual_not_a_failed_load(tmp_path):
     assert arm.dropped_visuals == 7 and "<visual" not in arm.xml
     plant = MultibodyPlant(0.0)
     (instance,) = make_parser(plant).AddModelsFromString(arm.xml, arm.format)
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(arm.root, instance))
     plant.Finalize()
     assert plant.num_actuators() == 6 and plant.num_positions() == 6
 
@@ -242,5 +237,38 @@ def test_the_log_gives_u_v_and_the_normal_force_on_a_tilted_plate():
     marked = r.marks[r.marks[:, 3] > 0]
     assert len(marked) > 100
     a, b = first[:2], first[3:5]
-    d = np.abs(np.cross(b - a, marked[:, :2] - a)) / np.linalg.norm(b - a)
+    e, m = b - a, marked[:, :2] - a
+    d = np.abs(e[0] * m[:, 1] - e[1] * m[:, 0]) / np.linalg.norm(e)
     assert np.median(d) < 2e-3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "arm, surface", [("xarm6", "plate"), ("panda", "tilted:20"), ("iiwa", "cylinder:0.1")]
+)
+def test_each_shipped_arm_writes_a_legible_letter(arm, surface):
+    """End to end on each real arm shipped: the run completes, the letter reads back as
+    'A', the force and the (u, v) tracking stay near the targets (tolerant bounds)."""
+    from drake_systems.scenario import Scenario
+    from hcvae_app.run import simulate
+
+    s = simulate(
+        Scenario(char="A", arm=arm, surface=surface), progress=False, record_html=False
+    ).summary
+    assert s["completed"] and s["glyphs"][0]["read_as"] == "A"
+    assert s["force_rmse_n"] < 0.25 and s["position_rmse_xy_m"] < 1e-3
+    assert s["cell"]["arm"] == arm and s["cell"]["surface"] == surface
+    assert len(s["controller"]["nominal_inertia"]) == (6 if arm == "xarm6" else 7)
+
+
+@pytest.mark.slow
+def test_a_letter_on_a_mesh_dome(tmp_path):
+    from drake_systems.scenario import Scenario
+    from hcvae_app.run import simulate
+
+    dome = _dome(tmp_path / "dome.obj")
+    s = simulate(
+        Scenario(char="A", surface=f"mesh:{dome}"), progress=False, record_html=False
+    ).summary
+    assert s["completed"] and s["glyphs"][0]["read_as"] == "A"
+    assert s["force_rmse_n"] < 0.25 and s["position_rmse_xy_m"] < 1e-3

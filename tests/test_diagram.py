@@ -8,7 +8,7 @@ from pydrake.systems.analysis import Simulator
 
 from drake_systems.diagram import build_diagram, set_start_pose
 from drake_systems.reach import Q_SEED, solve_tip_ik
-from drake_systems.scenario import TABLE_II_INERTIA, ControllerGains, Scenario
+from drake_systems.scenario import TABLE_II_INERTIA, Scenario
 from drake_systems.signals import Command, Contact, index
 from drake_systems.station import make_control_plant, p_WPlate
 from hcvae.generate import latents_for_seed, stroke_order_model

@@ -18,10 +18,10 @@ from drake_systems.impedance_dob_controller import (
 )
 from drake_systems.reach import Q_SEED, solve_tip_ik
 from drake_systems.scenario import TABLE_II_INERTIA, ControllerGains
-from drake_systems.surfaces import make_surface
 from drake_systems.signals import Command, Contact, index, size, span
 from drake_systems.station import make_control_plant, p_WPlate
 from drake_systems.stroke_order_source import StrokeOrderSource
+from drake_systems.surfaces import make_surface
 from drake_systems.touch_trajectory_source import TouchTrajectorySource
 from drake_systems.wrist_force_sensor import WristForceSensor
 from hcvae.generate import (
@@ -241,7 +241,9 @@ def test_a_seven_dof_arm_holds_its_posture_while_pressed(posture_kp):
     models = add_station_models(plant, "pen", cell=cell)
     plant.Finalize()
     plant.SetDefaultPositions(models.arm, q0 + 0.15 * null)
-    gains = ControllerGains(kf=(0,) * 6, posture_kp=posture_kp, posture_kd=10.0 if posture_kp else 0.0)
+    gains = ControllerGains(
+        kf=(0,) * 6, posture_kp=posture_kp, posture_kd=10.0 if posture_kp else 0.0
+    )
     M = cplant.CalcMassMatrix(ctx)
     gains = replace(gains, nominal_inertia=tuple(np.diag(M)))
     dut = builder.AddSystem(

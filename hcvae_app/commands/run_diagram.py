@@ -169,7 +169,9 @@ def run(args: argparse.Namespace) -> None:
         flange=args.flange,
         base_pose=_numbers(args.base_pose, 6, "--base-pose"),
         surface=args.surface,
-        work_piece=None if args.work_piece is None else _numbers(args.work_piece, 3, "--work-piece"),
+        work_piece=None
+        if args.work_piece is None
+        else _numbers(args.work_piece, 3, "--work-piece"),
     )
     suffix = "" if args.touch_method == "cvae" else f"-{args.touch_method}"
     out = args.out or Path("runs") / f"{scenario.label}-{args.touch}{suffix}"

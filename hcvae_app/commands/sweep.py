@@ -45,8 +45,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--touch-method", default=None, help="cvae, promp, dmp")
     parser.add_argument("--arm", default=None, help="arms, e.g. arm6,iiwa (or URDF/SDF paths)")
     parser.add_argument(
-        "--surface", action="append", default=None, help="a work piece, repeatable: plate, "
-        "tilted:DEG, cylinder:RADIUS_M, mesh:PATH.obj",
+        "--surface",
+        action="append",
+        default=None,
+        help="a work piece, repeatable: plate, tilted:DEG, cylinder:RADIUS_M, mesh:PATH.obj",
     )
     parser.add_argument("--out", type=Path, required=True, help="the sweep's folder")
     parser.add_argument("--address", default=None, help="join this Ray cluster (default: local)")
