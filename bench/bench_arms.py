@@ -47,9 +47,10 @@ def one(arm: str, surface: str) -> dict:
 
     scenario = Scenario(char="A", touch="pen-short", arm=arm, surface=surface)
     cell = cell_of(scenario)
-    reference = plant_alone_rtf(seconds=2.0, cell=cell)
     r = simulate(scenario, progress=False, record_html=False)
     s = r.summary
+    # the reference: this arm on this surface, with the contact solver the run used
+    reference = plant_alone_rtf(solver=s["contact_solver"], seconds=2.0, cell=cell)
     g = s["glyphs"][0]
     return {
         "arm": arm,

@@ -343,6 +343,12 @@ class _SdfTree(_UrdfTree):
 
     def __init__(self, root: ET.Element):
         model = root.find("model")
+        world = root.find("world")
+        if model is None and world is not None:  # a world file: its first model, alone
+            model = world.find("model")
+            if model is not None:
+                root.remove(world)
+                root.append(model)
         if model is None:
             raise ArmError("the SDF file has no <model>")
         self.sdf = root

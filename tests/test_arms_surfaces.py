@@ -272,3 +272,19 @@ def test_a_letter_on_a_mesh_dome(tmp_path):
     ).summary
     assert s["completed"] and s["glyphs"][0]["read_as"] == "A"
     assert s["force_rmse_n"] < 0.25 and s["position_rmse_xy_m"] < 1e-3
+
+
+def test_an_sdf_arm_loads_as_its_urdf_does():
+    """The iiwa's SDF (a <world> file) gives the same chain, actuators and placement."""
+    import pybullet_data
+
+    from drake_systems.station import make_cell, make_control_plant
+
+    sdf = describe_arm(f"{pybullet_data.getDataPath()}/kuka_iiwa/model.sdf")
+    assert sdf.format == "sdf" and sdf.joints == describe_arm("iiwa").joints
+    cell = make_cell(sdf.name)
+    plant, _ = make_control_plant("pen", cell)
+    assert plant.num_actuators() == 7
+    np.testing.assert_allclose(
+        cell.surface.X_WS.translation(), make_cell("iiwa").surface.X_WS.translation(), atol=1e-9
+    )
