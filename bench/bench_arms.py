@@ -74,6 +74,7 @@ def one(arm: str, surface: str) -> dict:
 
 
 def figure(rows: list[dict], arms, surface_labels, path: Path) -> None:
+    from hcvae_app.pictures import draw_mark
     from hcvae_common.figures import new_figure, save_figure
 
     fig, axes = new_figure(
@@ -84,8 +85,7 @@ def figure(rows: list[dict], arms, surface_labels, path: Path) -> None:
     )
     for row in rows:
         ax = axes[arms.index(row["arm"]), surface_labels.index(row["surface"])]
-        x0, x1, y0, y1 = (v * 1e3 for v in row["_extent"])
-        ax.imshow(row["_image"].T, origin="lower", extent=(x0, x1, y0, y1), cmap="Blues")
+        draw_mark(ax, row["_image"], row["_extent"], "ink")
         ax.set_xlim(-30, 30)
         ax.set_ylim(-30, 30)
         ax.set_title(f"{row['arm']} on {row['surface']}", fontsize=9)

@@ -129,6 +129,12 @@ class ImpedanceDobController(LeafSystem):
                 for i in control_plant.GetJointActuatorIndices()
             ]
         )
+        # the model's viscous joint damping, per velocity
+        self._damping = np.zeros(n)
+        for i in control_plant.GetJointIndices():
+            joint = control_plant.get_joint(i)
+            if joint.num_velocities() == 1:
+                self._damping[joint.velocity_start()] = joint.default_damping()
         # the sensor is rigid in the tip frame
         self._R_TS = self._plant.CalcRelativeTransform(
             self._plant_context, tip_frame, sensor_frame
@@ -320,6 +326,7 @@ class ImpedanceDobController(LeafSystem):
             tare_samples=int(round(g.sensor_tare_s / dt)),
             posture=(g.posture_kp, g.posture_kd),
             velocity_filter=(self._filter_coefficients[0], self._filter_coefficients[1]),
+            damping=self._damping,
         )
         self._origin = np.zeros(3)
         self._zeros = np.zeros(self._n)
@@ -348,10 +355,11 @@ def _pack_constants(
     tare_samples=0,
     posture=(0, 0),
     velocity_filter=(1.0, 0.0),
+    damping=0.0,
 ) -> np.ndarray:
     """The torque kernel's constants as one array, laid out as the `_K_*` offsets say."""
     kp, kd = np.asarray(gains.kp), np.asarray(gains.kd)
-    k = np.empty(_K_INERTIA + 2 * len(effort))
+    k = np.empty(_K_INERTIA + 3 * len(effort))
     # Table II orders the gains (x, y, z, rx, ry, rz); Drake's spatial vectors are [w; v]
     k[_K_KP : _K_KP + 6] = np.r_[kp[3:], kp[:3]]
     k[_K_KD : _K_KD + 6] = np.r_[kd[3:], kd[:3]]
@@ -369,7 +377,8 @@ def _pack_constants(
     k[_K_VCMD_KEEP], k[_K_VCMD_GAIN] = velocity_filter
     n = len(effort)
     k[_K_INERTIA : _K_INERTIA + n] = gains.nominal_inertia
-    k[_K_INERTIA + n :] = effort
+    k[_K_INERTIA + n : _K_INERTIA + 2 * n] = effort
+    k[_K_INERTIA + 2 * n :] = damping if gains.damping_feedforward else 0.0
     return k
 
 
@@ -408,6 +417,7 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     kp, kd = k[_K_KP : _K_KP + 6], k[_K_KD : _K_KD + 6]
     R_TS = k[_K_R_TS : _K_R_TS + 9].reshape(3, 3)
     inertia, effort = k[_K_INERTIA : _K_INERTIA + n], k[_K_INERTIA + n : _K_INERTIA + 2 * n]
+    damping = k[_K_INERTIA + 2 * n : _K_INERTIA + 3 * n]
     kf_z, cd0, b, g_d = k[_K_KF_Z], k[_K_DOB_KEEP], k[_K_DOB_GAIN], k[_K_G_D]
     dob_on = k[_K_DOB_ON]
     # the surface frame R_WF = [t, n x t, n] the command carries, orthonormalized
@@ -514,8 +524,9 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     tau = np.empty(n)
     for i in range(n):
         g_i_v = g_d * inertia[i] * v_dob[i]
-        t = inertia[i] * qdd_ref[i] + dob_on * (w[i] - g_i_v) - tau_gravity[i]
+        tau_damping = damping[i] * v_hat[i]  # the model's joint damping, compensated
+        t = inertia[i] * qdd_ref[i] + dob_on * (w[i] - g_i_v) - tau_gravity[i] + tau_damping
         t = min(max(t, -effort[i]), effort[i])
         tau[i] = t
-        x_next[DOB_W * n + i] = cd0 * (w[i] + b * (t + tau_gravity[i] + g_i_v))
+        x_next[DOB_W * n + i] = cd0 * (w[i] + b * (t + tau_gravity[i] - tau_damping + g_i_v))
     return x_next, tau

@@ -77,6 +77,7 @@ class ControllerGains:
     sensor_tare_s: float = 0.2
     posture_kp: float = 25.0
     posture_kd: float = 10.0
+    damping_feedforward: bool = True
 
     def __post_init__(self):
         for name in ("kp", "kd", "kf"):

@@ -195,10 +195,18 @@ def test_controller_update_is_the_documented_law(arm):
     effort = np.array(
         [plant.get_joint_actuator(i).effort_limit() for i in plant.GetJointActuatorIndices()]
     )
+    damping = np.array(
+        [
+            plant.get_joint(i).default_damping()
+            for i in plant.GetJointIndices()
+            if plant.get_joint(i).num_velocities() == 1
+        ]
+    )
     tau = inertia * np.linalg.solve(J, a_ref) + w - g_d * inertia * v_dob - gravity
-    tau = np.clip(tau, -effort, effort)
-    w = (w + g_d * dt * (tau + gravity + g_d * inertia * v_dob)) / (1 + g_d * dt)
+    tau = np.clip(tau + damping * v_hat, -effort, effort)
+    w = (w + g_d * dt * (tau + gravity - damping * v_hat + g_d * inertia * v_dob)) / (1 + g_d * dt)
     assert np.abs(e_rot).max() > 1e-4 and np.abs(bias).max() > 0  # every term is in play
+    assert damping.min() > 0  # arm6's joints are damped: that term is in play too
     np.testing.assert_allclose(
         update.get_vector(dut.torque_state_index).get_value(), tau, rtol=1e-9, atol=1e-9
     )
