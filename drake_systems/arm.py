@@ -323,19 +323,27 @@ class _UrdfTree:
                 link.remove(collision)
 
     def resolve_meshes(self, base: Path) -> int:
+        """Points each visual's mesh at its file; drops those with none (their count)."""
         dropped = 0
         for link in self.element.findall("link"):
             for visual in link.findall("visual"):
-                mesh = visual.find("geometry/mesh")
-                if mesh is None:
+                uri = self._mesh_uri(visual)
+                if uri is None:
                     continue
-                found = _find_mesh(mesh.get("filename", ""), base)
+                found = _find_mesh(uri, base)
                 if found is None or found.suffix.lower() not in _MESH_SUFFIXES:
                     link.remove(visual)
                     dropped += 1
                 else:
-                    mesh.set("filename", found.resolve().as_uri())
+                    self._set_mesh_uri(visual, found.resolve().as_uri())
         return dropped
+
+    def _mesh_uri(self, visual) -> str | None:
+        mesh = visual.find("geometry/mesh")
+        return None if mesh is None else mesh.get("filename", "")
+
+    def _set_mesh_uri(self, visual, uri: str):
+        visual.find("geometry/mesh").set("filename", uri)
 
 
 class _SdfTree(_UrdfTree):
@@ -382,17 +390,9 @@ class _SdfTree(_UrdfTree):
             elif not effort.text or float(effort.text) == 0.0:
                 effort.text = "1e3"
 
-    def resolve_meshes(self, base: Path) -> int:
-        dropped = 0
-        for link in self.element.findall("link"):
-            for visual in link.findall("visual"):
-                uri = visual.find("geometry/mesh/uri")
-                if uri is None:
-                    continue
-                found = _find_mesh((uri.text or "").strip(), base)
-                if found is None or found.suffix.lower() not in _MESH_SUFFIXES:
-                    link.remove(visual)
-                    dropped += 1
-                else:
-                    uri.text = found.resolve().as_uri()
-        return dropped
+    def _mesh_uri(self, visual) -> str | None:
+        uri = visual.find("geometry/mesh/uri")
+        return None if uri is None else (uri.text or "").strip()
+
+    def _set_mesh_uri(self, visual, uri: str):
+        visual.find("geometry/mesh/uri").text = uri

@@ -198,6 +198,35 @@ def _tool_xml(tool: str, mass: float) -> str:
     return scaled_xml((PACKAGE_XML.parent / TOOL_FILES[tool]).read_text(), mass=mass)
 
 
+def _add_arm_and_tool(
+    plant: MultibodyPlant,
+    tool: str,
+    arm: ArmDescription,
+    X_WB: RigidTransform,
+    *,
+    link_mass: float = 1.0,
+    tool_mass: float = 1.0,
+) -> StationModels:
+    """The arm welded to the world at its root at X_WB, `tool` welded to its flange."""
+    parser = make_parser(plant)
+    instance = _add_model(parser, scaled_xml(arm.xml, mass=link_mass), arm.format)
+    tool_instance = _add_model(parser, _tool_xml(tool, tool_mass), "urdf")
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(arm.root, instance), X_WB)
+    flange = plant.GetFrameByName(arm.flange, instance)
+    sensor_joint = plant.WeldFrames(flange, plant.GetFrameByName("tool_base", tool_instance))
+    tool_body = plant.GetBodyByName("tool_base", tool_instance)
+    return StationModels(
+        arm=instance,
+        tool=tool_instance,
+        sensor_joint=sensor_joint,
+        tip_frame=plant.GetFrameByName("tip", tool_instance),
+        sensor_frame=plant.GetFrameByName("tool_base", tool_instance),
+        tool_body=tool_body,
+        tool_mass_kg=tool_body.default_mass(),
+        flange_frame=flange,
+    )
+
+
 def add_station_models(
     plant: MultibodyPlant, tool: str, faults=None, cell: Cell | None = None
 ) -> StationModels:
@@ -211,49 +240,25 @@ def add_station_models(
     """
     cell = shipped_cell() if cell is None else cell
     f = faults
-    parser = make_parser(plant)
-    arm_xml = scaled_xml(cell.arm.xml, mass=f.link_mass_factor if f else 1.0)
-    arm = _add_model(parser, arm_xml, cell.arm.format)
-    tool_instance = _add_model(parser, _tool_xml(tool, f.tool_mass_factor if f else 1.0), "urdf")
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(cell.arm.root, arm), cell.X_WB)
-    flange = plant.GetFrameByName(cell.arm.flange, arm)
-    sensor_joint = plant.WeldFrames(flange, plant.GetFrameByName("tool_base", tool_instance))
+    models = _add_arm_and_tool(
+        plant,
+        tool,
+        cell.arm,
+        cell.X_WB,
+        link_mass=f.link_mass_factor if f else 1.0,
+        tool_mass=f.tool_mass_factor if f else 1.0,
+    )
     tilt = RigidTransform(RollPitchYaw(np.deg2rad(f.tilt_deg if f else 0.0), 0.0, 0.0), np.zeros(3))
     cell.surface.add_to(plant, friction_factor=f.friction_factor if f else 1.0, X_SS_real=tilt)
-    tool_body = plant.GetBodyByName("tool_base", tool_instance)
-    return StationModels(
-        arm=arm,
-        tool=tool_instance,
-        sensor_joint=sensor_joint,
-        tip_frame=plant.GetFrameByName("tip", tool_instance),
-        sensor_frame=plant.GetFrameByName("tool_base", tool_instance),
-        tool_body=tool_body,
-        tool_mass_kg=tool_body.default_mass(),
-        flange_frame=flange,
-    )
+    return models
 
 
 def _control_plant(tool: str, arm: ArmDescription, X_WB: RigidTransform):
     """The arm and tool alone, finalized (before a Cell exists: for its search)."""
     plant = MultibodyPlant(0.0)
-    parser = make_parser(plant)
-    instance = _add_model(parser, arm.xml, arm.format)
-    tool_instance = _add_model(parser, _tool_xml(tool, 1.0), "urdf")
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(arm.root, instance), X_WB)
-    flange = plant.GetFrameByName(arm.flange, instance)
-    sensor_joint = plant.WeldFrames(flange, plant.GetFrameByName("tool_base", tool_instance))
+    models = _add_arm_and_tool(plant, tool, arm, X_WB)
     plant.Finalize()
-    tool_body = plant.GetBodyByName("tool_base", tool_instance)
-    return plant, StationModels(
-        arm=instance,
-        tool=tool_instance,
-        sensor_joint=sensor_joint,
-        tip_frame=plant.GetFrameByName("tip", tool_instance),
-        sensor_frame=plant.GetFrameByName("tool_base", tool_instance),
-        tool_body=tool_body,
-        tool_mass_kg=tool_body.default_mass(),
-        flange_frame=flange,
-    )
+    return plant, models
 
 
 def make_control_plant(tool: str, cell: Cell | None = None) -> tuple[MultibodyPlant, StationModels]:
