@@ -25,6 +25,7 @@ from hcvae.generate import (
 )
 
 _INDICES = (index(Command, "stroke"), index(Command, "glyph"))
+FRAME_CUTOFF_HZ = 2.0
 
 
 class TouchTrajectorySource(LeafSystem):
@@ -153,7 +154,11 @@ class TouchTrajectorySource(LeafSystem):
         acceleration = np.einsum("kij,kj->ki", J, uvh_acc) + np.einsum(
             "kij,kj->ki", J_rate, uvh_rate
         )
-        frames = self.surface.frames(uv)
+        # the frame (the tool's orientation and the gains' axes) at the path low-passed
+        # at FRAME_CUTOFF_HZ: the touch's own reciprocation (a few mm at 3-6 Hz) would
+        # otherwise swing the wrist back and forth for a surface that barely turns under
+        # it (1.5 mm on a 0.25 m dome: 0.006 rad)
+        frames = self.surface.frames(_low_pass(uv, self._dt, FRAME_CUTOFF_HZ))
         omega, alpha = _angular_rates(frames, cmd.t)
         values = np.c_[
             position,
@@ -191,3 +196,12 @@ def _angular_rates(frames: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.nd
     W = np.einsum("kij,klj->kil", np.gradient(frames, t, axis=0), frames)
     omega = 0.5 * np.c_[W[:, 2, 1] - W[:, 1, 2], W[:, 0, 2] - W[:, 2, 0], W[:, 1, 0] - W[:, 0, 1]]
     return omega, np.gradient(omega, t, axis=0)
+
+
+def _low_pass(x: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
+    """`x` (K, d) sampled at dt, zero-phase low-passed (scipy's second-order Butterworth,
+    forwards and backwards); returned as it is where too short to filter."""
+    from scipy.signal import butter, filtfilt
+
+    b, a = butter(2, cutoff_hz * 2 * dt)
+    return filtfilt(b, a, x, axis=0) if len(x) > 3 * max(len(a), len(b)) else x

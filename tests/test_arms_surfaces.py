@@ -184,9 +184,16 @@ def test_the_command_carries_the_surface_frame_and_coordinates():
     uv = values[:, span(Command, "u", "v")]
     p = values[:, span(Command, "x", "z")]
     np.testing.assert_allclose(p[drawing], cyl.point(uv[drawing], -1e-4), atol=1e-12)
+    # the frame is the surface's along the path low-passed at FRAME_CUTOFF_HZ (the touch's
+    # reciprocation does not swing the wrist): within a degree of the exact normal here
     frames = cyl.frames(uv)
-    np.testing.assert_allclose(values[:, span(Command, "nx", "nz")], frames[:, :, 2], atol=1e-12)
-    np.testing.assert_allclose(values[:, span(Command, "tx", "tz")], frames[:, :, 0], atol=1e-12)
+    n = values[:, span(Command, "nx", "nz")]
+    angle = np.degrees(np.arccos(np.clip(np.einsum("ki,ki->k", n, frames[:, :, 2]), -1, 1)))
+    assert angle.max() < 1.0
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(
+        np.einsum("ki,ki->k", n, values[:, span(Command, "tx", "tz")]), 0.0, atol=1e-12
+    )
     assert np.ptp(uv[drawing, 1]) > 0.01  # the letter spans the arc: the normal turns
     # the commanded velocity is the path's derivative
     v = values[:, span(Command, "vx", "vz")]
