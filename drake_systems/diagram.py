@@ -20,7 +20,7 @@ from pydrake.systems.primitives import (
 
 from drake_systems.contact_force_reader import ContactForceReader
 from drake_systems.force_logger import ForceLogger
-from drake_systems.impedance_dob_controller import ImpedanceDobController
+from drake_systems.impedance_dob_controller import ImpedanceDobController, joint_damping
 from drake_systems.reach import OutOfReachError, solve_tip_ik
 from drake_systems.scenario import TABLE_II_INERTIA, ControllerGains, Faults, Scenario
 from drake_systems.signals import Command, span
@@ -28,15 +28,14 @@ from drake_systems.station import (
     LIFT_M,
     MIN_CLEARANCE_M,
     PRESS_DEPTH_M,
-    TEXT_MARGIN_M,
     Cell,
     StationModels,
     add_station_models,
     make_cell,
     make_control_plant,
+    text_half_extent_m,
 )
 from drake_systems.stroke_order_source import StrokeOrderSource
-from drake_systems.surfaces import surface_half_extent_m
 from drake_systems.touch_trajectory_source import TouchTrajectorySource
 from drake_systems.wrist_force_sensor import WristForceSensor
 from hcvae.generate import latents_for_seed, place_text, text_models, touch_model
@@ -108,14 +107,14 @@ def cell_of(scenario: Scenario) -> Cell:
     )
 
 
-def resolved_gains(scenario: Scenario, control_plant, q0) -> ControllerGains:
+def resolved_gains(scenario: Scenario, cell: Cell, control_plant, q0) -> ControllerGains:
     """The scenario's effective gains with the DOB's nominal inertia resolved: as given;
     else Table II on the shipped arm6, and on any other arm the diagonal of its own
     joint-space mass matrix (the tool included) at the start pose q0."""
     gains = scenario.effective_gains()
     if gains.nominal_inertia is not None:
         return gains
-    if scenario.arm == "arm6":
+    if cell.arm.is_shipped:
         return replace(gains, nominal_inertia=TABLE_II_INERTIA)
     context = control_plant.CreateDefaultContext()
     control_plant.SetPositions(context, q0)
@@ -195,11 +194,7 @@ def resolved_solver(scenario: Scenario, control_plant, q0) -> str:
     context = control_plant.CreateDefaultContext()
     control_plant.SetPositions(context, q0)
     inertia = np.diag(control_plant.CalcMassMatrix(context))
-    damping = np.zeros(len(inertia))
-    for i in control_plant.GetJointIndices():
-        joint = control_plant.get_joint(i)
-        if joint.num_velocities() == 1:
-            damping[joint.velocity_start()] = joint.default_damping()
+    damping = joint_damping(control_plant)
     return "lagged" if np.any(damping * scenario.time_step_s > inertia / 2) else "tamsi"
 
 
@@ -214,7 +209,7 @@ def text_placements(scenario: Scenario, letters: dict | None = None) -> list:
     """
     letters = text_models(scenario.characters, scenario.model_dir) if letters is None else letters
     size = None if scenario.size_mm is None else scenario.size_mm * 1e-3
-    half = surface_half_extent_m(scenario.surface) - TEXT_MARGIN_M
+    half = text_half_extent_m(scenario.surface)
     return place_text(scenario.characters, letters, size_m=size, half_extent_m=half)
 
 
@@ -282,7 +277,7 @@ def build_diagram(
         stroke_order.stroke_points(stroke_order.CreateDefaultContext()), scenario.seed
     ).value(0.0)[:, 0]
     q_start = _start_pose(control_plant, control_models, cell, first_command)
-    gains = resolved_gains(scenario, control_plant, q_start)
+    gains = resolved_gains(scenario, cell, control_plant, q_start)
     solver = resolved_solver(scenario, control_plant, q_start)
     # the plant: discrete at Ts, hydroelastic contact only
     config = MultibodyPlantConfig(

@@ -43,8 +43,8 @@ _K_DOB_ON = 28  # 1.0 to compensate the DOB's disturbance estimate, 0.0 to leave
 _K_TARE_N = 29  # force samples averaged into the sensor's zero at the start (0: no tare)
 _K_POSTURE_KP = 30  # the null-space posture gains (a 7-DOF arm's) [1/s^2]
 _K_POSTURE_KD = 31  # [1/s]
-_K_VCMD_KEEP = 32  # the command velocity's pseudo-derivative: weight on its previous value
-_K_VCMD_GAIN = 33  # and on the position difference
+_K_TASK_KEEP = 32  # the task-space pseudo-derivative at g: weight on its previous value
+_K_TASK_GAIN = 33  # and on the position difference
 _K_INERTIA = 34  # (n) the DOB's nominal inertias, then (n) the effort limits
 
 
@@ -129,12 +129,7 @@ class ImpedanceDobController(LeafSystem):
                 for i in control_plant.GetJointActuatorIndices()
             ]
         )
-        # the model's viscous joint damping, per velocity
-        self._damping = np.zeros(n)
-        for i in control_plant.GetJointIndices():
-            joint = control_plant.get_joint(i)
-            if joint.num_velocities() == 1:
-                self._damping[joint.velocity_start()] = joint.default_damping()
+        self._damping = joint_damping(control_plant)  # the model's, per velocity
         # the sensor is rigid in the tip frame
         self._R_TS = self._plant.CalcRelativeTransform(
             self._plant_context, tip_frame, sensor_frame
@@ -334,6 +329,16 @@ class ImpedanceDobController(LeafSystem):
         self._gravity_ff = g.gravity_feedforward
 
 
+def joint_damping(plant) -> np.ndarray:
+    """The viscous damping of each of the plant's one-velocity joints, by velocity index."""
+    damping = np.zeros(plant.num_velocities())
+    for i in plant.GetJointIndices():
+        joint = plant.get_joint(i)
+        if joint.num_velocities() == 1:
+            damping[joint.velocity_start()] = joint.default_damping()
+    return damping
+
+
 def surface_frame(command) -> np.ndarray:
     """R_WF of a command: [t, n x t, n] from its tangent and normal, orthonormalized."""
     c = np.asarray(command)
@@ -374,7 +379,7 @@ def _pack_constants(
     k[_K_DOB_ON] = float(gains.disturbance_observer)
     k[_K_TARE_N] = float(tare_samples)
     k[_K_POSTURE_KP], k[_K_POSTURE_KD] = posture
-    k[_K_VCMD_KEEP], k[_K_VCMD_GAIN] = velocity_filter
+    k[_K_TASK_KEEP], k[_K_TASK_GAIN] = velocity_filter
     n = len(effort)
     k[_K_INERTIA : _K_INERTIA + n] = gains.nominal_inertia
     k[_K_INERTIA + n : _K_INERTIA + 2 * n] = effort
@@ -431,10 +436,12 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     R_WF[2, 1] = nrm[0] * tan[1] - nrm[1] * tan[0]
     R_WF[:, 2] = nrm
     # the tip's spatial velocity V = J v^, [w; v]
-    V = np.zeros(6)
-    for i in range(6):
+    # the tip's angular velocity, J_w v^ (its translational velocity is filtered in task
+    # space below)
+    omega = np.zeros(3)
+    for i in range(3):
         for j in range(n):
-            V[i] += J[i, j] * v_hat[j]
+            omega[i] += J[i, j] * v_hat[j]
     # the rotation error, vee(R - R^T) / 2 of R = R_desired R_WT^T, R_desired = R_WF R_FT
     R_des = np.zeros((3, 3))
     for i in range(3):
@@ -454,8 +461,8 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     c = o + _CMD_FILTER
     v_cmd, v_tip = np.empty(3), np.empty(3)
     for m in range(3):
-        v_cmd[m] = k[_K_VCMD_KEEP] * x[c + 3 + m] + k[_K_VCMD_GAIN] * (cmd[_CMD_P + m] - x[c + m])
-        v_tip[m] = k[_K_VCMD_KEEP] * x[c + 9 + m] + k[_K_VCMD_GAIN] * (p_WT[m] - x[c + 6 + m])
+        v_cmd[m] = k[_K_TASK_KEEP] * x[c + 3 + m] + k[_K_TASK_GAIN] * (cmd[_CMD_P + m] - x[c + m])
+        v_tip[m] = k[_K_TASK_KEEP] * x[c + 9 + m] + k[_K_TASK_GAIN] * (p_WT[m] - x[c + 6 + m])
     # the translational errors in the surface frame, R_WF^T e
     e_p, e_v = np.zeros(3), np.zeros(3)
     for i in range(3):
@@ -470,7 +477,7 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     for i in range(3):
         a_ref[i] = (
             kp[i] * e_rot[i]
-            + kd[i] * (cmd[_CMD_W + i] - V[i])
+            + kd[i] * (cmd[_CMD_W + i] - omega[i])
             - bias[i]
             + k[_K_ACC_FF] * cmd[_CMD_AL + i]
         )

@@ -238,7 +238,6 @@ def test_the_log_gives_u_v_and_the_normal_force_on_a_tilted_plate():
     np.testing.assert_allclose(log["u"][drawing], log["u_cmd"][drawing], atol=1e-3)
     np.testing.assert_allclose(log["v"][drawing], log["v_cmd"][drawing], atol=1e-3)
     assert abs(np.mean(log["fz"][drawing] - log["fz_cmd"][drawing])) < 0.2
-    # the world z of the contact force is the normal force's cos 20 share
     assert r.summary["cell"]["surface"] == "tilted:20"
     first = np.asarray(r.summary["stroke_points"])[0]
     marked = r.marks[r.marks[:, 3] > 0]

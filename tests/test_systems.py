@@ -11,6 +11,7 @@ from pydrake.systems.analysis import Simulator
 from drake_systems.force_logger import ForceLogger
 from drake_systems.impedance_dob_controller import (
     DOB_W,
+    POSTURE,
     Q_PREV,
     V_DOB,
     V_HAT,
@@ -277,7 +278,7 @@ def test_a_seven_dof_arm_holds_its_posture_while_pressed(posture_kp):
     sim.Initialize()
     x = dut.GetMyContextFromRoot(root).get_discrete_state(dut.filter_state_index).get_value()
     x = x.copy()
-    x[4 * 7 : 5 * 7] = q0
+    x[POSTURE * 7 : (POSTURE + 1) * 7] = q0
     dut.GetMyMutableContextFromRoot(root).SetDiscreteState(dut.filter_state_index, x)
     sim.AdvanceTo(2.0)
     q = plant.GetPositions(plant.GetMyContextFromRoot(root), models.arm)
