@@ -39,6 +39,7 @@ from hcvae.training import (
     POINT_SCHEDULES,
     TOUCH_SCHEDULES,
     Schedule,
+    bf16_autocast_works,
     schedule_dict,
     train_stroke_order,
     train_touch,
@@ -405,6 +406,17 @@ def train_models(
                     data_summary=report.summary(),
                     method=method,
                 )
+            )
+        if (
+            method == "cvae"
+            and any(j["group"] == "touch" for j in jobs)
+            and (touch_schedule or {}).get("bf16", TOUCH_SCHEDULES[schedule].bf16)
+            and not bf16_autocast_works()
+            and on_warning is not None
+        ):
+            on_warning(
+                "this CPU's torch has no bf16 LSTM (oneDNN needs AVX-512): the touches train "
+                "in fp32, several times slower; each checkpoint records its precision"
             )
         workers = default_workers(len(jobs)) if workers is None else min(workers, len(jobs))
         if workers == 1:

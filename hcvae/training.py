@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import functools
 import math
 import time
 from dataclasses import asdict, dataclass, field
@@ -51,7 +52,7 @@ class Schedule:
     beta: weight of the KL term (the paper's eqs. (2) and (5): 1).
     beta_ramp: fraction of the steps over which beta ramps up from 0.
     grad_clip: max gradient norm (0: none).
-    bf16: bf16 autocast on the CPU.
+    bf16: bf16 autocast on the CPU, where it supports it (else fp32: `precision`).
     derivative_weight: weight of eq. (5)'s derivative term, on d/dtau with tau in [0, 1].
     eval_every: steps between held-out evaluations (early stopping keeps the best).
     free_bits: per-dimension floor (nats) of the batch-mean KL that training minimises,
@@ -182,6 +183,32 @@ def _kl_term(mu: torch.Tensor, logvar: torch.Tensor, free_bits: float) -> torch.
     return per_dim.sum()
 
 
+@functools.cache
+def bf16_autocast_works() -> bool:
+    """Whether this CPU's torch can train an LSTM under bf16 autocast.
+
+    oneDNN's bf16 LSTM needs AVX-512: on a CPU with AVX2 only (seen: an AMD EPYC, torch
+    2.13.0) the forward pass raises "could not create a primitive descriptor". Probed
+    once on a tiny LSTM, with the global RNG state restored, so that probing does not
+    change what a seeded training run draws.
+    """
+    with torch.random.fork_rng(devices=[]):
+        lstm = torch.nn.LSTM(2, 4, num_layers=2, batch_first=True)
+        try:
+            with torch.autocast("cpu", dtype=torch.bfloat16):
+                out, _ = lstm(torch.zeros(2, 3, 2))
+            out.float().sum().backward()
+        except RuntimeError:
+            return False
+    return True
+
+
+def precision(schedule: Schedule) -> str:
+    """The arithmetic a schedule trains in on this machine: "bf16" (autocast) where it
+    asks for it and the CPU supports it (`bf16_autocast_works`), else "fp32"."""
+    return "bf16" if schedule.bf16 and bf16_autocast_works() else "fp32"
+
+
 def _train_loop(model, *, loss_fn, evaluate, n_train, schedule, seed, desc, progress):
     """The shared loop: Adam, lr/beta schedules, clipping, autocast, early stopping."""
     gen = torch.Generator().manual_seed(seed)
@@ -192,7 +219,9 @@ def _train_loop(model, *, loss_fn, evaluate, n_train, schedule, seed, desc, prog
     best = (math.inf, copy.deepcopy(model.state_dict()), 0)
     perm, cursor = torch.randperm(n_train, generator=gen), 0
     autocast = (
-        torch.autocast("cpu", dtype=torch.bfloat16) if schedule.bf16 else contextlib.nullcontext()
+        torch.autocast("cpu", dtype=torch.bfloat16)
+        if precision(schedule) == "bf16"
+        else contextlib.nullcontext()
     )
     bar = tqdm(range(total), desc=desc, disable=not progress, leave=False, mininterval=1.0)
     for step in bar:
@@ -305,6 +334,7 @@ def train_stroke_order(
         "active_units": used,
         "latent_dim": model.config.latent_dim,
         "final_loss": history["loss"][-1],
+        "precision": precision(schedule),
     }
     lines = tuple(lines_per_stroke or (1,) * m)
     if sum(lines) != m:
@@ -429,6 +459,7 @@ def train_touch(
         "active_units": used,
         "latent_dim": config.latent_dim,
         "final_loss": history["loss"][-1],
+        "precision": precision(schedule),
     }
     lengths = demos.lengths_m
     norm = {

@@ -37,6 +37,32 @@ def test_touch_training_lowers_the_loss(dataset):
     assert r.normalization["length_range_m"][0] < r.normalization["length_range_m"][1]
 
 
+def test_without_bf16_the_touch_trains_in_fp32_as_an_fp32_schedule(dataset, monkeypatch):
+    """A CPU without oneDNN's bf16 LSTM (AVX2 only) trains the bf16 recipe in fp32: the
+    same weights as the schedule with bf16 off, and the checkpoint says so."""
+    import torch
+
+    import hcvae.training as training
+
+    state = torch.get_rng_state()
+    training.bf16_autocast_works.__wrapped__()  # the real probe, uncached
+    assert torch.equal(torch.get_rng_state(), state)  # probing draws nothing from the seed
+
+    monkeypatch.setattr(training, "bf16_autocast_works", lambda: False)
+    demos = touch_demos(load_folder(dataset / "touch" / "pen-short"))
+    base = dataclasses.replace(TOUCH_SCHEDULES["fast"], steps=6, batch_size=8, eval_every=3)
+    assert base.bf16
+    config = TouchCVAEConfig(hidden=16, layers=1)
+    runs = [
+        train_touch(demos, schedule=s, seed=1, progress=False, config=config)
+        for s in (base, dataclasses.replace(base, bf16=False))
+    ]
+    assert [r.metrics["precision"] for r in runs] == ["fp32", "fp32"]
+    assert runs[0].history["loss"] == runs[1].history["loss"]
+    for a, b in zip(runs[0].model.state_dict().values(), runs[1].model.state_dict().values()):
+        assert torch.equal(a, b)
+
+
 def test_training_is_seeded(dataset):
     points = letter_points(load_folder(dataset / "letters" / "I"))
     sched = dataclasses.replace(POINT_SCHEDULES["fast"], steps=40, eval_every=20)
