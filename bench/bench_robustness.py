@@ -114,6 +114,8 @@ def main() -> None:
                 "workers": workers,
                 "wall_time_s": wall,
                 "models": {m["name"]: figures(m) for m in summary["models"]},
+                # bf16 autocast, or fp32 where this CPU has no bf16 LSTM
+                "precision": {m["name"]: m.get("precision") for m in summary["models"]},
             }
             out["runs"].append(run)
             print(
