@@ -84,7 +84,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--solver",
         default="auto",
-        help="contact solver: tamsi, sap or auto (TAMSI unless the arm's joint damping needs SAP)",
+        help="contact solver: auto (TAMSI, unless the arm's joint damping needs SAP: then "
+        "lagged), tamsi, sap, similar or lagged",
     )
     parser.add_argument(
         "--arm",
