@@ -54,6 +54,8 @@ class Schedule:
     grad_clip: max gradient norm (0: none).
     bf16: bf16 autocast on the CPU, where it supports it (else fp32: `precision`).
     derivative_weight: weight of eq. (5)'s derivative term, on d/dtau with tau in [0, 1].
+    force_weight: CVAE_traj's weight on the force channel in eq. (5), against the
+        positions' 1 (each channel normalised as `train_touch` says).
     eval_every: steps between held-out evaluations (early stopping keeps the best).
     free_bits: per-dimension floor (nats) of the batch-mean KL that training minimises,
         so that the KL term stops pushing a dimension once it carries this little
@@ -73,6 +75,7 @@ class Schedule:
     grad_clip: float = 0.0
     bf16: bool = False
     derivative_weight: float = 0.01
+    force_weight: float = 1.0
     eval_every: int = 100
     free_bits: float = 0.0
     early_stopping: bool = True
@@ -80,8 +83,8 @@ class Schedule:
     def __post_init__(self):
         if self.steps <= 0 and self.epochs <= 0:
             raise ValueError("a schedule needs steps > 0 or epochs > 0")
-        if self.batch_size < 0 or self.lr <= 0 or self.beta < 0:
-            raise ValueError("batch_size >= 0, lr > 0 and beta >= 0 are required")
+        if self.batch_size < 0 or self.lr <= 0 or self.beta < 0 or self.force_weight <= 0:
+            raise ValueError("batch_size >= 0, lr > 0, beta >= 0 and force_weight > 0 are required")
 
     def total_steps(self, num_samples: int) -> int:
         if self.steps > 0:
@@ -416,13 +419,16 @@ def train_touch(
     n = config.seq_len
     w_d = schedule.derivative_weight
 
+    channel_weight = torch.tensor([1.0, 1.0, schedule.force_weight])
+
     def loss_fn(idx, gen):
         x = x_train[idx]
         label = x[:, -1]  # x^traj'_N, given to the encoder and the decoder
         x_hat, mu, logvar = model(x, label)
-        recon = (x_hat - x).pow(2).sum(-1).mean()  # eq. (5), first term
+        recon = ((x_hat - x).pow(2) * channel_weight).sum(-1).mean()  # eq. (5), first term
         dx_hat, dx = (n - 1) * x_hat.diff(dim=1), (n - 1) * x.diff(dim=1)
-        recon = recon + w_d * (dx_hat - dx).pow(2).sum(-1).mean()  # eq. (5), derivative term
+        # eq. (5), derivative term
+        recon = recon + w_d * ((dx_hat - dx).pow(2) * channel_weight).sum(-1).mean()
         return recon, _kl_term(mu, logvar, schedule.free_bits)
 
     x_eval = x_held[

@@ -63,6 +63,25 @@ def test_without_bf16_the_touch_trains_in_fp32_as_an_fp32_schedule(dataset, monk
         assert torch.equal(a, b)
 
 
+def test_force_weight_scales_the_force_channel_of_the_loss(dataset):
+    """eq. (5) with the force channel weighted: the first step's reconstruction loss (the
+    same seed, so the same model and batch) grows linearly with the weight."""
+    demos = touch_demos(load_folder(dataset / "touch" / "grinding-short"))
+    config = TouchCVAEConfig(hidden=16, layers=1)
+    first = []
+    for w in (1.0, 2.0, 3.0):
+        sched = dataclasses.replace(
+            TOUCH_SCHEDULES["fast"], steps=1, batch_size=8, bf16=False, force_weight=w
+        )
+        r = train_touch(demos, schedule=sched, seed=3, progress=False, config=config)
+        first.append(r.history["recon"][0])
+    force_part = first[1] - first[0]
+    assert force_part > 0.01 * first[0]  # the force channel carries weight
+    assert first[2] - first[1] == pytest.approx(force_part, rel=1e-4)
+    with pytest.raises(ValueError, match="force_weight"):
+        dataclasses.replace(TOUCH_SCHEDULES["fast"], force_weight=0.0)
+
+
 def test_training_is_seeded(dataset):
     points = letter_points(load_folder(dataset / "letters" / "I"))
     sched = dataclasses.replace(POINT_SCHEDULES["fast"], steps=40, eval_every=20)
