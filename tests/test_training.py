@@ -63,6 +63,35 @@ def test_without_bf16_the_touch_trains_in_fp32_as_an_fp32_schedule(dataset, monk
         assert torch.equal(a, b)
 
 
+def test_hcvae_train_warns_once_where_the_cpu_has_no_bf16_lstm(dataset, tmp_path, monkeypatch):
+    import hcvae.pipeline as pipeline
+    import hcvae.training as training
+
+    monkeypatch.setattr(training, "bf16_autocast_works", lambda: False)
+    monkeypatch.setattr(pipeline, "bf16_autocast_works", lambda: False)
+    small = TouchCVAEConfig(hidden=16, layers=1)  # Table I's size costs a minute here
+    monkeypatch.setattr(
+        pipeline, "train_touch", lambda demos, **kw: train_touch(demos, config=small, **kw)
+    )
+    warnings = []
+    summary = train_models(
+        out_dir=tmp_path,
+        data_dir=dataset,
+        models=["pen-short", "grinding-short"],
+        steps=1,
+        workers=1,
+        progress=False,
+        on_warning=warnings.append,
+    )
+    assert [w for w in warnings if "bf16" in w] == [
+        "this CPU's torch has no bf16 LSTM (oneDNN needs AVX-512): the touches train in fp32, "
+        "several times slower; each checkpoint records its precision"
+    ]
+    assert {m["precision"] for m in summary["models"]} == {"fp32"}
+    ckpt = load_checkpoint(tmp_path / "touch_pen-short.pt")
+    assert ckpt.provenance["metrics"]["precision"] == "fp32"
+
+
 def test_force_weight_scales_the_force_channel_of_the_loss(dataset):
     """eq. (5) with the force channel weighted: the first step's reconstruction loss (the
     same seed, so the same model and batch) grows linearly with the weight."""
