@@ -59,8 +59,9 @@ def test_without_bf16_the_touch_trains_in_fp32_as_an_fp32_schedule(dataset, monk
     ]
     assert [r.metrics["precision"] for r in runs] == ["fp32", "fp32"]
     assert runs[0].history["loss"] == runs[1].history["loss"]
-    for a, b in zip(runs[0].model.state_dict().values(), runs[1].model.state_dict().values()):
-        assert torch.equal(a, b)
+    weights = [r.model.state_dict() for r in runs]
+    assert weights[0].keys() == weights[1].keys()
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
 
 
 def test_hcvae_train_warns_once_where_the_cpu_has_no_bf16_lstm(dataset, tmp_path, monkeypatch):
