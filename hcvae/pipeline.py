@@ -39,7 +39,7 @@ from hcvae.training import (
     POINT_SCHEDULES,
     TOUCH_SCHEDULES,
     Schedule,
-    bf16_autocast_works,
+    precision,
     schedule_dict,
     train_stroke_order,
     train_touch,
@@ -407,11 +407,12 @@ def train_models(
                     method=method,
                 )
             )
+        touch_sched = dataclasses.replace(TOUCH_SCHEDULES[schedule], **(touch_schedule or {}))
         if (
             method == "cvae"
             and any(j["group"] == "touch" for j in jobs)
-            and (touch_schedule or {}).get("bf16", TOUCH_SCHEDULES[schedule].bf16)
-            and not bf16_autocast_works()
+            and touch_sched.bf16
+            and precision(touch_sched) == "fp32"  # the one rule, hcvae.training's
             and on_warning is not None
         ):
             on_warning(

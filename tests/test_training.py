@@ -69,7 +69,6 @@ def test_hcvae_train_warns_once_where_the_cpu_has_no_bf16_lstm(dataset, tmp_path
     import hcvae.training as training
 
     monkeypatch.setattr(training, "bf16_autocast_works", lambda: False)
-    monkeypatch.setattr(pipeline, "bf16_autocast_works", lambda: False)
     small = TouchCVAEConfig(hidden=16, layers=1)  # Table I's size costs a minute here
     monkeypatch.setattr(
         pipeline, "train_touch", lambda demos, **kw: train_touch(demos, config=small, **kw)
