@@ -325,6 +325,7 @@ def build_diagram(
         builder=builder,
         state_port=plant.get_state_output_port(models.arm),
         wrench_port=wrench,
+        contact_forces_port=plant.get_generalized_contact_forces_output_port(models.arm),
         contact_port=reader.contact_output,
         command_port=touch_source.command_output,
         torque_port=torque,

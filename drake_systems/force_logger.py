@@ -2,14 +2,22 @@
 table they make.
 
 No Python runs per step: the sinks are C++ systems, and the derived columns (the tip
-position, the sensor's force estimate) are computed from the logged joint positions
-after the run.
+position, the contact force, the sensor's force estimate) are computed from the logged
+joint positions after the run.
 
 The wrench and contact signals (computed by Python systems) reach their sinks through a
-ZeroOrderHold that samples them at the discrete-update phase, where the controller and
-the mark map read them too; a sink on its own would evaluate them again at its publish
-phase, a second Python call per step each. The held value that a sink records at t_k is
-the signal at the state the state sink records at t_k (checked in tests/test_diagram.py).
+ZeroOrderHold that samples them at the discrete-update phase, where the controller
+reads the wrench too; a sink on its own would evaluate them again at its publish phase,
+a second Python call per step each. The held value that a sink records at t_k is the
+signal at the state the state sink records at t_k (checked in tests/test_diagram.py).
+
+The contact force is logged every 1 ms as the plant's generalized contact forces on the
+arm, tau_c = J^T W (a C++ output, no Python per step), and recovered after the run as the
+force of the wrench W on the tool (`contact_forces_W`). The contact patch's centre and
+area, which only the marks need, are read by ContactForceReader every
+`CONTACT_PATCH_PERIOD_S`: that reader cost more than the controller every 1 ms (a
+hydroelastic ContactResults through Python; docs/DESIGN.md, "Step cost"), and between
+two of its samples the tool slides well under the pen's patch radius.
 """
 
 from __future__ import annotations
@@ -18,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import Frame
+from pydrake.multibody.tree import Frame, JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink, ZeroOrderHold
 
@@ -27,6 +35,7 @@ from drake_systems.surfaces import Surface
 from drake_systems.wrist_force_sensor import contact_force_W
 
 HELD = ("wrench", "contact")  # logged through a ZeroOrderHold (see the module docstring)
+CONTACT_PATCH_PERIOD_S = 5e-3  # ContactForceReader's sampling (the module docstring)
 
 # The table's columns after `t` that are a field of a logged signal: column -> (signal,
 # field). The others are derived from the joints (x, y, z, fz_sensor) or are the raw
@@ -111,6 +120,7 @@ class ForceLogger:
         builder: DiagramBuilder,
         state_port: OutputPort,
         wrench_port: OutputPort,
+        contact_forces_port: OutputPort,
         contact_port: OutputPort,
         command_port: OutputPort,
         torque_port: OutputPort,
@@ -121,10 +131,13 @@ class ForceLogger:
         surface: Surface,
         publish_period: float = 1e-3,
     ) -> ForceLogger:
-        """Adds one VectorLogSink per signal, each recording every `publish_period`."""
+        """Adds one VectorLogSink per signal, each recording every `publish_period`
+        (`contact_forces_port`: the plant's generalized contact forces on the arm;
+        `contact_port`: a ContactForceReader's, sampled every `CONTACT_PATCH_PERIOD_S`)."""
         ports = {
             "state": state_port,
             "wrench": wrench_port,
+            "contact_forces": contact_forces_port,
             "contact": contact_port,
             "command": command_port,
             "torque": torque_port,
@@ -132,9 +145,8 @@ class ForceLogger:
         sinks = {}
         for name, port in ports.items():
             if name in HELD:
-                hold = builder.AddNamedSystem(
-                    f"hold_{name}", ZeroOrderHold(publish_period, port.size())
-                )
+                period = CONTACT_PATCH_PERIOD_S if name == "contact" else publish_period
+                hold = builder.AddNamedSystem(f"hold_{name}", ZeroOrderHold(period, port.size()))
                 builder.Connect(port, hold.get_input_port())
                 port = hold.get_output_port()
             sinks[name] = LogVectorOutput(port, builder, publish_period)
@@ -145,15 +157,48 @@ class ForceLogger:
     def columns(self) -> list[str]:
         return log_columns(self.control_plant.num_positions())
 
+    def logs(self, root_context, first: int = 0) -> dict[str, np.ndarray]:
+        """The logged signals of `root_context` from sample `first` on, as (K, size)
+        arrays of equal length, and their times ``t`` (K,)."""
+        logs = {k: s.FindLog(root_context) for k, s in self.sinks.items()}
+        n = min(log.num_samples() for log in logs.values())
+        data = {k: log.data()[:, first:n].T for k, log in logs.items()}
+        data["t"] = logs["state"].sample_times()[first:n]
+        return data
+
     def table(self, root_context) -> LogTable:
         """The log of `root_context`, from the sinks."""
-        logs = {k: s.FindLog(root_context) for k, s in self.sinks.items()}
-        t = logs["state"].sample_times()
-        n = min(len(log.sample_times()) for log in logs.values())
-        data = {k: log.data()[:, :n].T for k, log in logs.items()}
-        return self.assemble(t[:n], **data)
+        data = self.logs(root_context)
+        return self.assemble(data.pop("t"), **data)
 
-    def assemble(self, t, *, state, wrench, contact, command, torque) -> LogTable:
+    def contact_forces_W(self, state: np.ndarray, contact_forces: np.ndarray) -> np.ndarray:
+        """The contact force on the tool in the world frame (K, 3) from logged arm states
+        (K, 2 n) and generalized contact forces on the arm (K, n): the force of the
+        wrench W at the tip with J^T W = tau_c (J the tip's spatial Jacobian; least
+        squares on a 7-DOF arm, where it is still exact)."""
+        plant, nq = self.control_plant, self.control_plant.num_positions()
+        ctx = plant.CreateDefaultContext()
+        world, tip, origin = plant.world_frame(), self.tip_frame, np.zeros(3)
+        out = np.zeros((len(state), 3))
+        for k in np.flatnonzero(np.any(contact_forces != 0, axis=1)):  # no contact: zero
+            plant.SetPositions(ctx, state[k, :nq])
+            J = plant.CalcJacobianSpatialVelocity(
+                ctx, JacobianWrtVariable.kV, tip, origin, world, world
+            )
+            out[k] = np.linalg.lstsq(J.T, contact_forces[k], rcond=None)[0][3:]
+        return out
+
+    def contacts(self, state: np.ndarray, contact_forces: np.ndarray, contact: np.ndarray):
+        """The logged contact samples (K, `signals.Contact`) with their force (fx, fy,
+        fz) every sample from the generalized contact forces (`contact_forces_W`), and
+        the patch's centre, area and counts as ContactForceReader last read them."""
+        out = np.array(contact, dtype=float, copy=True)
+        out[:, index(Contact, "fx") : index(Contact, "fz") + 1] = self.contact_forces_W(
+            state, contact_forces
+        )
+        return out
+
+    def assemble(self, t, *, state, wrench, contact_forces, contact, command, torque) -> LogTable:
         """The table from logged signals (rows are samples)."""
         plant, nq = self.control_plant, self.control_plant.num_positions()
         ctx = plant.CreateDefaultContext()
@@ -169,6 +214,7 @@ class ForceLogger:
             f_sensor[k] = contact_force_W(
                 X_WS.rotation().matrix(), wrench[k, force], self.tool_mass_kg
             )
+        contact = self.contacts(state, contact_forces, contact)
         # forces in the commanded surface frame; the contact's normal force at its patch
         t_cmd = command[:, index(Command, "tx") : index(Command, "tz") + 1]
         n_cmd = command[:, index(Command, "nx") : index(Command, "nz") + 1]

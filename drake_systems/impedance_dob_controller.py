@@ -5,9 +5,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import Frame, JacobianWrtVariable
+from pydrake.multibody.tree import Frame
 from pydrake.systems.framework import LeafSystem
 
+from drake_systems.chain_kinematics import SerialChain, chain_kinematics
 from drake_systems.scenario import ControllerGains
 from drake_systems.signals import Command, index, size
 from drake_systems.wrist_force_sensor import GRAVITY_W
@@ -130,6 +131,7 @@ class ImpedanceDobController(LeafSystem):
             ]
         )
         self._damping = joint_damping(control_plant)  # the model's, per velocity
+        self._chain = SerialChain.of(control_plant, tip_frame)
         # the sensor is rigid in the tip frame
         self._R_TS = self._plant.CalcRelativeTransform(
             self._plant_context, tip_frame, sensor_frame
@@ -247,37 +249,17 @@ class ImpedanceDobController(LeafSystem):
         discrete_state.set_value(self._torque_index, self._holding_torque(q))
 
     def _update(self, context, discrete_state):
-        # the arithmetic is the two compiled kernels below; only the plant's kinematics
-        # and the ports are Python calls (docs/DESIGN.md, "Controller kernels")
-        x = context.get_discrete_state(self._filter_index).get_value()
-        filters = _filter_step(x, self.state_input.Eval(context), self._filter_coefficients)
-        wrench = self.wrench_input.Eval(context) if self._kf_z else self._zero_wrench
-        x_next, tau = _torque_step(
-            x,
-            filters,
+        # the arithmetic, the kinematics included, is one compiled kernel; only the ports
+        # are Python calls (docs/DESIGN.md, "Step cost")
+        x_next, tau = _control_step(
+            context.get_discrete_state(self._filter_index).get_value(),
+            self.state_input.Eval(context),
             self.command_input.Eval(context),
-            wrench,
-            *self._kinematics(filters[: 2 * self._n]),
-            self._torque_constants,
+            self.wrench_input.Eval(context) if self._kf_z else self._zero_wrench,
+            *self._kernel_constants,
         )
         discrete_state.set_value(self._filter_index, x_next)
         discrete_state.set_value(self._torque_index, tau)
-
-    def _kinematics(self, qv):
-        """Through the plant at (q, v^): the tip's pose in the world, the Jacobian [w; v]
-        and bias acceleration J' v of its origin, and the gravity torque."""
-        plant, pc, world, tip = self._plant, self._plant_context, self._world, self._tip
-        plant.SetPositionsAndVelocities(pc, qv)
-        X_WT = plant.CalcRelativeTransform(pc, world, tip)
-        J = plant.CalcJacobianSpatialVelocity(
-            pc, JacobianWrtVariable.kV, tip, self._origin, world, world
-        )
-        bias = plant.CalcBiasSpatialAcceleration(
-            pc, JacobianWrtVariable.kV, tip, self._origin, world, world
-        )
-        tau_gravity = plant.CalcGravityGeneralizedForces(pc) if self._gravity_ff else self._zeros
-        # [R_WT | p_WT] (3 x 4), J, [alpha; a] of the bias, gravity: one call each
-        return X_WT.GetAsMatrix34(), J, bias.get_coeffs(), tau_gravity
 
     def _warm_up_kernels(self, q):
         # a kernel's first call with new argument types loads (or compiles) its machine
@@ -286,17 +268,11 @@ class ImpedanceDobController(LeafSystem):
         # the code is loaded, which is all this call is for.
         x = self._filter_state_at_rest(q)
         x.flags.writeable = False  # a context's state reads back read-only
-        filters = _filter_step(x, np.r_[q, np.zeros(self._n)], self._filter_coefficients)
         command = np.zeros(size(Command))
         command[_CMD_T], command[_CMD_N + 2] = 1.0, 1.0
         try:
-            _torque_step(
-                x,
-                filters,
-                command,
-                self._zero_wrench,
-                *self._kinematics(filters[: 2 * self._n]),
-                self._torque_constants,
+            _control_step(
+                x, np.r_[q, np.zeros(self._n)], command, self._zero_wrench, *self._kernel_constants
             )
         except np.linalg.LinAlgError:
             pass
@@ -323,10 +299,14 @@ class ImpedanceDobController(LeafSystem):
             velocity_filter=(self._filter_coefficients[0], self._filter_coefficients[1]),
             damping=self._damping,
         )
-        self._origin = np.zeros(3)
-        self._zeros = np.zeros(self._n)
         self._zero_wrench = np.zeros(6)
-        self._gravity_ff = g.gravity_feedforward
+        c = self._chain
+        self._kernel_constants = (
+            self._filter_coefficients,
+            (c.links, c.axes, c.tip, c.masses, c.coms, c.gravity, c.velocity_index),
+            bool(g.gravity_feedforward),
+            self._torque_constants,
+        )
 
 
 def joint_damping(plant) -> np.ndarray:
@@ -390,6 +370,22 @@ def _pack_constants(
 # The arithmetic of one update, compiled, element by element: an update written with
 # numpy on 6-vectors makes some forty calls that each cost more than their arithmetic
 # (docs/DESIGN.md). The order of operations is that of the class docstring.
+
+
+@numba.njit(cache=True)
+def _control_step(x, state, cmd, wrench, filter_c, chain, gravity_on, k):
+    """One update: the filters, the kinematics at (q, v^) (`chain`: a SerialChain's
+    arrays, `chain_kinematics`), the torque; returns the next filter state and the
+    clamped torque."""
+    filters = _filter_step(x, state, filter_c)
+    n = state.shape[0] // 2
+    links, axes, tip, masses, coms, gravity, index = chain
+    X_WT, J, bias, tau_gravity = chain_kinematics(
+        filters[:n], filters[n : 2 * n], links, axes, tip, masses, coms, gravity, index
+    )
+    if not gravity_on:
+        tau_gravity[:] = 0.0
+    return _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k)
 
 
 @numba.njit(cache=True)

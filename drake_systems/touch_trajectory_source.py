@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -112,11 +113,19 @@ class TouchTrajectorySource(LeafSystem):
                 self.numeric_parameter_ticket(NumericParameterIndex(self._seed_index)),
             },
         )
+        self._samples_cache = self.DeclareCacheEntry(
+            description="command samples",
+            value_producer=ValueProducer(
+                allocate=AbstractValue.Make(CommandSamples.empty()).Clone,
+                calc=self._calc_samples,
+            ),
+            prerequisites_of_calc={self._trajectory_cache.ticket()},
+        )
         self.command_output = self.DeclareVectorOutputPort(
             "command",
             size(Command),
             self._calc_command,
-            prerequisites_of_calc={self.time_ticket(), self._trajectory_cache.ticket()},
+            prerequisites_of_calc={self.time_ticket(), self._samples_cache.ticket()},
         )
 
     @property
@@ -180,12 +189,53 @@ class TouchTrajectorySource(LeafSystem):
         points = self.stroke_points_input.Eval(context)
         value.set_value(self.make_trajectory(points, None if math.isnan(seed) else int(seed)))
 
+    def _calc_samples(self, context, value):
+        value.set_value(CommandSamples.of(self._trajectory_cache.Eval(context)))
+
     def _calc_command(self, context, output):
-        traj = self._trajectory_cache.Eval(context)
-        value = traj.value(min(context.get_time(), traj.end_time()))[:, 0]
-        for i in _INDICES:  # between two samples, the nearer one's index
-            value[i] = round(value[i])
-        output.SetFromVector(value)
+        output.SetFromVector(self._samples_cache.Eval(context).at(context.get_time()))
+
+
+class CommandSamples:
+    """A FirstOrderHold trajectory's knots as arrays, evaluated as the trajectory is
+    (linear between knots, the last value held after the end), the stroke and glyph
+    indices taken from the nearer knot.
+
+    Written here rather than calling `PiecewisePolynomial.value` every step: that
+    evaluates each of the command's 26 rows as a Drake Polynomial and cost 90 us a step
+    on a 2-core AMD EPYC (our costliest Python call); a knot lookup costs a few."""
+
+    def __init__(self, times: np.ndarray, values: np.ndarray):
+        self.times = np.ascontiguousarray(times, dtype=float)  # (K,)
+        self.values = np.ascontiguousarray(values, dtype=float)  # (K, size(Command))
+        self._times = self.times.tolist()  # bisect on a list: a tenth of searchsorted's call
+
+    @staticmethod
+    def empty() -> CommandSamples:
+        return CommandSamples(np.zeros(1), np.zeros((1, size(Command))))
+
+    @staticmethod
+    def of(trajectory: PiecewisePolynomial) -> CommandSamples:
+        """The knots of a FirstOrderHold `trajectory`."""
+        times = np.asarray(trajectory.get_segment_times())
+        return CommandSamples(times, trajectory.vector_values(times).T)
+
+    def at(self, t: float) -> np.ndarray:
+        """The command at time `t`."""
+        times, values = self._times, self.values
+        k = bisect.bisect_right(times, t) - 1
+        if k >= len(times) - 1:
+            return values[-1]
+        if k < 0:
+            return values[0]
+        s = (t - times[k]) / (times[k + 1] - times[k])
+        if s == 0.0:
+            return values[k]
+        value = values[k] + s * (values[k + 1] - values[k])
+        nearer = values[k] if s < 0.5 else values[k + 1]
+        for i in _INDICES:  # between two knots, the nearer one's index
+            value[i] = nearer[i]
+        return value
 
 
 def _angular_rates(frames: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

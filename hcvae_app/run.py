@@ -25,7 +25,6 @@ from hcvae_app.legibility import glyph_boxes, read_glyph
 from hcvae_app.marks import MarkImage, MarkModel, mode_of_tool
 from hcvae_app.metrics import run_metrics, run_warnings
 
-_FZ = index(Contact, "fz")
 _POSITION = span(Command, "x", "z")
 _NORMAL = span(Command, "nx", "nz")
 _UV = span(Command, "u", "v")
@@ -153,7 +152,8 @@ def simulate(
     # the results
     log = h.logger.table(root)
     mode = mode_of_tool(scenario.resolved_tool)
-    contacts = h.logger.sinks["contact"].FindLog(root).data().T
+    logs = h.logger.logs(root)
+    contacts = h.logger.contacts(logs["state"], logs["contact_forces"], logs["contact"])
     marks = MarkModel(p_WCenter=np.zeros(3), mode=mode).marks_of(
         surface_contacts(contacts, surface)
     )
@@ -271,7 +271,6 @@ def _advance(
     docs/DESIGN.md). Returns why it stopped early, or None."""
     root = simulator.get_mutable_context()
     plant_context = h.plant.GetMyContextFromRoot(root)
-    contact_sink = h.logger.sinks["contact"]
     checked, t = 0, 0.0
     with tqdm(
         total=round(end_time, 3),
@@ -290,18 +289,18 @@ def _advance(
             ) as e:  # the solver's own failure, e.g. on a NaN
                 first_line = str(e).splitlines()[0]
                 return f"the simulation failed at t = {root.get_time():.3f} s: {first_line}"
-            log = contact_sink.FindLog(root)
-            new, times = log.data()[:, checked:], log.sample_times()[checked:]
-            checked = log.data().shape[1]
+            new = h.logger.logs(root, first=checked)
+            times = new["t"]
+            checked += len(times)
             bar.update(round(root.get_time() - bar.n, 6))
-            if not np.all(np.isfinite(new)) or not np.all(
-                np.isfinite(h.plant.GetPositions(plant_context))
-            ):
+            finite = all(np.all(np.isfinite(new[k])) for k in ("state", "contact_forces"))
+            if not finite or not np.all(np.isfinite(h.plant.GetPositions(plant_context))):
                 return f"the simulation blew up (NaN) by t = {root.get_time():.3f} s"
-            if new.size and new[_FZ].max() > scenario.safety_force_n:
-                k = int(np.argmax(new[_FZ] > scenario.safety_force_n))
+            fz = h.logger.contact_forces_W(new["state"], new["contact_forces"])[:, 2]
+            if fz.size and fz.max() > scenario.safety_force_n:
+                k = int(np.argmax(fz > scenario.safety_force_n))
                 return (
-                    f"contact force {new[_FZ, k]:.2f} N over the safety limit "
+                    f"contact force {fz[k]:.2f} N over the safety limit "
                     f"{scenario.safety_force_n:g} N at t = {times[k]:.3f} s"
                 )
     return None

@@ -55,7 +55,8 @@ def test_smoke_contact_is_hydroelastic():
     assert abs(np.mean(table["fz"][-100:]) - np.mean(table["fz_sensor"][-100:])) < 0.05
     # the log's last row is the current state's: held signals are not a step behind
     assert table["t"][-1] == pytest.approx(context.get_time())
-    assert table["fz"][-1] == contact.fz
+    # the logged force (from the generalized contact forces) is the contact results'
+    assert table["fz"][-1] == pytest.approx(contact.fz, rel=1e-4)
     q = h.plant.GetPositions(h.plant.GetMyContextFromRoot(context), h.models.arm)
     np.testing.assert_array_equal([table[f"q{i + 1}"][-1] for i in range(len(q))], q)
 

@@ -580,21 +580,31 @@ def test_logger_columns(arm):
     contact = Contact(np.zeros(size(Contact)))
     contact.fz, contact.fx, contact.area = 1.25, -0.1, 3e-7
     command = _command([0.4, 0.01, 0.1], v=[0.02, -0.03, 0], fz=1.5, stroke=2.0)
+    # the plant's generalized contact forces of a wrench on the tool, J^T W, with a
+    # moment about the tip (a patch off its centre) that the force does not depend on
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q0)
+    J = plant.CalcJacobianSpatialVelocity(
+        ctx, JacobianWrtVariable.kV, models.tip_frame, np.zeros(3), *[plant.world_frame()] * 2
+    )
+    tau_c = J.T @ np.r_[0.002, -0.001, 0.0, -0.1, 0.0, 1.25]
     table = dut.assemble(
         np.array([0.0, 1e-3]),
         state=np.tile(np.r_[q0, np.zeros(6)], (2, 1)),
         wrench=np.zeros((2, 6)),
+        contact_forces=np.tile(tau_c, (2, 1)),
         contact=np.tile(contact[:], (2, 1)),
         command=np.tile(command, (2, 1)),
         torque=np.tile(np.arange(6.0), (2, 1)),
     )
     assert table.data.shape == (2, 1 + len(dut.columns)) and len(table) == 2
     row = dict(zip(table.header(), table.data[1], strict=True))
-    assert row["t"] == 1e-3 and row["fz"] == 1.25 and row["fz_cmd"] == 1.5 and row["x_cmd"] == 0.4
-    assert row["fx"] == -0.1 and row["contact_area"] == 3e-7
+    assert row["t"] == 1e-3 and row["fz_cmd"] == 1.5 and row["x_cmd"] == 0.4
+    assert row["fz"] == pytest.approx(1.25, abs=1e-9) and row["fx"] == pytest.approx(-0.1, abs=1e-9)
+    assert row["contact_area"] == 3e-7
     assert row["vy_cmd"] == -0.03 and row["stroke"] == 2 and row["tau6"] == 5.0
     assert row["q2"] == q0[1]
-    np.testing.assert_array_equal(table["fz"], [1.25, 1.25])
+    np.testing.assert_allclose(table["fz"], [1.25, 1.25], atol=1e-9)
     np.testing.assert_allclose([row["x"], row["y"], row["z"]], p_WPlate + [0, 0, 0.005], atol=2e-5)
     # a zero wrench, less the tool's weight, reads as m g of contact force
     assert row["fz_sensor"] == pytest.approx(models.tool_mass_kg * 9.81)

@@ -1,0 +1,81 @@
+"""System level: what the 1 ms step computes its own way for speed (docs/DESIGN.md, "Step
+cost") is what Drake computes: the controller's compiled chain kinematics, the touch
+source's command lookup, and the contact force logged as generalized forces."""
+
+import numpy as np
+import pytest
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_systems.chain_kinematics import SerialChain, chain_kinematics
+from drake_systems.diagram import cell_of
+from drake_systems.scenario import Scenario
+from drake_systems.signals import Command, index, size
+from drake_systems.station import make_control_plant
+from drake_systems.touch_trajectory_source import CommandSamples
+
+
+@pytest.mark.parametrize("arm", ["arm6", "xarm6", "panda", "iiwa"])
+@pytest.mark.parametrize("tool", ["pen", "grinder"])
+def test_chain_kinematics_is_drakes(arm, tool):
+    """Pose, Jacobian, bias acceleration and gravity torque at random states match the
+    plant's own calls on the shipped arm and three real ones (6 and 7 joints)."""
+    cell = cell_of(Scenario(char="A", touch="pen-short", arm=arm, tool=tool))
+    plant, models = make_control_plant(tool, cell)
+    chain = SerialChain.of(plant, models.tip_frame)
+    args = (chain.links, chain.axes, chain.tip, chain.masses, chain.coms, chain.gravity)
+    context = plant.CreateDefaultContext()
+    world, tip, n = plant.world_frame(), models.tip_frame, plant.num_positions()
+    rng = np.random.default_rng(7)
+    for _ in range(10):
+        q, v = rng.uniform(-2.5, 2.5, n), rng.uniform(-3.0, 3.0, n)
+        plant.SetPositionsAndVelocities(context, np.r_[q, v])
+        X_WT, J, bias, tau_g = chain_kinematics(q, v, *args, chain.velocity_index)
+        want = plant.CalcRelativeTransform(context, world, tip).GetAsMatrix34()
+        np.testing.assert_allclose(X_WT, want, atol=1e-12)
+        want = plant.CalcJacobianSpatialVelocity(
+            context, JacobianWrtVariable.kV, tip, np.zeros(3), world, world
+        )
+        np.testing.assert_allclose(J, want, atol=1e-12)
+        want = plant.CalcBiasSpatialAcceleration(
+            context, JacobianWrtVariable.kV, tip, np.zeros(3), world, world
+        ).get_coeffs()
+        np.testing.assert_allclose(bias, want, atol=1e-10)
+        want = plant.CalcGravityGeneralizedForces(context)
+        assert np.abs(want).max() > 1.0  # the test means something: gravity loads the arm
+        np.testing.assert_allclose(tau_g, want, atol=1e-10)
+
+
+def test_chain_refuses_a_joint_that_is_not_revolute():
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint, SpatialInertia
+
+    plant = MultibodyPlant(0.0)
+    inertia = SpatialInertia.SolidSphereWithMass(1.0, 0.1)
+    a = plant.AddRigidBody("a", inertia)
+    b = plant.AddRigidBody("b", inertia)
+    plant.AddJoint(RevoluteJoint("r", plant.world_frame(), a.body_frame(), [0, 0, 1]))
+    plant.AddJoint(PrismaticJoint("p", a.body_frame(), b.body_frame(), [1, 0, 0]))
+    plant.Finalize()
+    with pytest.raises(ValueError, match="not revolute"):
+        SerialChain.of(plant, b.body_frame())
+
+
+def test_command_samples_evaluate_as_the_first_order_hold():
+    """At knots, between them and after the end the lookup gives the trajectory's value,
+    with the stroke and glyph indices of the nearer knot."""
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.uniform(5e-4, 2e-3, 40))
+    values = rng.normal(size=(40, size(Command)))
+    stroke, glyph = index(Command, "stroke"), index(Command, "glyph")
+    values[:, stroke] = np.arange(40) % 3 - 1
+    values[:, glyph] = np.arange(40) // 10
+    traj = PiecewisePolynomial.FirstOrderHold(t, values.T)
+    dut = CommandSamples.of(traj)
+    for s in np.r_[t, rng.uniform(t[0], t[-1], 200)]:
+        got, want = dut.at(s), traj.value(s)[:, 0]
+        k = int(np.argmin(np.abs(t - s)))
+        want[stroke], want[glyph] = values[k, stroke], values[k, glyph]
+        np.testing.assert_allclose(got, want, atol=1e-12)
+    np.testing.assert_allclose(dut.at(t[-1] + 5.0), values[-1], atol=1e-12)
+    np.testing.assert_allclose(dut.at(t[0] - 1.0), values[0], atol=1e-12)
