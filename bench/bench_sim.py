@@ -102,6 +102,7 @@ def controller_profile(repeats: int = 3000) -> dict:
     from pydrake.multibody.tree import JacobianWrtVariable
     from pydrake.systems.analysis import Simulator
 
+    from drake_systems.chain_kinematics import chain_kinematics
     from drake_systems.diagram import build_diagram
 
     diagram, h = build_diagram(Scenario(char="I", touch="pen-short"))
@@ -114,12 +115,18 @@ def controller_profile(repeats: int = 3000) -> dict:
     qv = np.concatenate((ctl.state_input.Eval(context)[:6], np.zeros(6)))
     origin = np.zeros(3)
 
-    def kinematics():  # the plant calls of one update, in its order
+    def kinematics():  # what the update computes, through the plant's own calls
         plant.SetPositionsAndVelocities(pc, qv)
         plant.CalcRelativeTransform(pc, world, tip)
         plant.CalcJacobianSpatialVelocity(pc, JacobianWrtVariable.kV, tip, origin, world, world)
         plant.CalcBiasSpatialAcceleration(pc, JacobianWrtVariable.kV, tip, origin, world, world)
         plant.CalcGravityGeneralizedForces(pc)
+
+    chain = ctl._chain
+    chain_args = (chain.links, chain.axes, chain.tip, chain.masses, chain.coms, chain.gravity)
+
+    def compiled():  # the same, as the update computes it (drake_systems.chain_kinematics)
+        chain_kinematics(qv[:6], qv[6:], *chain_args, chain.velocity_index)
 
     def per_call_us(fn) -> float:
         fn()
@@ -130,7 +137,8 @@ def controller_profile(repeats: int = 3000) -> dict:
 
     return {
         "update_us": per_call_us(lambda: ctl._update(context, state)),
-        "kinematics_us": per_call_us(kinematics),
+        "kinematics_drake_us": per_call_us(kinematics),
+        "kinematics_compiled_us": per_call_us(compiled),
     }
 
 
@@ -196,8 +204,10 @@ def main() -> int:
         print("   us/step:", {k: round(v, 1) for k, v in t["python_us_per_step"].items()})
     result["controller_profile"] = controller_profile()
     print(
-        "controller update, inputs cached: {update_us:.1f} us, of which plant kinematics "
-        "{kinematics_us:.1f} us".format(**result["controller_profile"])
+        "controller update, inputs cached: {update_us:.1f} us; its kinematics compiled "
+        "{kinematics_compiled_us:.1f} us, through the plant {kinematics_drake_us:.1f} us".format(
+            **result["controller_profile"]
+        )
     )
     if not args.skip_fig17:
         result["fig17"] = fig17(args.fig17_touch)
