@@ -267,6 +267,7 @@ def build_diagram(
             min_clearance_m=MIN_CLEARANCE_M,
             seed=scenario.seed,
             dt=scenario.time_step_s,
+            approach_s=scenario.approach_s,
         ),
     )
     builder.Connect(stroke_order.stroke_points_output, touch_source.stroke_points_input)

@@ -12,11 +12,13 @@ from drake_systems.chain_kinematics import SerialChain, chain_kinematics
 from drake_systems.scenario import ControllerGains
 from drake_systems.signals import Command, index, size
 from drake_systems.wrist_force_sensor import GRAVITY_W
+from hcvae.preprocess import CONTACT_THRESHOLD_N
 
 # The command's fields, for the compiled kernel (numba reads module constants as literals)
 _CMD_P, _CMD_V, _CMD_A = index(Command, "x"), index(Command, "vx"), index(Command, "ax")
 _CMD_FZ, _CMD_T, _CMD_N = index(Command, "fz"), index(Command, "tx"), index(Command, "nx")
 _CMD_W, _CMD_AL = index(Command, "wx"), index(Command, "alx")
+_CMD_U = index(Command, "u")  # u, then v
 
 # The filter state: blocks of n values (the joints) in this order, then R_FT (9: the
 # tool's orientation in the surface frame, held), then the sensor tare (2: the sum of
@@ -27,6 +29,11 @@ _TARE = 9  # offset of the tare after the blocks
 # offset of the task-space filters: the command's previous position (3) and velocity (3),
 # the tip's previous position (3) and velocity (3)
 _CMD_FILTER = 11
+# offset of the force error's integral [N s] (`ControllerGains.force_integral_hz`)
+_FORCE_INTEGRAL = _CMD_FILTER + 12
+# offset of the surface estimate: the slopes along u and v (2), their covariance P (4,
+# row-major) and the height correction accumulated along the path (1)
+_SURFACE = _FORCE_INTEGRAL + 1
 
 # The packed constants the torque kernel reads (`_pack_constants`): fixed-size fields
 # first, then the per-joint ones.
@@ -46,7 +53,26 @@ _K_POSTURE_KP = 30  # the null-space posture gains (a 7-DOF arm's) [1/s^2]
 _K_POSTURE_KD = 31  # [1/s]
 _K_TASK_KEEP = 32  # the task-space pseudo-derivative at g: weight on its previous value
 _K_TASK_GAIN = 33  # and on the position difference
-_K_INERTIA = 34  # (n) the DOB's nominal inertias, then (n) the effort limits
+_K_FORCE_I = 34  # the force error's integral gain, 2 pi force_integral_hz [1/s]
+_K_FORCE_I_MAX = 35  # the integral's bound [N s] (force_integral_limit_m's worth)
+_K_DT = 36  # the period [s]
+_K_CONTACT_N = 37  # the force over which the tool counts as in contact [N]
+_K_SURFACE_ON = 38  # 1.0 to estimate the work piece's slope and follow it
+_K_SLOPE_MAX = 39  # the estimate's bound on each slope
+_K_SURFACE_KEEP = 40  # its forgetting factor per step
+_K_SURFACE_P0 = 41  # its prior variance of a slope, the bound on P's diagonal
+_K_SURFACE_MIN_SPEED = 42  # the travel over which it learns [m/s]
+_K_INERTIA = 43  # (n) the DOB's nominal inertias, then (n) the effort limits
+
+
+# The surface estimate (`ControllerGains.surface_estimation`): its prior variance of a
+# slope over the observation noise's (2 mm/s of the tip's normal velocity), i.e. 0.1
+# (6 deg) a priori; the travel speed over which it learns [m/s]; how long it remembers
+# [s]; the largest slope it takes (tan 15 deg)
+SURFACE_PRIOR = 0.1**2 / 2e-3**2
+SURFACE_MIN_SPEED = 2e-3
+SURFACE_MEMORY_S = 5.0
+SLOPE_MAX = float(np.tan(np.radians(15.0)))
 
 
 class ImpedanceDobController(LeafSystem):
@@ -193,7 +219,8 @@ class ImpedanceDobController(LeafSystem):
         p_tip = p_cmd if p_tip is None else p_tip
         return np.concatenate(
             (q, v_hat, v_dob, w, posture, np.asarray(R_FT).reshape(9), tare)
-            + (p_cmd, np.zeros(3), p_tip, np.zeros(3))
+            + (p_cmd, np.zeros(3), p_tip, np.zeros(3), [0.0])
+            + (np.zeros(2), (SURFACE_PRIOR * np.eye(2)).ravel(), [0.0])
         )
 
     def task_velocities(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -212,6 +239,17 @@ class ImpedanceDobController(LeafSystem):
         """The force [N] along the world z that the tare takes as the sensor's zero."""
         o = _STATE_BLOCKS * self._n + _TARE
         return float(state[o] / state[o + 1]) if state[o + 1] > 0 else 0.0
+
+    def force_integral(self, state: np.ndarray) -> float:
+        """The force error's integral [N s] of a filter state vector
+        (`ControllerGains.force_integral_hz`)."""
+        return float(state[_STATE_BLOCKS * self._n + _FORCE_INTEGRAL])
+
+    def surface_slope(self, state: np.ndarray) -> np.ndarray:
+        """The work piece's estimated slopes along the surface's u and v of a filter
+        state vector (`ControllerGains.surface_estimation`; zero until it touches)."""
+        o = _STATE_BLOCKS * self._n + _SURFACE
+        return np.array(state[o : o + 2])
 
     def disturbance_estimate(self, context) -> np.ndarray:
         """The DOB's current estimate of the disturbance torque, tau^_dis [N m]."""
@@ -298,6 +336,7 @@ class ImpedanceDobController(LeafSystem):
             posture=(g.posture_kp, g.posture_kd),
             velocity_filter=(self._filter_coefficients[0], self._filter_coefficients[1]),
             damping=self._damping,
+            dt=dt,
         )
         self._zero_wrench = np.zeros(6)
         c = self._chain
@@ -341,6 +380,7 @@ def _pack_constants(
     posture=(0, 0),
     velocity_filter=(1.0, 0.0),
     damping=0.0,
+    dt=1e-3,
 ) -> np.ndarray:
     """The torque kernel's constants as one array, laid out as the `_K_*` offsets say."""
     kp, kd = np.asarray(gains.kp), np.asarray(gains.kd)
@@ -360,6 +400,20 @@ def _pack_constants(
     k[_K_TARE_N] = float(tare_samples)
     k[_K_POSTURE_KP], k[_K_POSTURE_KD] = posture
     k[_K_TASK_KEEP], k[_K_TASK_GAIN] = velocity_filter
+    # the integral moves the tool along the normal as a height error of at most
+    # force_integral_limit_m would under Kp_z: Kf w_i I_max = Kp_z limit
+    w_i = 2 * np.pi * gains.force_integral_hz
+    k[_K_FORCE_I] = w_i
+    k[_K_FORCE_I_MAX] = (
+        kp[2] * gains.force_integral_limit_m / (gains.kf[2] * w_i) if w_i * gains.kf[2] else 0.0
+    )
+    k[_K_DT] = dt
+    k[_K_CONTACT_N] = CONTACT_THRESHOLD_N
+    k[_K_SURFACE_ON] = float(gains.surface_estimation)
+    k[_K_SLOPE_MAX] = SLOPE_MAX
+    k[_K_SURFACE_KEEP] = 1.0 - dt / SURFACE_MEMORY_S
+    k[_K_SURFACE_P0] = SURFACE_PRIOR
+    k[_K_SURFACE_MIN_SPEED] = SURFACE_MIN_SPEED
     n = len(effort)
     k[_K_INERTIA : _K_INERTIA + n] = gains.nominal_inertia
     k[_K_INERTIA + n : _K_INERTIA + 2 * n] = effort
@@ -450,6 +504,26 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
             for m in range(3):
                 R[i, j] += R_des[i, m] * R_WT[j, m]
     e_rot = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    # the contact force along n from the sensor's force f_S: -n . (R_WT R_TS f_S) -
+    # m g . n, gravity along the world z (without force feedback the sensor is not read)
+    tare_sum, tare_count = x[o + _TARE], x[o + _TARE + 1]
+    force_integral = x[o + _FORCE_INTEGRAL]
+    f_n = 0.0
+    if kf_z != 0.0:
+        f_n = -k[_K_TOOL_MASS] * k[_K_GRAVITY_Z] * nrm[2]
+        for i in range(3):
+            for j in range(3):
+                r = 0.0
+                for m in range(3):
+                    r += R_WT[i, m] * R_TS[m, j]
+                f_n -= nrm[i] * r * wrench[3 + j]
+        # the tare: the first samples, the tool in the air, are the sensor's zero
+        if tare_count < k[_K_TARE_N]:
+            tare_sum += f_n
+            tare_count += 1.0
+        if tare_count > 0.0:
+            f_n -= tare_sum / tare_count
+    in_contact = cmd[_CMD_FZ] > 0.0 and f_n > k[_K_CONTACT_N]
     # the command's and the tip's velocities through the pseudo-derivative at g, in task
     # space: J v^ of the joints' lagging v^ misreads the tip's velocity by about J' q' of
     # the lag wherever J changes fast (the tool turning along a curved surface: mm/s,
@@ -465,6 +539,37 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
         for m in range(3):
             e_p[i] += R_WF[m, i] * (cmd[_CMD_P + m] - p_WT[m])
             e_v[i] += R_WF[m, i] * (v_cmd[m] - v_tip[m])
+    # the work piece's slope under the tool, estimated where it touches, corrects the
+    # command's normal height and velocity (`ControllerGains.surface_estimation`)
+    slope = x[o + _SURFACE : o + _SURFACE + 2].copy()
+    P = x[o + _SURFACE + 2 : o + _SURFACE + 6].copy().reshape(2, 2)
+    lift = x[o + _SURFACE + 6]  # the height correction accumulated along the path
+    if k[_K_SURFACE_ON] != 0.0:
+        # the command's velocity along the surface's u and v tangents
+        phi = np.zeros(2)
+        for m in range(3):
+            phi[0] += R_WF[m, 0] * v_cmd[m]
+            phi[1] += R_WF[m, 1] * v_cmd[m]
+        if in_contact and phi[0] ** 2 + phi[1] ** 2 > k[_K_SURFACE_MIN_SPEED] ** 2:
+            # recursive least squares, with forgetting, of the tip's velocity along the
+            # normal (relative to the command's) on the command's along the surface:
+            # in contact it is the surface's slope times the tool's travel
+            Pphi = P @ phi
+            gain = Pphi / (k[_K_SURFACE_KEEP] + phi @ Pphi)
+            slope += gain * (-e_v[2] - phi @ slope)
+            P = (P - np.outer(gain, Pphi)) / k[_K_SURFACE_KEEP]
+            P = 0.5 * (P + P.T)
+            for i in range(2):  # no wind-up where the motion does not excite a slope
+                if P[i, i] > k[_K_SURFACE_P0]:
+                    P[i, :] *= np.sqrt(k[_K_SURFACE_P0] / P[i, i])
+                    P[:, i] *= np.sqrt(k[_K_SURFACE_P0] / P[i, i])
+                slope[i] = min(max(slope[i], -k[_K_SLOPE_MAX]), k[_K_SLOPE_MAX])
+        # the surface's rise under the tool's travel, in the air too: after the first
+        # stroke the next one lands where the estimated plane says
+        rise = slope[0] * phi[0] + slope[1] * phi[1]
+        lift += k[_K_DT] * rise
+        e_v[2] += rise
+        e_p[2] += lift
     a_F = np.empty(3)
     for i in range(3):
         a_F[i] = kp[3 + i] * e_p[i] + kd[3 + i] * e_v[i]
@@ -484,25 +589,17 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
             - bias[3 + i]
             + k[_K_ACC_FF] * cmd[_CMD_A + i]
         )
-    tare_sum, tare_count = x[o + _TARE], x[o + _TARE + 1]
     if kf_z != 0.0:
-        # the contact force along n from the sensor's force f_S: -n . (R_WT R_TS f_S) -
-        # m g . n, gravity along the world z
-        f_n = -k[_K_TOOL_MASS] * k[_K_GRAVITY_Z] * nrm[2]
+        # the force error's integral, while a force is commanded and the tool is in
+        # contact (not while it approaches: that would wind up into an impact); zero
+        # with the tool up
+        if cmd[_CMD_FZ] <= 0.0:
+            force_integral = 0.0
+        elif in_contact:
+            force_integral += k[_K_DT] * (cmd[_CMD_FZ] - f_n)
+            force_integral = min(max(force_integral, -k[_K_FORCE_I_MAX]), k[_K_FORCE_I_MAX])
         for i in range(3):
-            for j in range(3):
-                r = 0.0
-                for m in range(3):
-                    r += R_WT[i, m] * R_TS[m, j]
-                f_n -= nrm[i] * r * wrench[3 + j]
-        # the tare: the first samples, the tool in the air, are the sensor's zero
-        if tare_count < k[_K_TARE_N]:
-            tare_sum += f_n
-            tare_count += 1.0
-        if tare_count > 0.0:
-            f_n -= tare_sum / tare_count
-        for i in range(3):
-            a_ref[3 + i] -= kf_z * (cmd[_CMD_FZ] - f_n) * nrm[i]
+            a_ref[3 + i] -= kf_z * (cmd[_CMD_FZ] - f_n + k[_K_FORCE_I] * force_integral) * nrm[i]
     if n == 6:
         qdd_ref = np.linalg.solve(J, a_ref)
     else:
@@ -519,6 +616,10 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     x_next[3 * n :] = x[3 * n :]
     x_next[o + _TARE] = tare_sum
     x_next[o + _TARE + 1] = tare_count
+    x_next[o + _FORCE_INTEGRAL] = force_integral
+    x_next[o + _SURFACE : o + _SURFACE + 2] = slope
+    x_next[o + _SURFACE + 2 : o + _SURFACE + 6] = P.ravel()
+    x_next[o + _SURFACE + 6] = lift
     for m in range(3):
         x_next[c + m] = cmd[_CMD_P + m]
         x_next[c + 3 + m] = v_cmd[m]

@@ -41,6 +41,13 @@ def tool_of_touch(touch: str, model_dir: str | None = None, method: str = "cvae"
     return model.tool
 
 
+# Surface following (`Scenario.surface_following`), measured on a 2 deg tilt the
+# controller does not know of (docs/SWEEPS.md): the force error's integral's corner
+# frequency [Hz] and the landing's last millimetre [s]
+FOLLOWING_INTEGRAL_HZ = 2.0
+FOLLOWING_APPROACH_S = 0.4
+
+
 @dataclass(frozen=True)
 class ControllerGains:
     """Task-space impedance control with force feedback and a joint-space DOB (Table II).
@@ -63,6 +70,18 @@ class ControllerGains:
         sensor_tare_s: the controller takes the mean force the sensor reads over the
             first this many seconds, the tool hovering in the air, as its zero (a real
             cell tares its sensor before contact); 0 takes the sensor as it reads.
+        posture_kp, posture_kd: a 7-DOF arm's null-space posture gains.
+        damping_feedforward: compensate the model's joint damping.
+        force_integral_hz: the corner frequency of an integral of the force error
+            (Kf (e + 2 pi f_i int e)), taken while a force is commanded and the tool
+            touches; 0 (Table II): none.
+        force_integral_limit_m: the integral's bound, as the height error it may make
+            up under Kp_z.
+        surface_estimation: estimate the work piece's slope along the surface's u and v
+            from where the tool touches (recursive least squares of the tip's normal
+            velocity on its travel) and move the command's normal height and velocity
+            along it, so that the normal damping does not fight a surface that is not
+            where the model says.
     """
 
     kp: tuple[float, ...] = (500.0, 500.0, 100.0, 600.0, 600.0, 600.0)  # Table II
@@ -78,6 +97,9 @@ class ControllerGains:
     posture_kp: float = 25.0
     posture_kd: float = 10.0
     damping_feedforward: bool = True
+    force_integral_hz: float = 0.0
+    force_integral_limit_m: float = 2e-3
+    surface_estimation: bool = False
 
     def __post_init__(self):
         for name in ("kp", "kd", "kf"):
@@ -97,6 +119,10 @@ class ControllerGains:
             raise ValueError("filter cut-offs must be positive")
         if not (math.isfinite(self.sensor_tare_s) and self.sensor_tare_s >= 0):
             raise ValueError("sensor_tare_s must not be negative")
+        if not (math.isfinite(self.force_integral_hz) and self.force_integral_hz >= 0):
+            raise ValueError("force_integral_hz must not be negative")
+        if not (math.isfinite(self.force_integral_limit_m) and self.force_integral_limit_m >= 0):
+            raise ValueError("force_integral_limit_m must not be negative")
 
     def without_force_feedback(self) -> ControllerGains:
         return ControllerGains(**{**asdict(self), "kf": (0.0,) * 6})
@@ -220,6 +246,10 @@ class Scenario:
         touch_method: the touch model's kind: "cvae" (CVAE_traj), or a movement-primitive
             baseline, "promp" or "dmp" (`hcvae.baselines`).
         dob: compensate the disturbance observer's estimate (False: what the DOB buys).
+        surface_following: for a work piece whose pose the model does not know exactly:
+            the tool lands slowly (`FOLLOWING_APPROACH_S`), the force error is
+            integrated (`FOLLOWING_INTEGRAL_HZ`) and the surface's slope is estimated and
+            followed (`ControllerGains.surface_estimation`); off, the paper's law.
         faults: what differs between the simulated cell and the controller's model.
         text: a text to write instead of `char` (`hcvae.text`): its characters in lines
             that fit the plate, a space a gap.
@@ -248,6 +278,7 @@ class Scenario:
     model_dir: str | None = None
     touch_method: str = "cvae"
     dob: bool = True
+    surface_following: bool = False
     faults: Faults = field(default_factory=Faults)
     time_step_s: float = 1e-3  # the plant and every system, as in Table II's Ts
     text: str | None = None
@@ -322,7 +353,19 @@ class Scenario:
         gains = self.gains if self.force_control else self.gains.without_force_feedback()
         if not self.dob:
             gains = replace(gains, disturbance_observer=False)
+        if self.surface_following:
+            gains = replace(
+                gains,
+                force_integral_hz=gains.force_integral_hz or FOLLOWING_INTEGRAL_HZ,
+                surface_estimation=True,
+            )
         return gains
+
+    @property
+    def approach_s(self) -> float:
+        """How long the tool takes over its last millimetre onto the surface (0: it
+        lowers in one motion, `hcvae.generate.to_robot_command`)."""
+        return FOLLOWING_APPROACH_S if self.surface_following else 0.0
 
     def to_dict(self) -> dict:
         d = asdict(self)

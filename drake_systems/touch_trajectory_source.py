@@ -78,10 +78,12 @@ class TouchTrajectorySource(LeafSystem):
         dt: float = 1e-3,
         lines_per_stroke: tuple[int, ...] | None = None,
         glyph_of_stroke: tuple[int, ...] | None = None,
+        approach_s: float = 0.0,
     ):
         """`lines_per_stroke` and `glyph_of_stroke` are the StrokeOrderSource's: which
         lines make each pen-down stroke (None: one each) and which character each
-        stroke belongs to (None: all the one letter's)."""
+        stroke belongs to (None: all the one letter's). `approach_s` > 0 lands the tool
+        slowly over its last millimetre (`hcvae.generate.to_robot_command`)."""
         super().__init__()
         if not 0 < min_clearance_m <= lift_m:
             raise ValueError("min_clearance_m must be in (0, lift_m]")
@@ -98,6 +100,7 @@ class TouchTrajectorySource(LeafSystem):
         self._z_up = max(lift_m + self._z_contact, min_clearance_m)
         self._lift = float(lift_m)
         self._dt = dt
+        self._approach_s = float(approach_s)
         self.stroke_points_input = self.DeclareVectorInputPort("stroke_points", 6 * num_strokes)
         self._seed_index = self.DeclareNumericParameter(
             BasicVector([math.nan if seed is None else float(seed)])
@@ -145,7 +148,13 @@ class TouchTrajectorySource(LeafSystem):
         strokes = hierarchical_decode(
             points, self.touch, z_traj=z_traj, lines_per_stroke=self.lines_per_stroke
         )
-        cmd = to_robot_command(strokes, dt=self._dt, lift_m=self._lift, glyphs=self.glyph_of_stroke)
+        cmd = to_robot_command(
+            strokes,
+            dt=self._dt,
+            lift_m=self._lift,
+            glyphs=self.glyph_of_stroke,
+            approach_s=self._approach_s,
+        )
         # the command's height runs from 0 (on the surface) to lift_m (up): map it
         # affinely onto [contact height, tool-up height] above the surface
         gain = (self._z_up - self._z_contact) / self._lift

@@ -631,6 +631,8 @@ def to_robot_command(
     lower_s: float = 0.25,
     settle_s: float = 0.3,
     press_s: float = 0.3,
+    approach_m: float = 1e-3,
+    approach_s: float = 0.0,
     glyphs: list[int] | None = None,
 ) -> RobotCommand:
     """Joins strokes into one continuous command at `dt` (the paper's 1 ms).
@@ -644,6 +646,10 @@ def to_robot_command(
     force the touch reaches after its pen-down ramp, and that ramp (the demonstrator's
     hand putting the pen down in ~60 ms) is replaced by the press: an impedance-controlled
     arm settles a force in ~0.1 s, not 60 ms. The press counts as part of the stroke.
+
+    With `approach_s` > 0 the tool lowers to `approach_m` above the surface in `lower_s`
+    and then onto it in `approach_s`, so that it lands slowly where the surface is not
+    where the model says (`drake_systems.scenario.Scenario.surface_following`).
 
     Args:
         glyphs: for each stroke, the index of the character it belongs to (None: all 0).
@@ -682,8 +688,17 @@ def to_robot_command(
         samples = _join_force(s.xyf[: len(s.xyf) // s.pieces], first=False, last=True)
         shaped = np.concatenate((samples, s.xyf[len(samples) :]))
         f_press = max(float(shaped[0, 2]), 0.0)
-        p, v, a = _quintic(start, on_surface, lower_s, dt)
-        ramp = np.clip(2 * np.arange(1, len(p) + 1) / len(p) - 1, 0, 1)  # second half
+        if approach_s > 0:
+            # down to approach_m above the surface, then slowly onto it, the force
+            # reference ramping along the approach
+            above = np.r_[s.xyf[0, :2], min(approach_m, lift_m / 2)]
+            p, v, a = _quintic(start, above, lower_s, dt)
+            push(p, v, a, np.zeros(len(p)), -1)
+            p, v, a = _quintic(above, on_surface, approach_s, dt)
+            ramp = np.arange(1, len(p) + 1) / len(p)
+        else:
+            p, v, a = _quintic(start, on_surface, lower_s, dt)
+            ramp = np.clip(2 * np.arange(1, len(p) + 1) / len(p) - 1, 0, 1)  # second half
         push(p, v, a, ramp * f_press, -1)
         n_press = int(round(press_s / dt))
         if n_press:

@@ -47,6 +47,7 @@ AXES = (
     "touch_method",
     "arm",
     "surface",
+    "surface_following",
 )
 METRICS = (
     "completed",
@@ -87,6 +88,7 @@ class Grid:
         seed: None for z = 0, or latent seeds. touch_method: cvae, promp, dmp.
         arm: arms (a name or a URDF/SDF path). surface: work pieces (plate, tilted:DEG,
             cylinder:RADIUS_M, mesh:PATH.obj), each placed as `hcvae-run` places it.
+        surface_following: on/off (`drake_systems.scenario.Scenario.surface_following`).
     """
 
     char: tuple[str, ...] = ("A",)
@@ -100,6 +102,7 @@ class Grid:
     touch_method: tuple[str, ...] = ("cvae",)
     arm: tuple[str, ...] = ("arm6",)
     surface: tuple[str, ...] = ("plate",)
+    surface_following: tuple[bool, ...] = (False,)
 
     @classmethod
     def from_mapping(cls, data: dict) -> Grid:
@@ -171,7 +174,7 @@ class Grid:
 
 def _read(axis: str, value):
     """One grid value of `axis` from a file's or the command line's text."""
-    if axis in ("force_control", "dob"):
+    if axis in ("force_control", "dob", "surface_following"):
         return _on_off(value)
     if axis == "height_offset_mm":
         return float(value)
@@ -198,6 +201,7 @@ def scenario_of(row: dict):
         touch_method=row["touch_method"],
         arm=row.get("arm", "arm6"),
         surface=row.get("surface", "plate"),
+        surface_following=bool(row.get("surface_following", False)),
     )
 
 
@@ -221,6 +225,8 @@ def run_id(row: dict) -> str:
         parts.append(
             Path(row["surface"]).stem if row["surface"].startswith("mesh:") else row["surface"]
         )
+    if row.get("surface_following", False):
+        parts.append("following")
     return re.sub(r"[^A-Za-z0-9.+=_-]", "_", "_".join(parts).replace(":", "="))
 
 
@@ -403,8 +409,9 @@ def heatmap(results: list[dict], grid: Grid, metric: str):
 
 
 def _short(axis: str, value) -> str:
-    if axis in ("force_control", "dob"):
-        return f"{'force' if axis == 'force_control' else 'dob'} {'on' if value else 'off'}"
+    if axis in ("force_control", "dob", "surface_following"):
+        name = {"force_control": "force", "dob": "dob", "surface_following": "following"}[axis]
+        return f"{name} {'on' if value else 'off'}"
     if axis == "height_offset_mm":
         return f"{value:+g} mm"
     return str(value)

@@ -8,8 +8,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 LIBRARY = ("hcvae", "hcvae_common", "drake_systems", "hcvae_app")
-# drake_systems' modules that are not a LeafSystem: the diagram and what it is built from
+# drake_systems' modules that are not a LeafSystem: the diagram and what it and its
+# systems are built from
 DIAGRAM_MODULES = {
+    "chain_kinematics",
     "__init__",
     "signals",
     "diagram",

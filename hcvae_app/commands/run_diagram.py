@@ -70,6 +70,12 @@ def main(argv: list[str] | None = None) -> int:
         help="switch the disturbance observer off (impedance on the nominal inertias alone)",
     )
     parser.add_argument(
+        "--surface-following",
+        action="store_true",
+        help="for a work piece whose pose is not known exactly: land slowly, integrate the "
+        "force error and follow the surface's estimated slope (off: the paper's law)",
+    )
+    parser.add_argument(
         "--fault",
         action="append",
         default=[],
@@ -163,6 +169,7 @@ def run(args: argparse.Namespace) -> None:
         model_dir=args.models,
         touch_method=args.touch_method,
         dob=not args.no_dob,
+        surface_following=args.surface_following,
         faults=Faults.parse(args.fault),
         text=args.text,
         size_mm=args.size_mm,

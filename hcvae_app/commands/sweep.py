@@ -39,6 +39,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--force-control", default=None, help="on, off or on,off")
     parser.add_argument("--dob", default=None, help="on, off or on,off")
     parser.add_argument(
+        "--surface-following",
+        default=None,
+        help="on, off or on,off: land slowly, integrate the force error and follow the "
+        "estimated surface slope (for a work piece whose pose is not known exactly)",
+    )
+    parser.add_argument(
         "--fault", action="append", default=None, metavar="NAME:VALUE", help="repeatable"
     )
     parser.add_argument("--seeds", default=None, help="latent seeds, e.g. 0,1,2 (none: z = 0)")
@@ -71,6 +77,7 @@ def run(args: argparse.Namespace) -> None:
         ("height_offset_mm", args.height_offset_mm),
         ("force_control", args.force_control),
         ("dob", args.dob),
+        ("surface_following", args.surface_following),
         ("seed", args.seeds),
         ("touch_method", args.touch_method),
         ("arm", args.arm),
