@@ -50,11 +50,10 @@ def _wrench_for(plant, models, q, force_W):
     return np.r_[np.zeros(3), f_S]
 
 
-def test_force_integral_runs_in_contact_holds_in_the_air_and_resets_with_the_tool_up(arm):
+def _at_rest(arm, gains, fz_cmd):
+    """A controller with `gains` and its context initialized with the arm at rest at q0
+    commanded to hold its tip there with `fz_cmd`; returns (dut, context, tip)."""
     plant, models, q0 = arm
-    gains = ControllerGains(
-        nominal_inertia=TABLE_II_INERTIA, sensor_tare_s=0.0, force_integral_hz=2.0
-    )
     dut = ImpedanceDobController(
         control_plant=plant,
         tip_frame=models.tip_frame,
@@ -67,8 +66,17 @@ def test_force_integral_runs_in_contact_holds_in_the_air_and_resets_with_the_too
     p = plant.CalcRelativeTransform(ctx, plant.world_frame(), models.tip_frame).translation()
     context = dut.CreateDefaultContext()
     dut.state_input.FixValue(context, np.r_[q0, np.zeros(6)])
-    dut.command_input.FixValue(context, _command(p, 1.5))
+    dut.command_input.FixValue(context, _command(p, fz_cmd))
     dut.ExecuteInitializationEvents(context)
+    return dut, context, p
+
+
+def test_force_integral_runs_in_contact_holds_in_the_air_and_resets_with_the_tool_up(arm):
+    plant, models, q0 = arm
+    gains = ControllerGains(
+        nominal_inertia=TABLE_II_INERTIA, sensor_tare_s=0.0, force_integral_hz=2.0
+    )
+    dut, context, p = _at_rest(arm, gains, 1.5)
 
     def steps(n, contact_n, fz_cmd):
         dut.command_input.FixValue(context, _command(p, fz_cmd))
@@ -96,20 +104,7 @@ def test_the_integral_is_bounded_by_the_height_it_may_make_up(arm):
         force_integral_hz=2.0,
         force_integral_limit_m=1e-3,
     )
-    dut = ImpedanceDobController(
-        control_plant=plant,
-        tip_frame=models.tip_frame,
-        sensor_frame=models.sensor_frame,
-        tool_mass_kg=models.tool_mass_kg,
-        gains=gains,
-    )
-    ctx = plant.CreateDefaultContext()
-    plant.SetPositions(ctx, q0)
-    p = plant.CalcRelativeTransform(ctx, plant.world_frame(), models.tip_frame).translation()
-    context = dut.CreateDefaultContext()
-    dut.state_input.FixValue(context, np.r_[q0, np.zeros(6)])
-    dut.command_input.FixValue(context, _command(p, 30.0))
-    dut.ExecuteInitializationEvents(context)
+    dut, context, _ = _at_rest(arm, gains, 30.0)
     dut.wrench_input.FixValue(context, _wrench_for(plant, models, q0, [0, 0, 1.0]))
     for _ in range(2000):
         context.SetDiscreteState(dut.EvalUniquePeriodicDiscreteUpdate(context))
