@@ -560,9 +560,10 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
             P = (P - np.outer(gain, Pphi)) / k[_K_SURFACE_KEEP]
             P = 0.5 * (P + P.T)
             for i in range(2):  # no wind-up where the motion does not excite a slope
-                if P[i, i] > k[_K_SURFACE_P0]:
-                    P[i, :] *= np.sqrt(k[_K_SURFACE_P0] / P[i, i])
-                    P[:, i] *= np.sqrt(k[_K_SURFACE_P0] / P[i, i])
+                if P[i, i] > k[_K_SURFACE_P0]:  # D P D, P_ii down to the prior's
+                    scale = np.sqrt(k[_K_SURFACE_P0] / P[i, i])
+                    P[i, :] *= scale
+                    P[:, i] *= scale
                 slope[i] = min(max(slope[i], -k[_K_SLOPE_MAX]), k[_K_SLOPE_MAX])
         # the surface's rise under the tool's travel, in the air too: after the first
         # stroke the next one lands where the estimated plane says
