@@ -1,6 +1,7 @@
 """Drake systems of the letter-writing station: the learned decoders as trajectory
-sources, the impedance/DOB controller, the wrist sensor, contact reader and mark map, the
-force logger, the named signals, and the 1 ms diagram.
+sources, the impedance/DOB controller (its kinematics compiled in `chain_kinematics`), the
+wrist sensor, the contact reader, the force logger, the named signals, and the 1 ms
+diagram (the marks are computed after a run, in `hcvae_app.marks`).
 
 Running a scenario, its metrics and pictures live in `hcvae_app`.
 

@@ -37,6 +37,10 @@ class ContactForceReader(LeafSystem):
     [m^2], and the numbers of hydroelastic and of point contacts. A contact counts where
     one of its geometries is the tool's (`tool_geometry_ids`); its force is the one on
     the tool whichever of the pair Drake names first.
+
+    In the station the logger samples it every `force_logger.CONTACT_PATCH_PERIOD_S`
+    for the patch (the marks); the logged force comes from the plant's generalized
+    contact forces every step (`force_logger.ForceLogger.contact_forces_W`).
     """
 
     def __init__(self, *, tool_geometry_ids):
