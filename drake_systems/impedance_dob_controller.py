@@ -62,14 +62,17 @@ _K_SLOPE_MAX = 39  # the estimate's bound on each slope
 _K_SURFACE_KEEP = 40  # its forgetting factor per step
 _K_SURFACE_P0 = 41  # its prior variance of a slope, the bound on P's diagonal
 _K_SURFACE_MIN_SPEED = 42  # the travel over which it learns [m/s]
-_K_INERTIA = 43  # (n) the DOB's nominal inertias, then (n) the effort limits
+_K_SURFACE_SHRINK = 43  # the slopes' shrinkage, in standard deviations (noise units)
+_K_INERTIA = 44  # (n) the DOB's nominal inertias, then (n) the effort limits
 
 
 # The surface estimate (`ControllerGains.surface_estimation`): its prior variance of a
 # slope over the observation noise's (2 mm/s of the tip's normal velocity), i.e. 0.1
 # (6 deg) a priori; the travel speed over which it learns [m/s]; how long it remembers
 # [s]; the largest slope it takes (tan 15 deg)
-SURFACE_PRIOR = 0.1**2 / 2e-3**2
+SURFACE_NOISE = 2e-3
+SURFACE_PRIOR = 0.1**2 / SURFACE_NOISE**2
+SURFACE_SHRINK_SD = 3.0
 SURFACE_MIN_SPEED = 2e-3
 SURFACE_MEMORY_S = 5.0
 SLOPE_MAX = float(np.tan(np.radians(15.0)))
@@ -414,6 +417,7 @@ def _pack_constants(
     k[_K_SURFACE_KEEP] = 1.0 - dt / SURFACE_MEMORY_S
     k[_K_SURFACE_P0] = SURFACE_PRIOR
     k[_K_SURFACE_MIN_SPEED] = SURFACE_MIN_SPEED
+    k[_K_SURFACE_SHRINK] = SURFACE_SHRINK_SD * SURFACE_NOISE
     n = len(effort)
     k[_K_INERTIA : _K_INERTIA + n] = gains.nominal_inertia
     k[_K_INERTIA + n : _K_INERTIA + 2 * n] = effort
@@ -566,8 +570,12 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
                     P[:, i] *= scale
                 slope[i] = min(max(slope[i], -k[_K_SLOPE_MAX]), k[_K_SLOPE_MAX])
         # the surface's rise under the tool's travel, in the air too: after the first
-        # stroke the next one lands where the estimated plane says
-        rise = slope[0] * phi[0] + slope[1] * phi[1]
+        # stroke the next one lands where the estimated plane says; each slope shrunk
+        # towards zero by its own uncertainty (a flat work piece's estimate is noise)
+        rise = 0.0
+        for i in range(2):
+            margin = k[_K_SURFACE_SHRINK] * np.sqrt(P[i, i])
+            rise += np.sign(slope[i]) * max(abs(slope[i]) - margin, 0.0) * phi[i]
         lift += k[_K_DT] * rise
         e_v[2] += rise
         e_p[2] += lift
