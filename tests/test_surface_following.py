@@ -33,10 +33,11 @@ def arm():
     return plant, models, q0
 
 
-def _command(p, fz, v=(0.0, 0.0, 0.0)):
+def _command(p, fz, v=(0.0, 0.0, 0.0), uv=(0.0, 0.0)):
     cmd = Command(np.zeros(size(Command)))
     cmd.x, cmd.y, cmd.z = p
     cmd.vx, cmd.vy, cmd.vz = v
+    cmd.u, cmd.v = uv
     cmd.tx, cmd.nz, cmd.fz = 1.0, 1.0, fz
     return cmd[:]
 
@@ -112,6 +113,44 @@ def test_the_integral_is_bounded_by_the_height_it_may_make_up(arm):
     bound = gains.kp[2] * 1e-3 / (gains.kf[2] * 2 * np.pi * 2.0)
     state = context.get_discrete_state(dut.filter_state_index).value()
     assert dut.force_integral(state) == pytest.approx(bound, rel=1e-9)
+
+
+def test_the_slope_estimate_learns_the_surface_the_tip_slides_on(arm):
+    """The tip reciprocates along u on a surface rising 0.05 along u that the command
+    takes as flat, pressing 1 N: the estimate learns 0.05 along u and nothing along v."""
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    plant, models, q0 = arm
+    gains = ControllerGains(
+        nominal_inertia=TABLE_II_INERTIA, sensor_tare_s=0.0, surface_estimation=True
+    )
+    dut, context, p0 = _at_rest(arm, gains, 1.0)
+    ctx = plant.CreateDefaultContext()
+    world, tip = plant.world_frame(), models.tip_frame
+    rise, amplitude, omega, dt = 0.05, 3e-3, 2 * np.pi * 3.0, 1e-3
+    wrench = _wrench_for(plant, models, q0, [0, 0, 1.0])
+    q = np.array(q0)
+    for k in range(800):
+        t = k * dt
+        u, u_dot = amplitude * np.sin(omega * t), amplitude * omega * np.cos(omega * t)
+        dut.state_input.FixValue(context, np.r_[q, np.zeros(6)])
+        dut.command_input.FixValue(context, _command(p0 + [u, 0, 0], 1.0, [u_dot, 0, 0], (u, 0)))
+        dut.wrench_input.FixValue(context, wrench)
+        context.SetDiscreteState(dut.EvalUniquePeriodicDiscreteUpdate(context))
+        # the arm moves the tip along the surface, p0 + (u, 0, rise u), its tool's
+        # orientation held (J's first-order step: the path's error is O(dt^2))
+        t1 = t + dt
+        target = p0 + amplitude * np.sin(omega * t1) * np.array([1.0, 0.0, rise])
+        plant.SetPositions(ctx, q)
+        here = plant.CalcRelativeTransform(ctx, world, tip).translation()
+        J = plant.CalcJacobianSpatialVelocity(
+            ctx, JacobianWrtVariable.kV, tip, np.zeros(3), world, world
+        )
+        q = q + np.linalg.solve(J, np.r_[np.zeros(3), target - here])
+    state = context.get_discrete_state(dut.filter_state_index).value()
+    slope = dut.surface_slope(state)
+    assert slope[0] == pytest.approx(rise, rel=0.05)
+    assert abs(slope[1]) < 0.005
 
 
 def test_the_slow_landing_covers_the_last_millimetre_in_its_time():
