@@ -138,6 +138,7 @@ def test_models_dir_is_searched_before_the_shipped_models(tmp_path):
     assert len(letter.strokes) == 1
 
 
+@pytest.mark.slow
 def test_the_wiping_case_end_to_end_is_refused_before_simulating(tmp_path, capsys):
     """The issue's real-data case: wiping circles 150 mm across at 5-30 N, taught on a
     robot, imported, trained as a pen touch: drawing the shipped 'A' with it exits 2 with

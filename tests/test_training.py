@@ -134,6 +134,7 @@ def test_pipeline_trains_on_a_users_folder(dataset, tmp_path, monkeypatch):
     assert json.loads((tmp_path / "training_summary.json").read_text())["models"][0]["name"] == "I"
 
 
+@pytest.mark.slow
 def test_parallel_training_matches_one_process(dataset, tmp_path):
     """Two worker processes train the same models, bit for bit, as one process does with
     the same threads (each model is seeded on its own)."""
