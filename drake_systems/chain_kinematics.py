@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import BodyIndex, Frame, RevoluteJoint
+from pydrake.multibody.tree import Frame, RevoluteJoint
 
 
 @dataclass(frozen=True)
@@ -79,25 +79,15 @@ class SerialChain:
             links.append(X(previous.frame_on_child(), joint.frame_on_parent()))
         tip = X(chain[-1].frame_on_child(), tip_frame)
         axes = [j.revolute_axis() for j in chain]
-        # each body's mass to the segment of the last chain joint between it and the world
-        child_of = {j.child_body().index(): i for i, j in enumerate(chain)}
-        masses, moments = np.zeros(len(chain)), np.zeros((len(chain), 3))
-        for i in range(1, plant.num_bodies()):  # body 0 is the world
-            body = plant.get_body(BodyIndex(i))
-            segment, link = None, body.index()
-            while link != world_body and segment is None:
-                segment = child_of.get(link)
-                link = inboard[link].parent_body().index()
-            mass = body.default_mass()
-            if segment is None or mass == 0.0:
-                continue  # welded to the world: no torque on any joint
-            X_MB = X(chain[segment].frame_on_child(), body.body_frame())
-            com_M = X_MB[:, :3] @ body.default_com() + X_MB[:, 3]
-            masses[segment] += mass
-            moments[segment] += mass * com_M
-        coms = np.divide(
-            moments, masses[:, None], out=np.zeros_like(moments), where=masses[:, None] > 0
-        )
+        # each segment's mass and centre of mass: the bodies welded to the joint's child
+        # (Drake's composite inertia of that set, about M_i)
+        masses, coms = np.zeros(len(chain)), np.zeros((len(chain), 3))
+        for i, joint in enumerate(chain):
+            bodies = [b.index() for b in plant.GetBodiesWeldedTo(joint.child_body())]
+            M = plant.CalcSpatialInertia(context, joint.frame_on_child(), bodies)
+            masses[i] = M.get_mass()
+            if masses[i] > 0:
+                coms[i] = M.get_com()
         return SerialChain(
             links=np.ascontiguousarray(links),
             axes=np.ascontiguousarray(axes, dtype=float),
