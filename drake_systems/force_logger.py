@@ -169,6 +169,7 @@ class ForceLogger:
     def table(self, root_context) -> LogTable:
         """The log of `root_context`, from the sinks."""
         data = self.logs(root_context)
+        data["contact"] = self.contacts(data["state"], data.pop("contact_forces"), data["contact"])
         return self.assemble(data.pop("t"), **data)
 
     def contact_forces_W(self, state: np.ndarray, contact_forces: np.ndarray) -> np.ndarray:
@@ -198,8 +199,9 @@ class ForceLogger:
         )
         return out
 
-    def assemble(self, t, *, state, wrench, contact_forces, contact, command, torque) -> LogTable:
-        """The table from logged signals (rows are samples)."""
+    def assemble(self, t, *, state, wrench, contact, command, torque) -> LogTable:
+        """The table from logged signals (rows are samples; `contact` with its force
+        resolved, as `contacts` gives it)."""
         plant, nq = self.control_plant, self.control_plant.num_positions()
         ctx = plant.CreateDefaultContext()
         world = plant.world_frame()
@@ -214,7 +216,6 @@ class ForceLogger:
             f_sensor[k] = contact_force_W(
                 X_WS.rotation().matrix(), wrench[k, force], self.tool_mass_kg
             )
-        contact = self.contacts(state, contact_forces, contact)
         # forces in the commanded surface frame; the contact's normal force at its patch
         t_cmd = command[:, index(Command, "tx") : index(Command, "tz") + 1]
         n_cmd = command[:, index(Command, "nx") : index(Command, "nz") + 1]

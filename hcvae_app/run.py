@@ -150,10 +150,10 @@ def simulate(
     failure = _advance(simulator, h, end_time, scenario, progress)
     wall = time.perf_counter() - wall0
     # the results
-    log = h.logger.table(root)
-    mode = mode_of_tool(scenario.resolved_tool)
     logs = h.logger.logs(root)
-    contacts = h.logger.contacts(logs["state"], logs["contact_forces"], logs["contact"])
+    contacts = h.logger.contacts(logs["state"], logs.pop("contact_forces"), logs["contact"])
+    log = h.logger.assemble(logs.pop("t"), **{**logs, "contact": contacts})
+    mode = mode_of_tool(scenario.resolved_tool)
     marks = MarkModel(p_WCenter=np.zeros(3), mode=mode).marks_of(
         surface_contacts(contacts, surface)
     )

@@ -588,12 +588,12 @@ def test_logger_columns(arm):
         ctx, JacobianWrtVariable.kV, models.tip_frame, np.zeros(3), *[plant.world_frame()] * 2
     )
     tau_c = J.T @ np.r_[0.002, -0.001, 0.0, -0.1, 0.0, 1.25]
+    state = np.tile(np.r_[q0, np.zeros(6)], (2, 1))
     table = dut.assemble(
         np.array([0.0, 1e-3]),
-        state=np.tile(np.r_[q0, np.zeros(6)], (2, 1)),
+        state=state,
         wrench=np.zeros((2, 6)),
-        contact_forces=np.tile(tau_c, (2, 1)),
-        contact=np.tile(contact[:], (2, 1)),
+        contact=dut.contacts(state, np.tile(tau_c, (2, 1)), np.tile(contact[:], (2, 1))),
         command=np.tile(command, (2, 1)),
         torque=np.tile(np.arange(6.0), (2, 1)),
     )
