@@ -98,6 +98,26 @@ class SerialChain:
             velocity_index=np.array([j.velocity_start() for j in chain], dtype=np.int64),
         )
 
+    @property
+    def arrays(self) -> tuple:
+        """The arrays `chain_kinematics` takes after q and v, in its order."""
+        return (
+            self.links,
+            self.axes,
+            self.tip,
+            self.masses,
+            self.coms,
+            self.gravity,
+            self.velocity_index,
+        )
+
+    def tip_kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """X_WT (K, 3, 4) and the tip's spatial Jacobian J (K, 6, n) at each row of the
+        joint positions q (K, n): a logged run's kinematics in one compiled call, where
+        the plant's own calls cost ~30 us a sample."""
+        q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
+        return _tip_kinematics(q, *self.arrays)
+
 
 # 3-vector and 3 x 3 helpers, written out: numba's `@` and np.cross on such small
 # arrays go through BLAS calls and temporaries that cost more than the arithmetic
@@ -223,3 +243,17 @@ def chain_kinematics(q, v, links, axes, tip, masses, coms, gravity, index):
                 + (z[j, 0] * d1 - z[j, 1] * d0) * f2
             )
     return X_WT, J, bias, tau_g
+
+
+@numba.njit(cache=True)
+def _tip_kinematics(qs, links, axes, tip, masses, coms, gravity, index):
+    """`chain_kinematics`' X_WT and J at each row of qs, at rest."""
+    K, n = qs.shape[0], axes.shape[0]
+    X = np.empty((K, 3, 4))
+    J = np.empty((K, 6, n))
+    v = np.zeros(qs.shape[1])
+    for k in range(K):
+        X_WT, J_k, _, _ = chain_kinematics(qs[k], v, links, axes, tip, masses, coms, gravity, index)
+        X[k] = X_WT
+        J[k] = J_k
+    return X, J

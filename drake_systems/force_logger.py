@@ -22,14 +22,16 @@ two of its samples the tool slides well under the pen's patch radius.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import Frame, JacobianWrtVariable
+from pydrake.multibody.tree import Frame
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink, ZeroOrderHold
 
+from drake_systems.chain_kinematics import SerialChain
 from drake_systems.signals import Command, Contact, index
 from drake_systems.surfaces import Surface
 from drake_systems.wrist_force_sensor import contact_force_W
@@ -172,21 +174,24 @@ class ForceLogger:
         data["contact"] = self.contacts(data["state"], data.pop("contact_forces"), data["contact"])
         return self.assemble(data.pop("t"), **data)
 
+    @functools.cached_property
+    def chain(self) -> SerialChain:
+        """The control plant's arm, for the logged samples' kinematics in one call."""
+        return SerialChain.of(self.control_plant, self.tip_frame)
+
     def contact_forces_W(self, state: np.ndarray, contact_forces: np.ndarray) -> np.ndarray:
         """The contact force on the tool in the world frame (K, 3) from logged arm states
         (K, 2 n) and generalized contact forces on the arm (K, n): the force of the
-        wrench W at the tip with J^T W = tau_c (J the tip's spatial Jacobian; least
-        squares on a 7-DOF arm, where it is still exact)."""
-        plant, nq = self.control_plant, self.control_plant.num_positions()
-        ctx = plant.CreateDefaultContext()
-        world, tip, origin = plant.world_frame(), self.tip_frame, np.zeros(3)
+        wrench W at the tip with J^T W = tau_c (J the tip's spatial Jacobian; the
+        least-squares solution, J^T's pseudo-inverse, on a 7-DOF arm, where it is still
+        exact)."""
         out = np.zeros((len(state), 3))
-        for k in np.flatnonzero(np.any(contact_forces != 0, axis=1)):  # no contact: zero
-            plant.SetPositions(ctx, state[k, :nq])
-            J = plant.CalcJacobianSpatialVelocity(
-                ctx, JacobianWrtVariable.kV, tip, origin, world, world
-            )
-            out[k] = np.linalg.lstsq(J.T, contact_forces[k], rcond=None)[0][3:]
+        touching = np.flatnonzero(np.any(contact_forces != 0, axis=1))  # no contact: zero
+        if touching.size:
+            nq = self.control_plant.num_positions()
+            _, J = self.chain.tip_kinematics(state[touching, :nq])
+            W = np.linalg.pinv(J.transpose(0, 2, 1)) @ contact_forces[touching, :, None]
+            out[touching] = W[:, 3:, 0]
         return out
 
     def contacts(self, state: np.ndarray, contact_forces: np.ndarray, contact: np.ndarray):
@@ -203,19 +208,14 @@ class ForceLogger:
         """The table from logged signals (rows are samples; `contact` with its force
         resolved, as `contacts` gives it)."""
         plant, nq = self.control_plant, self.control_plant.num_positions()
-        ctx = plant.CreateDefaultContext()
-        world = plant.world_frame()
-        p_STip = plant.CalcRelativeTransform(ctx, self.sensor_frame, self.tip_frame).translation()
-        tip = np.empty((len(t), 3))
-        f_sensor = np.empty((len(t), 3))
+        R_TS = plant.CalcRelativeRotationMatrix(
+            plant.CreateDefaultContext(), self.tip_frame, self.sensor_frame
+        ).matrix()  # the sensor is rigid in the tip frame
+        X_WT, _ = self.chain.tip_kinematics(state[:, :nq])
+        tip = X_WT[:, :, 3]
+        R_WS = X_WT[:, :, :3] @ R_TS
         force = slice(3, 6)  # a SpatialForce's coefficients are (torque, force)
-        for k, q in enumerate(state[:, :nq]):
-            plant.SetPositions(ctx, q)
-            X_WS = plant.CalcRelativeTransform(ctx, world, self.sensor_frame)
-            tip[k] = X_WS.multiply(p_STip)
-            f_sensor[k] = contact_force_W(
-                X_WS.rotation().matrix(), wrench[k, force], self.tool_mass_kg
-            )
+        f_sensor = contact_force_W(R_WS, wrench[:, force], self.tool_mass_kg)
         # forces in the commanded surface frame; the contact's normal force at its patch
         t_cmd = command[:, index(Command, "tx") : index(Command, "tz") + 1]
         n_cmd = command[:, index(Command, "nx") : index(Command, "nz") + 1]

@@ -342,10 +342,9 @@ class ImpedanceDobController(LeafSystem):
             dt=dt,
         )
         self._zero_wrench = np.zeros(6)
-        c = self._chain
         self._kernel_constants = (
             self._filter_coefficients,
-            (c.links, c.axes, c.tip, c.masses, c.coms, c.gravity, c.velocity_index),
+            self._chain.arrays,
             bool(g.gravity_feedforward),
             self._torque_constants,
         )

@@ -13,8 +13,9 @@ GRAVITY_W = np.array([0.0, 0.0, -9.81])
 def contact_force_W(R_WS: np.ndarray, f_S: np.ndarray, tool_mass_kg: float) -> np.ndarray:
     """The contact force on the tool, in the world frame, from the sensor's force f_S
     (what the flange applies to the tool, in the sensor frame S; R_WS as a 3x3 array):
-    f = -R_WS f_S - m_tool g, the tool's weight removed (its inertia is not)."""
-    return -(R_WS @ f_S) - tool_mass_kg * GRAVITY_W
+    f = -R_WS f_S - m_tool g, the tool's weight removed (its inertia is not). Also
+    sample by sample: R_WS (K, 3, 3) and f_S (K, 3) give (K, 3)."""
+    return -np.einsum("...ij,...j->...i", R_WS, f_S) - tool_mass_kg * GRAVITY_W
 
 
 class WristForceSensor(LeafSystem):

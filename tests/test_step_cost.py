@@ -79,3 +79,45 @@ def test_command_samples_evaluate_as_the_first_order_hold():
         np.testing.assert_allclose(got, want, atol=1e-12)
     np.testing.assert_allclose(dut.at(t[-1] + 5.0), values[-1], atol=1e-12)
     np.testing.assert_allclose(dut.at(t[0] - 1.0), values[0], atol=1e-12)
+
+
+@pytest.mark.parametrize("arm", ["arm6", "panda"])
+def test_logged_kinematics_and_contact_force_are_drakes(arm):
+    """After the run the logger resolves every sample in one compiled call: the tip's
+    pose and the contact force of the generalized contact forces J^T W match the plant's
+    per-sample calls and least squares, on a 6- and a 7-DOF arm."""
+    from drake_systems.force_logger import ForceLogger
+    from drake_systems.surfaces import make_surface
+
+    cell = cell_of(Scenario(char="A", touch="pen-short", arm=arm))
+    plant, models = make_control_plant("pen", cell)
+    logger = ForceLogger(
+        sinks={},
+        control_plant=plant,
+        tip_frame=models.tip_frame,
+        sensor_frame=models.sensor_frame,
+        tool_mass_kg=models.tool_mass_kg,
+        surface=make_surface("plate", np.zeros(3)),
+    )
+    n = plant.num_positions()
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-2.0, 2.0, (8, n))
+    wrench = rng.normal(size=(8, 6))
+    context = plant.CreateDefaultContext()
+    world, tip = plant.world_frame(), models.tip_frame
+    X, J = logger.chain.tip_kinematics(q)
+    tau_c = np.empty((8, n))
+    for k in range(8):
+        plant.SetPositions(context, q[k])
+        want = plant.CalcRelativeTransform(context, world, tip).GetAsMatrix34()
+        np.testing.assert_allclose(X[k], want, atol=1e-12)
+        Jk = plant.CalcJacobianSpatialVelocity(
+            context, JacobianWrtVariable.kV, tip, np.zeros(3), world, world
+        )
+        np.testing.assert_allclose(J[k], Jk, atol=1e-12)
+        tau_c[k] = Jk.T @ wrench[k]
+    tau_c[3] = 0.0  # a sample out of contact reads zero
+    state = np.c_[q, np.zeros((8, n))]
+    got = logger.contact_forces_W(state, tau_c)
+    np.testing.assert_allclose(np.delete(got, 3, 0), np.delete(wrench[:, 3:], 3, 0), atol=1e-9)
+    np.testing.assert_array_equal(got[3], np.zeros(3))
