@@ -182,15 +182,18 @@ class ForceLogger:
     def contact_forces_W(self, state: np.ndarray, contact_forces: np.ndarray) -> np.ndarray:
         """The contact force on the tool in the world frame (K, 3) from logged arm states
         (K, 2 n) and generalized contact forces on the arm (K, n): the force of the
-        wrench W at the tip with J^T W = tau_c (J the tip's spatial Jacobian; the
-        least-squares solution, J^T's pseudo-inverse, on a 7-DOF arm, where it is still
-        exact)."""
+        wrench W at the tip with J^T W = tau_c (J the tip's spatial Jacobian; on a 7-DOF
+        arm the least-squares solution, which is still exact)."""
         out = np.zeros((len(state), 3))
         touching = np.flatnonzero(np.any(contact_forces != 0, axis=1))  # no contact: zero
         if touching.size:
             nq = self.control_plant.num_positions()
             _, J = self.chain.tip_kinematics(state[touching, :nq])
-            W = np.linalg.pinv(J.transpose(0, 2, 1)) @ contact_forces[touching, :, None]
+            tau = contact_forces[touching, :, None]
+            if nq == 6:
+                W = np.linalg.solve(J.transpose(0, 2, 1), tau)
+            else:  # J^T's pseudo-inverse, (J J^T)^-1 J
+                W = np.linalg.solve(J @ J.transpose(0, 2, 1), J @ tau)
             out[touching] = W[:, 3:, 0]
         return out
 
