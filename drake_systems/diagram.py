@@ -68,6 +68,10 @@ class DiagramHandles:
         """The command trajectory that `root_context`'s stroke order and touch decode to."""
         return self.touch.trajectory(self.touch.GetMyContextFromRoot(root_context))
 
+    def command_samples(self, root_context: Context):
+        """The same trajectory as its knots (`CommandSamples`), what the controller reads."""
+        return self.touch.samples(self.touch.GetMyContextFromRoot(root_context))
+
     def stroke_points(self, root_context: Context) -> np.ndarray:
         """The (M, 6) stroke points of `root_context` (VAE_point's output)."""
         return self.stroke_order.stroke_points(self.stroke_order.GetMyContextFromRoot(root_context))
@@ -80,7 +84,7 @@ def start_pose(handles: DiagramHandles, root_context: Context) -> np.ndarray:
     Raises:
         OutOfReachError: the first command is outside the arm's reach.
     """
-    first = handles.command_trajectory(root_context).value(0.0)[:, 0]
+    first = handles.command_samples(root_context).at(0.0)
     return _start_pose(handles.control_plant, handles.control_models, handles.cell, first)
 
 
@@ -274,9 +278,9 @@ def build_diagram(
     # the start pose of the default latents; there the DOB's nominal inertia and the
     # contact solver are resolved
     control_plant, control_models = make_control_plant(tool, cell)
-    first_command = touch_source.make_trajectory(
+    first_command = touch_source.make_samples(
         stroke_order.stroke_points(stroke_order.CreateDefaultContext()), scenario.seed
-    ).value(0.0)[:, 0]
+    ).at(0.0)
     q_start = _start_pose(control_plant, control_models, cell, first_command)
     gains = resolved_gains(scenario, cell, control_plant, q_start)
     solver = resolved_solver(scenario, control_plant, q_start)
@@ -309,7 +313,7 @@ def build_diagram(
     )
     builder.Connect(plant.get_state_output_port(models.arm), controller.state_input)
     builder.Connect(wrench, controller.wrench_input)
-    builder.Connect(touch_source.command_output, controller.command_input)
+    builder.Connect(touch_source.command_samples_output, controller.command_input)
     torque = add_torque_limit(builder, controller.torque_output, scenario.faults)
     builder.Connect(torque, plant.get_actuation_input_port(models.arm))
     # the ground-truth contact, the mark on the plate and the log
@@ -328,7 +332,7 @@ def build_diagram(
         wrench_port=wrench,
         contact_forces_port=plant.get_generalized_contact_forces_output_port(models.arm),
         contact_port=reader.contact_output,
-        command_port=touch_source.command_output,
+        command_samples_port=touch_source.command_samples_output,
         torque_port=torque,
         control_plant=control_plant,
         tip_frame=control_models.tip_frame,

@@ -5,6 +5,10 @@ No Python runs per step: the sinks are C++ systems, and the derived columns (the
 position, the contact force, the sensor's force estimate) are computed from the logged
 joint positions after the run.
 
+The command is not logged: it is a function of time, the touch source's trajectory
+(`CommandSamples`), which the table evaluates at the sample times as the controller
+evaluated it at each step.
+
 The wrench and contact signals (computed by Python systems) reach their sinks through a
 ZeroOrderHold that samples them at the discrete-update phase, where the controller
 reads the wrench too; a sink on its own would evaluate them again at its publish phase,
@@ -115,6 +119,7 @@ class ForceLogger:
     sensor_frame: Frame
     tool_mass_kg: float
     surface: Surface
+    command_samples: OutputPort | None = None  # the commands' trajectory (CommandSamples)
 
     @staticmethod
     def AddToBuilder(
@@ -124,7 +129,7 @@ class ForceLogger:
         wrench_port: OutputPort,
         contact_forces_port: OutputPort,
         contact_port: OutputPort,
-        command_port: OutputPort,
+        command_samples_port: OutputPort,
         torque_port: OutputPort,
         control_plant: MultibodyPlant,
         tip_frame: Frame,
@@ -135,13 +140,15 @@ class ForceLogger:
     ) -> ForceLogger:
         """Adds one VectorLogSink per signal, each recording every `publish_period`
         (`contact_forces_port`: the plant's generalized contact forces on the arm;
-        `contact_port`: a ContactForceReader's, sampled every `CONTACT_PATCH_PERIOD_S`)."""
+        `contact_port`: a ContactForceReader's, sampled every `CONTACT_PATCH_PERIOD_S`).
+        The command is not logged: the table evaluates `command_samples_port`'s
+        trajectory (a TouchTrajectorySource's) at the sample times, what the controller
+        read at each of them."""
         ports = {
             "state": state_port,
             "wrench": wrench_port,
             "contact_forces": contact_forces_port,
             "contact": contact_port,
-            "command": command_port,
             "torque": torque_port,
         }
         sinks = {}
@@ -153,7 +160,15 @@ class ForceLogger:
                 port = hold.get_output_port()
             sinks[name] = LogVectorOutput(port, builder, publish_period)
             sinks[name].set_name(f"log_{name}")
-        return ForceLogger(sinks, control_plant, tip_frame, sensor_frame, tool_mass_kg, surface)
+        return ForceLogger(
+            sinks,
+            control_plant,
+            tip_frame,
+            sensor_frame,
+            tool_mass_kg,
+            surface,
+            command_samples=command_samples_port,
+        )
 
     @property
     def columns(self) -> list[str]:
@@ -166,6 +181,10 @@ class ForceLogger:
         n = min(log.num_samples() for log in logs.values())
         data = {k: log.data()[:, first:n].T for k, log in logs.items()}
         data["t"] = logs["state"].sample_times()[first:n]
+        if self.command_samples is not None:
+            system = self.command_samples.get_system()
+            samples = self.command_samples.Eval(system.GetMyContextFromRoot(root_context))
+            data["command"] = samples.at_times(data["t"])
         return data
 
     def table(self, root_context) -> LogTable:

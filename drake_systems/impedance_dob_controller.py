@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame
 from pydrake.systems.framework import LeafSystem
 
 from drake_systems.chain_kinematics import SerialChain, chain_kinematics
+from drake_systems.command_samples import CommandSamples, command_at
 from drake_systems.scenario import ControllerGains
 from drake_systems.signals import Command, index, size
 from drake_systems.wrist_force_sensor import GRAVITY_W
@@ -87,7 +89,7 @@ class ImpedanceDobController(LeafSystem):
         input_ports:
         - estimated_state
         - sensor_wrench
-        - command
+        - command_samples
         output_ports:
         - joint_torque
 
@@ -117,7 +119,9 @@ class ImpedanceDobController(LeafSystem):
     - ``estimated_state`` (2 n): q, v of the arm (only q is used, as from encoders).
     - ``sensor_wrench`` (6): the wrench the flange applies to the tool, at and in the
       sensor frame, (torque, force), as from a WristForceSensor.
-    - ``command`` (`signals.Command`).
+    - ``command_samples``: the command trajectory (`CommandSamples`, rows
+      `signals.Command`, as a TouchTrajectorySource gives it), evaluated at the update's
+      time (`CommandSamples.constant` holds one command).
 
     State, all in the Context: the filter state (blocks `Q_PREV`, `V_HAT`, `V_DOB`,
     `DOB_W`, `POSTURE` of n values, then the tool's orientation in the surface frame
@@ -168,7 +172,9 @@ class ImpedanceDobController(LeafSystem):
         # input ports, in data-flow order
         self.state_input = self.DeclareVectorInputPort("estimated_state", 2 * n)
         self.wrench_input = self.DeclareVectorInputPort("sensor_wrench", 6)
-        self.command_input = self.DeclareVectorInputPort("command", size(Command))
+        self.command_input = self.DeclareAbstractInputPort(
+            "command_samples", AbstractValue.Make(CommandSamples.empty())
+        )
         # discrete state: the filters and R_desired, and the torque
         q_default = control_plant.GetPositions(self._plant_context)
         self._filter_index = self.DeclareDiscreteState(self._filter_state_at_rest(q_default))
@@ -285,17 +291,20 @@ class ImpedanceDobController(LeafSystem):
 
     def _initialize(self, context, discrete_state):
         q = self.state_input.Eval(context)[: self._n]
-        command = self.command_input.Eval(context)
+        command = self.command_input.Eval(context).at(context.get_time())
         discrete_state.set_value(self._filter_index, self._filter_state_at_rest(q, command))
         discrete_state.set_value(self._torque_index, self._holding_torque(q))
 
     def _update(self, context, discrete_state):
-        # the arithmetic, the kinematics included, is one compiled kernel; only the ports
-        # are Python calls (docs/DESIGN.md, "Step cost")
+        # the arithmetic, the kinematics and the command's lookup included, is one
+        # compiled kernel; only the ports are Python calls (docs/DESIGN.md, "Step cost")
+        command = self.command_input.Eval(context)
         x_next, tau = _control_step(
             context.get_discrete_state(self._filter_index).get_value(),
             self.state_input.Eval(context),
-            self.command_input.Eval(context),
+            command.times,
+            command.values,
+            context.get_time(),
             self.wrench_input.Eval(context) if self._kf_z else self._zero_wrench,
             *self._kernel_constants,
         )
@@ -311,9 +320,16 @@ class ImpedanceDobController(LeafSystem):
         x.flags.writeable = False  # a context's state reads back read-only
         command = np.zeros(size(Command))
         command[_CMD_T], command[_CMD_N + 2] = 1.0, 1.0
+        samples = CommandSamples.constant(command)
         try:
             _control_step(
-                x, np.r_[q, np.zeros(self._n)], command, self._zero_wrench, *self._kernel_constants
+                x,
+                np.r_[q, np.zeros(self._n)],
+                samples.times,
+                samples.values,
+                0.0,
+                self._zero_wrench,
+                *self._kernel_constants,
             )
         except np.linalg.LinAlgError:
             pass
@@ -430,10 +446,12 @@ def _pack_constants(
 
 
 @numba.njit(cache=True)
-def _control_step(x, state, cmd, wrench, filter_c, chain, gravity_on, k):
-    """One update: the filters, the kinematics at (q, v^) (`chain`: a SerialChain's
-    arrays, `chain_kinematics`), the torque; returns the next filter state and the
-    clamped torque."""
+def _control_step(x, state, times, values, t, wrench, filter_c, chain, gravity_on, k):
+    """One update at time t: the command there (`command_at` of the trajectory's knots),
+    the filters, the kinematics at (q, v^) (`chain`: a SerialChain's arrays,
+    `chain_kinematics`), the torque; returns the next filter state and the clamped
+    torque."""
+    cmd = command_at(times, values, t)
     filters = _filter_step(x, state, filter_c)
     n = state.shape[0] // 2
     links, axes, tip, masses, coms, gravity, index = chain

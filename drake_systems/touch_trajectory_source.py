@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import bisect
 import math
 
 import numpy as np
@@ -15,7 +14,8 @@ from pydrake.systems.framework import (
 )
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_systems.signals import Command, index, size
+from drake_systems.command_samples import CommandSamples
+from drake_systems.signals import Command, size
 from drake_systems.surfaces import Surface
 from hcvae.generate import (
     TouchGenerator,
@@ -25,7 +25,6 @@ from hcvae.generate import (
     to_robot_command,
 )
 
-_INDICES = (index(Command, "stroke"), index(Command, "glyph"))
 FRAME_CUTOFF_HZ = 2.0
 
 
@@ -38,17 +37,20 @@ class TouchTrajectorySource(LeafSystem):
         input_ports:
         - stroke_points
         output_ports:
+        - command_samples
         - command
 
-    The command trajectory is a cache entry of the Context, computed from the
-    ``stroke_points`` input (a StrokeOrderSource's output) and the ``latent_seed``
-    parameter: the CVAE_traj decoder runs on each stroke's offset end point (Sec. II-B),
-    the strokes are joined with pen-up travel (lift, move, lower) at `dt`, and the result
-    is kept as a PiecewisePolynomial. A context that carries other stroke points or
-    another seed gets its own trajectory; nothing goes stale.
+    ``command_samples`` is the command trajectory, a `CommandSamples` (its knots at `dt`,
+    first-order hold between them), computed from the ``stroke_points`` input (a
+    StrokeOrderSource's output) and the ``latent_seed`` parameter: the CVAE_traj decoder
+    runs on each stroke's offset end point (Sec. II-B) and the strokes are joined with
+    pen-up travel (lift, move, lower). Drake caches it in the Context: a context that
+    carries other stroke points or another seed gets its own trajectory; nothing goes
+    stale. The station's controller reads it and evaluates it at its own sample times
+    (one Python call a step fewer than reading ``command``; docs/DESIGN.md "Step cost").
 
-    ``command`` (`signals.Command`) evaluates that trajectory at the context's time; it
-    holds its last value after the end.
+    ``command`` (`signals.Command`) is that trajectory at the context's time; it holds
+    its last value after the end.
 
     The ``latent_seed`` parameter (one value) selects z_traj through
     `hcvae.generate.latents_for_seed`; NaN decodes z_traj = 0.
@@ -105,30 +107,40 @@ class TouchTrajectorySource(LeafSystem):
         self._seed_index = self.DeclareNumericParameter(
             BasicVector([math.nan if seed is None else float(seed)])
         )
-        self._trajectory_cache = self.DeclareCacheEntry(
-            description="command trajectory",
-            value_producer=ValueProducer(
-                allocate=AbstractValue.Make(PiecewisePolynomial()).Clone,
-                calc=self._calc_trajectory,
-            ),
-            prerequisites_of_calc={
-                self.input_port_ticket(self.stroke_points_input.get_index()),
-                self.numeric_parameter_ticket(NumericParameterIndex(self._seed_index)),
-            },
-        )
         self._samples_cache = self.DeclareCacheEntry(
             description="command samples",
             value_producer=ValueProducer(
                 allocate=AbstractValue.Make(CommandSamples.empty()).Clone,
                 calc=self._calc_samples,
             ),
-            prerequisites_of_calc={self._trajectory_cache.ticket()},
+            prerequisites_of_calc={
+                self.input_port_ticket(self.stroke_points_input.get_index()),
+                self.numeric_parameter_ticket(NumericParameterIndex(self._seed_index)),
+            },
+        )
+        self.command_samples_output = self.DeclareAbstractOutputPort(
+            "command_samples",
+            alloc=AbstractValue.Make(CommandSamples.empty()).Clone,
+            calc=lambda context, value: value.set_value(self._samples_cache.Eval(context)),
+            prerequisites_of_calc={self._samples_cache.ticket()},
         )
         self.command_output = self.DeclareVectorOutputPort(
             "command",
             size(Command),
             self._calc_command,
             prerequisites_of_calc={self.time_ticket(), self._samples_cache.ticket()},
+        )
+        # the trajectory as a PiecewisePolynomial, built only where someone asks for it
+        # (constructing it costs 0.2 s on a letter)
+        self._trajectory_cache = self.DeclareCacheEntry(
+            description="command trajectory",
+            value_producer=ValueProducer(
+                allocate=AbstractValue.Make(PiecewisePolynomial()).Clone,
+                calc=lambda context, value: value.set_value(
+                    self._samples_cache.Eval(context).trajectory()
+                ),
+            ),
+            prerequisites_of_calc={self._samples_cache.ticket()},
         )
 
     @property
@@ -140,8 +152,17 @@ class TouchTrajectorySource(LeafSystem):
         """The command trajectory of `context` (rows: `signals.Command`)."""
         return self._trajectory_cache.Eval(context)
 
+    def samples(self, context) -> CommandSamples:
+        """The command trajectory of `context` as its knots (``command_samples``)."""
+        return self._samples_cache.Eval(context)
+
     def make_trajectory(self, stroke_points: np.ndarray, seed: int | None) -> PiecewisePolynomial:
-        """The command trajectory for the stroke points and seed (what the cache holds)."""
+        """The command trajectory for the stroke points and seed."""
+        return self.make_samples(stroke_points, seed).trajectory()
+
+    def make_samples(self, stroke_points: np.ndarray, seed: int | None) -> CommandSamples:
+        """The command trajectory's knots for the stroke points and seed (what
+        ``command_samples`` gives)."""
         points = np.asarray(stroke_points, dtype=float).reshape(self.num_strokes, 6)
         pieces = sum(stroke_pieces(points, self.touch))
         z_traj = latents_for_seed(seed, touch=self.touch, num_pieces=pieces).z_traj
@@ -190,61 +211,16 @@ class TouchTrajectorySource(LeafSystem):
             alpha,
             cmd.stroke,
             cmd.glyph,
-        ].T
-        return PiecewisePolynomial.FirstOrderHold(cmd.t, values)
-
-    def _calc_trajectory(self, context, value):
-        seed = context.get_numeric_parameter(self._seed_index).GetAtIndex(0)
-        points = self.stroke_points_input.Eval(context)
-        value.set_value(self.make_trajectory(points, None if math.isnan(seed) else int(seed)))
+        ]
+        return CommandSamples(cmd.t, values)
 
     def _calc_samples(self, context, value):
-        value.set_value(CommandSamples.of(self._trajectory_cache.Eval(context)))
+        seed = context.get_numeric_parameter(self._seed_index).GetAtIndex(0)
+        points = self.stroke_points_input.Eval(context)
+        value.set_value(self.make_samples(points, None if math.isnan(seed) else int(seed)))
 
     def _calc_command(self, context, output):
         output.SetFromVector(self._samples_cache.Eval(context).at(context.get_time()))
-
-
-class CommandSamples:
-    """A FirstOrderHold trajectory's knots as arrays, evaluated as the trajectory is
-    (linear between knots, the last value held after the end), the stroke and glyph
-    indices taken from the nearer knot.
-
-    Written here rather than calling `PiecewisePolynomial.value` every step: that
-    evaluates each of the command's 26 rows as a Drake Polynomial and cost 90 us a step
-    on a 2-core AMD EPYC (our costliest Python call); a knot lookup costs a few."""
-
-    def __init__(self, times: np.ndarray, values: np.ndarray):
-        self.times = np.ascontiguousarray(times, dtype=float)  # (K,)
-        self.values = np.ascontiguousarray(values, dtype=float)  # (K, size(Command))
-        self._times = self.times.tolist()  # bisect on a list: a tenth of searchsorted's call
-
-    @staticmethod
-    def empty() -> CommandSamples:
-        return CommandSamples(np.zeros(1), np.zeros((1, size(Command))))
-
-    @staticmethod
-    def of(trajectory: PiecewisePolynomial) -> CommandSamples:
-        """The knots of a FirstOrderHold `trajectory`."""
-        times = np.asarray(trajectory.get_segment_times())
-        return CommandSamples(times, trajectory.vector_values(times).T)
-
-    def at(self, t: float) -> np.ndarray:
-        """The command at time `t`."""
-        times, values = self._times, self.values
-        k = bisect.bisect_right(times, t) - 1
-        if k >= len(times) - 1:
-            return values[-1]
-        if k < 0:
-            return values[0]
-        s = (t - times[k]) / (times[k + 1] - times[k])
-        if s == 0.0:
-            return values[k]
-        value = values[k] + s * (values[k + 1] - values[k])
-        nearer = values[k] if s < 0.5 else values[k + 1]
-        for i in _INDICES:  # between two knots, the nearer one's index
-            value[i] = nearer[i]
-        return value
 
 
 def _angular_rates(frames: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

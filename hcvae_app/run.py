@@ -110,13 +110,13 @@ def simulate(
     simulator = Simulator(diagram)
     root = simulator.get_mutable_context()
     q0 = h.plant.GetPositions(h.plant.GetMyContextFromRoot(root), h.models.arm)
-    trajectory = h.command_trajectory(root)
-    end_time = trajectory.end_time() if duration_s is None else float(duration_s)
+    trajectory = h.command_samples(root)
+    end_time = trajectory.end_time if duration_s is None else float(duration_s)
     stroke_points = h.stroke_points(root)
     surface = h.cell.surface
     notes = []
     fit = None
-    samples = trajectory.vector_values(np.arange(0.0, trajectory.end_time(), 2e-3))
+    samples = trajectory.at_times(np.arange(0.0, trajectory.end_time, 2e-3)).T
     if isinstance(surface, MeshSurface):
         drawing = samples[index(Command, "stroke")] >= 0
         surface.check_convex_under(samples[_UV][:, drawing].T)  # SurfaceError
@@ -134,7 +134,7 @@ def simulate(
     else:
         notes.append("the touch's fit to the letter, work piece and tool was not checked")
     if reach_check:
-        path = trajectory.vector_values(np.arange(0.0, trajectory.end_time(), 0.05))
+        path = trajectory.at_times(np.arange(0.0, trajectory.end_time, 0.05)).T
         check_reach(
             h.control_plant,
             h.control_models.tip_frame,
@@ -169,7 +169,7 @@ def simulate(
         "completed": failure is None,
         "failure": failure,
         "warnings": run_warnings(metrics) if failure is None else [],
-        "command_duration_s": trajectory.end_time(),
+        "command_duration_s": trajectory.end_time,
         "scenario": scenario.to_dict(),
         "q0": q0.tolist(),
         "stroke_points": stroke_points.tolist(),

@@ -12,6 +12,7 @@ LIBRARY = ("hcvae", "hcvae_common", "drake_systems", "hcvae_app")
 # systems are built from
 DIAGRAM_MODULES = {
     "chain_kinematics",
+    "command_samples",
     "__init__",
     "signals",
     "diagram",

@@ -8,11 +8,11 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_systems.chain_kinematics import SerialChain, chain_kinematics
+from drake_systems.command_samples import CommandSamples
 from drake_systems.diagram import cell_of
 from drake_systems.scenario import Scenario
 from drake_systems.signals import Command, index, size
 from drake_systems.station import make_control_plant
-from drake_systems.touch_trajectory_source import CommandSamples
 
 
 @pytest.mark.parametrize("arm", ["arm6", "xarm6", "panda", "iiwa"])

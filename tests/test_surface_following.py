@@ -7,6 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from drake_systems.command_samples import CommandSamples
 from drake_systems.impedance_dob_controller import ImpedanceDobController
 from drake_systems.reach import solve_tip_ik
 from drake_systems.scenario import (
@@ -67,7 +68,7 @@ def _at_rest(arm, gains, fz_cmd):
     p = plant.CalcRelativeTransform(ctx, plant.world_frame(), models.tip_frame).translation()
     context = dut.CreateDefaultContext()
     dut.state_input.FixValue(context, np.r_[q0, np.zeros(6)])
-    dut.command_input.FixValue(context, _command(p, fz_cmd))
+    dut.command_input.FixValue(context, CommandSamples.constant(_command(p, fz_cmd)))
     dut.ExecuteInitializationEvents(context)
     return dut, context, p
 
@@ -80,7 +81,7 @@ def test_force_integral_runs_in_contact_holds_in_the_air_and_resets_with_the_too
     dut, context, p = _at_rest(arm, gains, 1.5)
 
     def steps(n, contact_n, fz_cmd):
-        dut.command_input.FixValue(context, _command(p, fz_cmd))
+        dut.command_input.FixValue(context, CommandSamples.constant(_command(p, fz_cmd)))
         dut.wrench_input.FixValue(context, _wrench_for(plant, models, q0, [0, 0, contact_n]))
         for _ in range(n):
             update = dut.EvalUniquePeriodicDiscreteUpdate(context)
@@ -134,7 +135,9 @@ def test_the_slope_estimate_learns_the_surface_the_tip_slides_on(arm):
         t = k * dt
         u, u_dot = amplitude * np.sin(omega * t), amplitude * omega * np.cos(omega * t)
         dut.state_input.FixValue(context, np.r_[q, np.zeros(6)])
-        dut.command_input.FixValue(context, _command(p0 + [u, 0, 0], 1.0, [u_dot, 0, 0], (u, 0)))
+        dut.command_input.FixValue(
+            context, CommandSamples.constant(_command(p0 + [u, 0, 0], 1.0, [u_dot, 0, 0], (u, 0)))
+        )
         dut.wrench_input.FixValue(context, wrench)
         context.SetDiscreteState(dut.EvalUniquePeriodicDiscreteUpdate(context))
         # the arm moves the tip along the surface, p0 + (u, 0, rise u), its tool's

@@ -4,10 +4,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 
+from drake_systems.command_samples import CommandSamples
 from drake_systems.force_logger import ForceLogger
 from drake_systems.impedance_dob_controller import (
     DOB_W,
@@ -78,7 +80,9 @@ def _initialized_context(dut, q, command=None):
     the plate's command frame)."""
     context = dut.CreateDefaultContext()
     dut.state_input.FixValue(context, np.r_[q, np.zeros(len(q))])
-    dut.command_input.FixValue(context, _command(np.zeros(3)) if command is None else command)
+    dut.command_input.FixValue(
+        context, CommandSamples.constant(_command(np.zeros(3)) if command is None else command)
+    )
     dut.ExecuteInitializationEvents(context)
     return context
 
@@ -101,7 +105,7 @@ def test_controller_torque_for_a_known_error(arm):
     error = np.array([1e-3, -2e-3, 0.5e-3])
     context = _initialized_context(dut, q0, _command(p_WTip + error))  # the command at rest
     dut.wrench_input.FixValue(context, np.zeros(6))
-    dut.command_input.FixValue(context, _command(p_WTip + error))
+    dut.command_input.FixValue(context, CommandSamples.constant(_command(p_WTip + error)))
     update = dut.EvalUniquePeriodicDiscreteUpdate(context)
     tau = update.get_vector(dut.torque_state_index).get_value()
     # by hand: at rest, DOB at zero, tau = I J^-1 [0; Kp e] - gravity
@@ -156,7 +160,7 @@ def test_controller_update_is_the_documented_law(arm):
     context.SetDiscreteState(dut.filter_state_index, x)
     dut.state_input.FixValue(context, np.r_[q, np.zeros(n)])
     dut.wrench_input.FixValue(context, wrench)
-    dut.command_input.FixValue(context, cmd)
+    dut.command_input.FixValue(context, CommandSamples.constant(cmd))
     update = dut.EvalUniquePeriodicDiscreteUpdate(context)
     # the law, by hand
     g_v, g_d = 2 * np.pi * gains.velocity_filter_hz, 2 * np.pi * gains.dob_cutoff_hz
@@ -230,7 +234,7 @@ def test_a_seven_dof_arm_holds_its_posture_while_pressed(posture_kp):
     posture term brings the elbow back and holds it; without it the swing stays."""
     from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
     from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource
+    from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 
     from drake_systems.station import add_station_models, make_cell
 
@@ -264,7 +268,11 @@ def test_a_seven_dof_arm_holds_its_posture_while_pressed(posture_kp):
             gains=gains,
         )
     )
-    cmd = builder.AddSystem(ConstantVectorSource(_command(p_tip, stroke=-1.0)))
+    cmd = builder.AddSystem(
+        ConstantValueSource(
+            AbstractValue.Make(CommandSamples.constant(_command(p_tip, stroke=-1.0)))
+        )
+    )
     zero = builder.AddSystem(ConstantVectorSource(np.zeros(6)))
     force = builder.AddSystem(ConstantVectorSource(press))
     builder.Connect(plant.get_state_output_port(models.arm), dut.state_input)
@@ -307,7 +315,9 @@ def test_the_controller_tares_its_sensor_over_the_first_samples(arm):
     n = 6
     x = dut.filter_state(q0, np.zeros(n), np.zeros(n), np.zeros(n), R_des)
     dut.state_input.FixValue(context, np.r_[q0, np.zeros(n)])
-    dut.command_input.FixValue(context, _command(np.zeros(3), np.zeros(3), np.zeros(3), fz=0.0))
+    dut.command_input.FixValue(
+        context, CommandSamples.constant(_command(np.zeros(3), np.zeros(3), np.zeros(3), fz=0.0))
+    )
     zeros = []
     for bias in (0.5, 0.7, 0.9, 5.0, 5.0):
         wrench = np.zeros(6)
@@ -337,7 +347,7 @@ def test_controller_force_feedback_pushes_into_the_plate(arm):
         c = _initialized_context(dut, q0, _command(p, fz=2.0))
         # a zero wrench reads as m g of contact force once the weight is removed; 2 N wanted
         dut.wrench_input.FixValue(c, np.zeros(6))
-        dut.command_input.FixValue(c, _command(p, fz=2.0))
+        dut.command_input.FixValue(c, CommandSamples.constant(_command(p, fz=2.0)))
         update = dut.EvalUniquePeriodicDiscreteUpdate(c)
         taus[kf] = update.get_vector(dut.torque_state_index).get_value()
     # the difference is I J^-1 [0; 0, 0, -Kf (2 - f)]: a downward acceleration
@@ -351,7 +361,7 @@ def test_dob_converges_to_a_constant_disturbance(arm):
     """In free space, a constant external joint torque is estimated and cancelled."""
     from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
     from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource
+    from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 
     from drake_systems.station import add_station_models
 
@@ -367,7 +377,9 @@ def test_dob_converges_to_a_constant_disturbance(arm):
     ctx = cplant.CreateDefaultContext()
     cplant.SetPositions(ctx, q0)
     p = cplant.CalcRelativeTransform(ctx, cplant.world_frame(), cmodels.tip_frame).translation()
-    cmd = builder.AddSystem(ConstantVectorSource(_command(p, stroke=-1.0)))
+    cmd = builder.AddSystem(
+        ConstantValueSource(AbstractValue.Make(CommandSamples.constant(_command(p, stroke=-1.0))))
+    )
     disturbance = np.array([3.0, -2.0, 1.5, 0.4, -0.3, 0.05])
     dist = builder.AddSystem(ConstantVectorSource(disturbance))
     zero = builder.AddSystem(ConstantVectorSource(np.zeros(6)))
