@@ -2,12 +2,16 @@
 (issue: sweeps).
 
 - single: N scenarios run one after another in this process (one worker, warm);
+- pool: the same N on a plain process pool of one fresh (spawned) process per core, no
+  Ray: what any scheduler gets from these cores, the processes' start and imports
+  included;
 - sweep: the same N through `hcvae_app.sweep.run_sweep` on a local Ray with one worker
   per core, Ray's start included.
 
-Target: sweep throughput >= 0.9 x cores x single-run throughput (Ray's overhead
-<= 10 %). Two simulations on two cores also slow each other through the shared memory
-and caches; both effects are in the ratio.
+Target: sweep throughput >= 0.9 x cores x single-run throughput, "i.e. Ray's overhead
+<= 10 %". Two simulations on two cores also slow each other through the shared memory
+and caches, which no scheduler removes; the pool separates that from Ray's own share
+(the sweep against the pool).
 
 Usage: .venv/bin/python bench/bench_sweep.py [--latents 2] [--out bench/results/sweep.json]
 """
@@ -16,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import platform
 import tempfile
@@ -25,7 +30,7 @@ from pathlib import Path
 
 from hcvae.letters import PAPER_LETTERS as LETTERS  # the figures in docs are for these
 from hcvae_app.run import simulate
-from hcvae_app.sweep import Grid, run_sweep, scenario_of
+from hcvae_app.sweep import Grid, run_one, run_sweep, scenario_of
 from hcvae_common.atomic import atomic_write_text
 
 
@@ -47,6 +52,10 @@ def main() -> None:
             "simulated_time_s"
         ]
     single = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    with multiprocessing.get_context("spawn").Pool(cores) as pool:
+        pooled = pool.map(run_one, rows, chunksize=1)
+    pool_wall = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         result = run_sweep(grid, Path(tmp) / "sweep", num_cpus=cores, progress=False)
@@ -59,6 +68,8 @@ def main() -> None:
         "runs": len(rows),
         "simulated_s": simulated,
         "single_process_wall_s": single,
+        "pool_wall_s": pool_wall,
+        "pool_completed": sum(bool(r["completed"]) for r in pooled),
         "sweep_wall_s": sweep,
         "sweep_completed": sum(bool(r["completed"]) for r in result.rows),
         "throughput_ratio_to_cores_x_single": ratio,
@@ -67,12 +78,17 @@ def main() -> None:
         # over the workers (startup included); the rest of the gap to cores x single is
         # the runs slowing each other on shared cores, memory and caches
         "ray_overhead": sweep / (in_tasks / cores) - 1,
+        # the sweep against the same runs on a plain process pool of as many processes
+        "ray_against_pool": sweep / pool_wall - 1,
+        "pool_throughput_ratio_to_cores_x_single": single / (cores * pool_wall),
         "parallel_slowdown_per_run": (in_tasks / len(rows)) / (single / len(rows)),
     }
     atomic_write_text(args.out, json.dumps(out, indent=2) + "\n")
     print(
-        f"{len(rows)} runs: one process {single:.1f} s, sweep on {cores} workers {sweep:.1f} s; "
-        f"throughput {ratio:.2f} x (cores x single); Ray's own overhead {out['ray_overhead']:.1%}, "
+        f"{len(rows)} runs: one process {single:.1f} s, a plain pool of {cores} {pool_wall:.1f} s, "
+        f"sweep on {cores} workers {sweep:.1f} s; throughput {ratio:.2f} x (cores x single), "
+        f"the pool's {out['pool_throughput_ratio_to_cores_x_single']:.2f}; Ray against the pool "
+        f"{out['ray_against_pool']:+.1%}, Ray's own overhead {out['ray_overhead']:.1%}, "
         f"each run {out['parallel_slowdown_per_run']:.2f}x slower beside another -> {args.out}"
     )
 

@@ -121,3 +121,46 @@ def test_logged_kinematics_and_contact_force_are_drakes(arm):
     got = logger.contact_forces_W(state, tau_c)
     np.testing.assert_allclose(np.delete(got, 3, 0), np.delete(wrench[:, 3:], 3, 0), atol=1e-9)
     np.testing.assert_array_equal(got[3], np.zeros(3))
+
+
+def test_the_controller_evaluates_the_command_trajectory_at_its_update_time():
+    """The controller reads the touch source's whole trajectory and takes the command at
+    the context's time: its update at t between two knots equals its update with that
+    interpolated command held constant, and differs from the knots' own."""
+    from drake_systems.impedance_dob_controller import ImpedanceDobController
+    from drake_systems.reach import Q_SEED, solve_tip_ik
+    from drake_systems.scenario import TABLE_II_INERTIA, ControllerGains
+    from drake_systems.station import p_WPlate
+
+    plant, models = make_control_plant("pen")
+    q0 = solve_tip_ik(plant, models.tip_frame, p_WPlate + [0, 0, 0.005], Q_SEED)
+    dut = ImpedanceDobController(
+        control_plant=plant,
+        tip_frame=models.tip_frame,
+        sensor_frame=models.sensor_frame,
+        tool_mass_kg=models.tool_mass_kg,
+        gains=ControllerGains(nominal_inertia=TABLE_II_INERTIA),
+    )
+    first, second = np.zeros(size(Command)), np.zeros(size(Command))
+    for c, dx in ((first, 0.0), (second, 4e-3)):
+        c[index(Command, "x") : index(Command, "z") + 1] = p_WPlate + [dx, 0, 0.005]
+        c[index(Command, "tx")], c[index(Command, "nz")] = 1.0, 1.0
+    trajectory = CommandSamples(np.array([0.0, 0.01]), np.stack([first, second]))
+
+    def torque(samples, t):
+        # the filters at rest at the command of time t, then one update there
+        context = dut.CreateDefaultContext()
+        dut.state_input.FixValue(context, np.r_[q0, np.zeros(6)])
+        dut.wrench_input.FixValue(context, np.zeros(6))
+        dut.command_input.FixValue(context, CommandSamples.constant(trajectory.at(t)))
+        dut.ExecuteInitializationEvents(context)
+        dut.command_input.FixValue(context, samples)
+        context.SetTime(t)
+        update = dut.EvalUniquePeriodicDiscreteUpdate(context)
+        return update.get_vector(dut.torque_state_index).get_value().copy()
+
+    between = torque(trajectory, 0.004)
+    held = torque(CommandSamples.constant(trajectory.at(0.004)), 0.004)
+    np.testing.assert_allclose(between, held, atol=1e-12)
+    assert np.abs(between - torque(CommandSamples.constant(first), 0.004)).max() > 1e-3
+    np.testing.assert_allclose(trajectory.at_times([0.004, 0.02]), [trajectory.at(0.004), second])
