@@ -116,15 +116,19 @@ def _copy_touch(dataset, tmp_path, name):
     return data
 
 
-def test_a_touch_with_no_known_tool_is_an_error_and_tool_goes_into_the_checkpoint(
-    dataset, tmp_path, capsys
-):
+def test_a_touch_with_no_known_tool_is_an_error(dataset, tmp_path, capsys):
     data = _copy_touch(dataset, tmp_path, "mine")
     out = tmp_path / "models"
     code = train_main(["--data", str(data), "--model", "mine", "--out", str(out), "--steps", "3"])
     err = capsys.readouterr().err
     assert code == 2 and "touch 'mine'" in err and "no tool known" in err and "--tool" in err
     assert not list(out.glob("*.pt"))
+
+
+@pytest.mark.slow  # two trainings, 16 s: the slowest test of the fast suite
+def test_the_tool_goes_into_the_checkpoint(dataset, tmp_path):
+    data = _copy_touch(dataset, tmp_path, "mine")
+    out = tmp_path / "models"
     summary = train_models(
         out_dir=out, data_dir=data, models="mine", tool="grinder", steps=3, progress=False
     )
