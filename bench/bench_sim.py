@@ -123,10 +123,9 @@ def controller_profile(repeats: int = 3000) -> dict:
         plant.CalcGravityGeneralizedForces(pc)
 
     chain = ctl._chain
-    chain_args = (chain.links, chain.axes, chain.tip, chain.masses, chain.coms, chain.gravity)
 
     def compiled():  # the same, as the update computes it (drake_systems.chain_kinematics)
-        chain_kinematics(qv[:6], qv[6:], *chain_args, chain.velocity_index)
+        chain_kinematics(qv[:6], qv[6:], *chain.arrays)
 
     def per_call_us(fn) -> float:
         fn()

@@ -17,8 +17,9 @@ class CommandSamples:
     held after the end and the first before the start, the stroke and glyph indices taken
     from the nearer knot (`command_at`); as `PiecewisePolynomial.FirstOrderHold` of the
     same knots evaluates, but in a compiled lookup of a few microseconds where Drake's
-    `value` evaluates each of the command's 26 rows as a Polynomial (90 us a step on a
-    2-core AMD EPYC, and slower in C++ through a TrajectorySource than our lookup in
+    `value` evaluates each of the command's 26 rows as a Polynomial (development
+    measurements on a 2-core AMD EPYC: 90 us a step through pydrake, and the station ran
+    slower with a C++ TrajectorySource of the same trajectory than with our lookup in
     Python)."""
 
     def __init__(self, times: np.ndarray, values: np.ndarray):
@@ -38,12 +39,6 @@ class CommandSamples:
     def constant(command) -> CommandSamples:
         """A trajectory that holds one `signals.Command` vector at all times."""
         return CommandSamples(np.zeros(1), np.asarray(command, dtype=float)[None, :])
-
-    @staticmethod
-    def of(trajectory: PiecewisePolynomial) -> CommandSamples:
-        """The knots of a FirstOrderHold `trajectory`."""
-        times = np.asarray(trajectory.get_segment_times())
-        return CommandSamples(times, trajectory.vector_values(times).T)
 
     def trajectory(self) -> PiecewisePolynomial:
         """The same trajectory as Drake's FirstOrderHold (its index rows interpolated)."""

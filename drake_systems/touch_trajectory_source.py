@@ -156,10 +156,6 @@ class TouchTrajectorySource(LeafSystem):
         """The command trajectory of `context` as its knots (``command_samples``)."""
         return self._samples_cache.Eval(context)
 
-    def make_trajectory(self, stroke_points: np.ndarray, seed: int | None) -> PiecewisePolynomial:
-        """The command trajectory for the stroke points and seed."""
-        return self.make_samples(stroke_points, seed).trajectory()
-
     def make_samples(self, stroke_points: np.ndarray, seed: int | None) -> CommandSamples:
         """The command trajectory's knots for the stroke points and seed (what
         ``command_samples`` gives)."""

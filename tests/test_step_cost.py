@@ -23,14 +23,13 @@ def test_chain_kinematics_is_drakes(arm, tool):
     cell = cell_of(Scenario(char="A", touch="pen-short", arm=arm, tool=tool))
     plant, models = make_control_plant(tool, cell)
     chain = SerialChain.of(plant, models.tip_frame)
-    args = (chain.links, chain.axes, chain.tip, chain.masses, chain.coms, chain.gravity)
     context = plant.CreateDefaultContext()
     world, tip, n = plant.world_frame(), models.tip_frame, plant.num_positions()
     rng = np.random.default_rng(7)
     for _ in range(10):
         q, v = rng.uniform(-2.5, 2.5, n), rng.uniform(-3.0, 3.0, n)
         plant.SetPositionsAndVelocities(context, np.r_[q, v])
-        X_WT, J, bias, tau_g = chain_kinematics(q, v, *args, chain.velocity_index)
+        X_WT, J, bias, tau_g = chain_kinematics(q, v, *chain.arrays)
         want = plant.CalcRelativeTransform(context, world, tip).GetAsMatrix34()
         np.testing.assert_allclose(X_WT, want, atol=1e-12)
         want = plant.CalcJacobianSpatialVelocity(
@@ -71,13 +70,14 @@ def test_command_samples_evaluate_as_the_first_order_hold():
     values[:, stroke] = np.arange(40) % 3 - 1
     values[:, glyph] = np.arange(40) // 10
     traj = PiecewisePolynomial.FirstOrderHold(t, values.T)
-    dut = CommandSamples.of(traj)
+    dut = CommandSamples(t, values)
     for s in np.r_[t, rng.uniform(t[0], t[-1], 200)]:
         got, want = dut.at(s), traj.value(s)[:, 0]
         k = int(np.argmin(np.abs(t - s)))
         want[stroke], want[glyph] = values[k, stroke], values[k, glyph]
         np.testing.assert_allclose(got, want, atol=1e-12)
     np.testing.assert_allclose(dut.at(t[-1] + 5.0), values[-1], atol=1e-12)
+    np.testing.assert_allclose(dut.trajectory().vector_values(t), values.T, atol=1e-12)
     np.testing.assert_allclose(dut.at(t[0] - 1.0), values[0], atol=1e-12)
 
 
