@@ -1,0 +1,140 @@
+"""What the work piece's friction costs each arm (issue 10: why the xArm 6 misses the
+force target): 'A' with pen-short at 0 mm offset on the plate, on each arm, with the
+plate's friction as it is and times 0.01 (`--fault friction:0.01`), and optionally
+under other DOB cut-offs.
+
+For each run: the force RMSE along the normal and the uv RMSE over the strokes (the
+targets of issue 10: 0.1 N, 0.5 mm), and the correlation of the force error with the
+command's velocity along u. For each arm: its task-space mobility J M^-1 J^T at the
+tip, averaged over the run's drawing poses: the normal-tangential term (how much a
+sideways force at the tip accelerates it along the normal, per kg) and the normal one.
+
+Usage: .venv/bin/python bench/bench_friction.py [--arms arm6,xarm6,panda,iiwa]
+    [--dob-cutoffs 40] [--out bench/results/friction.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+from dataclasses import replace
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+from hcvae.pipeline import cpu_model
+from hcvae_common.atomic import atomic_write_text
+
+ARMS = ("arm6", "xarm6", "panda", "iiwa")
+FRICTION_FACTORS = (1.0, 0.01)
+
+
+def mobility(scenario, log, every: int = 200) -> dict:
+    """The mean over the drawing samples (one in `every`) of the tip's translational
+    mobility J M^-1 J^T [1/kg]: its normal-tangential and its normal term."""
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    from drake_systems.diagram import cell_of
+    from drake_systems.station import make_control_plant
+
+    plant, models = make_control_plant(scenario.resolved_tool, cell_of(scenario))
+    context = plant.CreateDefaultContext()
+    n = plant.num_positions()
+    rows = np.flatnonzero(log["stroke"] >= 0)[::every]
+    q_all = np.column_stack([log[f"q{j + 1}"] for j in range(n)])
+    coupling, normal = [], []
+    for i in rows:
+        plant.SetPositions(context, q_all[i])
+        M = plant.CalcMassMatrix(context)
+        J = plant.CalcJacobianSpatialVelocity(
+            context,
+            JacobianWrtVariable.kV,
+            models.tip_frame,
+            np.zeros(3),
+            plant.world_frame(),
+            plant.world_frame(),
+        )[3:]
+        L = J @ np.linalg.solve(M, J.T)  # on the plate, the normal is the world z
+        coupling.append(np.hypot(L[2, 0], L[2, 1]))
+        normal.append(L[2, 2])
+    return {
+        "normal_tangential_mobility_per_kg": float(np.mean(coupling)),
+        "normal_mobility_per_kg": float(np.mean(normal)),
+    }
+
+
+def one(arm: str, friction: float, dob_cutoff_hz: float) -> dict:
+    from drake_systems.scenario import ControllerGains, Faults, Scenario
+    from hcvae_app.run import simulate
+
+    scenario = Scenario(
+        char="A",
+        touch="pen-short",
+        arm=arm,
+        gains=replace(ControllerGains(), dob_cutoff_hz=dob_cutoff_hz),
+        faults=Faults(friction_factor=friction),
+    )
+    r = simulate(scenario, progress=False, record_html=False)
+    m, log = r.summary, r.log
+    drawing = log["stroke"] >= 0
+    error = (log["fz"] - log["fz_cmd"])[drawing]
+    speed_u = np.gradient(log["u_cmd"], log["t"])[drawing]
+    return {
+        "arm": arm,
+        "friction_factor": friction,
+        "dob_cutoff_hz": dob_cutoff_hz,
+        "force_rmse_n": m["force_rmse_n"],
+        "uv_rmse_mm": m["position_rmse_xy_m"] * 1e3,
+        "force_error_corr_with_u_speed": float(np.corrcoef(error, speed_u)[0, 1]),
+        "_scenario": scenario,
+        "_log": log,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--arms", default=",".join(ARMS))
+    parser.add_argument("--dob-cutoffs", default="40", help="DOB cut-offs [Hz], comma-separated")
+    parser.add_argument("--out", type=Path, default=Path("bench/results/friction.json"))
+    args = parser.parse_args()
+    arms = args.arms.split(",")
+    cutoffs = [float(c) for c in args.dob_cutoffs.split(",")]
+    runs, arm_mobility = [], {}
+    for arm in arms:
+        for cutoff in cutoffs:
+            for friction in FRICTION_FACTORS:
+                r = one(arm, friction, cutoff)
+                if arm not in arm_mobility:
+                    arm_mobility[arm] = mobility(r["_scenario"], r["_log"])
+                runs.append({k: v for k, v in r.items() if not k.startswith("_")})
+                print(
+                    f"{arm:6s} DOB {cutoff:5.0f} Hz friction x{friction:<5g} "
+                    f"force {r['force_rmse_n']:.3f} N  uv {r['uv_rmse_mm']:.2f} mm  "
+                    f"corr(force error, u speed) {r['force_error_corr_with_u_speed']:+.2f}",
+                    flush=True,
+                )
+        mob = arm_mobility[arm]
+        print(
+            f"{arm:6s} mobility: normal-tangential "
+            f"{mob['normal_tangential_mobility_per_kg']:.3f} 1/kg, "
+            f"normal {mob['normal_mobility_per_kg']:.3f} 1/kg",
+            flush=True,
+        )
+    out = {
+        "date": datetime.now(UTC).isoformat(timespec="seconds"),
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {cpu_model()}",
+        "command": "bench/bench_friction.py --arms "
+        + args.arms
+        + f" --dob-cutoffs {args.dob_cutoffs}",
+        "runs": runs,
+        "mobility": arm_mobility,
+    }
+    atomic_write_text(args.out, json.dumps(out, indent=2) + "\n")
+    print(f"-> {args.out}")
+
+
+if __name__ == "__main__":
+    main()
