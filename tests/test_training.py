@@ -119,6 +119,60 @@ def test_training_is_seeded(dataset):
     assert a.history["loss"] == b.history["loss"]
 
 
+def test_table_one_touch_steps_are_bit_identical_at_the_same_threads():
+    """The arithmetic that can differ between runs on one machine: Table I's CVAE_traj
+    (2 x 256 LSTMs), two Adam steps at 2 threads, run twice from the same seed, gives
+    the same weights bit for bit."""
+    import torch
+
+    from hcvae.models import TouchCVAE
+
+    def two_steps():
+        torch.manual_seed(0)
+        model = TouchCVAE(TouchCVAEConfig())
+        start = model.head.weight.detach().clone()
+        opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+        x = torch.randn(16, 100, 3)
+        for _ in range(2):
+            x_hat, mu, logvar = model(x, x[:, -1])
+            loss = (x_hat - x).pow(2).mean() + 1e-4 * (mu.pow(2) + logvar.exp()).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        return model.state_dict(), start
+
+    threads = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        (a, start), (b, _) = two_steps(), two_steps()
+    finally:
+        torch.set_num_threads(threads)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert not torch.equal(a["head.weight"], start)  # the steps trained
+
+
+@pytest.mark.slow
+def test_touch_training_is_bit_identical_for_the_same_seed_and_threads(dataset):
+    """What the reproducibility statement rests on (docs/BENCHMARKS.md, issue 15): Table
+    I's CVAE_traj, trained twice with the same seed and thread count, has the same
+    weights bit for bit. (Another thread count need not: on an AMD EPYC with AVX2, 1 and
+    2 threads differed in the last bit of a weight after 3 steps.)"""
+    import torch
+
+    demos = touch_demos(load_folder(dataset / "touch" / "grinding-short"))
+    sched = dataclasses.replace(TOUCH_SCHEDULES["fast"], steps=3, eval_every=3)
+    threads = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        a, b = (train_touch(demos, schedule=sched, seed=4, progress=False) for _ in range(2))
+    finally:
+        torch.set_num_threads(threads)
+    assert a.model.config == TouchCVAEConfig(seq_len=demos.trajectories.shape[1])  # Table I
+    wa, wb = a.model.state_dict(), b.model.state_dict()
+    assert all(torch.equal(wa[k], wb[k]) for k in wa)
+    assert a.history["loss"] == b.history["loss"]
+
+
 def test_pipeline_trains_on_a_users_folder(dataset, tmp_path, monkeypatch):
     monkeypatch.setitem(
         POINT_SCHEDULES, "fast", dataclasses.replace(POINT_SCHEDULES["fast"], steps=30)
