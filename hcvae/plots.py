@@ -26,7 +26,16 @@ def plot_loss_curves(history: dict, title: str):
     fig, ax = new_figure(1, 2, figsize=(9, 3.2))
     loss_panel(ax[0], history, title)
     ax[0].set_ylabel("loss (normalised units)")
-    if history.get("eval"):
+    if history.get("eval_force_rmse_n"):  # CVAE_traj: stopped on the held-out loss
+        step = history["eval_step"]
+        ax[1].plot(step, np.asarray(history["eval_position_rmse_m"]) * 1e3, "o-", ms=3)
+        ax[1].set_ylabel("held-out position RMSE [mm]", color="C0")
+        force = ax[1].twinx()
+        force.plot(step, history["eval_force_rmse_n"], "s-", ms=3, color="C1")
+        force.set_ylabel("held-out force RMSE [N]", color="C1")
+        ax[1].set_xlabel("step")
+        ax[1].set_title("held-out error (early stopping on the held-out loss)")
+    elif history.get("eval"):
         ax[1].plot(history["eval_step"], np.asarray(history["eval"]) * 1e3, "o-", ms=3)
         ax[1].set_xlabel("step")
         ax[1].set_ylabel("held-out position RMSE [mm]")

@@ -431,12 +431,26 @@ def train_touch(
         recon = recon + w_d * ((dx_hat - dx).pow(2) * channel_weight).sum(-1).mean()
         return recon, _kl_term(mu, logvar, schedule.free_bits)
 
-    x_eval = x_held[
-        torch.randperm(len(x_held), generator=torch.Generator().manual_seed(seed))[:128]
-    ]
+    # early stopping sees every demonstration once, each at another of the held-out
+    # rotations (rotation_augment stacks the R demonstrations per angle)
+    r, k = len(demos.trajectories), len(x_held) // len(demos.trajectories)
+    x_eval = x_held[torch.arange(r) + r * (torch.arange(r) % k)]
+    eval_errors = {"eval_position_rmse_m": [], "eval_force_rmse_n": []}
 
-    def evaluate():  # a fixed subset keeps evaluation cheap
-        return touch_errors(model, x_eval, scale)["position_rmse_m"]
+    def evaluate():
+        """The held-out reconstruction loss, eq. (5)'s first term in the training's own
+        normalised units, so that the force counts as the training weighs it; the
+        position and force RMSE are recorded beside it."""
+        model.eval()
+        with torch.no_grad():
+            x_hat = model.decode(model.encode(x_eval, x_eval[:, -1])[0], x_eval[:, -1])
+        err = x_hat - x_eval
+        si = err.numpy() * scale
+        eval_errors["eval_position_rmse_m"].append(
+            float(np.sqrt(np.mean(np.sum(si[..., :2] ** 2, -1))))
+        )
+        eval_errors["eval_force_rmse_n"].append(float(np.sqrt(np.mean(si[..., 2] ** 2))))
+        return float((err.pow(2) * channel_weight).sum(-1).mean())
 
     history, best_step = _train_loop(
         model,
@@ -448,6 +462,7 @@ def train_touch(
         desc=desc,
         progress=progress,
     )
+    history.update(eval_errors)
     _recalibrate_latent_norm(model, x_train)
     with torch.no_grad():
         mu, _ = model.encode(x_train, x_train[:, -1])

@@ -35,6 +35,12 @@ def test_touch_training_lowers_the_loss(dataset):
     recon = r.history["recon"]
     assert np.mean(recon[-10:]) < 0.5 * np.mean(recon[:10])
     assert r.normalization["length_range_m"][0] < r.normalization["length_range_m"][1]
+    # early stopping reads the held-out loss, both channels, recorded beside it in SI
+    h = r.history
+    assert len(h["eval"]) == len(h["eval_position_rmse_m"]) == len(h["eval_force_rmse_n"]) == 3
+    assert h["eval"][-1] < h["eval"][0] and h["eval_force_rmse_n"][-1] < h["eval_force_rmse_n"][0]
+    best = h["eval_step"][int(np.argmin(h["eval"]))]
+    assert r.metrics["best_step"] == best
 
 
 def test_without_bf16_the_touch_trains_in_fp32_as_an_fp32_schedule(dataset, monkeypatch):
