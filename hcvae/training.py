@@ -358,19 +358,27 @@ def duration_fit(demos: TouchDemos) -> list[float]:
 
 
 def touch_errors(
-    model: TouchCVAE, x: torch.Tensor, scale: np.ndarray, z: torch.Tensor | None = None
+    model: TouchCVAE,
+    x: torch.Tensor,
+    scale: np.ndarray,
+    z: torch.Tensor | None = None,
+    channel_weight: torch.Tensor | None = None,
 ) -> dict:
     """Reconstruction errors in SI units of normalised trajectories x (B, N, 3), decoded
-    from their posterior means (or from the given z)."""
+    from their posterior means (or from the given z); with `channel_weight`, also
+    ``weighted_mse``: eq. (5)'s first term in the normalised units, channels weighted."""
     model.eval()
     with torch.no_grad():
         x_hat = model.decode(model.encode(x, x[:, -1])[0] if z is None else z, x[:, -1])
     err = (x_hat - x).numpy() * scale
-    return {
+    out = {
         "position_rmse_m": float(np.sqrt(np.mean(np.sum(err[..., :2] ** 2, -1)))),
         "force_rmse_n": float(np.sqrt(np.mean(err[..., 2] ** 2))),
         "endpoint_error_m": float(np.mean(np.linalg.norm(err[:, -1, :2], axis=-1))),
     }
+    if channel_weight is not None:
+        out["weighted_mse"] = float(((x_hat - x).pow(2) * channel_weight).sum(-1).mean())
+    return out
 
 
 def _recalibrate_latent_norm(model: TouchCVAE, x: torch.Tensor) -> None:
@@ -441,16 +449,10 @@ def train_touch(
         """The held-out reconstruction loss, eq. (5)'s first term in the training's own
         normalised units, so that the force counts as the training weighs it; the
         position and force RMSE are recorded beside it."""
-        model.eval()
-        with torch.no_grad():
-            x_hat = model.decode(model.encode(x_eval, x_eval[:, -1])[0], x_eval[:, -1])
-        err = x_hat - x_eval
-        si = err.numpy() * scale
-        eval_errors["eval_position_rmse_m"].append(
-            float(np.sqrt(np.mean(np.sum(si[..., :2] ** 2, -1))))
-        )
-        eval_errors["eval_force_rmse_n"].append(float(np.sqrt(np.mean(si[..., 2] ** 2))))
-        return float((err.pow(2) * channel_weight).sum(-1).mean())
+        errors = touch_errors(model, x_eval, scale, channel_weight=channel_weight)
+        eval_errors["eval_position_rmse_m"].append(errors["position_rmse_m"])
+        eval_errors["eval_force_rmse_n"].append(errors["force_rmse_n"])
+        return errors["weighted_mse"]
 
     history, best_step = _train_loop(
         model,
