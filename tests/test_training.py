@@ -138,7 +138,7 @@ def test_table_one_touch_steps_are_bit_identical_at_the_same_threads():
         model = TouchCVAE(TouchCVAEConfig())
         start = model.head.weight.detach().clone()
         opt = torch.optim.Adam(model.parameters(), lr=1e-3)
-        x = torch.randn(16, 100, 3)
+        x = torch.randn(4, 100, 3)
         for _ in range(2):
             x_hat, mu, logvar = model(x, x[:, -1])
             loss = (x_hat - x).pow(2).mean() + 1e-4 * (mu.pow(2) + logvar.exp()).mean()
