@@ -157,28 +157,6 @@ def test_table_one_touch_steps_are_bit_identical_at_the_same_threads():
     assert not torch.equal(a["head.weight"], start)  # the steps trained
 
 
-@pytest.mark.slow
-def test_touch_training_is_bit_identical_for_the_same_seed_and_threads(dataset):
-    """What the reproducibility statement rests on (docs/BENCHMARKS.md, issue 15): Table
-    I's CVAE_traj, trained twice with the same seed and thread count, has the same
-    weights bit for bit. (Another thread count need not: on an AMD EPYC with AVX2, 1 and
-    2 threads differed in the last bit of a weight after 3 steps.)"""
-    import torch
-
-    demos = touch_demos(load_folder(dataset / "touch" / "grinding-short"))
-    sched = dataclasses.replace(TOUCH_SCHEDULES["fast"], steps=3, eval_every=3)
-    threads = torch.get_num_threads()
-    try:
-        torch.set_num_threads(2)
-        a, b = (train_touch(demos, schedule=sched, seed=4, progress=False) for _ in range(2))
-    finally:
-        torch.set_num_threads(threads)
-    assert a.model.config == TouchCVAEConfig(seq_len=demos.trajectories.shape[1])  # Table I
-    wa, wb = a.model.state_dict(), b.model.state_dict()
-    assert all(torch.equal(wa[k], wb[k]) for k in wa)
-    assert a.history["loss"] == b.history["loss"]
-
-
 def test_pipeline_trains_on_a_users_folder(dataset, tmp_path, monkeypatch):
     monkeypatch.setitem(
         POINT_SCHEDULES, "fast", dataclasses.replace(POINT_SCHEDULES["fast"], steps=30)
