@@ -36,6 +36,8 @@ _FORCE_INTEGRAL = _CMD_FILTER + 12
 # offset of the surface estimate: the slopes along u and v (2), their covariance P (4,
 # row-major) and the height correction accumulated along the path (1)
 _SURFACE = _FORCE_INTEGRAL + 1
+# offset of the sensed friction's low-pass (3, world frame) (`ControllerGains.friction_feedforward`)
+_FRICTION = _SURFACE + 7
 
 # The packed constants the torque kernel reads (`_pack_constants`): fixed-size fields
 # first, then the per-joint ones.
@@ -65,7 +67,9 @@ _K_SURFACE_KEEP = 40  # its forgetting factor per step
 _K_SURFACE_P0 = 41  # its prior variance of a slope, the bound on P's diagonal
 _K_SURFACE_MIN_SPEED = 42  # the travel over which it learns [m/s]
 _K_SURFACE_SHRINK = 43  # the slopes' shrinkage, in standard deviations (noise units)
-_K_INERTIA = 44  # (n) the DOB's nominal inertias, then (n) the effort limits
+_K_FRICTION_FF = 44  # the fraction of the sensed tangential contact force compensated
+_K_FRICTION_KEEP = 45  # the friction low-pass's weight on its previous value
+_K_INERTIA = 46  # (n) the DOB's nominal inertias, then (n) the effort limits
 
 
 # The surface estimate (`ControllerGains.surface_estimation`): its prior variance of a
@@ -230,6 +234,7 @@ class ImpedanceDobController(LeafSystem):
             (q, v_hat, v_dob, w, posture, np.asarray(R_FT).reshape(9), tare)
             + (p_cmd, np.zeros(3), p_tip, np.zeros(3), [0.0])
             + (np.zeros(2), (SURFACE_PRIOR * np.eye(2)).ravel(), [0.0])
+            + (np.zeros(3),)
         )
 
     def task_velocities(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -433,6 +438,8 @@ def _pack_constants(
     k[_K_SURFACE_P0] = SURFACE_PRIOR
     k[_K_SURFACE_MIN_SPEED] = SURFACE_MIN_SPEED
     k[_K_SURFACE_SHRINK] = SURFACE_SHRINK_SD * SURFACE_NOISE
+    k[_K_FRICTION_FF] = gains.friction_feedforward
+    k[_K_FRICTION_KEEP] = 1.0 / (1.0 + 2 * np.pi * gains.friction_filter_hz * dt)
     n = len(effort)
     k[_K_INERTIA : _K_INERTIA + n] = gains.nominal_inertia
     k[_K_INERTIA + n : _K_INERTIA + 2 * n] = effort
@@ -545,6 +552,27 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
         if tare_count > 0.0:
             f_n -= tare_sum / tare_count
     in_contact = cmd[_CMD_FZ] > 0.0 and f_n > k[_K_CONTACT_N]
+    # the sensed contact force's component along the surface (friction), in the world
+    # frame: f = -R_WT R_TS f_S - m g, less its part along n
+    f_t = np.zeros(3)
+    if k[_K_FRICTION_FF] != 0.0 and kf_z != 0.0 and in_contact:
+        for i in range(3):
+            for j in range(3):
+                r = 0.0
+                for m in range(3):
+                    r += R_WT[i, m] * R_TS[m, j]
+                f_t[i] -= r * wrench[3 + j]
+        # the tool's weight, and its inertia at the command's acceleration
+        f_t[2] -= k[_K_TOOL_MASS] * k[_K_GRAVITY_Z]
+        for i in range(3):
+            f_t[i] += k[_K_TOOL_MASS] * cmd[_CMD_A + i]
+        f_dot_n = f_t[0] * nrm[0] + f_t[1] * nrm[1] + f_t[2] * nrm[2]
+        for i in range(3):
+            f_t[i] = k[_K_FRICTION_FF] * (f_t[i] - f_dot_n * nrm[i])
+    # its low-pass (backward Euler), towards zero out of contact
+    keep_f = k[_K_FRICTION_KEEP]
+    for i in range(3):
+        f_t[i] = keep_f * x[o + _FRICTION + i] + (1.0 - keep_f) * f_t[i]
     # the command's and the tip's velocities through the pseudo-derivative at g, in task
     # space: J v^ of the joints' lagging v^ misreads the tip's velocity by about J' q' of
     # the lag wherever J changes fast (the tool turning along a curved surface: mm/s,
@@ -646,6 +674,7 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     x_next[o + _SURFACE : o + _SURFACE + 2] = slope
     x_next[o + _SURFACE + 2 : o + _SURFACE + 6] = P.ravel()
     x_next[o + _SURFACE + 6] = lift
+    x_next[o + _FRICTION : o + _FRICTION + 3] = f_t
     for m in range(3):
         x_next[c + m] = cmd[_CMD_P + m]
         x_next[c + 3 + m] = v_cmd[m]
@@ -655,8 +684,21 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     for i in range(n):
         g_i_v = g_d * inertia[i] * v_dob[i]
         tau_damping = damping[i] * v_hat[i]  # the model's joint damping, compensated
-        t = inertia[i] * qdd_ref[i] + dob_on * (w[i] - g_i_v) - tau_gravity[i] + tau_damping
+        # the sensed friction, compensated through J_v^T (-f_t); like the damping, it is
+        # kept out of the DOB's input, which would otherwise compensate it a second time
+        tau_friction = 0.0
+        for m in range(3):
+            tau_friction -= J[3 + m, i] * f_t[m]
+        t = (
+            inertia[i] * qdd_ref[i]
+            + dob_on * (w[i] - g_i_v)
+            - tau_gravity[i]
+            + tau_damping
+            + tau_friction
+        )
         t = min(max(t, -effort[i]), effort[i])
         tau[i] = t
-        x_next[DOB_W * n + i] = cd0 * (w[i] + b * (t + tau_gravity[i] - tau_damping + g_i_v))
+        x_next[DOB_W * n + i] = cd0 * (
+            w[i] + b * (t + tau_gravity[i] - tau_damping - tau_friction + g_i_v)
+        )
     return x_next, tau

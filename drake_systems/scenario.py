@@ -82,6 +82,13 @@ class ControllerGains:
             velocity on its travel) and move the command's normal height and velocity
             along it, so that the normal damping does not fight a surface that is not
             where the model says.
+        friction_feedforward: the fraction of the contact force along the surface that
+            the wrist sensor reads (the work piece's friction; the tool's weight and its
+            inertia at the command's acceleration taken out) compensated through the tip
+            Jacobian, J_v^T (-f_t), in contact only, and kept out of the DOB's input (which
+            would compensate it a second time); 0: none (Table II; a Scenario sets 1,
+            `Scenario.friction_compensation`).
+        friction_filter_hz: the cut-off of that force's first-order low-pass.
     """
 
     kp: tuple[float, ...] = (500.0, 500.0, 100.0, 600.0, 600.0, 600.0)  # Table II
@@ -100,6 +107,8 @@ class ControllerGains:
     force_integral_hz: float = 0.0
     force_integral_limit_m: float = 2e-3
     surface_estimation: bool = False
+    friction_feedforward: float = 0.0
+    friction_filter_hz: float = 40.0
 
     def __post_init__(self):
         for name in ("kp", "kd", "kf"):
@@ -123,6 +132,10 @@ class ControllerGains:
             raise ValueError("force_integral_hz must not be negative")
         if not (math.isfinite(self.force_integral_limit_m) and self.force_integral_limit_m >= 0):
             raise ValueError("force_integral_limit_m must not be negative")
+        if not (math.isfinite(self.friction_filter_hz) and self.friction_filter_hz > 0):
+            raise ValueError("friction_filter_hz must be positive")
+        if not 0.0 <= self.friction_feedforward <= 1.0:
+            raise ValueError("friction_feedforward must be in [0, 1]")
 
     def without_force_feedback(self) -> ControllerGains:
         return ControllerGains(**{**asdict(self), "kf": (0.0,) * 6})
@@ -250,6 +263,11 @@ class Scenario:
             the tool lands slowly (`FOLLOWING_APPROACH_S`), the force error is
             integrated (`FOLLOWING_INTEGRAL_HZ`) and the surface's slope is estimated and
             followed (`ControllerGains.surface_estimation`); off, the paper's law.
+        friction_compensation: compensate the work piece's friction that the wrist
+            sensor reads (`ControllerGains.friction_feedforward` at 1, when it is 0 in
+            `gains`); off, the paper's law. On a light arm the friction's reversals at
+            each turn of the touch push the tool along the normal (docs/DESIGN.md, "Why
+            the xArm 6 missed").
         faults: what differs between the simulated cell and the controller's model.
         text: a text to write instead of `char` (`hcvae.text`): its characters in lines
             that fit the plate, a space a gap.
@@ -279,6 +297,7 @@ class Scenario:
     touch_method: str = "cvae"
     dob: bool = True
     surface_following: bool = False
+    friction_compensation: bool = True
     faults: Faults = field(default_factory=Faults)
     time_step_s: float = 1e-3  # the plant and every system, as in Table II's Ts
     text: str | None = None
@@ -353,6 +372,10 @@ class Scenario:
         gains = self.gains if self.force_control else self.gains.without_force_feedback()
         if not self.dob:
             gains = replace(gains, disturbance_observer=False)
+        if not self.friction_compensation:
+            gains = replace(gains, friction_feedforward=0.0)
+        elif self.force_control and not gains.friction_feedforward:
+            gains = replace(gains, friction_feedforward=1.0)
         if self.surface_following:
             gains = replace(
                 gains,

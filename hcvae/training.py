@@ -61,6 +61,10 @@ class Schedule:
         so that the KL term stops pushing a dimension once it carries this little
         information (Kingma et al. 2016); 0 is the paper's plain eq. (3).
     early_stopping: keep the weights of the best held-out evaluation, not the last.
+    latent_norm_freeze: CVAE_traj only: over this final fraction of the steps, the
+        latent BatchNorm normalises with the whole training set's statistics (refreshed
+        at each evaluation) instead of each batch's, so that the decoder's last steps see
+        z as it is decoded after training. 0: batch statistics throughout.
     """
 
     name: str
@@ -79,12 +83,15 @@ class Schedule:
     eval_every: int = 100
     free_bits: float = 0.0
     early_stopping: bool = True
+    latent_norm_freeze: float = 0.0
 
     def __post_init__(self):
         if self.steps <= 0 and self.epochs <= 0:
             raise ValueError("a schedule needs steps > 0 or epochs > 0")
         if self.batch_size < 0 or self.lr <= 0 or self.beta < 0 or self.force_weight <= 0:
             raise ValueError("batch_size >= 0, lr > 0, beta >= 0 and force_weight > 0 are required")
+        if not 0.0 <= self.latent_norm_freeze < 1.0:
+            raise ValueError(f"latent_norm_freeze must be in [0, 1), got {self.latent_norm_freeze}")
 
     def total_steps(self, num_samples: int) -> int:
         if self.steps > 0:
@@ -212,8 +219,13 @@ def precision(schedule: Schedule) -> str:
     return "bf16" if schedule.bf16 and bf16_autocast_works() else "fp32"
 
 
-def _train_loop(model, *, loss_fn, evaluate, n_train, schedule, seed, desc, progress):
-    """The shared loop: Adam, lr/beta schedules, clipping, autocast, early stopping."""
+def _train_loop(
+    model, *, loss_fn, evaluate, n_train, schedule, seed, desc, progress, train_mode=None
+):
+    """The shared loop: Adam, lr/beta schedules, clipping, autocast, early stopping.
+
+    `train_mode(step, total)` puts the model in its training mode before each step
+    (default: ``model.train()``)."""
     gen = torch.Generator().manual_seed(seed)
     total = schedule.total_steps(n_train)
     batch = schedule.batch_size or n_train
@@ -234,7 +246,10 @@ def _train_loop(model, *, loss_fn, evaluate, n_train, schedule, seed, desc, prog
         cursor += batch
         for g in opt.param_groups:
             g["lr"] = _lr_at(step, total, schedule)
-        model.train()
+        if train_mode is None:
+            model.train()
+        else:
+            train_mode(step, total)
         with autocast:
             recon, kl = loss_fn(idx, gen)
         loss = recon + _beta_at(step, total, schedule) * kl
@@ -448,11 +463,30 @@ def train_touch(
     def evaluate():
         """The held-out reconstruction loss, eq. (5)'s first term in the training's own
         normalised units, so that the force counts as the training weighs it; the
-        position and force RMSE are recorded beside it."""
+        position and force RMSE are recorded beside it. Each candidate is scored with
+        the latent BatchNorm's statistics of the whole training set, as it is kept and
+        reported (running averages over the last batches made the score swing by 2x
+        between evaluations at the end of the schedule)."""
+        _recalibrate_latent_norm(model, x_train)
         errors = touch_errors(model, x_eval, scale, channel_weight=channel_weight)
         eval_errors["eval_position_rmse_m"].append(errors["position_rmse_m"])
         eval_errors["eval_force_rmse_n"].append(errors["force_rmse_n"])
         return errors["weighted_mse"]
+
+    frozen = [False]
+
+    def train_mode(step, total):
+        """Batch statistics in the latent BatchNorm, except over the schedule's final
+        `latent_norm_freeze` of the steps: the training set's (refreshed by each
+        evaluation; BatchNorm in eval mode leaves them alone)."""
+        if step >= (1.0 - schedule.latent_norm_freeze) * total and schedule.latent_norm_freeze:
+            if not frozen[0]:
+                _recalibrate_latent_norm(model, x_train)
+                frozen[0] = True
+            model.train()
+            model.latent_norm.eval()
+        else:
+            model.train()
 
     history, best_step = _train_loop(
         model,
@@ -463,6 +497,7 @@ def train_touch(
         seed=seed,
         desc=desc,
         progress=progress,
+        train_mode=train_mode,
     )
     history.update(eval_errors)
     _recalibrate_latent_norm(model, x_train)

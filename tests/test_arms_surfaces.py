@@ -294,3 +294,24 @@ def test_an_sdf_arm_loads_as_its_urdf_does():
     np.testing.assert_allclose(
         cell.surface.X_WS.translation(), make_cell("iiwa").surface.X_WS.translation(), atol=1e-9
     )
+
+
+@pytest.mark.slow
+def test_friction_compensation_brings_the_light_xarm_to_the_force_target():
+    """The xArm 6's light wrist turns the plate's friction reversals into normal force
+    error (docs/DESIGN.md, "Why the xArm 6 missed"): 0.112 N with the paper's law, under
+    the 0.1 N target with the sensed friction compensated (0.083 N measured)."""
+    from drake_systems.scenario import Scenario
+    from hcvae_app.run import simulate
+
+    runs = {
+        on: simulate(
+            Scenario(char="A", arm="xarm6", friction_compensation=on),
+            progress=False,
+            record_html=False,
+        ).summary
+        for on in (True, False)
+    }
+    assert runs[True]["force_rmse_n"] <= 0.1 < runs[False]["force_rmse_n"]
+    assert runs[True]["position_rmse_xy_m"] < runs[False]["position_rmse_xy_m"]
+    assert runs[True]["scenario"]["friction_compensation"] is True

@@ -173,7 +173,7 @@ def test_the_slow_landing_covers_the_last_millimetre_in_its_time():
 
 
 def test_surface_following_sets_the_gains_and_the_landing():
-    off = Scenario(char="A", touch="pen-short")
+    off = Scenario(char="A", touch="pen-short", friction_compensation=False)
     on = replace(off, surface_following=True)
     assert off.effective_gains() == ControllerGains() and off.approach_s == 0.0
     gains = on.effective_gains()

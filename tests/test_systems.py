@@ -620,3 +620,57 @@ def test_logger_columns(arm):
     np.testing.assert_allclose([row["x"], row["y"], row["z"]], p_WPlate + [0, 0, 0.005], atol=2e-5)
     # a zero wrench, less the tool's weight, reads as m g of contact force
     assert row["fz_sensor"] == pytest.approx(models.tool_mass_kg * 9.81)
+
+
+@pytest.mark.parametrize("fz_cmd, acting", [(1.0, True), (0.0, False)])
+def test_friction_feedforward_cancels_the_sensed_tangential_force(arm, fz_cmd, acting):
+    """In contact, the sensed contact force along the surface (friction) is compensated
+    through J_v^T, low-passed at friction_filter_hz; the DOB's state is the same as
+    without it (the feed-forward is kept out of its input); the tool up, nothing."""
+    from drake_systems.wrist_force_sensor import GRAVITY_W
+
+    plant, models, q0 = arm
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q0)
+    world = plant.world_frame()
+    p = plant.CalcRelativeTransform(ctx, world, models.tip_frame).translation()
+    R_WS = plant.CalcRelativeTransform(ctx, world, models.sensor_frame).rotation().matrix()
+    f_W = np.array([0.3, -0.2, 1.0])  # on the tool, from the plate: friction and 1 N normal
+    f_S = -R_WS.T @ (f_W + models.tool_mass_kg * GRAVITY_W)
+    wrench = np.r_[np.zeros(3), f_S]
+    steps, hz = 5, 40.0
+    taus, dob = {}, {}
+    for ff in (0.0, 1.0):
+        gains = ControllerGains(sensor_tare_s=0.0, friction_feedforward=ff, friction_filter_hz=hz)
+        dut = _controller(arm, gains)
+        command = _command(p, fz=fz_cmd)
+        context = _initialized_context(dut, q0, command)
+        dut.wrench_input.FixValue(context, wrench)
+        for _ in range(steps):
+            update = dut.EvalUniquePeriodicDiscreteUpdate(context)
+            x = update.get_vector(dut.filter_state_index).get_value().copy()
+            context.SetDiscreteState(dut.filter_state_index, x)
+        taus[ff] = update.get_vector(dut.torque_state_index).get_value().copy()
+        dob[ff] = dut.filter_block(x, DOB_W)
+    if not acting:
+        np.testing.assert_array_equal(taus[1.0], taus[0.0])
+        return
+    keep = 1 / (1 + 2 * np.pi * hz * 1e-3)
+    f_t = (1 - keep**steps) * np.array([0.3, -0.2, 0.0])
+    J_v = _tip_jacobian(plant, ctx, models)[3:]
+    np.testing.assert_allclose(taus[1.0] - taus[0.0], -J_v.T @ f_t, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(dob[1.0], dob[0.0], rtol=1e-9, atol=1e-12)
+
+
+def test_scenario_compensates_friction_unless_told_not_to():
+    from drake_systems.scenario import Scenario
+
+    assert Scenario().effective_gains().friction_feedforward == 1.0
+    assert Scenario(friction_compensation=False).effective_gains().friction_feedforward == 0.0
+    # without force feedback the sensor is not read
+    assert Scenario(force_control=False).effective_gains().friction_feedforward == 0.0
+    half = Scenario(gains=ControllerGains(friction_feedforward=0.5))
+    assert half.effective_gains().friction_feedforward == 0.5
+    for bad in ({"friction_feedforward": 1.5}, {"friction_filter_hz": 0.0}):
+        with pytest.raises(ValueError, match="friction"):
+            ControllerGains(**bad)

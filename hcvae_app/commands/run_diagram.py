@@ -76,6 +76,12 @@ def main(argv: list[str] | None = None) -> int:
         "force error and follow the surface's estimated slope (off: the paper's law)",
     )
     parser.add_argument(
+        "--no-friction-compensation",
+        action="store_true",
+        help="leave the work piece's friction that the wrist sensor reads uncompensated "
+        "(the paper's law)",
+    )
+    parser.add_argument(
         "--fault",
         action="append",
         default=[],
@@ -170,6 +176,7 @@ def run(args: argparse.Namespace) -> None:
         touch_method=args.touch_method,
         dob=not args.no_dob,
         surface_following=args.surface_following,
+        friction_compensation=not args.no_friction_compensation,
         faults=Faults.parse(args.fault),
         text=args.text,
         size_mm=args.size_mm,
