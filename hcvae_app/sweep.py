@@ -48,7 +48,10 @@ AXES = (
     "arm",
     "surface",
     "surface_following",
+    "friction_compensation",
 )
+# the axes whose values are on/off
+ON_OFF_AXES = ("force_control", "dob", "surface_following", "friction_compensation")
 METRICS = (
     "completed",
     "failure",
@@ -89,6 +92,8 @@ class Grid:
         arm: arms (a name or a URDF/SDF path). surface: work pieces (plate, tilted:DEG,
             cylinder:RADIUS_M, mesh:PATH.obj), each placed as `hcvae-run` places it.
         surface_following: on/off (`drake_systems.scenario.Scenario.surface_following`).
+        friction_compensation: on/off (`Scenario.friction_compensation`; off: the
+            paper's law).
     """
 
     char: tuple[str, ...] = ("A",)
@@ -103,6 +108,7 @@ class Grid:
     arm: tuple[str, ...] = ("arm6",)
     surface: tuple[str, ...] = ("plate",)
     surface_following: tuple[bool, ...] = (False,)
+    friction_compensation: tuple[bool, ...] = (True,)
 
     @classmethod
     def from_mapping(cls, data: dict) -> Grid:
@@ -174,7 +180,7 @@ class Grid:
 
 def _read(axis: str, value):
     """One grid value of `axis` from a file's or the command line's text."""
-    if axis in ("force_control", "dob", "surface_following"):
+    if axis in ON_OFF_AXES:
         return _on_off(value)
     if axis == "height_offset_mm":
         return float(value)
@@ -202,6 +208,8 @@ def scenario_of(row: dict):
         arm=row.get("arm", "arm6"),
         surface=row.get("surface", "plate"),
         surface_following=bool(row.get("surface_following", False)),
+        # a row of a sweep from before the axis existed ran the paper's law
+        friction_compensation=bool(row.get("friction_compensation", False)),
     )
 
 
@@ -227,6 +235,10 @@ def run_id(row: dict) -> str:
         )
     if row.get("surface_following", False):
         parts.append("following")
+    # named where on, so that a run of a sweep from before the axis (the paper's law,
+    # no such part) is not taken for one with it
+    if row.get("friction_compensation", False):
+        parts.append("friction-comp")
     return re.sub(r"[^A-Za-z0-9.+=_-]", "_", "_".join(parts).replace(":", "="))
 
 
@@ -409,8 +421,13 @@ def heatmap(results: list[dict], grid: Grid, metric: str):
 
 
 def _short(axis: str, value) -> str:
-    if axis in ("force_control", "dob", "surface_following"):
-        name = {"force_control": "force", "dob": "dob", "surface_following": "following"}[axis]
+    if axis in ON_OFF_AXES:
+        name = {
+            "force_control": "force",
+            "dob": "dob",
+            "surface_following": "following",
+            "friction_compensation": "friction comp.",
+        }[axis]
         return f"{name} {'on' if value else 'off'}"
     if axis == "height_offset_mm":
         return f"{value:+g} mm"

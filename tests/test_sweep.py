@@ -98,3 +98,14 @@ def test_a_sweep_on_ray_resumes_and_writes_the_table(tmp_path):
     assert (out / "heatmap_mark_completeness.png").is_file()
     by = {(r["char"], r["height_offset_mm"]): r for r in second.rows}
     assert by[("I", 0.0)]["force_rmse_n"] < 0.2
+
+
+def test_friction_compensation_is_an_axis_and_an_older_row_ran_without_it():
+    grid = Grid.from_mapping({"friction_compensation": ["on", "off"]})
+    on, off = grid.rows()
+    assert scenario_of(on).friction_compensation and not scenario_of(off).friction_compensation
+    assert run_id(on) == run_id(off) + "_friction-comp"
+    assert Grid().friction_compensation == (True,)
+    # a row of a sweep from before the axis existed (no such column): the paper's law
+    older = {k: v for k, v in off.items() if k != "friction_compensation"}
+    assert not scenario_of(older).friction_compensation and run_id(older) == run_id(off)

@@ -45,6 +45,12 @@ def main(argv: list[str] | None = None) -> int:
         "estimated surface slope (for a work piece whose pose is not known exactly)",
     )
     parser.add_argument(
+        "--friction-compensation",
+        default=None,
+        help="on, off or on,off: cancel the friction the wrist sensor reads (default on; "
+        "off: the paper's law)",
+    )
+    parser.add_argument(
         "--fault", action="append", default=None, metavar="NAME:VALUE", help="repeatable"
     )
     parser.add_argument("--seeds", default=None, help="latent seeds, e.g. 0,1,2 (none: z = 0)")
@@ -78,6 +84,7 @@ def run(args: argparse.Namespace) -> None:
         ("force_control", args.force_control),
         ("dob", args.dob),
         ("surface_following", args.surface_following),
+        ("friction_compensation", args.friction_compensation),
         ("seed", args.seeds),
         ("touch_method", args.touch_method),
         ("arm", args.arm),
