@@ -1,7 +1,9 @@
-"""What the work piece's friction costs each arm (issue 10: why the xArm 6 misses the
-force target): 'A' with pen-short at 0 mm offset on the plate, on each arm, with the
-plate's friction as it is and times 0.01 (`--fault friction:0.01`), and optionally
-under other DOB cut-offs.
+"""What the work piece's friction costs each arm (issue 10: why the xArm 6 missed the
+force target) and what the friction compensation buys: 'A' with pen-short at 0 mm
+offset on the plate, on each arm, with the plate's friction as it is and times 0.01
+(`--fault friction:0.01`), each with the friction compensation off (the paper's law) and
+on (`Scenario.friction_compensation`), and optionally under other DOB cut-offs; with
+`--grinder`, also 'W' with grinding-long (3-4 N, where the compensation costs force).
 
 For each run: the force RMSE along the normal and the uv RMSE over the strokes (the
 targets of issue 10: 0.1 N, 0.5 mm), and the correlation of the force error with the
@@ -10,7 +12,7 @@ tip, averaged over the run's drawing poses: the normal-tangential term (how much
 sideways force at the tip accelerates it along the normal, per kg) and the normal one.
 
 Usage: .venv/bin/python bench/bench_friction.py [--arms arm6,xarm6,panda,iiwa]
-    [--dob-cutoffs 40] [--out bench/results/friction.json]
+    [--dob-cutoffs 40] [--grinder] [--out bench/results/friction.json]
 """
 
 from __future__ import annotations
@@ -29,7 +31,10 @@ from hcvae.pipeline import cpu_model
 from hcvae_common.atomic import atomic_write_text
 
 ARMS = ("arm6", "xarm6", "panda", "iiwa")
-FRICTION_FACTORS = (1.0, 0.01)
+# (friction factor, compensation): the paper's law with and without the friction, and
+# the compensation on the plate as it is
+CASES = ((1.0, False), (0.01, False), (1.0, True))
+LETTERS = {"pen-short": "A", "grinding-long": "W"}
 
 
 def mobility(scenario, log, every: int = 200) -> dict:
@@ -66,16 +71,19 @@ def mobility(scenario, log, every: int = 200) -> dict:
     }
 
 
-def one(arm: str, friction: float, dob_cutoff_hz: float) -> dict:
+def one(
+    arm: str, friction: float, dob_cutoff_hz: float, compensation: bool, touch: str = "pen-short"
+) -> dict:
     from drake_systems.scenario import ControllerGains, Faults, Scenario
     from hcvae_app.run import simulate
 
     scenario = Scenario(
-        char="A",
-        touch="pen-short",
+        char=LETTERS[touch],
+        touch=touch,
         arm=arm,
         gains=replace(ControllerGains(), dob_cutoff_hz=dob_cutoff_hz),
         faults=Faults(friction_factor=friction),
+        friction_compensation=compensation,
     )
     r = simulate(scenario, progress=False, record_html=False)
     m, log = r.summary, r.log
@@ -84,7 +92,9 @@ def one(arm: str, friction: float, dob_cutoff_hz: float) -> dict:
     speed_u = np.gradient(log["u_cmd"], log["t"])[drawing]
     return {
         "arm": arm,
+        "touch": touch,
         "friction_factor": friction,
+        "friction_compensation": compensation,
         "dob_cutoff_hz": dob_cutoff_hz,
         "force_rmse_n": m["force_rmse_n"],
         "uv_rmse_mm": m["position_rmse_xy_m"] * 1e3,
@@ -98,24 +108,28 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--arms", default=",".join(ARMS))
     parser.add_argument("--dob-cutoffs", default="40", help="DOB cut-offs [Hz], comma-separated")
+    parser.add_argument("--grinder", action="store_true", help="also 'W' with grinding-long")
     parser.add_argument("--out", type=Path, default=Path("bench/results/friction.json"))
     args = parser.parse_args()
     arms = args.arms.split(",")
     cutoffs = [float(c) for c in args.dob_cutoffs.split(",")]
+    touches = ["pen-short"] + (["grinding-long"] if args.grinder else [])
     runs, arm_mobility = [], {}
     for arm in arms:
-        for cutoff in cutoffs:
-            for friction in FRICTION_FACTORS:
-                r = one(arm, friction, cutoff)
-                if arm not in arm_mobility:
-                    arm_mobility[arm] = mobility(r["_scenario"], r["_log"])
-                runs.append({k: v for k, v in r.items() if not k.startswith("_")})
-                print(
-                    f"{arm:6s} DOB {cutoff:5.0f} Hz friction x{friction:<5g} "
-                    f"force {r['force_rmse_n']:.3f} N  uv {r['uv_rmse_mm']:.2f} mm  "
-                    f"corr(force error, u speed) {r['force_error_corr_with_u_speed']:+.2f}",
-                    flush=True,
-                )
+        for touch in touches:
+            for cutoff in cutoffs:
+                for friction, compensation in CASES:
+                    r = one(arm, friction, cutoff, compensation, touch)
+                    if arm not in arm_mobility:
+                        arm_mobility[arm] = mobility(r["_scenario"], r["_log"])
+                    runs.append({k: v for k, v in r.items() if not k.startswith("_")})
+                    print(
+                        f"{arm:6s} {touch:13s} DOB {cutoff:5.0f} Hz friction x{friction:<5g} "
+                        f"compensation {'on ' if compensation else 'off'}  "
+                        f"force {r['force_rmse_n']:.3f} N  uv {r['uv_rmse_mm']:.2f} mm  "
+                        f"corr(force error, u speed) {r['force_error_corr_with_u_speed']:+.2f}",
+                        flush=True,
+                    )
         mob = arm_mobility[arm]
         print(
             f"{arm:6s} mobility: normal-tangential "
@@ -128,7 +142,8 @@ def main() -> None:
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, {cpu_model()}",
         "command": "bench/bench_friction.py --arms "
         + args.arms
-        + f" --dob-cutoffs {args.dob_cutoffs}",
+        + f" --dob-cutoffs {args.dob_cutoffs}"
+        + (" --grinder" if args.grinder else ""),
         "runs": runs,
         "mobility": arm_mobility,
     }

@@ -134,6 +134,9 @@ TOUCH_SCHEDULES = {
         bf16=True,
         derivative_weight=0.002,
         eval_every=200,  # held-out evaluations for early stopping (docs/DESIGN.md)
+        # the last 600 steps decode z normalised as after training: the worst seeds'
+        # held-out force 0.0504 -> 0.0383 N and 0.0457 -> 0.0408 N (docs/BENCHMARKS.md)
+        latent_norm_freeze=0.2,
     ),
     "paper": Schedule("paper", batch_size=10, epochs=50_000, lr=1e-3, beta=1.0, eval_every=2000),
 }
