@@ -244,3 +244,52 @@ def test_active_units_counts_the_dimensions_the_decoder_reads():
 
     assert active_units(mu, error) == 2
     assert active_units(mu, lambda z: 1.0) == 0  # a decoder that ignores z
+
+
+def test_the_latent_norm_freeze_changes_only_the_final_steps_and_scores_as_kept(dataset):
+    """`latent_norm_freeze`: the steps before it are those of a run without it, the steps
+    in it another training; each candidate is scored with the latent BatchNorm's
+    whole-training-set statistics, so the kept model's held-out figure is its score."""
+    import torch
+
+    demos = touch_demos(load_folder(dataset / "touch" / "grinding-short"))
+    config = TouchCVAEConfig(hidden=16, layers=1)
+    base = dataclasses.replace(
+        TOUCH_SCHEDULES["fast"],
+        steps=8,
+        batch_size=8,
+        eval_every=4,
+        bf16=False,
+        latent_norm_freeze=0.0,
+        early_stopping=False,  # keep the last candidate, scored at step 8
+    )
+    runs = [
+        train_touch(
+            demos,
+            schedule=dataclasses.replace(base, latent_norm_freeze=f),
+            seed=2,
+            progress=False,
+            config=config,
+        )
+        for f in (0.0, 0.5)
+    ]
+    plain, frozen = (r.history["loss"] for r in runs)
+    assert plain[:4] == frozen[:4] and plain[4:] != frozen[4:]
+    # the last candidate (kept: no early stopping) was scored as it is kept: its
+    # evaluation set (each demonstration once, at one of the held-out rotations)
+    # decodes to the force error the history recorded
+    from hcvae.preprocess import rotation_augment
+    from hcvae.training import touch_errors
+
+    scale = np.asarray(runs[1].normalization["scale"])
+    held = torch.as_tensor(
+        rotation_augment(demos.trajectories, 20.0, phase_deg=10.0) / scale, dtype=torch.float32
+    )
+    r = len(demos.trajectories)
+    k = len(held) // r
+    x_eval = held[torch.arange(r) + r * (torch.arange(r) % k)]
+    for run in runs:
+        kept = touch_errors(run.model, x_eval, scale)
+        assert kept["force_rmse_n"] == pytest.approx(run.history["eval_force_rmse_n"][-1], rel=1e-5)
+    with pytest.raises(ValueError, match="latent_norm_freeze"):
+        dataclasses.replace(base, latent_norm_freeze=1.0)
