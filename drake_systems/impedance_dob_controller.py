@@ -114,10 +114,16 @@ class ImpedanceDobController(LeafSystem):
     - the joint acceleration q''_ref = J^-1 (x''_ref - J' q') for a 6-DOF arm; for a
       7-DOF arm J^+ (x''_ref - J' q') + (1 - J^+ J)(Kp_post (q_0 - q) - Kd_post q'),
       the posture q_0 of initialization held in the null space (J^+ = J^T (J J^T)^-1);
-    - the torque tau = I q''_ref + tau^_dis (+ gravity), clamped to the effort limits
-      (tau^_dis left out where `disturbance_observer` is off);
-    - the disturbance torque estimate tau^_dis = g_d / (s + g_d) (tau - I s q), whose
-      own low-pass makes its velocity a pseudo-derivative at g_d.
+    - the friction compensation tau_f = -J_v^T f_t (`friction_feedforward` of it): f_t
+      the contact force along the surface that the sensor reads, f = -R_WS f_S - m g +
+      m x''_cmd less its part along n, low-passed at `friction_filter_hz`, in contact
+      only (zero where `friction_feedforward` is 0, Table II's law);
+    - the torque tau = I q''_ref + tau^_dis + tau_f (+ gravity, + the model's joint
+      damping at v^), clamped to the effort limits (tau^_dis left out where
+      `disturbance_observer` is off);
+    - the disturbance torque estimate tau^_dis = g_d / (s + g_d) (tau - tau_f - I s q),
+      whose own low-pass makes its velocity a pseudo-derivative at g_d; tau_f, like the
+      damping, is left out of it, which would otherwise cancel it.
 
     Inputs:
     - ``estimated_state`` (2 n): q, v of the arm (only q is used, as from encoders).

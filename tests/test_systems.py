@@ -12,6 +12,8 @@ from pydrake.systems.analysis import Simulator
 from drake_systems.command_samples import CommandSamples
 from drake_systems.force_logger import ForceLogger
 from drake_systems.impedance_dob_controller import (
+    _FRICTION,
+    _STATE_BLOCKS,
     DOB_W,
     POSTURE,
     Q_PREV,
@@ -35,6 +37,7 @@ from hcvae.generate import (
     to_robot_command,
     touch_model,
 )
+from hcvae.preprocess import CONTACT_THRESHOLD_N
 
 POSITION = span(Command, "x", "z")
 
@@ -126,7 +129,7 @@ def test_controller_update_is_the_documented_law(arm):
     from drake_systems.wrist_force_sensor import contact_force_W
 
     plant, models, q0 = arm
-    gains = ControllerGains(nominal_inertia=TABLE_II_INERTIA)
+    gains = ControllerGains(nominal_inertia=TABLE_II_INERTIA, friction_feedforward=0.7)
     dut = _controller(arm, gains)
     rng = np.random.default_rng(3)
     n, dt = 6, 1e-3
@@ -157,6 +160,9 @@ def test_controller_update_is_the_documented_law(arm):
     tare = (0.3 * samples, float(samples))
     x = dut.filter_state(q_prev, v_hat, v_dob, w, R_FT, tare, p_cmd=p_cmd_prev, p_tip=p_tip_prev)
     x = dut.with_task_velocities(x, v_cmd_prev, v_tip_prev)
+    friction = _STATE_BLOCKS * n + _FRICTION  # the sensed friction's low-pass state
+    f_prev = rng.normal(0, 0.1, 3)
+    x[friction : friction + 3] = f_prev
     context.SetDiscreteState(dut.filter_state_index, x)
     dut.state_input.FixValue(context, np.r_[q, np.zeros(n)])
     dut.wrench_input.FixValue(context, wrench)
@@ -207,9 +213,19 @@ def test_controller_update_is_the_documented_law(arm):
             if plant.get_joint(i).num_velocities() == 1
         ]
     )
+    # the friction compensation: the sensed force along the surface, the tool's inertia
+    # at the command's acceleration taken out, low-passed, through -J_v^T
+    f_W = contact_force_W(R_WS, wrench[3:], models.tool_mass_kg) + models.tool_mass_kg * a
+    assert c.fz > 0 and f_n > CONTACT_THRESHOLD_N  # in contact: the term is in play
+    f_raw = gains.friction_feedforward * (f_W - (f_W @ normal) * normal)
+    keep = 1 / (1 + 2 * np.pi * gains.friction_filter_hz * dt)
+    f_t = keep * f_prev + (1 - keep) * f_raw
+    tau_f = -J[3:].T @ f_t
     tau = inertia * np.linalg.solve(J, a_ref) + w - g_d * inertia * v_dob - gravity
-    tau = np.clip(tau + damping * v_hat, -effort, effort)
-    w = (w + g_d * dt * (tau + gravity - damping * v_hat + g_d * inertia * v_dob)) / (1 + g_d * dt)
+    tau = np.clip(tau + damping * v_hat + tau_f, -effort, effort)
+    w = (w + g_d * dt * (tau + gravity - damping * v_hat - tau_f + g_d * inertia * v_dob)) / (
+        1 + g_d * dt
+    )
     assert np.abs(e_rot).max() > 1e-4 and np.abs(bias).max() > 0  # every term is in play
     assert damping.min() > 0  # arm6's joints are damped: that term is in play too
     np.testing.assert_allclose(
@@ -220,6 +236,7 @@ def test_controller_update_is_the_documented_law(arm):
         np.testing.assert_allclose(dut.filter_block(x_next, block), want, rtol=1e-9, atol=1e-9)
     np.testing.assert_array_equal(dut.held_rotation(x_next), R_FT)  # held
     np.testing.assert_allclose(dut.task_velocities(x_next), (v_cmd, v_tip), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(x_next[friction : friction + 3], f_t, rtol=1e-9, atol=1e-12)
 
 
 def RotationMatrixZ(angle):
