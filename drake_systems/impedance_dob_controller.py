@@ -538,19 +538,22 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
             for m in range(3):
                 R[i, j] += R_des[i, m] * R_WT[j, m]
     e_rot = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    # the contact force along n from the sensor's force f_S: -n . (R_WT R_TS f_S) -
-    # m g . n, gravity along the world z (without force feedback the sensor is not read)
+    # the contact force on the tool from the sensor's force f_S, in the world,
+    # f_W = -R_WT R_TS f_S - m g (gravity along the world z), and along n, f_n = n . f_W
+    # (without force feedback the sensor is not read)
     tare_sum, tare_count = x[o + _TARE], x[o + _TARE + 1]
     force_integral = x[o + _FORCE_INTEGRAL]
+    f_W = np.zeros(3)
     f_n = 0.0
     if kf_z != 0.0:
-        f_n = -k[_K_TOOL_MASS] * k[_K_GRAVITY_Z] * nrm[2]
+        f_W[2] = -k[_K_TOOL_MASS] * k[_K_GRAVITY_Z]
         for i in range(3):
             for j in range(3):
                 r = 0.0
                 for m in range(3):
                     r += R_WT[i, m] * R_TS[m, j]
-                f_n -= nrm[i] * r * wrench[3 + j]
+                f_W[i] -= r * wrench[3 + j]
+        f_n = f_W[0] * nrm[0] + f_W[1] * nrm[1] + f_W[2] * nrm[2]
         # the tare: the first samples, the tool in the air, are the sensor's zero
         if tare_count < k[_K_TARE_N]:
             tare_sum += f_n
@@ -558,20 +561,12 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
         if tare_count > 0.0:
             f_n -= tare_sum / tare_count
     in_contact = cmd[_CMD_FZ] > 0.0 and f_n > k[_K_CONTACT_N]
-    # the sensed contact force's component along the surface (friction), in the world
-    # frame: f = -R_WT R_TS f_S - m g, less its part along n
+    # the sensed friction: f_W with the tool's inertia at the command's acceleration
+    # taken out, less its part along n
     f_t = np.zeros(3)
     if k[_K_FRICTION_FF] != 0.0 and kf_z != 0.0 and in_contact:
         for i in range(3):
-            for j in range(3):
-                r = 0.0
-                for m in range(3):
-                    r += R_WT[i, m] * R_TS[m, j]
-                f_t[i] -= r * wrench[3 + j]
-        # the tool's weight, and its inertia at the command's acceleration
-        f_t[2] -= k[_K_TOOL_MASS] * k[_K_GRAVITY_Z]
-        for i in range(3):
-            f_t[i] += k[_K_TOOL_MASS] * cmd[_CMD_A + i]
+            f_t[i] = f_W[i] + k[_K_TOOL_MASS] * cmd[_CMD_A + i]
         f_dot_n = f_t[0] * nrm[0] + f_t[1] * nrm[1] + f_t[2] * nrm[2]
         for i in range(3):
             f_t[i] = k[_K_FRICTION_FF] * (f_t[i] - f_dot_n * nrm[i])

@@ -503,7 +503,8 @@ def train_touch(
         train_mode=train_mode,
     )
     history.update(eval_errors)
-    _recalibrate_latent_norm(model, x_train)
+    # the kept weights carry the training set's latent statistics: `evaluate` set them
+    # before the candidate was scored and copied
     with torch.no_grad():
         mu, _ = model.encode(x_train, x_train[:, -1])
         used = active_units(
