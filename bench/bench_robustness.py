@@ -9,9 +9,15 @@ deviation and worst case, against the targets:
 - touches (held-out rotations, reconstruction): position <= 0.5 mm, force <= 0.05 N;
 - letters (z = 0 against the demonstrations' mean): endpoints <= 2 mm.
 
+A cell of the matrix is one model under one seed and thread count on one CPU model. Every
+cell records the schedule it was trained with, so with `--resume` a run adds the missing
+cells to `--out` (a matrix of hours can be filled over several sessions, or on several
+machines) and refuses to mix cells of another recipe. A worst case is reported as met only
+when every requested cell of the matrix is there.
+
 Usage: .venv/bin/python bench/bench_robustness.py [--seeds 0,1,2] [--threads 1,2]
-       [--models all|touches|letters] [--out bench/results/robustness.json]
-       [--shipped hcvae/pretrained/training_summary.json]
+       [--models all|touches|letters|NAME ...] [--out bench/results/robustness.json]
+       [--resume] [--shipped hcvae/pretrained/training_summary.json]
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ import argparse
 import json
 import os
 import platform
+import sys
 import tempfile
 import time
 from datetime import UTC, datetime
@@ -28,10 +35,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hcvae.pipeline import cpu_model, train_models
+from hcvae.demonstrator import LETTERS, TOUCH_STYLES
+from hcvae.pipeline import cpu_model, job_recipe, model_schedule, select, train_models
+from hcvae.training import schedule_dict
 from hcvae_common.atomic import atomic_write_text
 
 TARGETS = {"position_m": 5e-4, "force_n": 0.05, "endpoint_m": 2e-3}
+# the built-in demonstrator's models, by group (as `hcvae.pipeline.discover` finds them)
+DEMONSTRATOR_MODELS = {"letters": dict.fromkeys(LETTERS), "touch": dict.fromkeys(TOUCH_STYLES)}
 
 
 def figures(model: dict) -> dict:
@@ -41,11 +52,66 @@ def figures(model: dict) -> dict:
     return {"endpoint_m": model["zero_latent_max_endpoint_error_m"]}
 
 
+def recipe(group: str, name: str, touch_schedule: dict | None) -> dict:
+    """The schedule `name` trains with in this bench (the shipped recipe, with the
+    bench's `--touch-schedule` changes), as saved in each cell."""
+    return schedule_dict(
+        model_schedule(group, "fast", None, job_recipe(name, True, touch_schedule))
+    )
+
+
+def cell_key(run: dict) -> tuple:
+    return run["seed"], run["threads"], run.get("cpu")
+
+
+def summarize(runs: list[dict], seeds: list[int], thread_counts: list[int], cpu: str) -> dict:
+    """Per model: mean, standard deviation and worst case of each figure over the cells
+    there are; `complete` when this CPU has every (seed, threads) cell requested, and
+    `met_in_worst_case` only then."""
+    names = list(dict.fromkeys(n for r in runs for n in r["models"]))
+    out = {}
+    for name in names:
+        have = [r for r in runs if name in r["models"]]
+        cells = {(r["seed"], r["threads"]) for r in have if r.get("cpu") == cpu}
+        complete = all((s, t) in cells for s in seeds for t in thread_counts)
+        per = {"cells": len(have), "complete": complete}
+        for key in have[0]["models"][name]:
+            values = np.array([r["models"][name][key] for r in have])
+            per[key] = {
+                "mean": float(values.mean()),
+                "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0,
+                "worst": float(values.max()),
+                "target": TARGETS[key],
+                "met_so_far": bool(values.max() <= TARGETS[key]),
+                "met_in_worst_case": bool(complete and values.max() <= TARGETS[key]),
+            }
+        out[name] = per
+    return out
+
+
+def check_recipes(runs: list[dict], wanted: dict[str, dict], source: Path) -> None:
+    """Raises ValueError where a cell of `runs` was trained with another schedule than
+    this run's for the same model (the matrix holds one recipe)."""
+    for r in runs:
+        for name, sched in r.get("schedules", {}).items():
+            if name in wanted and sched != wanted[name]:
+                changed = sorted(k for k in wanted[name] if sched.get(k) != wanted[name][k])
+                raise ValueError(
+                    f"{source}: {name} (seed {r['seed']}, {r['threads']} thread(s)) was trained "
+                    f"with another recipe ({', '.join(changed)} differ); use another --out"
+                )
+        if "schedules" not in r and any(n in wanted for n in r["models"]):
+            raise ValueError(
+                f"{source}: its runs do not record their schedules (made before --resume); "
+                "use another --out"
+            )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", default="0,1,2")
     parser.add_argument("--threads", default="1,2")
-    parser.add_argument("--models", default="all")
+    parser.add_argument("--models", nargs="+", default=["all"])
     parser.add_argument(
         "--touch-schedule",
         type=json.loads,
@@ -55,6 +121,12 @@ def main() -> None:
     )
     parser.add_argument("--out", type=Path, default=Path("bench/results/robustness.json"))
     parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the cells already in --out (trained with this recipe) and train only the "
+        "missing ones",
+    )
+    parser.add_argument(
         "--shipped",
         type=Path,
         default=None,
@@ -63,44 +135,76 @@ def main() -> None:
         "and thread count instead of training that case again",
     )
     args = parser.parse_args()
-    seeds = [int(s) for s in args.seeds.split(",")]
-    thread_counts = [int(t) for t in args.threads.split(",")]
+    try:
+        seeds = [int(s) for s in args.seeds.split(",")]
+        thread_counts = [int(t) for t in args.threads.split(",")]
+        selected = select(DEMONSTRATOR_MODELS, args.models)
+    except ValueError as e:
+        sys.exit(f"bench_robustness: {e}")
+    wanted = {name: recipe(group, name, args.touch_schedule) for group, name in selected}
     cores = os.cpu_count() or 1
+    cpu = cpu_model()
     out = {
-        "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "machine": f"{platform.machine()}, {cores} cores, {cpu_model()}",
+        "machine": f"{platform.machine()}, {cores} cores, {cpu}",
         "torch": str(torch.__version__),
-        "command": f"bench/bench_robustness.py --seeds {args.seeds} --threads {args.threads} --models {args.models}"
-        + (f" --touch-schedule '{json.dumps(args.touch_schedule)}'" if args.touch_schedule else ""),
         "runs": [],
     }
+    if args.resume and args.out.exists():
+        out = json.loads(args.out.read_text())
+        try:
+            check_recipes(out["runs"], wanted, args.out)
+        except ValueError as e:
+            sys.exit(f"bench_robustness: {e}")
+    out["date"] = datetime.now(UTC).isoformat(timespec="seconds")
+    out.setdefault("commands", [])
+    out["commands"].append(
+        " ".join(["bench/bench_robustness.py", *sys.argv[1:]]) + f"  # {out['date']}, {cpu}"
+    )
+    if args.shipped is not None and args.touch_schedule:
+        sys.exit(
+            "bench_robustness: --shipped is a run of the shipped recipe; not with --touch-schedule"
+        )
     if args.shipped is not None:
         shipped = json.loads(args.shipped.read_text())
+        # the models this run of hcvae-train trained, under the summary's seed and threads
+        this_run = set(shipped.get("this_run_models", []))
+        models = [m for m in shipped["models"] if m["name"] in wanted and m["name"] in this_run]
+        key = (shipped["seed"], shipped["threads"], cpu)
+        if any(cell_key(r) == key for r in out["runs"]):
+            sys.exit(
+                f"bench_robustness: {args.out} has seed {key[0]} at {key[1]} thread(s) already"
+            )
         out["runs"].append(
             {
                 "seed": shipped["seed"],
                 "threads": shipped["threads"],
                 "workers": shipped["workers"],
+                "cpu": cpu,  # the summary's machine: a shipped run is taken as this one's
                 # a full run's wall time only (make train may retrain some models apart)
                 "wall_time_s": shipped.get("this_run_wall_time_s")
                 if len(shipped.get("this_run_models", [])) == len(shipped["models"])
                 else None,
-                "models": {m["name"]: figures(m) for m in shipped["models"]},
+                "models": {m["name"]: figures(m) for m in models},
+                "schedules": {m["name"]: wanted[m["name"]] for m in models},
                 "source": str(args.shipped),
             }
         )
-        out["command"] += f" --shipped {args.shipped}"
-    done = {(r["seed"], r["threads"]) for r in out["runs"]}
     for threads in thread_counts:
         workers = max(1, cores // threads)
         for seed in seeds:
-            if (seed, threads) in done:
+            run = next((r for r in out["runs"] if cell_key(r) == (seed, threads, cpu)), None)
+            missing = [n for n in wanted if run is None or n not in run["models"]]
+            if not missing:
                 continue
+            if run is None:
+                run = {"seed": seed, "threads": threads, "workers": workers, "cpu": cpu}
+                run.update(wall_time_s=0.0, models={}, precision={}, schedules={})
+                out["runs"].append(run)
             with tempfile.TemporaryDirectory() as tmp:
                 t0 = time.perf_counter()
                 summary = train_models(
                     out_dir=tmp,
-                    models=args.models,
+                    models=missing,
                     seed=seed,
                     workers=workers,
                     threads=threads,
@@ -108,45 +212,36 @@ def main() -> None:
                     touch_schedule=args.touch_schedule,
                 )
                 wall = time.perf_counter() - t0
-            run = {
-                "seed": seed,
-                "threads": threads,
-                "workers": workers,
-                "wall_time_s": wall,
-                "models": {m["name"]: figures(m) for m in summary["models"]},
+            run["wall_time_s"] += wall
+            for m in summary["models"]:
+                run["models"][m["name"]] = figures(m)
                 # bf16 autocast, or fp32 where this CPU has no bf16 LSTM
-                "precision": {m["name"]: m.get("precision") for m in summary["models"]},
-            }
-            out["runs"].append(run)
+                run["precision"][m["name"]] = m.get("precision")
+                run["schedules"][m["name"]] = wanted[m["name"]]
             print(
-                f"seed {seed}, {threads} thread(s) x {workers} worker(s): {wall:.0f} s", flush=True
+                f"seed {seed}, {threads} thread(s) x {workers} worker(s), "
+                f"{', '.join(missing)}: {wall:.0f} s",
+                flush=True,
             )
             atomic_write_text(args.out, json.dumps(out, indent=2) + "\n")  # kept as it goes
-    # the models every run trained (a shipped run may hold more than --models)
-    names = [n for n in out["runs"][0]["models"] if all(n in r["models"] for r in out["runs"])]
-    out["summary"] = {}
-    for name in names:
-        per = {}
-        for key in out["runs"][0]["models"][name]:
-            values = np.array([r["models"][name][key] for r in out["runs"]])
-            per[key] = {
-                "mean": float(values.mean()),
-                "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0,
-                "worst": float(values.max()),
-                "target": TARGETS[key],
-                "met_in_worst_case": bool(values.max() <= TARGETS[key]),
-            }
-        out["summary"][name] = per
+    out["summary"] = summarize(out["runs"], seeds, thread_counts, cpu)
     atomic_write_text(args.out, json.dumps(out, indent=2) + "\n")
     for name, per in out["summary"].items():
-        print(
-            f"{name:>15}: "
-            + ", ".join(
-                f"{k} mean {v['mean']:.4g} sd {v['std']:.2g} worst {v['worst']:.4g} "
-                f"({'met' if v['met_in_worst_case'] else 'MISSED'})"
-                for k, v in per.items()
+        verdicts = []
+        for k, v in per.items():
+            if not isinstance(v, dict):
+                continue
+            verdict = (
+                "met"
+                if v["met_in_worst_case"]
+                else "MISSED"
+                if not v["met_so_far"]
+                else ("met so far")
             )
-        )
+            verdicts.append(
+                f"{k} mean {v['mean']:.4g} sd {v['std']:.2g} worst {v['worst']:.4g} ({verdict})"
+            )
+        print(f"{name:>15} ({per['cells']} cells): " + ", ".join(verdicts))
     print(f"-> {args.out}")
 
 

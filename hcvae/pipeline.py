@@ -203,7 +203,7 @@ def train_one(
             "method": method,
         }
     if group == "letters":
-        sched = _with_steps(POINT_SCHEDULES[schedule], steps)
+        sched = model_schedule(group, schedule, steps)
         lines = letter_lines(recs)
         result = train_stroke_order(
             lines.points,
@@ -215,7 +215,7 @@ def train_one(
         )
         kind, fname, title = "stroke_order", f"point_{name}", f"VAE_point '{name}'"
     else:
-        sched = _with_steps(TOUCH_SCHEDULES[schedule], steps, recipe)
+        sched = model_schedule(group, schedule, steps, recipe)
         result = train_touch(
             touch_demos(recs),
             schedule=sched,
@@ -273,11 +273,21 @@ def touch_tool(name: str, folder: Path, tool: str | None) -> str:
     return check_tool(found)
 
 
-def _with_steps(schedule, steps: int | None, recipe: dict | None = None):
-    """`schedule` with the shipped recipe's changes (`SHIPPED_RECIPE`), then `steps`."""
-    if recipe:
-        schedule = dataclasses.replace(schedule, **recipe, epochs=0)
-    return schedule if steps is None else dataclasses.replace(schedule, steps=steps, epochs=0)
+def model_schedule(
+    group: str, schedule: str = "fast", steps: int | None = None, recipe: dict | None = None
+) -> Schedule:
+    """The schedule a model of `group` ("letters" or "touch") trains with: the named
+    schedule, with `recipe`'s changes (a touch's: `job_recipe`), then `steps`."""
+    base = POINT_SCHEDULES[schedule] if group == "letters" else TOUCH_SCHEDULES[schedule]
+    if recipe and group != "letters":
+        base = dataclasses.replace(base, **recipe, epochs=0)
+    return base if steps is None else dataclasses.replace(base, steps=steps, epochs=0)
+
+
+def job_recipe(name: str, shipped_recipe: bool, touch_schedule: dict | None = None) -> dict:
+    """A touch's changes to its schedule: the shipped recipe's (`SHIPPED_RECIPE`, on the
+    built-in demonstrator with the fast schedule), then the caller's `touch_schedule`."""
+    return {**(SHIPPED_RECIPE.get(name, {}) if shipped_recipe else {}), **(touch_schedule or {})}
 
 
 def _train_seeded(job: dict) -> dict:
@@ -398,10 +408,7 @@ def train_models(
                     data_label=label,
                     half=half,
                     steps=steps,
-                    recipe={
-                        **(SHIPPED_RECIPE.get(name, {}) if shipped_recipe else {}),
-                        **(touch_schedule or {}),
-                    },
+                    recipe=job_recipe(name, shipped_recipe, touch_schedule),
                     tool=job_tool,
                     data_summary=report.summary(),
                     method=method,
@@ -461,8 +468,14 @@ def train_models(
 
 def _train_in_workers(jobs: list[dict], workers: int, threads: int, progress: bool) -> list:
     """Trains `jobs` in `workers` spawned processes (torch's OpenMP is not fork-safe), the
-    CVAE_traj models first, as they take the longest. Returns the results in job order."""
-    order = sorted(range(len(jobs)), key=lambda i: jobs[i]["group"] != "touch")
+    longest first (CVAE_traj's, by their steps), so that no long model starts last.
+    Returns the results in job order."""
+
+    def cost(job: dict) -> tuple:
+        sched = model_schedule(job["group"], job["schedule"], job["steps"], job["recipe"])
+        return job["group"] != "touch", -sched.total_steps(len(job["recordings"]))
+
+    order = sorted(range(len(jobs)), key=lambda i: cost(jobs[i]))
     results: list = [None] * len(jobs)
     context = multiprocessing.get_context("spawn")
     with (

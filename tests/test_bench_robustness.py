@@ -1,0 +1,70 @@
+"""The seeds-and-threads bench's bookkeeping (bench/bench_robustness.py): a worst case is
+met only over the whole matrix, and a resumed matrix holds one recipe. (The training it
+drives is tested in test_training.py; the bench itself takes hours.)"""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "bench" / "bench_robustness.py"
+
+
+@pytest.fixture(scope="module")
+def bench():
+    spec = importlib.util.spec_from_file_location("bench_robustness", BENCH)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _run(bench, seed, threads, force, cpu="cpu-a", name="grinding-short"):
+    return {
+        "seed": seed,
+        "threads": threads,
+        "cpu": cpu,
+        "models": {name: {"position_m": 3e-4, "force_n": force}},
+        "schedules": {name: bench.recipe("touch", name, None)},
+    }
+
+
+def test_a_worst_case_is_met_only_when_the_matrix_is_complete(bench):
+    runs = [_run(bench, s, t, 0.04) for s in (0, 1) for t in (1, 2)]
+    partial = bench.summarize(runs, [0, 1, 2], [1, 2], "cpu-a")["grinding-short"]
+    assert partial["cells"] == 4 and not partial["complete"]
+    assert partial["force_n"]["met_so_far"] and not partial["force_n"]["met_in_worst_case"]
+    # a cell of another CPU adds to the figures but does not fill this CPU's matrix
+    runs += [_run(bench, 2, t, 0.045, cpu="cpu-b") for t in (1, 2)]
+    partial = bench.summarize(runs, [0, 1, 2], [1, 2], "cpu-a")["grinding-short"]
+    assert partial["cells"] == 6 and not partial["complete"]
+    assert partial["force_n"]["worst"] == pytest.approx(0.045)
+
+    runs += [_run(bench, 2, 1, 0.03), _run(bench, 2, 2, 0.0501)]
+    full = bench.summarize(runs, [0, 1, 2], [1, 2], "cpu-a")["grinding-short"]
+    assert full["complete"] and full["cells"] == 8
+    assert full["force_n"]["worst"] == pytest.approx(0.0501)
+    assert not full["force_n"]["met_so_far"] and not full["force_n"]["met_in_worst_case"]
+    assert full["position_m"]["met_in_worst_case"]
+
+
+def test_a_resumed_matrix_refuses_cells_of_another_recipe(bench):
+    wanted = {"grinding-short": bench.recipe("touch", "grinding-short", None)}
+    bench.check_recipes([_run(bench, 0, 1, 0.04)], wanted, Path("r.json"))  # same recipe
+    other = _run(bench, 0, 1, 0.04)
+    other["schedules"]["grinding-short"] = bench.recipe("touch", "grinding-short", {"lr": 3e-3})
+    with pytest.raises(ValueError, match="lr"):
+        bench.check_recipes([other], wanted, Path("r.json"))
+    old = _run(bench, 0, 1, 0.04)
+    del old["schedules"]
+    with pytest.raises(ValueError, match="do not record their schedules"):
+        bench.check_recipes([old], wanted, Path("r.json"))
+    # a cell of a model this run does not train is no conflict
+    bench.check_recipes([other], {"pen-short": bench.recipe("touch", "pen-short", None)}, None)
+
+
+def test_the_bench_recipe_is_the_shipped_one(bench):
+    pen = bench.recipe("touch", "pen-short", None)
+    assert (pen["steps"], pen["lr"]) == (2000, 2e-3)  # SHIPPED_RECIPE's
+    grinder = bench.recipe("touch", "grinding-long", {"steps": 10})
+    assert grinder["steps"] == 10 and grinder["latent_norm_freeze"] > 0
+    assert bench.recipe("letters", "A", {"steps": 10})["steps"] != 10  # touches only
