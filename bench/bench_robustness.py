@@ -13,7 +13,8 @@ A cell of the matrix is one model under one seed and thread count on one CPU mod
 cell records the schedule it was trained with, so with `--resume` a run adds the missing
 cells to `--out` (a matrix of hours can be filled over several sessions, or on several
 machines) and refuses to mix cells of another recipe. A worst case is reported as met only
-when every requested cell of the matrix is there.
+when every cell of the matrix is there: seeds 0, 1, 2 × 1 and 2 threads on this CPU,
+and any other seeds and thread counts asked for.
 
 Usage: .venv/bin/python bench/bench_robustness.py [--seeds 0,1,2] [--threads 1,2]
        [--models all|touches|letters|NAME ...] [--out bench/results/robustness.json]
@@ -41,6 +42,8 @@ from hcvae.training import schedule_dict
 from hcvae_common.atomic import atomic_write_text
 
 TARGETS = {"position_m": 5e-4, "force_n": 0.05, "endpoint_m": 2e-3}
+# the matrix the targets are judged on (issue 15), whatever one run of the bench trains
+MATRIX_SEEDS, MATRIX_THREADS = (0, 1, 2), (1, 2)
 # the built-in demonstrator's models, by group (as `hcvae.pipeline.discover` finds them)
 DEMONSTRATOR_MODELS = {"letters": dict.fromkeys(LETTERS), "touch": dict.fromkeys(TOUCH_STYLES)}
 
@@ -224,7 +227,12 @@ def main() -> None:
                 flush=True,
             )
             atomic_write_text(args.out, json.dumps(out, indent=2) + "\n")  # kept as it goes
-    out["summary"] = summarize(out["runs"], seeds, thread_counts, cpu)
+    out["summary"] = summarize(
+        out["runs"],
+        sorted(set(MATRIX_SEEDS) | set(seeds)),
+        sorted(set(MATRIX_THREADS) | set(thread_counts)),
+        cpu,
+    )
     atomic_write_text(args.out, json.dumps(out, indent=2) + "\n")
     for name, per in out["summary"].items():
         verdicts = []

@@ -131,6 +131,11 @@ class TouchModel:
         self.scale = np.asarray(ckpt.normalization["scale"])
         self.duration_fit = ckpt.normalization["duration_fit"]
         self.length_range_m = tuple(ckpt.normalization["length_range_m"])
+        # the demonstrations' own force change from start to end; checkpoints written
+        # before it was recorded decode every label as it is
+        self.force_change_range_n = tuple(
+            ckpt.normalization.get("force_change_range_n", (-np.inf, np.inf))
+        )
         self.latent_mean = np.asarray(ckpt.latent["mean"])
         self.latent_cov = np.asarray(ckpt.latent["cov"])
         self.checkpoint = ckpt
@@ -159,15 +164,28 @@ class TouchModel:
         """end_offsets (B, 3) of (dx, dy, dfz) -> (B, N, 3) offset trajectories (eq. 4).
 
         z: (B, J) centred latents (z = 0 is the training encodings' mean), or None for 0.
+
+        A letter's line may ask for a force change (dfz) the touch was never shown: a
+        stroke's first line, say, from the touchdown force to the writing force, against
+        demonstrations that end at the force they start with. The network is given dfz
+        clipped to the demonstrations' range (`force_change_range_n`), and the rest is
+        added as a ramp along the piece, as the chord residual adds the label: out of
+        range the network's response is not learned, and it bent the pen's lines 4-6 mm
+        across on a force change of 0.7 N (docs/DESIGN.md, "Force changes no touch was
+        shown").
         """
-        end_offsets = np.atleast_2d(end_offsets)
+        end_offsets = np.atleast_2d(np.asarray(end_offsets, dtype=float))
         b = len(end_offsets)
         z = self.latent_mean + (
             np.zeros((b, len(self.latent_mean))) if z is None else np.atleast_2d(z)
         )
-        label = torch.as_tensor(end_offsets / self.scale, dtype=torch.float32)
-        out = self.net.decode(torch.as_tensor(z, dtype=torch.float32), label).numpy()
-        return out * self.scale
+        shown = end_offsets.copy()
+        shown[:, 2] = np.clip(shown[:, 2], *self.force_change_range_n)
+        label = torch.as_tensor(shown / self.scale, dtype=torch.float32)
+        out = self.net.decode(torch.as_tensor(z, dtype=torch.float32), label).numpy() * self.scale
+        tau = np.linspace(0.0, 1.0, out.shape[1])
+        out[..., 2] += tau[None, :] * (end_offsets[:, 2] - shown[:, 2])[:, None]
+        return out
 
 
 def model_dirs(model_dir: str | os.PathLike | None = None) -> tuple[Path, ...]:

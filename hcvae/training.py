@@ -528,8 +528,17 @@ def train_touch(
         "scale": scale.tolist(),
         "duration_fit": duration_fit(demos),
         "length_range_m": [float(lengths.min()), float(lengths.max())],
+        # what the decoder is shown of a label's force change (`TouchModel.decode`)
+        "force_change_range_n": force_change_range(demos),
     }
     return TrainResult(model, norm, _latent_stats(mu), history, metrics, time.perf_counter() - t0)
+
+
+def force_change_range(demos) -> list[float]:
+    """[min, max] of the demonstrations' force change from start to end [N]."""
+    traj = np.asarray(demos.trajectories)
+    dfz = traj[:, -1, 2] - traj[:, 0, 2]
+    return [float(dfz.min()), float(dfz.max())]
 
 
 def schedule_dict(s: Schedule) -> dict:

@@ -35,6 +35,9 @@ def test_touch_training_lowers_the_loss(dataset):
     recon = r.history["recon"]
     assert np.mean(recon[-10:]) < 0.5 * np.mean(recon[:10])
     assert r.normalization["length_range_m"][0] < r.normalization["length_range_m"][1]
+    # the demonstrations' own force change, start to end, which the decoder is shown
+    dfz = demos.trajectories[:, -1, 2] - demos.trajectories[:, 0, 2]
+    assert r.normalization["force_change_range_n"] == [dfz.min(), dfz.max()]
     # early stopping reads the held-out loss, both channels, recorded beside it in SI
     h = r.history
     assert len(h["eval"]) == len(h["eval_position_rmse_m"]) == len(h["eval_force_rmse_n"]) == 3
