@@ -185,11 +185,17 @@ def test_the_command_carries_the_surface_frame_and_coordinates():
     p = values[:, span(Command, "x", "z")]
     np.testing.assert_allclose(p[drawing], cyl.point(uv[drawing], -1e-4), atol=1e-12)
     # the frame is the surface's along the path low-passed at FRAME_CUTOFF_HZ (the touch's
-    # reciprocation does not swing the wrist): within a degree of the exact normal here
+    # reciprocation does not swing the wrist): off the exact normal by no more than the
+    # angle the touch's own swing along its line turns the cylinder's normal through
     frames = cyl.frames(uv)
     n = values[:, span(Command, "nx", "nz")]
     angle = np.degrees(np.arccos(np.clip(np.einsum("ki,ki->k", n, frames[:, :, 2]), -1, 1)))
-    assert angle.max() < 1.0
+    touch = touch_model("pen-short")
+    swing = 0.0
+    for length in np.linspace(*touch.length_range_m, 5):
+        along = touch.decode(np.array([[length, 0.0, 0.0]]))[0, :, 0]
+        swing = max(swing, np.abs(along - length * np.linspace(0, 1, len(along))).max())
+    assert 0.1 < angle.max() < np.degrees(swing / 0.08) + 0.25
     np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-12)
     np.testing.assert_allclose(
         np.einsum("ki,ki->k", n, values[:, span(Command, "tx", "tz")]), 0.0, atol=1e-12
