@@ -44,6 +44,7 @@ def _one_error_line(r, words):
     assert "Traceback" not in r.stderr
 
 
+@pytest.mark.slow  # a subprocess per command, 5-10 s each (make test-slow)
 @pytest.mark.parametrize("module, script", COMMANDS.items())
 def test_entry_points_and_tools_are_installed(module, script):
     """Each CLI is an installed entry point, and tools/<name>.py runs the same main()."""
@@ -181,6 +182,7 @@ def test_run_with_no_layout_program_writes_the_dot_source(tmp_path, monkeypatch)
     assert result.summary["notes"] == summary["notes"]
 
 
+@pytest.mark.slow  # a whole seeded run through the CLI (make test-slow)
 def test_seeded_run_commands_what_generate_letter_generates(tmp_path):
     """`hcvae-run --seed N` draws the letter that generate_letter(seed=N) generates: the
     same stroke points (summary.json) and the same 1 ms command (log.csv)."""

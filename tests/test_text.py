@@ -249,6 +249,7 @@ def _dense(polyline: np.ndarray, n: int = 400) -> np.ndarray:
     return at_fractions(polyline, np.linspace(0, 1, n))
 
 
+@pytest.mark.slow  # trains on the LASA recordings: 18-25 s (make test-slow)
 def test_a_letter_from_real_tablet_handwriting_looks_like_the_writers(tmp_path):
     """LASA's human-drawn letters (Tablet-PC, 7 repetitions each, one pen-down): imported
     with the tablet importer and trained as letters, the decoded letter follows the
