@@ -183,7 +183,7 @@ class TouchModel:
         shown[:, 2] = np.clip(shown[:, 2], *self.force_change_range_n)
         label = torch.as_tensor(shown / self.scale, dtype=torch.float32)
         out = self.net.decode(torch.as_tensor(z, dtype=torch.float32), label).numpy() * self.scale
-        tau = np.linspace(0.0, 1.0, out.shape[1])
+        tau = self.net.tau.numpy()  # the chord residual's ramp
         out[..., 2] += tau[None, :] * (end_offsets[:, 2] - shown[:, 2])[:, None]
         return out
 

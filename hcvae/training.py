@@ -535,9 +535,9 @@ def train_touch(
 
 
 def force_change_range(demos) -> list[float]:
-    """[min, max] of the demonstrations' force change from start to end [N]."""
-    traj = np.asarray(demos.trajectories)
-    dfz = traj[:, -1, 2] - traj[:, 0, 2]
+    """[min, max] of the demonstrations' force change from start to end [N]: the force
+    of the labels x^traj'_N the decoder is trained on (the trajectories start at 0)."""
+    dfz = np.asarray(demos.trajectories)[:, -1, 2]
     return [float(dfz.min()), float(dfz.max())]
 
 

@@ -36,6 +36,7 @@ def test_touch_training_lowers_the_loss(dataset):
     assert np.mean(recon[-10:]) < 0.5 * np.mean(recon[:10])
     assert r.normalization["length_range_m"][0] < r.normalization["length_range_m"][1]
     # the demonstrations' own force change, start to end, which the decoder is shown
+    np.testing.assert_array_equal(demos.trajectories[:, 0], 0.0)  # offset to the start
     dfz = demos.trajectories[:, -1, 2] - demos.trajectories[:, 0, 2]
     assert r.normalization["force_change_range_n"] == [dfz.min(), dfz.max()]
     # early stopping reads the held-out loss, both channels, recorded beside it in SI
