@@ -13,8 +13,10 @@ A cell of the matrix is one model under one seed and thread count on one CPU mod
 cell records the schedule it was trained with, so with `--resume` a run adds the missing
 cells to `--out` (a matrix of hours can be filled over several sessions, or on several
 machines) and refuses to mix cells of another recipe. A worst case is reported as met only
-when every cell of the matrix is there: seeds 0, 1, 2 × 1 and 2 threads on this CPU,
-and any other seeds and thread counts asked for.
+when every cell of the matrix is there: seeds 0, 1, 2 × 1 and 2 threads, and any other
+seeds and thread counts asked for. Cells of every CPU count towards it, and towards the
+worst case (the target is a worst case over seeds and machines); a cell is keyed by its
+CPU (model name, x86 family and model), so two machines never fill the same cell.
 
 Usage: .venv/bin/python bench/bench_robustness.py [--seeds 0,1,2] [--threads 1,2]
        [--models all|touches|letters|NAME ...] [--out bench/results/robustness.json]
@@ -67,17 +69,27 @@ def cell_key(run: dict) -> tuple:
     return run["seed"], run["threads"], run.get("cpu")
 
 
-def summarize(runs: list[dict], seeds: list[int], thread_counts: list[int], cpu: str) -> dict:
-    """Per model: mean, standard deviation and worst case of each figure over the cells
-    there are; `complete` when this CPU has every (seed, threads) cell requested, and
-    `met_in_worst_case` only then."""
+def summarize(runs: list[dict], seeds: list[int], thread_counts: list[int]) -> dict:
+    """Per model: mean, standard deviation and worst case of each figure over every cell
+    there is, on every CPU; `complete` when each (seed, threads) asked for has a cell on
+    some CPU, and `met_in_worst_case` only then.
+
+    Cells of several CPUs are pooled rather than kept as one matrix per CPU: the target is
+    a worst case over seeds and machines, so a cell of another machine can only make the
+    worst case worse, and a matrix of hours may be filled by machines that differ between
+    sessions."""
     names = list(dict.fromkeys(n for r in runs for n in r["models"]))
     out = {}
     for name in names:
         have = [r for r in runs if name in r["models"]]
-        cells = {(r["seed"], r["threads"]) for r in have if r.get("cpu") == cpu}
+        cells = {(r["seed"], r["threads"]) for r in have}
         complete = all((s, t) in cells for s in seeds for t in thread_counts)
-        per = {"cells": len(have), "complete": complete}
+        per = {
+            "cells": len(have),
+            "complete": complete,
+            "missing": [[s, t] for s in seeds for t in thread_counts if (s, t) not in cells],
+            "cpus": sorted({r.get("cpu") or "unknown" for r in have}),
+        }
         for key in have[0]["models"][name]:
             values = np.array([r["models"][name][key] for r in have])
             per[key] = {
@@ -231,7 +243,6 @@ def main() -> None:
         out["runs"],
         sorted(set(MATRIX_SEEDS) | set(seeds)),
         sorted(set(MATRIX_THREADS) | set(thread_counts)),
-        cpu,
     )
     atomic_write_text(args.out, json.dumps(out, indent=2) + "\n")
     for name, per in out["summary"].items():
@@ -249,7 +260,8 @@ def main() -> None:
             verdicts.append(
                 f"{k} mean {v['mean']:.4g} sd {v['std']:.2g} worst {v['worst']:.4g} ({verdict})"
             )
-        print(f"{name:>15} ({per['cells']} cells): " + ", ".join(verdicts))
+        missing = f", missing (seed, threads): {per['missing']}" if per["missing"] else ""
+        print(f"{name:>15} ({per['cells']} cells{missing}): " + ", ".join(verdicts))
     print(f"-> {args.out}")
 
 

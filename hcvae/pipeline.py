@@ -156,16 +156,27 @@ SHIPPED_RECIPE: dict[str, dict] = {
 
 
 def cpu_model() -> str:
-    """The CPU's model name (Linux: /proc/cpuinfo), else the platform's processor: the
-    same seed and threads give bit-identical weights only on the same CPU."""
+    """The CPU's model name, with its x86 family and model numbers where /proc/cpuinfo has
+    them: the same seed and threads give bit-identical weights only on the same CPU, and a
+    bare name such as "AMD EPYC" is shared by CPU generations with different arithmetic
+    (first-generation Zen, family 23, splits each 256-bit FMA in two; Zen 3, family 25,
+    does not). Elsewhere, the platform's processor."""
+    fields: dict[str, str] = {}
     try:
         with open("/proc/cpuinfo") as f:
             for line in f:
-                if line.lower().startswith("model name"):
-                    return line.split(":", 1)[1].strip()
+                if not line.strip():
+                    break  # the first processor's block is enough
+                key, _, value = line.partition(":")
+                fields.setdefault(key.strip().lower(), value.strip())
     except OSError:
         pass
-    return platform.processor() or platform.machine()
+    name = fields.get("model name")
+    if not name:
+        return platform.processor() or platform.machine()
+    if "cpu family" in fields and "model" in fields:
+        return f"{name} (family {fields['cpu family']}, model {fields['model']})"
+    return name
 
 
 def train_one(

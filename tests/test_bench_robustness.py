@@ -30,21 +30,33 @@ def _run(bench, seed, threads, force, cpu="cpu-a", name="grinding-short"):
 
 def test_a_worst_case_is_met_only_when_the_matrix_is_complete(bench):
     runs = [_run(bench, s, t, 0.04) for s in (0, 1) for t in (1, 2)]
-    partial = bench.summarize(runs, [0, 1, 2], [1, 2], "cpu-a")["grinding-short"]
+    partial = bench.summarize(runs, [0, 1, 2], [1, 2])["grinding-short"]
     assert partial["cells"] == 4 and not partial["complete"]
+    assert partial["missing"] == [[2, 1], [2, 2]] and partial["cpus"] == ["cpu-a"]
     assert partial["force_n"]["met_so_far"] and not partial["force_n"]["met_in_worst_case"]
-    # a cell of another CPU adds to the figures but does not fill this CPU's matrix
-    runs += [_run(bench, 2, t, 0.045, cpu="cpu-b") for t in (1, 2)]
-    partial = bench.summarize(runs, [0, 1, 2], [1, 2], "cpu-a")["grinding-short"]
-    assert partial["cells"] == 6 and not partial["complete"]
-    assert partial["force_n"]["worst"] == pytest.approx(0.045)
-
-    runs += [_run(bench, 2, 1, 0.03), _run(bench, 2, 2, 0.0501)]
-    full = bench.summarize(runs, [0, 1, 2], [1, 2], "cpu-a")["grinding-short"]
-    assert full["complete"] and full["cells"] == 8
+    # another CPU's cells fill the matrix's gaps and count in the worst case
+    runs += [_run(bench, 2, 1, 0.03, cpu="cpu-b")]
+    partial = bench.summarize(runs, [0, 1, 2], [1, 2])["grinding-short"]
+    assert partial["missing"] == [[2, 2]] and partial["cpus"] == ["cpu-a", "cpu-b"]
+    runs += [_run(bench, 0, 1, 0.0501, cpu="cpu-b"), _run(bench, 2, 2, 0.045)]
+    full = bench.summarize(runs, [0, 1, 2], [1, 2])["grinding-short"]
+    assert full["complete"] and full["cells"] == 7 and not full["missing"]
+    # the worst case is over every machine's cells, including a second cell of one case
     assert full["force_n"]["worst"] == pytest.approx(0.0501)
     assert not full["force_n"]["met_so_far"] and not full["force_n"]["met_in_worst_case"]
     assert full["position_m"]["met_in_worst_case"]
+    # a matrix asked for with more seeds is not complete without them
+    assert not bench.summarize(runs, [0, 1, 2, 3], [1, 2])["grinding-short"]["complete"]
+
+
+def test_the_cpu_model_tells_cpu_generations_apart():
+    from hcvae.pipeline import cpu_model
+
+    name = cpu_model()
+    assert name
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists() and "cpu family" in cpuinfo.read_text():
+        assert "family" in name and "model" in name  # a bare "AMD EPYC" is several CPUs
 
 
 def test_a_resumed_matrix_refuses_cells_of_another_recipe(bench):
