@@ -16,6 +16,7 @@ import multiprocessing
 import os
 import platform
 import tempfile
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -309,6 +310,24 @@ def _train_seeded(job: dict) -> dict:
     return train_one(**job)
 
 
+def _exit_with_parent(parent_pid: int, poll_s: float = 1.0) -> None:
+    """A worker's initializer: the worker exits once its parent has gone.
+
+    A spawned worker outlives a parent killed by a signal it cannot handle (SIGTERM,
+    SIGKILL): it keeps training for its model's tens of minutes on cores nobody is
+    waiting for. (Ctrl-C reaches the whole process group and needs none of this.)
+    The standard library has no parent-death hook; Linux's prctl(PR_SET_PDEATHSIG) is
+    not portable, so a daemon thread polls the parent's pid."""
+
+    def watch() -> None:
+        while True:
+            time.sleep(poll_s)
+            if os.getppid() != parent_pid:
+                os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="exit-with-parent").start()
+
+
 def _train_job(job: dict) -> dict:
     """One model in a worker process (see `train_models`)."""
     torch.set_num_threads(job.pop("threads"))
@@ -490,7 +509,12 @@ def _train_in_workers(jobs: list[dict], workers: int, threads: int, progress: bo
     results: list = [None] * len(jobs)
     context = multiprocessing.get_context("spawn")
     with (
-        ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool,
+        ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=context,
+            initializer=_exit_with_parent,
+            initargs=(os.getpid(),),
+        ) as pool,
         tqdm(total=len(jobs), desc=f"models ({workers} workers)", disable=not progress) as bar,
     ):
         futures = {

@@ -297,3 +297,56 @@ def test_the_latent_norm_freeze_changes_only_the_final_steps_and_scores_as_kept(
         assert kept["force_rmse_n"] == pytest.approx(run.history["eval_force_rmse_n"][-1], rel=1e-5)
     with pytest.raises(ValueError, match="latent_norm_freeze"):
         dataclasses.replace(base, latent_norm_freeze=1.0)
+
+
+def test_a_training_worker_exits_when_its_parent_is_killed(tmp_path):
+    """A parent killed by SIGKILL leaves no worker training on (`_exit_with_parent`)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = f"""
+import os, time
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from hcvae.pipeline import _exit_with_parent
+if __name__ == "__main__":
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(1, mp_context=ctx, initializer=_exit_with_parent,
+                             initargs=(os.getpid(), 0.1)) as pool:
+        pid = pool.submit(os.getpid).result()
+        open({str(tmp_path / "worker")!r}, "w").write(str(pid))
+        pool.submit(time.sleep, 120).result()
+"""
+    (tmp_path / "parent.py").write_text(script)
+    parent = subprocess.Popen([sys.executable, str(tmp_path / "parent.py")])
+    worker_file = tmp_path / "worker"
+    deadline = time.monotonic() + 90
+    while not worker_file.exists() or not worker_file.read_text():
+        assert parent.poll() is None and time.monotonic() < deadline
+        time.sleep(0.1)
+    worker = int(worker_file.read_text())
+
+    def alive(pid: int) -> bool:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        try:
+            with open(f"/proc/{pid}/stat") as f:  # a zombie has exited, unreaped
+                return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+        except FileNotFoundError:
+            return not os.path.exists("/proc")  # no /proc: the signal answered
+
+    assert alive(worker)
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    deadline = time.monotonic() + 10
+    while alive(worker) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    gone = not alive(worker)
+    if not gone:
+        os.kill(worker, signal.SIGKILL)
+    assert gone
