@@ -165,6 +165,7 @@ class TouchModel:
 
         z: (B, J) centred latents (z = 0 is the training encodings' mean), or None for 0.
 
+        Labels outside the demonstrations' range are brought into it (`shown_labels`).
         A letter's line may ask for a force change (dfz) the touch was never shown: a
         stroke's first line, say, from the touchdown force to the writing force, against
         demonstrations that end at the force they start with. The network is given dfz
@@ -179,13 +180,40 @@ class TouchModel:
         z = self.latent_mean + (
             np.zeros((b, len(self.latent_mean))) if z is None else np.atleast_2d(z)
         )
-        shown = end_offsets.copy()
-        shown[:, 2] = np.clip(shown[:, 2], *self.force_change_range_n)
+        shown, shrink = self.shown_labels(end_offsets)
         label = torch.as_tensor(shown / self.scale, dtype=torch.float32)
         out = self.net.decode(torch.as_tensor(z, dtype=torch.float32), label).numpy() * self.scale
+        out[..., :2] *= shrink[:, None, None]
         tau = self.net.tau.numpy()  # the chord residual's ramp
         out[..., 2] += tau[None, :] * (end_offsets[:, 2] - shown[:, 2])[:, None]
         return out
+
+    def shown_labels(self, end_offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The labels (B, 3) the network is given for `end_offsets`, and the factor (B,)
+        its motion in the plane is then scaled by: each label brought into the
+        demonstrations' range, where the network's response was learned.
+
+        - A force change past `force_change_range_n` is clipped to it (`decode` ramps the
+          rest in).
+        - A line shorter than the shortest demonstrated one (`length_range_m`) is given at
+          that length in its own direction, and the decoded motion is scaled down to the
+          line's length: the touch is drawn as its shortest demonstration made smaller.
+          Below that length the network's swing is an extrapolation that differs from one
+          retrain to the next (pen-short at 4 mm: 0.84 mm across in the shipped model,
+          1.12 mm in its retrain with the latent-norm freeze), and a small letter's legibility
+          followed it (docs/DESIGN.md, "Lines shorter than any demonstration").
+        """
+        shown = np.array(end_offsets, dtype=float)
+        shown[:, 2] = np.clip(shown[:, 2], *self.force_change_range_n)
+        length = np.linalg.norm(shown[:, :2], axis=1)
+        shortest = self.length_range_m[0]
+        short = length < shortest
+        direction = np.where(
+            (length > 1e-9)[:, None], shown[:, :2] / np.maximum(length, 1e-9)[:, None], [1.0, 0.0]
+        )
+        shown[short, :2] = direction[short] * shortest
+        shrink = np.where(short, length / shortest, 1.0)
+        return shown, shrink
 
 
 def model_dirs(model_dir: str | os.PathLike | None = None) -> tuple[Path, ...]:

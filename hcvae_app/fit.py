@@ -113,7 +113,8 @@ def check_fit(
     if too_short:
         notes.append(
             f"stroke(s) {', '.join(map(str, too_short))} are shorter than half the touch's "
-            f"shortest demonstrated line ({lo * 1e3:.0f} mm): the touch is extrapolated there"
+            f"shortest demonstrated line ({lo * 1e3:.0f} mm): the touch is drawn there as that "
+            "line's, made smaller"
         )
     if reasons:
         hint = (

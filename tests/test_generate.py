@@ -88,6 +88,33 @@ def test_a_force_change_beyond_the_demonstrations_is_a_ramp_not_extrapolated(ran
 
 
 @pytest.mark.parametrize("touch", TOUCHES)
+def test_a_line_shorter_than_any_demonstration_is_the_shortest_one_made_smaller(touch):
+    """Below the shortest demonstrated line the network is not asked to extrapolate: the
+    touch is its decode at that length in the line's direction, scaled to the line's
+    length in the plane (the force as it is), and it ends on the line."""
+    tm = touch_model(touch)
+    shortest = tm.length_range_m[0]
+    d = np.array([np.cos(0.7), np.sin(0.7)])
+    z = tm.sample_latent(np.random.default_rng(3), 1)
+    at_shortest = tm.decode(np.array([[*(shortest * d), 0.2]]), z)[0]
+    for length in (0.25 * shortest, 0.6 * shortest):
+        short = tm.decode(np.array([[*(length * d), 0.2]]), z)[0]
+        np.testing.assert_allclose(short[:, :2], at_shortest[:, :2] * length / shortest, atol=1e-12)
+        np.testing.assert_array_equal(short[:, 2], at_shortest[:, 2])
+        assert np.linalg.norm(short[-1, :2] - length * d) < 0.1 * length
+    # continuous at the shortest length, and untouched above it
+    just_under = tm.decode(np.array([[*(0.999 * shortest * d), 0.2]]), z)[0]
+    np.testing.assert_allclose(just_under[:, :2], at_shortest[:, :2], atol=0.01 * shortest)
+    longer = np.array([[*(1.5 * shortest * d), 0.2]])
+    shown, shrink = tm.shown_labels(longer)
+    np.testing.assert_array_equal(shown, longer)
+    assert shrink.tolist() == [1.0]
+    # a line of no length: the touch presses where it is
+    dot = tm.decode(np.zeros((1, 3)), z)[0]
+    np.testing.assert_array_equal(dot[:, :2], 0.0)
+
+
+@pytest.mark.parametrize("touch", TOUCHES)
 def test_every_shipped_touch_draws_a_line_whatever_force_change_it_is_asked(touch, ranged_touches):
     """A letter's line asks for force changes no touch demonstration has (touchdown to
     writing force); the shipped touches stay within the fit check's limit on them."""
