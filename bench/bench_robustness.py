@@ -20,15 +20,17 @@ CPU (model name, x86 family and model), so two machines never fill the same cell
 
 Usage: .venv/bin/python bench/bench_robustness.py [--seeds 0,1,2] [--threads 1,2]
        [--models all|touches|letters|NAME ...] [--out bench/results/robustness.json]
-       [--resume] [--shipped hcvae/pretrained/training_summary.json]
+       [--resume] [--shipped hcvae/pretrained/training_summary.json] [--keep-models DIR]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
+import re
 import sys
 import tempfile
 import time
@@ -63,6 +65,13 @@ def recipe(group: str, name: str, touch_schedule: dict | None) -> dict:
     return schedule_dict(
         model_schedule(group, "fast", None, job_recipe(name, True, touch_schedule))
     )
+
+
+def cell_dir(root: Path, seed: int, threads: int, cpu: str) -> Path:
+    """Where `--keep-models` keeps a cell's models: one folder per (seed, threads, CPU),
+    which `hcvae-run --model-dir` and `hcvae-reproduce` can read."""
+    slug = re.sub(r"[^a-z0-9]+", "-", cpu.lower()).strip("-") or "cpu"
+    return Path(root) / f"seed{seed}_threads{threads}_{slug}"
 
 
 def cell_key(run: dict) -> tuple:
@@ -142,6 +151,13 @@ def main() -> None:
         "missing ones",
     )
     parser.add_argument(
+        "--keep-models",
+        type=Path,
+        default=None,
+        help="keep each cell's trained models under this folder (one subfolder per seed, "
+        "thread count and CPU), to look at or score later; by default they are discarded",
+    )
+    parser.add_argument(
         "--shipped",
         type=Path,
         default=None,
@@ -215,10 +231,15 @@ def main() -> None:
                 run = {"seed": seed, "threads": threads, "workers": workers, "cpu": cpu}
                 run.update(wall_time_s=0.0, models={}, precision={}, schedules={})
                 out["runs"].append(run)
-            with tempfile.TemporaryDirectory() as tmp:
+            with contextlib.ExitStack() as stack:
+                if args.keep_models is None:
+                    models_dir = Path(stack.enter_context(tempfile.TemporaryDirectory()))
+                else:
+                    models_dir = cell_dir(args.keep_models, seed, threads, cpu)
+                    run["models_dir"] = str(models_dir)
                 t0 = time.perf_counter()
                 summary = train_models(
-                    out_dir=tmp,
+                    out_dir=models_dir,
                     models=missing,
                     seed=seed,
                     workers=workers,

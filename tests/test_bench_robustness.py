@@ -80,3 +80,11 @@ def test_the_bench_recipe_is_the_shipped_one(bench):
     grinder = bench.recipe("touch", "grinding-long", {"steps": 10})
     assert grinder["steps"] == 10 and grinder["latent_norm_freeze"] > 0
     assert bench.recipe("letters", "A", {"steps": 10})["steps"] != 10  # touches only
+
+
+def test_each_cell_keeps_its_models_in_a_folder_of_its_own(bench):
+    a = bench.cell_dir(Path("kept"), 1, 2, "AMD EPYC (family 25, model 1)")
+    assert a == Path("kept/seed1_threads2_amd-epyc-family-25-model-1")
+    assert a != bench.cell_dir(Path("kept"), 1, 2, "AMD EPYC (family 23, model 1)")
+    assert a != bench.cell_dir(Path("kept"), 1, 1, "AMD EPYC (family 25, model 1)")
+    assert bench.cell_dir(Path("kept"), 0, 1, "???").name == "seed0_threads1_cpu"
