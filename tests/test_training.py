@@ -299,6 +299,7 @@ def test_the_latent_norm_freeze_changes_only_the_final_steps_and_scores_as_kept(
         dataclasses.replace(base, latent_norm_freeze=1.0)
 
 
+@pytest.mark.slow  # two interpreters importing torch: 10-20 s (make test-slow)
 def test_a_training_worker_exits_when_its_parent_is_killed(tmp_path):
     """A parent killed by SIGKILL leaves no worker training on (`_exit_with_parent`)."""
     import os
