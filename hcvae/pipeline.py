@@ -158,10 +158,11 @@ SHIPPED_RECIPE: dict[str, dict] = {
 
 def cpu_model() -> str:
     """The CPU's model name, with its x86 family and model numbers where /proc/cpuinfo has
-    them: the same seed and threads give bit-identical weights only on the same CPU, and a
-    bare name such as "AMD EPYC" is shared by CPU generations with different arithmetic
-    (first-generation Zen, family 23, splits each 256-bit FMA in two; Zen 3, family 25,
-    does not). Elsewhere, the platform's processor."""
+    them, else the platform's processor. Bit-identical training is promised only for the
+    same CPU, seed and threads, and a bare name such as "AMD EPYC" is shared by CPU
+    generations (family 23, first-generation Zen, and family 25, Zen 3), so a result can
+    be traced to the machine it came from. (Those two, both AVX2 in fp32, did give
+    identical figures: docs/BENCHMARKS.md, "Two CPU generations, one instruction set".)"""
     fields: dict[str, str] = {}
     try:
         with open("/proc/cpuinfo") as f:
