@@ -69,7 +69,7 @@ def recipe(group: str, name: str, touch_schedule: dict | None) -> dict:
 
 def cell_dir(root: Path, seed: int, threads: int, cpu: str) -> Path:
     """Where `--keep-models` keeps a cell's models: one folder per (seed, threads, CPU),
-    which `hcvae-run --model-dir` reads."""
+    which `hcvae-run --models` reads."""
     slug = re.sub(r"[^a-z0-9]+", "-", cpu.lower()).strip("-") or "cpu"
     return Path(root) / f"seed{seed}_threads{threads}_{slug}"
 
