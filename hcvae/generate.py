@@ -199,9 +199,8 @@ class TouchModel:
           that length in its own direction, and the decoded motion is scaled down to the
           line's length: the touch is drawn as its shortest demonstration made smaller.
           Below that length the network's swing is an extrapolation that differs from one
-          retrain to the next (pen-short at 4 mm: 0.84 mm across in the shipped model,
-          1.12 mm in its retrain with the latent-norm freeze), and a small letter's legibility
-          followed it (docs/DESIGN.md, "Lines shorter than any demonstration").
+          retrain to the next, and a small letter's legibility followed it (the figures:
+          docs/DESIGN.md, "Lines shorter than any demonstration").
         """
         shown = np.array(end_offsets, dtype=float)
         shown[:, 2] = np.clip(shown[:, 2], *self.force_change_range_n)

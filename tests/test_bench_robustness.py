@@ -50,13 +50,18 @@ def test_a_worst_case_is_met_only_when_the_matrix_is_complete(bench):
 
 
 def test_the_cpu_model_tells_cpu_generations_apart():
+    import re
+
     from hcvae.pipeline import cpu_model
 
     name = cpu_model()
     assert name
     cpuinfo = Path("/proc/cpuinfo")
-    if cpuinfo.exists() and "cpu family" in cpuinfo.read_text():
-        assert "family" in name and "model" in name  # a bare "AMD EPYC" is several CPUs
+    text = cpuinfo.read_text() if cpuinfo.exists() else ""
+    family = re.search(r"^cpu family\s*:\s*(\d+)", text, re.M)
+    model = re.search(r"^model\s*:\s*(\d+)", text, re.M)
+    if family and model:  # a bare "AMD EPYC" is several CPUs
+        assert name.endswith(f"(family {family[1]}, model {model[1]})"), name
 
 
 def test_a_resumed_matrix_refuses_cells_of_another_recipe(bench):
