@@ -7,9 +7,22 @@ symmetric chamfer distance: the mean distance from the marks to the glyph's stro
 the mean distance from the strokes to the marks. The glyph read is the nearest; a glyph
 is legible when it is the one written, by a margin over the runner-up.
 
-The chamfer distance sees a missing stroke (the strokes far from any mark), an extra
-one (marks far from the strokes) and a wrong shape of the same size ('O' against '0'),
-which a share of marks within a band around the strokes does not.
+The marks are read by their centre-line, not as drawn. A touch moves back and forth across
+its line by design (the paper's "reciprocal motion of line width"), and at small sizes that
+swing is a large part of the letter: pen-short's verticals swing about 2 mm either side at
+25 mm letters. Compared as drawn, much of every glyph's distance was that swing, and
+similar glyphs ('H' and 'M', 'B' and '8') came near the margin of each other where a
+person reads the letter at once. Each mark is therefore moved onto a quadratic fitted
+through the marks around it (`centreline`) before the comparison; it moves at most a
+tenth of the letter's height, so strokes stay where they were drawn. docs/DESIGN.md,
+"Legibility", has the margins measured before and after.
+
+The chamfer distance grows with a missing stroke (the strokes far from any mark), an
+extra one (marks far from the strokes) and a wrong shape of the same size ('O' against
+'0'), which a share of marks within a band around the strokes does not see. It ranks
+glyphs, though: a glyph missing a stroke that makes it no other glyph (an 'A' without its
+bar) is still read as itself. Whether every line was drawn is the run's mark completeness
+(`hcvae_app.metrics`), not its legibility.
 """
 
 from __future__ import annotations
@@ -28,6 +41,9 @@ SAMPLE_M = 5e-4  # the reference strokes are sampled this finely [m]
 CELL_PAD_M = 0.004
 # shifts of the reference tried, to absorb where the decoded letter sits in its box [m]
 SHIFTS_M = (-0.0015, 0.0, 0.0015)
+# the marks around each mark that its centre-line is fitted through: this fraction of the
+# cell's height (docs/DESIGN.md, "Legibility", gives the sizes tried)
+CENTRELINE_RADIUS = 0.1
 # legible: the glyph written is read, and its distance is at most this fraction of the
 # runner-up's
 LEGIBLE_RATIO = 0.85
@@ -65,6 +81,48 @@ def _reference(char: str, height_m: float) -> np.ndarray:
     )
 
 
+def centreline(points: np.ndarray, radius_m: float) -> np.ndarray:
+    """(P, 2) `points` each moved onto the curve through its neighbours within `radius_m`.
+
+    Moving least squares (Lee, "Curve reconstruction from unorganized points", 2000): the
+    neighbours' principal direction gives a local frame, a quadratic across it is fitted
+    through them, and the point goes to the quadratic at its own place along the
+    direction. On a stroke drawn with a swing across it the points land on the stroke's
+    middle; the quadratic keeps a curve's bend, which a straight line (plain local PCA)
+    would cut by the sagitta. A point with fewer than 6 neighbours, or whose fit would
+    move it further than `radius_m`, stays where it is.
+    Written here because no library at hand has it: scipy has none, and a skeleton
+    (scikit-image) thins a filled shape, while a swinging pen's mark is a thin zig-zag
+    whose skeleton is the zig-zag itself.
+    """
+    points = np.asarray(points, dtype=float)
+    if len(points) < 6:
+        return points.copy()
+    tree = cKDTree(points)
+    k = int(tree.query_ball_point(points, radius_m, return_length=True).max())
+    dist, idx = tree.query(points, k=k, distance_upper_bound=radius_m)
+    dist, idx = dist.reshape(len(points), k), idx.reshape(len(points), k)
+    w = np.isfinite(dist).astype(float)  # (P, k): which of the k are neighbours
+    count = w.sum(axis=1)
+    q = (points[np.where(w > 0, idx, 0)] - points[:, None]) / radius_m  # about the point
+    centre = (q * w[..., None]).sum(axis=1) / count[:, None]
+    d = (q - centre[:, None]) * w[..., None]
+    _, vectors = np.linalg.eigh(np.einsum("pki,pkj->pij", d, d))
+    along, across = vectors[..., 1], vectors[..., 0]  # the larger eigenvalue's last
+    t = np.einsum("pki,pi->pk", q - centre[:, None], along)
+    y = np.einsum("pki,pi->pk", q - centre[:, None], across)
+    basis = np.stack([np.ones_like(t), t, t * t], axis=-1) * w[..., None]
+    normal = np.einsum("pki,pkj->pij", basis, basis) + 1e-9 * np.eye(3)
+    coef = np.linalg.solve(normal, np.einsum("pki,pk->pi", basis, y)[..., None])[..., 0]
+    t0 = -np.einsum("pi,pi->p", centre, along)  # the point itself is at q = 0
+    y0 = coef[:, 0] + coef[:, 1] * t0 + coef[:, 2] * t0 * t0
+    step = radius_m * (centre + t0[:, None] * along + y0[:, None] * across)
+    # no point moves further than the radius, so that strokes are not moved: a missing
+    # one stays missing, an extra one stays where it was drawn
+    keep = (count < 6) | (np.linalg.norm(step, axis=1) > radius_m)
+    return np.where(keep[:, None], points, points + step)
+
+
 def read_glyph(
     image: np.ndarray,
     spec: MarkImage,
@@ -84,9 +142,9 @@ def read_glyph(
         & (p[:, 1] >= y0 - CELL_PAD_M)
         & (p[:, 1] <= y1 + CELL_PAD_M)
     )
-    marks = p[inside]
-    if not len(marks):
+    if not inside.any():
         return None
+    marks = centreline(p[inside], CENTRELINE_RADIUS * (y1 - y0))
     centre = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
     marks_tree = cKDTree(marks)
     scores = {}

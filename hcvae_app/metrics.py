@@ -78,3 +78,23 @@ def run_warnings(metrics: dict) -> list[str]:
             "the mark is not the letter"
         )
     return warnings
+
+
+def glyph_warnings(glyphs: list[dict]) -> list[str]:
+    """What a user should be told about characters whose marks do not read back as the
+    character written (`hcvae_app.legibility`): a touch's swing across its lines is a
+    larger part of smaller letters, and below some size it merges the strokes."""
+    unread = [g for g in glyphs if g["read_as"] is not None and not g["legible"]]
+    if not unread:
+        return []
+    read = ", ".join(
+        f"'{g['char']}' as '{g['read_as']}'"
+        if g["read_as"] != g["char"]
+        else f"'{g['char']}' too near '{g['runner_up']}'"
+        for g in unread
+    )
+    return [
+        f"{len(unread)} of {len(glyphs)} characters do not read back from their marks as "
+        f"written ({read}): the letters may be too small for the touch's swing; a larger "
+        "size (--size-mm) writes them clearer"
+    ]

@@ -23,7 +23,7 @@ from hcvae.generate import text_models, touch_model
 from hcvae_app.fit import check_fit
 from hcvae_app.legibility import glyph_boxes, read_glyph
 from hcvae_app.marks import MarkImage, MarkModel, mode_of_tool
-from hcvae_app.metrics import run_metrics, run_warnings
+from hcvae_app.metrics import glyph_warnings, run_metrics, run_warnings
 
 _POSITION = span(Command, "x", "z")
 _NORMAL = span(Command, "nx", "nz")
@@ -202,6 +202,8 @@ def simulate(
         "glyphs": _glyphs(h, mark_image, image, stroke_points),
         "glyph_of_line": h.stroke_order.glyph_of_line.tolist(),
     }
+    if failure is None:
+        summary["warnings"] += glyph_warnings(summary["glyphs"])
     result = RunResult(
         summary=summary,
         log=log,

@@ -18,9 +18,9 @@ from hcvae.generate import (
 from hcvae.letters import GLYPHS, PAPER_LETTERS, glyph, glyph_strokes, lines_per_stroke
 from hcvae.preprocess import letter_lines, stroke_points
 from hcvae.recording import Recording
-from hcvae.strokes import consistent_via_points, via_points
+from hcvae.strokes import at_fractions, consistent_via_points, via_points
 from hcvae.text import TextError, layout
-from hcvae_app.legibility import _reference, read_glyph
+from hcvae_app.legibility import CENTRELINE_RADIUS, _reference, centreline, read_glyph
 from hcvae_app.marks import MarkImage
 
 HALF = np.array([0.088, 0.088])
@@ -178,6 +178,97 @@ def test_every_glyph_is_read_back_from_its_own_reference(char):
     lo, hi = ref.min(axis=0), ref.max(axis=0)
     reading = read_glyph(img, spec, (lo[0], hi[0], lo[1], hi[1]))
     assert reading.legible_as(char), reading
+
+
+def _swinging_marks(char: str, height_m: float, swing_m: float, skip=()) -> np.ndarray:
+    """Points along `char`'s strokes at `height_m`, each line zig-zagging `swing_m`
+    either side of itself (a triangle wave of 3 mm period, as a short touch draws a
+    line); the strokes numbered in `skip` are left out."""
+    from hcvae.strokes import arc_length
+
+    strokes = glyph_strokes(char)
+    scale = height_m / np.ptp(np.concatenate(strokes)[:, 1])
+    out = []
+    for k, stroke in enumerate(strokes):
+        if k in skip:
+            continue
+        stroke = stroke * scale
+        s = np.arange(0, arc_length(stroke)[-1], 1e-4)
+        pts = at_fractions(stroke, s / s[-1])
+        tangent = np.gradient(pts, axis=0)
+        normal = np.c_[-tangent[:, 1], tangent[:, 0]] / np.linalg.norm(tangent, axis=1)[:, None]
+        wave = swing_m * (2 * np.abs((s / 3e-3) % 1 - 0.5) * 2 - 1)
+        out.append(pts + wave[:, None] * normal)
+    return np.concatenate(out)
+
+
+def _image_of(points: np.ndarray, spec: MarkImage) -> np.ndarray:
+    img = np.zeros((spec.pixels, spec.pixels))
+    img[
+        np.searchsorted(spec.centres_m, points[:, 1]), np.searchsorted(spec.centres_m, points[:, 0])
+    ] = 1
+    return img
+
+
+def _box(char: str, height_m: float) -> tuple[float, float, float, float]:
+    ref = _reference(char, height_m)
+    lo, hi = ref.min(axis=0), ref.max(axis=0)
+    return (lo[0], hi[0], lo[1], hi[1])
+
+
+def test_the_centre_line_of_a_zigzag_is_its_line_and_a_curve_keeps_its_bend():
+    s = np.arange(0, 0.025, 1e-4)
+    zigzag = np.c_[s, 1e-3 * (2 * np.abs((s / 3e-3) % 1 - 0.5) * 2 - 1)]
+    inner = (s > 0.004) & (s < 0.021)  # away from the line's ends
+    assert np.abs(zigzag[inner, 1]).mean() > 4.5e-4
+    assert np.abs(centreline(zigzag, 2.5e-3)[inner, 1]).max() < 3e-4
+    angle = np.linspace(0, 2 * np.pi, 600, endpoint=False)
+    circle = 0.01 * np.c_[np.cos(angle), np.sin(angle)]
+    radius = np.linalg.norm(centreline(circle, 2.5e-3), axis=1)
+    assert np.abs(radius - 0.01).max() < 5e-5  # a straight fit would cut it by 0.3 mm
+    few = circle[:5]
+    assert np.array_equal(centreline(few, 2.5e-3), few)
+
+
+@pytest.mark.parametrize("char", ["H", "B", "8", "M"])
+def test_a_letter_written_with_a_wide_swing_reads_by_its_centre_line(char):
+    """A 25 mm glyph whose lines swing 2 mm either side, as pen-short writes it, is read
+    as itself with a clear margin; read as drawn (no centre-line) the swing was most of
+    the distance, and 'H' against 'M' came within the margin."""
+    spec = MarkImage(size_m=0.06, pixels=200)
+    box = _box(char, 0.025)
+    reading = read_glyph(_image_of(_swinging_marks(char, 0.025, 2e-3), spec), spec, box)
+    assert reading.char == char and reading.distance_m < 0.7 * reading.runner_up_m, reading
+
+
+def test_the_centre_line_does_not_mend_a_missing_stroke():
+    """No mark moves further than the radius, and a glyph drawn without one of its
+    strokes, with the same swing, is as far from its own reference as before."""
+    spec = MarkImage(size_m=0.06, pixels=200)
+    radius = CENTRELINE_RADIUS * 0.025
+    assert radius > 2e-3  # the radius spans the swing at this size
+    for char in ("H", "E"):  # stroke 2: the bar, the middle bar
+        marks = _swinging_marks(char, 0.025, 2e-3)
+        assert np.linalg.norm(centreline(marks, radius) - marks, axis=1).max() <= radius
+        whole, less = (
+            read_glyph(_image_of(m, spec), spec, _box(char, 0.025), candidates=(char,))
+            for m in (marks, _swinging_marks(char, 0.025, 2e-3, skip=(2,)))
+        )
+        assert less.distance_m > whole.distance_m + 5e-4, (char, whole, less)
+
+
+def test_characters_that_do_not_read_back_are_told_to_the_user():
+    """The run's warning names each character read as another or too near a runner-up;
+    a text that reads back, or a cell with no mark to read, gets none."""
+    from hcvae_app.metrics import glyph_warnings
+
+    def g(char, read_as, legible, runner_up="M"):
+        return {"char": char, "read_as": read_as, "legible": legible, "runner_up": runner_up}
+
+    assert glyph_warnings([g("H", "H", True), g("I", None, False)]) == []
+    (line,) = glyph_warnings([g("H", "H", False), g("J", "U", False), g("I", "I", True)])
+    assert line.startswith("2 of 3 characters do not read back")
+    assert "'H' too near 'M'" in line and "'J' as 'U'" in line and "--size-mm" in line
 
 
 # ----------------------------------------------------------------------------- diagram level
