@@ -44,6 +44,7 @@ SHIFTS_M = (-0.0015, 0.0, 0.0015)
 # the marks around each mark that its centre-line is fitted through: this fraction of the
 # cell's height (docs/DESIGN.md, "Legibility", gives the sizes tried)
 CENTRELINE_RADIUS = 0.1
+MAX_NEIGHBOUR_ROWS = 200_000  # (point, neighbour) pairs fitted at once
 # legible: the glyph written is read, and its distance is at most this fraction of the
 # runner-up's
 LEGIBLE_RATIO = 0.85
@@ -100,11 +101,25 @@ def centreline(points: np.ndarray, radius_m: float) -> np.ndarray:
         return points.copy()
     tree = cKDTree(points)
     k = int(tree.query_ball_point(points, radius_m, return_length=True).max())
-    dist, idx = tree.query(points, k=k, distance_upper_bound=radius_m)
-    dist, idx = dist.reshape(len(points), k), idx.reshape(len(points), k)
-    w = np.isfinite(dist).astype(float)  # (P, k): which of the k are neighbours
+    # in blocks of points, so that a wide grinder's mark (thousands of marks, hundreds
+    # of neighbours each) stays within tens of MB
+    block = max(1, MAX_NEIGHBOUR_ROWS // k)
+    return np.concatenate(
+        [
+            _onto_local_quadratic(points, points[i : i + block], tree, k, radius_m)
+            for i in range(0, len(points), block)
+        ]
+    )
+
+
+def _onto_local_quadratic(points, query, tree, k, radius_m) -> np.ndarray:
+    """`centreline` for the points `query` (a block of `points`, whose tree is `tree`,
+    with at most `k` neighbours within `radius_m`)."""
+    dist, idx = tree.query(query, k=k, distance_upper_bound=radius_m)
+    dist, idx = dist.reshape(len(query), k), idx.reshape(len(query), k)
+    w = np.isfinite(dist).astype(float)  # (Q, k): which of the k are neighbours
     count = w.sum(axis=1)
-    q = (points[np.where(w > 0, idx, 0)] - points[:, None]) / radius_m  # about the point
+    q = (points[np.where(w > 0, idx, 0)] - query[:, None]) / radius_m  # about the point
     centre = (q * w[..., None]).sum(axis=1) / count[:, None]
     d = (q - centre[:, None]) * w[..., None]
     _, vectors = np.linalg.eigh(np.einsum("pki,pkj->pij", d, d))
@@ -120,7 +135,7 @@ def centreline(points: np.ndarray, radius_m: float) -> np.ndarray:
     # no point moves further than the radius, so that strokes are not moved: a missing
     # one stays missing, an extra one stays where it was drawn
     keep = (count < 6) | (np.linalg.norm(step, axis=1) > radius_m)
-    return np.where(keep[:, None], points, points + step)
+    return np.where(keep[:, None], query, query + step)
 
 
 def read_glyph(

@@ -230,6 +230,15 @@ def test_the_centre_line_of_a_zigzag_is_its_line_and_a_curve_keeps_its_bend():
     assert np.array_equal(centreline(few, 2.5e-3), few)
 
 
+def test_the_centre_line_is_the_same_fitted_in_blocks(monkeypatch):
+    from hcvae_app import legibility
+
+    marks = _swinging_marks("B", 0.025, 2e-3)
+    whole = centreline(marks, 2.5e-3)
+    monkeypatch.setattr(legibility, "MAX_NEIGHBOUR_ROWS", 1000)  # blocks of a few points
+    assert np.allclose(centreline(marks, 2.5e-3), whole, rtol=0, atol=1e-12)
+
+
 @pytest.mark.parametrize("char", ["H", "B", "8", "M"])
 def test_a_letter_written_with_a_wide_swing_reads_by_its_centre_line(char):
     """A 25 mm glyph whose lines swing 2 mm either side, as pen-short writes it, is read
