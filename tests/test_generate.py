@@ -32,41 +32,43 @@ def test_the_shipped_models_stay_under_40_mb():
 
 
 def test_shipped_touches_follow_the_shipped_recipe():
-    """Each shipped touch model was trained for the steps `make train` gives it."""
+    """Each shipped touch model was trained with the whole schedule `make train` gives it
+    today (a recipe change without a retrain of the shipped models fails here), and
+    records what retraining it bit for bit needs."""
     from hcvae.checkpoint import load_checkpoint
     from hcvae.generate import PRETRAINED_DIR
-    from hcvae.pipeline import SHIPPED_RECIPE
-    from hcvae.training import TOUCH_SCHEDULES, schedule_dict
+    from hcvae.pipeline import job_recipe, model_schedule
+    from hcvae.training import schedule_dict
 
     for touch in TOUCHES:
         ck = load_checkpoint(PRETRAINED_DIR / f"touch_{touch}.pt")
-        want = {**schedule_dict(TOUCH_SCHEDULES["fast"]), **SHIPPED_RECIPE.get(touch, {})}
-        for key in ("steps", "lr", "batch_size", "bf16"):
-            assert ck.provenance["schedule"][key] == want[key], (touch, key)
+        want = schedule_dict(model_schedule("touch", "fast", None, job_recipe(touch, True)))
+        assert ck.provenance["schedule"] == want, touch
         assert ck.provenance["data"] == "synthetic demonstrator, seed 0"
+        for key in ("torch", "threads", "cpu"):
+            assert ck.provenance[key], (touch, key)
+        assert "family" in ck.provenance["cpu"], touch  # the CPU generation, not only its name
 
 
 @pytest.fixture(scope="module")
-def ranged_touches(tmp_path_factory):
-    """The shipped touches as they decode with the range of force change that training
-    records now (`force_change_range_n`, from the same seed-0 data): the shipped
-    checkpoints predate the field and decode every label as it is."""
-    import dataclasses
+def ranged_touches():
+    """The shipped touches; their checkpoints record the range of force change of their
+    demonstrations (`force_change_range_n`), which the decoder clips a label to."""
+    return {touch: touch_model(touch) for touch in TOUCHES}
 
+
+def test_the_shipped_touches_record_their_demonstrations_force_change_range(
+    ranged_touches, tmp_path
+):
     from hcvae.demonstrator import write_dataset
-    from hcvae.generate import TouchModel
     from hcvae.preprocess import touch_demos
     from hcvae.recording import load_folder
     from hcvae.training import force_change_range
 
-    data = write_dataset(tmp_path_factory.mktemp("demos"), seed=0, letters=("A",))
-    out = {}
-    for touch in TOUCHES:
-        ck = touch_model(touch).checkpoint
-        rng = force_change_range(touch_demos(load_folder(data / "touch" / touch)))
-        norm = {**ck.normalization, "force_change_range_n": rng}
-        out[touch] = TouchModel(dataclasses.replace(ck, normalization=norm))
-    return out
+    data = write_dataset(tmp_path, seed=0, letters=("A",))
+    for touch, tm in ranged_touches.items():
+        want = force_change_range(touch_demos(load_folder(data / "touch" / touch)))
+        np.testing.assert_allclose(tm.force_change_range_n, want, rtol=0, atol=1e-9)
 
 
 def test_a_force_change_beyond_the_demonstrations_is_a_ramp_not_extrapolated(ranged_touches):
@@ -81,8 +83,13 @@ def test_a_force_change_beyond_the_demonstrations_is_a_ramp_not_extrapolated(ran
     np.testing.assert_allclose(beyond[:, 2], edge[:, 2] + tau * (0.7 - hi), atol=1e-9)
     assert abs(beyond[-1, 2] - 0.7) < 0.05  # the end point still follows the label
     # inside the range, as without it (checkpoints written before it decode every label)
+    import dataclasses
+
+    from hcvae.generate import TouchModel
+
     inside = np.array([[0.01, 0.004, 0.5 * hi]])
-    legacy = touch_model("pen-short")
+    norm = {k: v for k, v in tm.checkpoint.normalization.items() if k != "force_change_range_n"}
+    legacy = TouchModel(dataclasses.replace(tm.checkpoint, normalization=norm))
     assert legacy.force_change_range_n == (-np.inf, np.inf)
     np.testing.assert_array_equal(legacy.decode(inside), tm.decode(inside))
 
@@ -96,16 +103,17 @@ def test_a_line_shorter_than_any_demonstration_is_the_shortest_one_made_smaller(
     shortest = tm.length_range_m[0]
     d = np.array([np.cos(0.7), np.sin(0.7)])
     z = tm.sample_latent(np.random.default_rng(3), 1)
-    at_shortest = tm.decode(np.array([[*(shortest * d), 0.2]]), z)[0]
+    fc = 0.5 * tm.force_change_range_n[1]  # a force change the touch was shown
+    at_shortest = tm.decode(np.array([[*(shortest * d), fc]]), z)[0]
     for length in (0.25 * shortest, 0.6 * shortest):
-        short = tm.decode(np.array([[*(length * d), 0.2]]), z)[0]
+        short = tm.decode(np.array([[*(length * d), fc]]), z)[0]
         np.testing.assert_allclose(short[:, :2], at_shortest[:, :2] * length / shortest, atol=1e-12)
         np.testing.assert_array_equal(short[:, 2], at_shortest[:, 2])
         assert np.linalg.norm(short[-1, :2] - length * d) < 0.1 * length
     # continuous at the shortest length, and untouched above it
-    just_under = tm.decode(np.array([[*(0.999 * shortest * d), 0.2]]), z)[0]
+    just_under = tm.decode(np.array([[*(0.999 * shortest * d), fc]]), z)[0]
     np.testing.assert_allclose(just_under[:, :2], at_shortest[:, :2], atol=0.01 * shortest)
-    longer = np.array([[*(1.5 * shortest * d), 0.2]])
+    longer = np.array([[*(1.5 * shortest * d), fc]])
     shown, shrink = tm.shown_labels(longer)
     np.testing.assert_array_equal(shown, longer)
     assert shrink.tolist() == [1.0]
