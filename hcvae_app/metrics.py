@@ -83,8 +83,13 @@ def run_warnings(metrics: dict) -> list[str]:
 def glyph_warnings(glyphs: list[dict]) -> list[str]:
     """What a user should be told about characters whose marks do not read back as the
     character written (`hcvae_app.legibility`): a touch's swing across its lines is a
-    larger part of smaller letters, and below some size it merges the strokes."""
-    unread = [g for g in glyphs if g["read_as"] is not None and not g["legible"]]
+    larger part of smaller letters, and below some size it merges the strokes. A user's
+    own letter that is none of the reader's glyphs is not judged."""
+    from hcvae.letters import GLYPHS
+
+    unread = [
+        g for g in glyphs if g["char"] in GLYPHS and g["read_as"] is not None and not g["legible"]
+    ]
     if not unread:
         return []
     read = ", ".join(

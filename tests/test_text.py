@@ -268,13 +268,14 @@ def test_the_centre_line_does_not_mend_a_missing_stroke():
 
 def test_characters_that_do_not_read_back_are_told_to_the_user():
     """The run's warning names each character read as another or too near a runner-up;
-    a text that reads back, or a cell with no mark to read, gets none."""
+    a text that reads back, a cell with no mark to read, or a user's letter that is none
+    of the reader's glyphs gets none."""
     from hcvae_app.metrics import glyph_warnings
 
     def g(char, read_as, legible, runner_up="M"):
         return {"char": char, "read_as": read_as, "legible": legible, "runner_up": runner_up}
 
-    assert glyph_warnings([g("H", "H", True), g("I", None, False)]) == []
+    assert glyph_warnings([g("H", "H", True), g("I", None, False), g("my-s", "S", False)]) == []
     (line,) = glyph_warnings([g("H", "H", False), g("J", "U", False), g("I", "I", True)])
     assert line.startswith("2 of 3 characters do not read back")
     assert "'H' too near 'M'" in line and "'J' as 'U'" in line and "--size-mm" in line
