@@ -15,7 +15,7 @@ similar glyphs ('H' and 'M', 'B' and '8') came near the margin of each other whe
 person reads the letter at once. Each mark is therefore moved onto a quadratic fitted
 through the marks around it (`centreline`) before the comparison; it moves at most a
 tenth of the letter's height, so strokes stay where they were drawn. docs/DESIGN.md,
-"Legibility", has the margins measured before and after.
+"The marks are read by their centre-line", has the margins measured before and after.
 
 The chamfer distance grows with a missing stroke (the strokes far from any mark), an
 extra one (marks far from the strokes) and a wrong shape of the same size ('O' against
@@ -42,8 +42,10 @@ CELL_PAD_M = 0.004
 # shifts of the reference tried, to absorb where the decoded letter sits in its box [m]
 SHIFTS_M = (-0.0015, 0.0, 0.0015)
 # the marks around each mark that its centre-line is fitted through: this fraction of the
-# cell's height (docs/DESIGN.md, "Legibility", gives the sizes tried)
+# cell's height (docs/DESIGN.md, "The marks are read by their centre-line", gives the
+# sizes tried)
 CENTRELINE_RADIUS = 0.1
+MIN_NEIGHBOURS = 6  # fewer than this within the radius: too few for the quadratic's fit
 MAX_NEIGHBOUR_ROWS = 200_000  # (point, neighbour) pairs fitted at once
 # legible: the glyph written is read, and its distance is at most this fraction of the
 # runner-up's
@@ -90,14 +92,14 @@ def centreline(points: np.ndarray, radius_m: float) -> np.ndarray:
     through them, and the point goes to the quadratic at its own place along the
     direction. On a stroke drawn with a swing across it the points land on the stroke's
     middle; the quadratic keeps a curve's bend, which a straight line (plain local PCA)
-    would cut by the sagitta. A point with fewer than 6 neighbours, or whose fit would
+    would cut by the sagitta. A point with fewer than `MIN_NEIGHBOURS` neighbours, or whose fit would
     move it further than `radius_m`, stays where it is.
     Written here because no library at hand has it: scipy has none, and a skeleton
     (scikit-image) thins a filled shape, while a swinging pen's mark is a thin zig-zag
     whose skeleton is the zig-zag itself.
     """
     points = np.asarray(points, dtype=float)
-    if len(points) < 6:
+    if len(points) < MIN_NEIGHBOURS:
         return points.copy()
     tree = cKDTree(points)
     k = int(tree.query_ball_point(points, radius_m, return_length=True).max())
@@ -134,7 +136,7 @@ def _onto_local_quadratic(points, query, tree, k, radius_m) -> np.ndarray:
     step = radius_m * (centre + t0[:, None] * along + y0[:, None] * across)
     # no point moves further than the radius, so that strokes are not moved: a missing
     # one stays missing, an extra one stays where it was drawn
-    keep = (count < 6) | (np.linalg.norm(step, axis=1) > radius_m)
+    keep = (count < MIN_NEIGHBOURS) | (np.linalg.norm(step, axis=1) > radius_m)
     return np.where(keep[:, None], query, query + step)
 
 

@@ -50,31 +50,24 @@ def test_shipped_touches_follow_the_shipped_recipe():
         assert "family" in ck.provenance["cpu"], touch  # the CPU generation, not only its name
 
 
-@pytest.fixture(scope="module")
-def ranged_touches():
-    """The shipped touches; their checkpoints record the range of force change of their
-    demonstrations (`force_change_range_n`), which the decoder clips a label to."""
-    return {touch: touch_model(touch) for touch in TOUCHES}
-
-
-def test_the_shipped_touches_record_their_demonstrations_force_change_range(
-    ranged_touches, tmp_path
-):
+def test_the_shipped_touches_record_their_demonstrations_force_change_range(tmp_path):
+    """The decoder clips a label's force change to this range (`force_change_range_n`)."""
     from hcvae.demonstrator import write_dataset
     from hcvae.preprocess import touch_demos
     from hcvae.recording import load_folder
     from hcvae.training import force_change_range
 
     data = write_dataset(tmp_path, seed=0, letters=("A",))
-    for touch, tm in ranged_touches.items():
+    for touch in TOUCHES:
+        tm = touch_model(touch)
         want = force_change_range(touch_demos(load_folder(data / "touch" / touch)))
         np.testing.assert_allclose(tm.force_change_range_n, want, rtol=0, atol=1e-9)
 
 
-def test_a_force_change_beyond_the_demonstrations_is_a_ramp_not_extrapolated(ranged_touches):
+def test_a_force_change_beyond_the_demonstrations_is_a_ramp_not_extrapolated():
     """The network sees a label's force change only within the demonstrations' range; the
     rest is a ramp on the force, and the path is that of the range's edge."""
-    tm = ranged_touches["pen-short"]
+    tm = touch_model("pen-short")
     lo, hi = tm.force_change_range_n
     assert -0.5 < lo < 0 < hi < 0.5  # the demonstrations' own
     edge, beyond = (tm.decode(np.array([[0.01, 0.004, f]]))[0] for f in (hi, 0.7))
@@ -123,13 +116,13 @@ def test_a_line_shorter_than_any_demonstration_is_the_shortest_one_made_smaller(
 
 
 @pytest.mark.parametrize("touch", TOUCHES)
-def test_every_shipped_touch_draws_a_line_whatever_force_change_it_is_asked(touch, ranged_touches):
+def test_every_shipped_touch_draws_a_line_whatever_force_change_it_is_asked(touch):
     """A letter's line asks for force changes no touch demonstration has (touchdown to
     writing force); the shipped touches stay within the fit check's limit on them."""
     from hcvae.data_report import LINE_DEVIATION_LIMIT
     from hcvae.tool import FORCE_RANGE_N
 
-    tm = ranged_touches[touch]
+    tm = touch_model(touch)
     shortest = tm.length_range_m[0]
     top = FORCE_RANGE_N[tm.tool][1]
     for length in (0.4 * shortest, shortest, tm.length_range_m[1]):

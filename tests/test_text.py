@@ -225,7 +225,7 @@ def test_the_centre_line_of_a_zigzag_is_its_line_and_a_curve_keeps_its_bend():
     angle = np.linspace(0, 2 * np.pi, 600, endpoint=False)
     circle = 0.01 * np.c_[np.cos(angle), np.sin(angle)]
     radius = np.linalg.norm(centreline(circle, 2.5e-3), axis=1)
-    assert np.abs(radius - 0.01).max() < 5e-5  # a straight fit would cut it by 0.3 mm
+    assert np.abs(radius - 0.01).max() < 5e-5  # a straight line: up to the 0.31 mm sagitta
     few = circle[:5]
     assert np.array_equal(centreline(few, 2.5e-3), few)
 
