@@ -145,10 +145,15 @@ def read_glyph(
     spec: MarkImage,
     box_m: tuple[float, float, float, float],
     candidates: tuple[str, ...] = GLYPHS,
+    centreline_radius: float = CENTRELINE_RADIUS,
 ) -> Reading | None:
     """Reads the marks of `image` (laid out by `spec`) in the cell `box_m` (x_min, x_max,
     y_min, y_max of the commanded lines, plate frame) as one of `candidates`. None where
-    the cell holds no mark."""
+    the cell holds no mark.
+
+    `centreline_radius`: the centre-line's radius as a fraction of the cell's height; 0
+    reads the marks as drawn (how they were read before the centre-line: for comparing
+    the two, `bench/bench_legibility.py`)."""
     x0, x1, y0, y1 = box_m
     coords = spec.centres_m
     rows, cols = np.nonzero(image > 0)
@@ -161,7 +166,11 @@ def read_glyph(
     )
     if not inside.any():
         return None
-    marks = centreline(p[inside], CENTRELINE_RADIUS * (y1 - y0))
+    if centreline_radius < 0:
+        raise ValueError(f"centreline_radius must be >= 0, got {centreline_radius}")
+    marks = p[inside]
+    if centreline_radius > 0:
+        marks = centreline(marks, centreline_radius * (y1 - y0))
     centre = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
     marks_tree = cKDTree(marks)
     scores = {}

@@ -242,12 +242,19 @@ def test_the_centre_line_is_the_same_fitted_in_blocks(monkeypatch):
 @pytest.mark.parametrize("char", ["H", "B", "8", "M"])
 def test_a_letter_written_with_a_wide_swing_reads_by_its_centre_line(char):
     """A 25 mm glyph whose lines swing 2 mm either side, as pen-short writes it, is read
-    as itself with a clear margin; read as drawn (no centre-line) the swing was most of
-    the distance, and 'H' against 'M' came within the margin."""
+    as itself with a clear margin; read as drawn (`centreline_radius=0`) the swing is
+    most of the distance and the same marks sit nearer their runner-up (ratios 0.68-0.77
+    as drawn, 0.55-0.60 by the centre-line)."""
     spec = MarkImage(size_m=0.06, pixels=200)
     box = _box(char, 0.025)
-    reading = read_glyph(_image_of(_swinging_marks(char, 0.025, 2e-3), spec), spec, box)
+    image = _image_of(_swinging_marks(char, 0.025, 2e-3), spec)
+    reading = read_glyph(image, spec, box)
     assert reading.char == char and reading.distance_m < 0.7 * reading.runner_up_m, reading
+    drawn = read_glyph(image, spec, box, centreline_radius=0.0)
+    ratio = lambda r: r.distance_m / r.runner_up_m  # noqa: E731
+    assert ratio(drawn) > ratio(reading) + 0.05, (drawn, reading)
+    with pytest.raises(ValueError, match="centreline_radius"):
+        read_glyph(image, spec, box, centreline_radius=-0.1)
 
 
 def test_the_centre_line_does_not_mend_a_missing_stroke():

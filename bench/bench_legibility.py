@@ -1,0 +1,175 @@
+"""Small text: do the 36 glyphs read back at small sizes, by their centre-line and as drawn?
+
+The glyphs are written as texts (`simulate`, the shipped models unless `--models` names a
+folder of checkpoints searched first) at each size and touch asked for, `--chunk`
+characters a text, and every character's marks are read among the 36 glyphs twice
+(`hcvae_app.legibility.read_glyph`): by their centre-line, as a run reads them, and as
+drawn (`centreline_radius=0`), as the reader did before the centre-line. For each size
+and touch the result gives, per reader, the glyphs read wrongly or without the margin
+(illegible) and the worst ratio of a glyph's distance to its runner-up's among the glyphs
+read as themselves (legible: at most `LEGIBLE_RATIO`). These are the figures of
+docs/DESIGN.md, "The marks are read by their centre-line".
+
+Usage: .venv/bin/python bench/bench_legibility.py [--cases 25:pen-short,20:pen-long,...]
+       [--chunk 18] [--models DIR] [--out bench/results/legibility.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+from hcvae.generate import available_touches
+from hcvae.letters import GLYPHS
+from hcvae.pipeline import cpu_model
+from hcvae_app.legibility import LEGIBLE_RATIO
+from hcvae_common.atomic import atomic_write_text
+
+# (letter height [mm], touch): the sizes where the swing matters, largest first
+DEFAULT_CASES = "25:pen-short,20:pen-short,15:pen-short,20:pen-long,20:grinding-short"
+READERS = ("centreline", "as_drawn")
+
+
+def parse_cases(text: str) -> list[tuple[float, str]]:
+    out = []
+    for item in text.split(","):
+        size, sep, touch = item.strip().partition(":")
+        try:
+            size_mm = float(size)
+        except ValueError:
+            size_mm = float("nan")
+        if not sep or not touch or not np.isfinite(size_mm) or size_mm <= 0:
+            raise ValueError(f"a case is SIZE_MM:TOUCH, such as 25:pen-short; got {item!r}")
+        out.append((size_mm, touch))
+    return out
+
+
+def _text_run(job: dict) -> list[dict]:
+    """One text written and read both ways: a row per character."""
+    import torch
+
+    torch.set_num_threads(1)
+    from drake_systems.scenario import Scenario
+    from hcvae_app.legibility import glyph_boxes, read_glyph
+    from hcvae_app.marks import MarkImage
+    from hcvae_app.run import simulate
+
+    scenario = Scenario(
+        text=job["text"], size_mm=job["size_mm"], touch=job["touch"], model_dir=job["models"]
+    )
+    result = simulate(scenario, progress=False, record_html=False)
+    s = result.summary
+    image = MarkImage.covering(result.marks)  # the image `simulate` read
+    boxes = glyph_boxes(np.asarray(s["stroke_points"]), np.asarray(s["glyph_of_line"]))
+    rows = []
+    for g in s["glyphs"]:
+        row = {"char": g["char"]}
+        for reader, radius in (("centreline", None), ("as_drawn", 0.0)):
+            kwargs = {} if radius is None else {"centreline_radius": radius}
+            r = read_glyph(result.mark_image, image, boxes[g["index"]], **kwargs)
+            row[reader] = (
+                None
+                if r is None
+                else {
+                    "read_as": r.char,
+                    "runner_up": r.runner_up,
+                    "ratio": r.distance_m / r.runner_up_m if r.runner_up_m > 0 else float("inf"),
+                    "legible": r.legible_as(g["char"]),
+                }
+            )
+        # the run's own reading is the centre-line's: the bench reads what a run reports
+        row["run_legible"] = g["legible"]
+        rows.append(row)
+    return rows
+
+
+def summarize(rows: list[dict]) -> dict:
+    out = {}
+    for reader in READERS:
+        illegible = [r["char"] for r in rows if not (r[reader] and r[reader]["legible"])]
+        ratios = {
+            r["char"]: r[reader]["ratio"]
+            for r in rows
+            if r[reader] and r[reader]["read_as"] == r["char"]
+        }
+        worst = max(ratios, key=ratios.get) if ratios else None
+        out[reader] = {
+            "illegible": len(illegible),
+            "illegible_glyphs": "".join(illegible),
+            "worst_ratio": None if worst is None else ratios[worst],
+            "worst_glyph": worst,
+        }
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cases", default=DEFAULT_CASES, help="SIZE_MM:TOUCH, comma-separated")
+    parser.add_argument("--chunk", type=int, default=18, help="characters a text")
+    parser.add_argument("--models", type=Path, default=None, help="checkpoints searched first")
+    parser.add_argument("--out", type=Path, default=Path("bench/results/legibility.json"))
+    args = parser.parse_args(argv)
+    try:
+        cases = parse_cases(args.cases)
+        if args.chunk < 1:
+            raise ValueError(f"--chunk must be at least 1, got {args.chunk}")
+        if args.models is not None and not args.models.is_dir():
+            raise ValueError(f"--models {args.models}: not a folder")
+        touches = available_touches(args.models)
+        for _, touch in cases:
+            if touch not in touches:
+                raise ValueError(f"unknown touch {touch!r}; available: {', '.join(touches)}")
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    from hcvae_app.sweep import map_on_ray
+
+    texts = ["".join(GLYPHS[i : i + args.chunk]) for i in range(0, len(GLYPHS), args.chunk)]
+    models = None if args.models is None else str(args.models.resolve())
+    jobs = [
+        {"text": t, "size_mm": size, "touch": touch, "models": models}
+        for size, touch in cases
+        for t in texts
+    ]
+    runs = map_on_ray(_text_run, jobs, desc="texts")
+    results = []
+    for k, (size, touch) in enumerate(cases):
+        rows = [
+            row
+            for runs_of_text in runs[k * len(texts) : (k + 1) * len(texts)]
+            for row in runs_of_text
+        ]
+        results.append({"size_mm": size, "touch": touch, **summarize(rows), "glyphs": rows})
+    out = {
+        "date": datetime.now(UTC).isoformat(timespec="seconds"),
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {cpu_model()}",
+        "command": "bench/bench_legibility.py " + " ".join(sys.argv[1:] if argv is None else argv),
+        "models": models or "shipped",
+        "chunk": args.chunk,
+        "legible_ratio": LEGIBLE_RATIO,
+        "cases": results,
+    }
+    atomic_write_text(args.out, json.dumps(out, indent=2) + "\n")
+    for c in results:
+        line = f"{c['size_mm']:g} mm {c['touch']}:"
+        for reader in READERS:
+            r = c[reader]
+            worst = (
+                "-" if r["worst_glyph"] is None else f"{r['worst_ratio']:.3f} ({r['worst_glyph']})"
+            )
+            line += f"  {reader} {r['illegible']}/{len(c['glyphs'])} illegible"
+            line += f" [{r['illegible_glyphs']}], worst {worst}"
+        print(line)
+    print(f"-> {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
