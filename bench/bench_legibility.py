@@ -57,7 +57,7 @@ def _text_run(job: dict) -> list[dict]:
 
     torch.set_num_threads(1)
     from drake_systems.scenario import Scenario
-    from hcvae_app.legibility import glyph_boxes, read_glyph
+    from hcvae_app.legibility import CENTRELINE_RADIUS, glyph_boxes, read_glyph
     from hcvae_app.marks import MarkImage
     from hcvae_app.run import simulate
 
@@ -71,9 +71,8 @@ def _text_run(job: dict) -> list[dict]:
     rows = []
     for g in s["glyphs"]:
         row = {"char": g["char"]}
-        for reader, radius in (("centreline", None), ("as_drawn", 0.0)):
-            kwargs = {} if radius is None else {"centreline_radius": radius}
-            r = read_glyph(result.mark_image, image, boxes[g["index"]], **kwargs)
+        for reader, radius in (("centreline", CENTRELINE_RADIUS), ("as_drawn", 0.0)):
+            r = read_glyph(result.mark_image, image, boxes[g["index"]], centreline_radius=radius)
             row[reader] = (
                 None
                 if r is None

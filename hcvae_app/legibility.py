@@ -154,6 +154,8 @@ def read_glyph(
     `centreline_radius`: the centre-line's radius as a fraction of the cell's height; 0
     reads the marks as drawn (how they were read before the centre-line: for comparing
     the two, `bench/bench_legibility.py`)."""
+    if centreline_radius < 0:
+        raise ValueError(f"centreline_radius must be >= 0, got {centreline_radius}")
     x0, x1, y0, y1 = box_m
     coords = spec.centres_m
     rows, cols = np.nonzero(image > 0)
@@ -166,8 +168,6 @@ def read_glyph(
     )
     if not inside.any():
         return None
-    if centreline_radius < 0:
-        raise ValueError(f"centreline_radius must be >= 0, got {centreline_radius}")
     marks = p[inside]
     if centreline_radius > 0:
         marks = centreline(marks, centreline_radius * (y1 - y0))
