@@ -2,21 +2,14 @@
 and what counts as illegible and as the worst margin. (The reader is tested in
 test_text.py; the bench simulates the 36 glyphs at each size.)"""
 
-import importlib.util
 import math
-from pathlib import Path
 
 import pytest
 
-BENCH = Path(__file__).resolve().parents[1] / "bench" / "bench_legibility.py"
-
 
 @pytest.fixture(scope="module")
-def bench():
-    spec = importlib.util.spec_from_file_location("bench_legibility", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def bench(load_bench):
+    return load_bench("bench_legibility")
 
 
 def test_a_case_is_a_size_and_a_touch(bench):

@@ -2,20 +2,14 @@
 met only over the whole matrix, and a resumed matrix holds one recipe. (The training it
 drives is tested in test_training.py; the bench itself takes hours.)"""
 
-import importlib.util
 from pathlib import Path
 
 import pytest
 
-BENCH = Path(__file__).resolve().parents[1] / "bench" / "bench_robustness.py"
-
 
 @pytest.fixture(scope="module")
-def bench():
-    spec = importlib.util.spec_from_file_location("bench_robustness", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def bench(load_bench):
+    return load_bench("bench_robustness")
 
 
 def _run(bench, seed, threads, force, cpu="cpu-a", name="grinding-short"):
