@@ -33,7 +33,9 @@ from hcvae_app.legibility import LEGIBLE_RATIO
 from hcvae_common.atomic import atomic_write_text
 
 # (letter height [mm], touch): the sizes where the swing matters, largest first
-DEFAULT_CASES = "25:pen-short,20:pen-short,15:pen-short,20:pen-long,20:grinding-short"
+DEFAULT_CASES = (
+    "25:pen-short,20:pen-short,15:pen-short,20:pen-long,20:grinding-short,20:grinding-long"
+)
 READERS = ("centreline", "as_drawn")
 
 
