@@ -17,6 +17,7 @@ Usage: .venv/bin/python bench/bench_legibility.py [--cases 25:pen-short,20:pen-l
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import platform
@@ -26,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hcvae.generate import available_touches
+from drake_systems.station import text_half_extent_m
+from hcvae.generate import available_touches, generate_text
 from hcvae.letters import GLYPHS
 from hcvae.pipeline import cpu_model
 from hcvae_app.legibility import LEGIBLE_RATIO
@@ -127,13 +129,18 @@ def main(argv: list[str] | None = None) -> int:
         for _, touch in cases:
             if touch not in touches:
                 raise ValueError(f"unknown touch {touch!r}; available: {', '.join(touches)}")
-    except ValueError as e:
+        texts = ["".join(GLYPHS[i : i + args.chunk]) for i in range(0, len(GLYPHS), args.chunk)]
+        models = None if args.models is None else str(args.models.resolve())
+        # each text laid out and decoded here, so that one that does not fit the plate
+        # at its size is an error line, not a worker's traceback
+        half = text_half_extent_m()
+        for (size, touch), text in itertools.product(cases, texts):
+            generate_text(text, touch, size_m=size * 1e-3, half_extent_m=half, model_dir=models)
+    except ValueError as e:  # also TextError, UnknownModelError
         print(f"error: {e}", file=sys.stderr)
         return 2
     from hcvae_app.sweep import map_on_ray
 
-    texts = ["".join(GLYPHS[i : i + args.chunk]) for i in range(0, len(GLYPHS), args.chunk)]
-    models = None if args.models is None else str(args.models.resolve())
     jobs = [
         {"text": t, "size_mm": size, "touch": touch, "models": models}
         for size, touch in cases

@@ -26,8 +26,11 @@ def test_bad_arguments_are_one_line_and_exit_2(bench, tmp_path, capsys):
     out = tmp_path / "legibility.json"
     assert bench.main(["--cases", "20:no-such-touch", "--out", str(out)]) == 2
     assert bench.main(["--chunk", "0", "--out", str(out)]) == 2
+    # 36 characters in one text at 60 mm do not fit the plate
+    assert bench.main(["--cases", "60:pen-short", "--chunk", "36", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 2 and "unknown touch 'no-such-touch'" in err[0]
+    assert len(err) == 3 and "unknown touch 'no-such-touch'" in err[0]
+    assert "does not fit" in err[2], err[2]
     assert not out.exists()
 
 
