@@ -55,13 +55,19 @@ def parse_cases(text: str) -> list[tuple[float, str]]:
     return out
 
 
+def _reading(read_as, runner_up, distance, runner_up_distance, legible) -> dict:
+    ratio = distance / runner_up_distance if runner_up_distance > 0 else float("inf")
+    return {"read_as": read_as, "runner_up": runner_up, "ratio": ratio, "legible": legible}
+
+
 def _text_run(job: dict) -> list[dict]:
-    """One text written and read both ways: a row per character."""
+    """One text written and read both ways: a row per character. The centre-line reading
+    is the run's own (`summary["glyphs"]`); the marks are read again only as drawn."""
     import torch
 
     torch.set_num_threads(1)
     from drake_systems.scenario import Scenario
-    from hcvae_app.legibility import CENTRELINE_RADIUS, glyph_boxes, read_glyph
+    from hcvae_app.legibility import glyph_boxes, read_glyph
     from hcvae_app.marks import MarkImage
     from hcvae_app.run import simulate
 
@@ -74,22 +80,26 @@ def _text_run(job: dict) -> list[dict]:
     boxes = glyph_boxes(np.asarray(s["stroke_points"]), np.asarray(s["glyph_of_line"]))
     rows = []
     for g in s["glyphs"]:
-        row = {"char": g["char"]}
-        for reader, radius in (("centreline", CENTRELINE_RADIUS), ("as_drawn", 0.0)):
-            r = read_glyph(result.mark_image, image, boxes[g["index"]], centreline_radius=radius)
-            row[reader] = (
-                None
-                if r is None
-                else {
-                    "read_as": r.char,
-                    "runner_up": r.runner_up,
-                    "ratio": r.distance_m / r.runner_up_m if r.runner_up_m > 0 else float("inf"),
-                    "legible": r.legible_as(g["char"]),
-                }
-            )
-        # the run's own reading is the centre-line's: the bench reads what a run reports
-        row["run_legible"] = g["legible"]
-        rows.append(row)
+        drawn = read_glyph(result.mark_image, image, boxes[g["index"]], centreline_radius=0.0)
+        rows.append(
+            {
+                "char": g["char"],
+                "centreline": None
+                if g["read_as"] is None
+                else _reading(
+                    g["read_as"], g["runner_up"], g["chamfer_mm"], g["runner_up_mm"], g["legible"]
+                ),
+                "as_drawn": None
+                if drawn is None
+                else _reading(
+                    drawn.char,
+                    drawn.runner_up,
+                    drawn.distance_m,
+                    drawn.runner_up_m,
+                    drawn.legible_as(g["char"]),
+                ),
+            }
+        )
     return rows
 
 

@@ -37,7 +37,7 @@ def test_bad_arguments_are_one_line_and_exit_2(bench, tmp_path, capsys):
 def _row(char, read_as, ratio, legible, drawn_legible=None):
     reading = {"read_as": read_as, "runner_up": "M", "ratio": ratio, "legible": legible}
     drawn = dict(reading, legible=legible if drawn_legible is None else drawn_legible)
-    return {"char": char, "centreline": reading, "as_drawn": drawn, "run_legible": legible}
+    return {"char": char, "centreline": reading, "as_drawn": drawn}
 
 
 def test_illegible_glyphs_and_the_worst_margin_read(bench):
@@ -45,7 +45,7 @@ def test_illegible_glyphs_and_the_worst_margin_read(bench):
         _row("A", "A", 0.6, True),
         _row("H", "H", 0.87, False, drawn_legible=False),  # itself, but within the margin
         _row("J", "U", 0.7, False),  # read as another: counted, not in the worst ratio
-        {"char": "I", "centreline": None, "as_drawn": None, "run_legible": False},  # no mark
+        {"char": "I", "centreline": None, "as_drawn": None},  # no mark
     ]
     s = bench.summarize(rows)
     assert s["centreline"]["illegible"] == 3 and s["centreline"]["illegible_glyphs"] == "HJI"
