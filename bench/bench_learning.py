@@ -4,7 +4,11 @@ Measures, on the shipped checkpoints and the seeded demonstrator that trained th
 - stroke order: each letter's z = 0 stroke endpoints against the demonstrations' mean;
 - touch generalisation: end-point error for labels at angles and lengths never
   demonstrated, and reconstruction RMSE on held-out rotations (10 deg between the 20 deg
-  training steps);
+  training steps: the training demonstrations in directions never shown, which the
+  rotation-invariant encoder reconstructs as well as the training set);
+- touch generalisation to demonstrations never seen: reconstruction RMSE on fresh draws
+  of the same seeded demonstrator (the seeds after the training seed), beside the same
+  demonstrations decoded from the training encodings' mean;
 - touch character: back-and-forth cycles of generated strokes against the demonstrations;
 - what z carries (the held-out error with z at the training mean, from the checkpoint),
   and the force error no touch latent can remove: the demonstrator's random-walk drift;
@@ -31,7 +35,7 @@ from hcvae.generate import PRETRAINED_DIR, generate_letter, stroke_order_model, 
 from hcvae.letters import LETTERS
 from hcvae.preprocess import count_cycles, letter_points, rotation_augment, touch_demos
 from hcvae.recording import load_folder
-from hcvae.training import POSITION_SCALE_M, touch_errors
+from hcvae.training import POSITION_SCALE_M, demonstration_errors, touch_errors
 from hcvae_common.atomic import atomic_write_text
 
 
@@ -48,7 +52,25 @@ def stroke_order(data: Path) -> dict:
     return out
 
 
-def touch(data: Path, name: str) -> dict:
+UNSEEN_SEEDS = 2  # fresh demonstrator draws: the seeds after the training seed
+
+
+def unseen(tm, folders: list[Path]) -> dict:
+    """The touch model's errors on demonstrations it was not trained on (`folders`: the
+    touch's folder in each fresh draw), pooled."""
+    trajs = np.concatenate([touch_demos(load_folder(f)).trajectories for f in folders])
+    e = demonstration_errors(tm.net, trajs, tm.scale, tm.latent_mean)
+    r, z = e["reconstruction"], e["z_mean"]
+    return {
+        "demonstrations": e["demonstrations"],
+        "position_rmse_m": r["position_rmse_m"],
+        "force_rmse_n": r["force_rmse_n"],
+        "z_mean_position_rmse_m": z["position_rmse_m"],
+        "z_mean_force_rmse_n": z["force_rmse_n"],
+    }
+
+
+def touch(data: Path, name: str, fresh: list[Path]) -> dict:
     tm = touch_model(name)
     demos = touch_demos(load_folder(data / "touch" / name))
     lo, hi = tm.length_range_m
@@ -81,6 +103,7 @@ def touch(data: Path, name: str) -> dict:
         "active_latent_dims": metrics.get("active_units"),
         "heldout_rotation_z_mean_position_rmse_m": z_mean.get("position_rmse_m"),
         "heldout_rotation_z_mean_force_rmse_n": z_mean.get("force_rmse_n"),
+        "unseen_demonstrations": unseen(tm, [d / "touch" / name for d in fresh]),
         **force_drift_floor(name),
         "position_scale_m": POSITION_SCALE_M,
     }
@@ -125,10 +148,15 @@ def main() -> int:
     training = json.loads(summary_path.read_text()) if summary_path.exists() else {}
     seed = training.get("seed", 0)
     with tempfile.TemporaryDirectory() as tmp:
-        data = write_dataset(tmp, seed=seed)
+        data = write_dataset(Path(tmp) / "train", seed=seed)
+        fresh = [
+            write_dataset(Path(tmp) / f"seed{s}", seed=s, letters=())
+            for s in range(seed + 1, seed + 1 + UNSEEN_SEEDS)
+        ]
         result = {
             "stroke_order": stroke_order(data),
-            "touch": {name: touch(data, name) for name in TOUCHES},
+            "touch": {name: touch(data, name, fresh) for name in TOUCHES},
+            "unseen_seeds": list(range(seed + 1, seed + 1 + UNSEEN_SEEDS)),
         }
     result["decode_time_s"] = decode_time()
     models = training.get("models", [])
@@ -159,6 +187,13 @@ def main() -> int:
             f"{t['heldout_rotation_z_mean_force_rmse_n']:.3f} N; force drift "
             f"{t['force_drift_rms_n']:.3f} N, {t['force_drift_after_offset_and_trend_rms_n']:.3f} N "
             f"after offset and trend"
+        )
+        u = t["unseen_demonstrations"]
+        print(
+            f"{'':>15}  {u['demonstrations']} demonstrations never seen: "
+            f"{u['position_rmse_m'] * 1e3:.2f} mm / {u['force_rmse_n']:.3f} N reconstructed, "
+            f"{u['z_mean_position_rmse_m'] * 1e3:.2f} mm / {u['z_mean_force_rmse_n']:.3f} N "
+            "from z at the training mean"
         )
     print(
         "decode time per letter [ms]:",

@@ -178,6 +178,13 @@ class TouchDemos:
     def angles_rad(self) -> np.ndarray:
         return np.arctan2(self.trajectories[:, -1, 1], self.trajectories[:, -1, 0])
 
+    def subset(self, idx) -> TouchDemos:
+        """The demonstrations at the indices `idx`, in that order."""
+        idx = np.asarray(idx, dtype=int)
+        return TouchDemos(
+            self.trajectories[idx], self.durations_s[idx], tuple(self.sources[i] for i in idx)
+        )
+
 
 def touch_demos(recs: list[Recording], n: int = 100) -> TouchDemos:
     trajs, durations = [], []

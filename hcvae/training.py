@@ -399,6 +399,31 @@ def touch_errors(
     return out
 
 
+def demonstration_errors(
+    model: TouchCVAE,
+    trajectories: np.ndarray,
+    scale: np.ndarray,
+    latent_mean: np.ndarray,
+    rotation_step_deg: float = 20.0,
+) -> dict:
+    """A touch model's errors in SI units on demonstrations (R, N, 3), offset as
+    `touch_demos` gives them, each rotated into the directions of the held-out rotations
+    (`train_touch`: half a step past the training steps), so that on the training
+    demonstrations this is the held-out-rotations figure: ``reconstruction``, each decoded
+    from its own encoding, and ``z_mean``, each decoded from the training encodings' mean
+    (what a latent that knows nothing of the demonstration gives). On demonstrations the
+    model was not trained on, the first is its generalisation error, and the gap between
+    the two is what the latent learned that carries over to them."""
+    rotated = rotation_augment(np.asarray(trajectories), rotation_step_deg, rotation_step_deg / 2)
+    x = torch.as_tensor(rotated / scale, dtype=torch.float32)
+    z = torch.as_tensor(np.asarray(latent_mean), dtype=torch.float32).expand(len(x), -1)
+    return {
+        "demonstrations": len(trajectories),
+        "reconstruction": touch_errors(model, x, scale),
+        "z_mean": touch_errors(model, x, scale, z=z),
+    }
+
+
 def _recalibrate_latent_norm(model: TouchCVAE, x: torch.Tensor) -> None:
     """Sets the latent BatchNorm's statistics to those of the whole training set (its
     running averages only follow the last few dozen batches)."""
@@ -532,6 +557,78 @@ def train_touch(
         "force_change_range_n": force_change_range(demos),
     }
     return TrainResult(model, norm, _latent_stats(mu), history, metrics, time.perf_counter() - t0)
+
+
+def fold_split(count: int, folds: int, seed: int = 0) -> list[np.ndarray]:
+    """The indices of `count` demonstrations, shuffled by `seed` and cut into `folds`
+    held-out folds of (nearly) equal size, for cross-validation: every demonstration is
+    held out exactly once, and each training set keeps at least two."""
+    if folds < 2:
+        raise ValueError(f"cross-validation needs at least 2 folds, got {folds}")
+    largest = math.ceil(count / folds)
+    if folds > count or count - largest < 2:
+        raise ValueError(
+            f"{count} demonstrations are too few for {folds} folds "
+            "(each fold needs one to hold out and the rest two or more to train on)"
+        )
+    order = np.random.default_rng(seed).permutation(count)
+    return [np.sort(f) for f in np.array_split(order, folds)]
+
+
+def train_without_fold(
+    demos: TouchDemos,
+    fold: int,
+    folds: int,
+    *,
+    schedule: Schedule = TOUCH_SCHEDULES["fast"],
+    seed: int = 0,
+    config: TouchCVAEConfig | None = None,
+    progress: bool = False,
+) -> dict:
+    """One fold of a touch's cross-validation: CVAE_traj trained as `train_touch` trains
+    it, on the demonstrations outside fold `fold` of `fold_split(len, folds, seed)`, then
+    scored on the fold's demonstrations, which neither its training nor its early
+    stopping saw (`demonstration_errors`). The training's own figures (its training set
+    and held-out rotations) are returned beside them."""
+    held = fold_split(len(demos.trajectories), folds, seed)[fold]
+    kept = np.setdiff1d(np.arange(len(demos.trajectories)), held)
+    result = train_touch(
+        demos.subset(kept),
+        schedule=schedule,
+        seed=seed,
+        config=config,
+        progress=progress,
+        desc=f"CVAE_traj fold {fold + 1}/{folds}",
+    )
+    scale = np.asarray(result.normalization["scale"])
+    unseen = demonstration_errors(
+        result.model, demos.trajectories[held], scale, np.asarray(result.latent["mean"])
+    )
+    return {
+        "fold": fold,
+        "held_out": [demos.sources[i] for i in held],
+        "train": result.metrics["train"],
+        "heldout_rotations": result.metrics["heldout_rotations"],
+        "unseen": unseen,
+        "best_step": result.metrics["best_step"],
+        "wall_time_s": result.wall_time_s,
+    }
+
+
+def pool_folds(folds: list[dict]) -> dict:
+    """The folds' errors on their unseen demonstrations, pooled over every demonstration
+    (each fold's RMSE weighted by its number of demonstrations), and the worst fold's."""
+    counts = np.array([f["unseen"]["demonstrations"] for f in folds], dtype=float)
+    out = {"demonstrations": int(counts.sum())}
+    for decoded in ("reconstruction", "z_mean"):
+        for key in ("position_rmse_m", "force_rmse_n"):
+            values = np.array([f["unseen"][decoded][key] for f in folds])
+            out[f"{decoded}_{key}"] = float(np.sqrt(np.sum(counts * values**2) / counts.sum()))
+            out[f"{decoded}_{key}_worst_fold"] = float(values.max())
+    for figure in ("train", "heldout_rotations"):
+        for key in ("position_rmse_m", "force_rmse_n"):
+            out[f"{figure}_{key}_mean"] = float(np.mean([f[figure][key] for f in folds]))
+    return out
 
 
 def force_change_range(demos) -> list[float]:

@@ -1,0 +1,111 @@
+"""Model level: cross-validation on demonstrations never seen (hcvae.training's folds and
+bench/bench_unseen.py's bookkeeping)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from hcvae.models import TouchCVAEConfig
+from hcvae.preprocess import touch_demos
+from hcvae.recording import load_folder
+from hcvae.training import (
+    TOUCH_SCHEDULES,
+    demonstration_errors,
+    fold_split,
+    pool_folds,
+    train_without_fold,
+)
+
+TINY = dataclasses.replace(TOUCH_SCHEDULES["fast"], steps=40, eval_every=20, lr=3e-3, bf16=False)
+
+
+@pytest.fixture(scope="module")
+def bench(load_bench):
+    return load_bench("bench_unseen")
+
+
+def test_every_demonstration_is_held_out_exactly_once():
+    folds = fold_split(11, 5, seed=3)
+    assert [len(f) for f in folds] == [3, 2, 2, 2, 2]
+    assert sorted(np.concatenate(folds).tolist()) == list(range(11))
+    assert [f.tolist() for f in fold_split(11, 5, seed=3)] == [f.tolist() for f in folds]
+    assert [f.tolist() for f in fold_split(11, 5, seed=4)] != [f.tolist() for f in folds]
+    with pytest.raises(ValueError, match="at least 2 folds"):
+        fold_split(10, 1)
+    with pytest.raises(ValueError, match="too few"):
+        fold_split(3, 2)  # a fold of 2 would leave one to train on
+    with pytest.raises(ValueError, match="too few"):
+        fold_split(4, 5)
+
+
+def test_a_fold_trains_without_its_demonstrations_and_scores_on_them(dataset):
+    demos = touch_demos(load_folder(dataset / "touch" / "pen-short"))
+    held = fold_split(len(demos.trajectories), 3, seed=0)[1]
+    fold = train_without_fold(demos, 1, 3, schedule=TINY, seed=0, config=TouchCVAEConfig(hidden=32))
+    assert fold["held_out"] == [demos.sources[i] for i in held]
+    assert fold["unseen"]["demonstrations"] == len(held)
+    for decoded in ("reconstruction", "z_mean"):
+        e = fold["unseen"][decoded]
+        assert 0 < e["position_rmse_m"] < 0.05 and 0 < e["force_rmse_n"] < 10
+
+
+def test_held_out_rotations_score_as_the_training_set_itself(dataset):
+    """Why the unseen figure exists: the encoder is rotation-invariant, so the training
+    demonstrations rotated between the training directions reconstruct as well as the
+    training set; and the unseen figure is the same measure on other demonstrations."""
+    demos = touch_demos(load_folder(dataset / "touch" / "pen-short"))
+    from hcvae.training import train_touch
+
+    r = train_touch(demos, schedule=TINY, seed=0, progress=False, config=TouchCVAEConfig(hidden=32))
+    train, held = r.metrics["train"], r.metrics["heldout_rotations"]
+    for key in ("position_rmse_m", "force_rmse_n"):
+        assert held[key] == pytest.approx(train[key], rel=0.01)
+    scale = np.asarray(r.normalization["scale"])
+    own = demonstration_errors(r.model, demos.trajectories, scale, np.asarray(r.latent["mean"]))
+    assert own["demonstrations"] == len(demos.trajectories)
+    for key in ("position_rmse_m", "force_rmse_n"):
+        assert own["reconstruction"][key] == pytest.approx(held[key], rel=1e-6)
+        assert own["z_mean"][key] == pytest.approx(r.metrics["heldout_rotations_z_mean"][key])
+
+
+def _fold(count, position, force, z_position=1.0, z_force=2.0, fold=0):
+    unseen = {
+        "demonstrations": count,
+        "reconstruction": {"position_rmse_m": position, "force_rmse_n": force},
+        "z_mean": {"position_rmse_m": z_position, "force_rmse_n": z_force},
+    }
+    figures = {"position_rmse_m": 0.1, "force_rmse_n": 0.2}
+    return {"fold": fold, "unseen": unseen, "train": figures, "heldout_rotations": figures}
+
+
+def test_folds_pool_over_every_demonstration():
+    pooled = pool_folds([_fold(3, 1.0, 0.0), _fold(1, 3.0, 4.0)])
+    assert pooled["demonstrations"] == 4
+    assert pooled["reconstruction_position_rmse_m"] == pytest.approx(np.sqrt((3 + 9) / 4))
+    assert pooled["reconstruction_force_rmse_n"] == pytest.approx(np.sqrt(16 / 4))
+    assert pooled["reconstruction_position_rmse_m_worst_fold"] == 3.0
+    assert pooled["z_mean_force_rmse_n"] == pytest.approx(2.0)
+    assert pooled["heldout_rotations_position_rmse_m_mean"] == pytest.approx(0.1)
+
+
+def test_bad_arguments_are_one_line_and_exit_2(bench, dataset, tmp_path, capsys):
+    out = tmp_path / "unseen.json"
+    data = ["--data", str(dataset)]
+    assert bench.main([*data, "--folds", "1", "--out", str(out)]) == 2
+    assert bench.main([*data, "--touches", "no-such", "--out", str(out)]) == 2
+    assert bench.main(["--data", str(tmp_path / "none"), "--out", str(out)]) == 2
+    # the fixture's 9 demonstrations of a touch cannot make 10 folds
+    assert bench.main([*data, "--folds", "10", "--out", str(out)]) == 2
+    assert bench.main([*data, "--steps", "0", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 5 and all(line.startswith("error: ") for line in err), err
+    assert "at least 2 folds" in err[0] and "unknown touch 'no-such'" in err[1]
+    assert "too few" in err[3] and "--steps" in err[4]
+    assert not out.exists()
+
+
+def test_a_summary_judges_the_pooled_unseen_figure_against_the_targets(bench):
+    ok = bench.summarize("t", [_fold(2, 4e-4, 0.04)], {})
+    over = bench.summarize("t", [_fold(2, 4e-4, 0.04), _fold(2, 6e-4, 0.04, fold=1)], {})
+    assert ok["unseen_meets_targets"] and not over["unseen_meets_targets"]
