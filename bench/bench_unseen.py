@@ -11,13 +11,21 @@ encodings' mean (a latent that knows nothing of the demonstration). Reported per
 pooled over every demonstration, beside the training's own figures and the targets the
 training is judged on (0.5 mm, 0.05 N).
 
-Without --data the built-in demonstrator's data for --seed is used, trained with the
-shipped recipe; a user's folder (``DIR/touch/<name>/*.csv``, as `hcvae-train` reads it)
-trains with the fast schedule. Each fold trains one model, so a run costs K trainings of
-each touch, one per core at one thread (Ray: `--address` runs them on a cluster).
+Without --data the built-in demonstrator's data for --seed is used (`--repetitions` of
+each touch at each of its directions; its own default is 10), trained with the shipped
+recipe; a user's folder (``DIR/touch/<name>/*.csv``, as `hcvae-train` reads it) trains with
+the fast schedule. Each fold trains one model, so a run costs K trainings of each touch,
+one per core at one thread (Ray: `--address` runs them on a cluster).
+
+With the demonstrator, `--fresh K` replaces the folds: each touch is trained once on all
+of the seed's demonstrations and scored on K fresh draws (seeds --seed + 1 .. + K, at the
+demonstrator's default repetitions), which is how the shipped models are scored by
+bench/bench_learning.py; with `--repetitions` it asks how many demonstrations a touch
+needs.
 
 Usage: .venv/bin/python bench/bench_unseen.py [--data DIR] [--touches all|NAME,...]
-       [--folds 5] [--seed 0] [--steps N] [--address RAY] [--out bench/results/unseen.json]
+       [--folds 5 | --fresh K] [--repetitions R] [--seed 0] [--steps N] [--address RAY]
+       [--out bench/results/unseen.json]
 """
 
 from __future__ import annotations
@@ -31,22 +39,53 @@ import tempfile
 from datetime import UTC, datetime
 from pathlib import Path
 
+import numpy as np
+
 TARGETS = {"position_m": 5e-4, "force_n": 0.05}
 
 
 def _fold_job(job: dict) -> dict:
     import torch
 
-    from hcvae.training import train_without_fold
+    from hcvae.training import train_and_score, train_without_fold
 
     torch.set_num_threads(1)
+    if "unseen" in job:  # --fresh: all the demonstrations, scored on fresh draws
+        out = train_and_score(
+            job["demos"], job["unseen"], schedule=job["schedule"], seed=job["seed"]
+        )
+        return {"touch": job["touch"], "fold": 0, **out}
     out = train_without_fold(
         job["demos"], job["fold"], job["folds"], schedule=job["schedule"], seed=job["seed"]
     )
     return {"touch": job["touch"], **out}
 
 
-def load_touches(data: Path, names: str) -> dict:
+def fresh_draws(names: list[str], seed: int, count: int) -> dict:
+    """{name: TouchDemos} of `count` fresh demonstrator draws (seeds seed + 1 .. + count),
+    pooled, each source named by its seed and file."""
+    from hcvae.demonstrator import write_dataset
+    from hcvae.preprocess import TouchDemos
+
+    draws = {name: [] for name in names}
+    for s in range(seed + 1, seed + 1 + count):
+        with tempfile.TemporaryDirectory() as tmp:
+            found = load_touches(write_dataset(tmp, seed=s, letters=(), touches=tuple(names)))
+        for name in names:
+            d = found[name]
+            sources = tuple(f"seed{s}/{Path(src).name}" for src in d.sources)
+            draws[name].append(TouchDemos(d.trajectories, d.durations_s, sources))
+    return {
+        name: TouchDemos(
+            np.concatenate([d.trajectories for d in ds]),
+            np.concatenate([d.durations_s for d in ds]),
+            tuple(src for d in ds for src in d.sources),
+        )
+        for name, ds in draws.items()
+    }
+
+
+def load_touches(data: Path, names: str = "all") -> dict:
     """{name: TouchDemos} of the touches named (comma-separated, or "all") in `data`."""
     from hcvae.pipeline import discover
     from hcvae.preprocess import touch_demos
@@ -70,6 +109,7 @@ def summarize(name: str, folds: list[dict], schedule: dict) -> dict:
         "touch": name,
         "schedule": schedule,
         **pooled,
+        "trained_on_mean": float(np.mean([f["trained_on"] for f in folds])),
         "unseen_meets_targets": pooled["reconstruction_position_rmse_m"] <= TARGETS["position_m"]
         and pooled["reconstruction_force_rmse_n"] <= TARGETS["force_n"],
         "folds": sorted(folds, key=lambda f: f["fold"]),
@@ -81,6 +121,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--data", type=Path, default=None, help="default: the demonstrator's")
     parser.add_argument("--touches", default="all", help="all, or names, comma-separated")
     parser.add_argument("--folds", type=int, default=5)
+    parser.add_argument("--fresh", type=int, default=0, help="demonstrator: fresh draws, no folds")
+    parser.add_argument("--repetitions", type=int, default=None, help="demonstrator's, a direction")
     parser.add_argument("--seed", type=int, default=0, help="the folds' shuffle and training")
     parser.add_argument("--steps", type=int, default=None, help="replace the schedule's steps")
     parser.add_argument("--address", default=None, help="a Ray cluster to run the folds on")
@@ -94,9 +136,17 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.steps is not None and args.steps < 1:
             raise ValueError(f"--steps must be at least 1, got {args.steps}")
+        if args.data is not None and (args.fresh or args.repetitions is not None):
+            raise ValueError(
+                "--fresh and --repetitions draw the demonstrator's data: not with --data"
+            )
+        if args.fresh < 0 or (args.repetitions is not None and args.repetitions < 1):
+            raise ValueError("--fresh must be >= 0 and --repetitions >= 1")
+        reps = {} if args.repetitions is None else {"touch_repetitions": args.repetitions}
         with tempfile.TemporaryDirectory() as tmp:
-            data = args.data or write_dataset(tmp, seed=args.seed, letters=())
+            data = args.data or write_dataset(tmp, seed=args.seed, letters=(), **reps)
             touches = load_touches(data, args.touches)
+        fresh = fresh_draws(list(touches), args.seed, args.fresh) if args.fresh else None
         schedules = {
             # the shipped recipe for the demonstrator's touches, as `hcvae-train` has it
             name: model_schedule("touch", "fast", args.steps, job_recipe(name, args.data is None))
@@ -104,7 +154,8 @@ def main(argv: list[str] | None = None) -> int:
         }
         for name, demos in touches.items():
             try:
-                fold_split(len(demos.trajectories), args.folds, args.seed)
+                if fresh is None:
+                    fold_split(len(demos.trajectories), args.folds, args.seed)
             except ValueError as e:
                 raise ValueError(f"touch {name!r}: {e}") from None
     except (ValueError, RecordingError) as e:
@@ -112,18 +163,18 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     from hcvae_app.sweep import map_on_ray
 
-    jobs = [
-        {
-            "touch": name,
-            "demos": demos,
-            "fold": k,
-            "folds": args.folds,
-            "schedule": schedules[name],
-            "seed": args.seed,
-        }
-        for name, demos in touches.items()
-        for k in range(args.folds)
-    ]
+    base = {
+        name: {"touch": name, "demos": d, "schedule": schedules[name], "seed": args.seed}
+        for name, d in touches.items()
+    }
+    if fresh is None:
+        jobs = [
+            {**base[name], "fold": k, "folds": args.folds}
+            for name in touches
+            for k in range(args.folds)
+        ]
+    else:
+        jobs = [{**base[name], "unseen": fresh[name]} for name in touches]
     runs = map_on_ray(_fold_job, jobs, address=args.address, desc="folds")
     results = [
         summarize(name, [r for r in runs if r["touch"] == name], schedule_dict(schedules[name]))
@@ -133,8 +184,13 @@ def main(argv: list[str] | None = None) -> int:
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, {cpu_model()}",
         "command": "bench/bench_unseen.py " + " ".join(sys.argv[1:] if argv is None else argv),
-        "data": str(args.data) if args.data else f"demonstrator, seed {args.seed}",
-        "folds": args.folds,
+        "data": str(args.data)
+        if args.data
+        else f"demonstrator, seed {args.seed}, repetitions {args.repetitions or 'default'}",
+        "unseen": f"fresh draws, seeds {args.seed + 1}..{args.seed + args.fresh}"
+        if fresh
+        else f"{args.folds} folds",
+        "folds": 1 if fresh else args.folds,
         "seed": args.seed,
         "targets": TARGETS,
         "touches": results,
@@ -144,7 +200,8 @@ def main(argv: list[str] | None = None) -> int:
     atomic_write_text(args.out, json.dumps(out, indent=2) + "\n")
     for r in results:
         print(
-            f"{r['touch']:>15}: {r['demonstrations']} unseen demonstrations, "
+            f"{r['touch']:>15}: trained on {r['trained_on_mean']:.0f}, "
+            f"{r['demonstrations']} unseen demonstrations, "
             f"{r['reconstruction_position_rmse_m'] * 1e3:.3f} mm / "
             f"{r['reconstruction_force_rmse_n']:.4f} N reconstructed (worst fold "
             f"{r['reconstruction_position_rmse_m_worst_fold'] * 1e3:.3f} mm / "

@@ -575,6 +575,37 @@ def fold_split(count: int, folds: int, seed: int = 0) -> list[np.ndarray]:
     return [np.sort(f) for f in np.array_split(order, folds)]
 
 
+def train_and_score(
+    train: TouchDemos,
+    unseen: TouchDemos,
+    *,
+    schedule: Schedule = TOUCH_SCHEDULES["fast"],
+    seed: int = 0,
+    config: TouchCVAEConfig | None = None,
+    progress: bool = False,
+    desc: str = "CVAE_traj",
+) -> dict:
+    """CVAE_traj trained on `train` as `train_touch` trains it, then scored on `unseen`,
+    which neither its training nor its early stopping sees (`demonstration_errors`). The
+    training's own figures (its training set and held-out rotations) come beside them."""
+    result = train_touch(
+        train, schedule=schedule, seed=seed, config=config, progress=progress, desc=desc
+    )
+    scale = np.asarray(result.normalization["scale"])
+    scored = demonstration_errors(
+        result.model, unseen.trajectories, scale, np.asarray(result.latent["mean"])
+    )
+    return {
+        "trained_on": len(train.trajectories),
+        "held_out": list(unseen.sources),
+        "train": result.metrics["train"],
+        "heldout_rotations": result.metrics["heldout_rotations"],
+        "unseen": scored,
+        "best_step": result.metrics["best_step"],
+        "wall_time_s": result.wall_time_s,
+    }
+
+
 def train_without_fold(
     demos: TouchDemos,
     fold: int,
@@ -585,34 +616,20 @@ def train_without_fold(
     config: TouchCVAEConfig | None = None,
     progress: bool = False,
 ) -> dict:
-    """One fold of a touch's cross-validation: CVAE_traj trained as `train_touch` trains
-    it, on the demonstrations outside fold `fold` of `fold_split(len, folds, seed)`, then
-    scored on the fold's demonstrations, which neither its training nor its early
-    stopping saw (`demonstration_errors`). The training's own figures (its training set
-    and held-out rotations) are returned beside them."""
+    """One fold of a touch's cross-validation: `train_and_score` on the demonstrations
+    outside fold `fold` of `fold_split(len, folds, seed)`, scored on the fold's own."""
     held = fold_split(len(demos.trajectories), folds, seed)[fold]
     kept = np.setdiff1d(np.arange(len(demos.trajectories)), held)
-    result = train_touch(
+    scored = train_and_score(
         demos.subset(kept),
+        demos.subset(held),
         schedule=schedule,
         seed=seed,
         config=config,
         progress=progress,
         desc=f"CVAE_traj fold {fold + 1}/{folds}",
     )
-    scale = np.asarray(result.normalization["scale"])
-    unseen = demonstration_errors(
-        result.model, demos.trajectories[held], scale, np.asarray(result.latent["mean"])
-    )
-    return {
-        "fold": fold,
-        "held_out": [demos.sources[i] for i in held],
-        "train": result.metrics["train"],
-        "heldout_rotations": result.metrics["heldout_rotations"],
-        "unseen": unseen,
-        "best_step": result.metrics["best_step"],
-        "wall_time_s": result.wall_time_s,
-    }
+    return {"fold": fold, **scored}
 
 
 def pool_folds(folds: list[dict]) -> dict:

@@ -76,7 +76,13 @@ def _fold(count, position, force, z_position=1.0, z_force=2.0, fold=0):
         "z_mean": {"position_rmse_m": z_position, "force_rmse_n": z_force},
     }
     figures = {"position_rmse_m": 0.1, "force_rmse_n": 0.2}
-    return {"fold": fold, "unseen": unseen, "train": figures, "heldout_rotations": figures}
+    return {
+        "fold": fold,
+        "trained_on": 8,
+        "unseen": unseen,
+        "train": figures,
+        "heldout_rotations": figures,
+    }
 
 
 def test_folds_pool_over_every_demonstration():
@@ -98,10 +104,13 @@ def test_bad_arguments_are_one_line_and_exit_2(bench, dataset, tmp_path, capsys)
     # the fixture's 9 demonstrations of a touch cannot make 10 folds
     assert bench.main([*data, "--folds", "10", "--out", str(out)]) == 2
     assert bench.main([*data, "--steps", "0", "--out", str(out)]) == 2
+    assert bench.main([*data, "--fresh", "2", "--out", str(out)]) == 2
+    assert bench.main(["--repetitions", "0", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 5 and all(line.startswith("error: ") for line in err), err
+    assert len(err) == 7 and all(line.startswith("error: ") for line in err), err
     assert "at least 2 folds" in err[0] and "unknown touch 'no-such'" in err[1]
     assert "too few" in err[3] and "--steps" in err[4]
+    assert "not with --data" in err[5] and "--repetitions" in err[6]
     assert not out.exists()
 
 
@@ -109,3 +118,39 @@ def test_a_summary_judges_the_pooled_unseen_figure_against_the_targets(bench):
     ok = bench.summarize("t", [_fold(2, 4e-4, 0.04)], {})
     over = bench.summarize("t", [_fold(2, 4e-4, 0.04), _fold(2, 6e-4, 0.04, fold=1)], {})
     assert ok["unseen_meets_targets"] and not over["unseen_meets_targets"]
+
+
+@pytest.mark.slow  # Ray and two trainings of Table I's network (make test-slow)
+def test_the_bench_cross_validates_a_users_folder(bench, dataset, tmp_path):
+    import json
+
+    out = tmp_path / "unseen.json"
+    args = ["--data", str(dataset), "--touches", "pen-short", "--folds", "3", "--steps", "3"]
+    assert bench.main([*args, "--out", str(out)]) == 0
+    result = json.loads(out.read_text())
+    (touch,) = result["touches"]
+    assert touch["touch"] == "pen-short" and touch["schedule"]["steps"] == 3
+    assert [f["fold"] for f in touch["folds"]] == [0, 1, 2]
+    held = [s for f in touch["folds"] for s in f["held_out"]]
+    assert len(held) == len(set(held)) == touch["demonstrations"] == 9
+    assert touch["reconstruction_position_rmse_m"] > 0 and touch["z_mean_force_rmse_n"] > 0
+    assert touch["trained_on_mean"] == 6
+
+
+@pytest.mark.slow  # Ray and a training of Table I's network (make test-slow)
+def test_the_bench_scores_the_demonstrators_touch_on_fresh_draws(bench, tmp_path):
+    import json
+
+    from hcvae.demonstrator import TOUCH_ANGLES_DEG, TOUCH_REPETITIONS
+
+    out = tmp_path / "unseen.json"
+    args = ["--touches", "pen-short", "--fresh", "2", "--repetitions", "2", "--steps", "3"]
+    assert bench.main([*args, "--out", str(out)]) == 0
+    (touch,) = json.loads(out.read_text())["touches"]
+    assert touch["trained_on_mean"] == 2 * len(TOUCH_ANGLES_DEG)
+    per_draw = TOUCH_REPETITIONS * len(TOUCH_ANGLES_DEG)
+    assert touch["demonstrations"] == 2 * per_draw
+    (fold,) = touch["folds"]
+    assert [s.split("/")[0] for s in fold["held_out"]] == ["seed1"] * per_draw + [
+        "seed2"
+    ] * per_draw
