@@ -17,7 +17,8 @@ from hcvae.training import (
     train_without_fold,
 )
 
-TINY = dataclasses.replace(TOUCH_SCHEDULES["fast"], steps=40, eval_every=20, lr=3e-3, bf16=False)
+# a few steps: these tests check what is scored on which demonstrations, not how well
+TINY = dataclasses.replace(TOUCH_SCHEDULES["fast"], steps=10, eval_every=10, lr=3e-3, bf16=False)
 
 
 @pytest.fixture(scope="module")
