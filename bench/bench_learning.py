@@ -28,14 +28,13 @@ import time
 from pathlib import Path
 
 import numpy as np
-import torch
 
-from hcvae.demonstrator import TOUCH_STYLES, TOUCHES, drifting_force, write_dataset
+from hcvae.demonstrator import TOUCH_STYLES, TOUCHES, drifting_force, touch_draws, write_dataset
 from hcvae.generate import PRETRAINED_DIR, generate_letter, stroke_order_model, touch_model
 from hcvae.letters import LETTERS
-from hcvae.preprocess import count_cycles, letter_points, rotation_augment, touch_demos
+from hcvae.preprocess import count_cycles, letter_points, touch_demos
 from hcvae.recording import load_folder
-from hcvae.training import POSITION_SCALE_M, demonstration_errors, touch_errors
+from hcvae.training import POSITION_SCALE_M, demonstration_errors
 from hcvae_common.atomic import atomic_write_text
 
 
@@ -55,11 +54,9 @@ def stroke_order(data: Path) -> dict:
 UNSEEN_SEEDS = 2  # fresh demonstrator draws: the seeds after the training seed
 
 
-def unseen(tm, folders: list[Path]) -> dict:
-    """The touch model's errors on demonstrations it was not trained on (`folders`: the
-    touch's folder in each fresh draw), pooled."""
-    trajs = np.concatenate([touch_demos(load_folder(f)).trajectories for f in folders])
-    e = demonstration_errors(tm.net, trajs, tm.scale, tm.latent_mean)
+def unseen(tm, demos) -> dict:
+    """The touch model's errors on demonstrations it was not trained on."""
+    e = demonstration_errors(tm.net, demos.trajectories, tm.scale, tm.latent_mean)
     r, z = e["reconstruction"], e["z_mean"]
     return {
         "demonstrations": e["demonstrations"],
@@ -70,7 +67,7 @@ def unseen(tm, folders: list[Path]) -> dict:
     }
 
 
-def touch(data: Path, name: str, fresh: list[Path]) -> dict:
+def touch(data: Path, name: str, fresh) -> dict:
     tm = touch_model(name)
     demos = touch_demos(load_folder(data / "touch" / name))
     lo, hi = tm.length_range_m
@@ -80,10 +77,8 @@ def touch(data: Path, name: str, fresh: list[Path]) -> dict:
     labels = np.array([[L * np.cos(a), L * np.sin(a), 0.0] for a in angles for L in lengths])
     gen = tm.decode(labels)
     end_err = np.linalg.norm(gen[:, -1, :2] - labels[:, :2], axis=1)
-    held = rotation_augment(demos.trajectories, 20.0, phase_deg=10.0)
-    scale = tm.scale
-    x = torch.as_tensor(held / scale, dtype=torch.float32)
-    recon = touch_errors(tm.net, x, scale)
+    recon = demonstration_errors(tm.net, demos.trajectories, tm.scale, tm.latent_mean)
+    recon = recon["reconstruction"]  # the held-out rotations
     metrics = tm.checkpoint.provenance.get("metrics", {})
     z_mean = metrics.get("heldout_rotations_z_mean", {})
     demo_cycles = [count_cycles(t) for t in demos.trajectories]
@@ -103,7 +98,7 @@ def touch(data: Path, name: str, fresh: list[Path]) -> dict:
         "active_latent_dims": metrics.get("active_units"),
         "heldout_rotation_z_mean_position_rmse_m": z_mean.get("position_rmse_m"),
         "heldout_rotation_z_mean_force_rmse_n": z_mean.get("force_rmse_n"),
-        "unseen_demonstrations": unseen(tm, [d / "touch" / name for d in fresh]),
+        "unseen_demonstrations": unseen(tm, fresh[name]),
         **force_drift_floor(name),
         "position_scale_m": POSITION_SCALE_M,
     }
@@ -148,11 +143,8 @@ def main() -> int:
     training = json.loads(summary_path.read_text()) if summary_path.exists() else {}
     seed = training.get("seed", 0)
     with tempfile.TemporaryDirectory() as tmp:
-        data = write_dataset(Path(tmp) / "train", seed=seed)
-        fresh = [
-            write_dataset(Path(tmp) / f"seed{s}", seed=s, letters=())
-            for s in range(seed + 1, seed + 1 + UNSEEN_SEEDS)
-        ]
+        data = write_dataset(tmp, seed=seed)
+        fresh = touch_draws(range(seed + 1, seed + 1 + UNSEEN_SEEDS), TOUCHES)
         result = {
             "stroke_order": stroke_order(data),
             "touch": {name: touch(data, name, fresh) for name in TOUCHES},

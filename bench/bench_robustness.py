@@ -42,10 +42,9 @@ import torch
 
 from hcvae.demonstrator import LETTERS, TOUCH_STYLES
 from hcvae.pipeline import cpu_model, job_recipe, model_schedule, select, train_models
-from hcvae.training import schedule_dict
+from hcvae.training import QUALITY_TARGETS, schedule_dict
 from hcvae_common.atomic import atomic_write_text
 
-TARGETS = {"position_m": 5e-4, "force_n": 0.05, "endpoint_m": 2e-3}
 # the matrix the targets are judged on (issue 15), whatever one run of the bench trains
 MATRIX_SEEDS, MATRIX_THREADS = (0, 1, 2), (1, 2)
 # the built-in demonstrator's models, by group (as `hcvae.pipeline.discover` finds them)
@@ -105,9 +104,9 @@ def summarize(runs: list[dict], seeds: list[int], thread_counts: list[int]) -> d
                 "mean": float(values.mean()),
                 "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0,
                 "worst": float(values.max()),
-                "target": TARGETS[key],
-                "met_so_far": bool(values.max() <= TARGETS[key]),
-                "met_in_worst_case": bool(complete and values.max() <= TARGETS[key]),
+                "target": QUALITY_TARGETS[key],
+                "met_so_far": bool(values.max() <= QUALITY_TARGETS[key]),
+                "met_in_worst_case": bool(complete and values.max() <= QUALITY_TARGETS[key]),
             }
         out[name] = per
     return out

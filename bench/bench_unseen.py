@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-TARGETS = {"position_m": 5e-4, "force_n": 0.05}
+from hcvae.training import QUALITY_TARGETS
 
 
 def _fold_job(job: dict) -> dict:
@@ -59,30 +59,6 @@ def _fold_job(job: dict) -> dict:
         job["demos"], job["fold"], job["folds"], schedule=job["schedule"], seed=job["seed"]
     )
     return {"touch": job["touch"], **out}
-
-
-def fresh_draws(names: list[str], seed: int, count: int) -> dict:
-    """{name: TouchDemos} of `count` fresh demonstrator draws (seeds seed + 1 .. + count),
-    pooled, each source named by its seed and file."""
-    from hcvae.demonstrator import write_dataset
-    from hcvae.preprocess import TouchDemos
-
-    draws = {name: [] for name in names}
-    for s in range(seed + 1, seed + 1 + count):
-        with tempfile.TemporaryDirectory() as tmp:
-            found = load_touches(write_dataset(tmp, seed=s, letters=(), touches=tuple(names)))
-        for name in names:
-            d = found[name]
-            sources = tuple(f"seed{s}/{Path(src).name}" for src in d.sources)
-            draws[name].append(TouchDemos(d.trajectories, d.durations_s, sources))
-    return {
-        name: TouchDemos(
-            np.concatenate([d.trajectories for d in ds]),
-            np.concatenate([d.durations_s for d in ds]),
-            tuple(src for d in ds for src in d.sources),
-        )
-        for name, ds in draws.items()
-    }
 
 
 def load_touches(data: Path, names: str = "all") -> dict:
@@ -110,8 +86,9 @@ def summarize(name: str, folds: list[dict], schedule: dict) -> dict:
         "schedule": schedule,
         **pooled,
         "trained_on_mean": float(np.mean([f["trained_on"] for f in folds])),
-        "unseen_meets_targets": pooled["reconstruction_position_rmse_m"] <= TARGETS["position_m"]
-        and pooled["reconstruction_force_rmse_n"] <= TARGETS["force_n"],
+        "unseen_meets_targets": pooled["reconstruction_position_rmse_m"]
+        <= QUALITY_TARGETS["position_m"]
+        and pooled["reconstruction_force_rmse_n"] <= QUALITY_TARGETS["force_n"],
         "folds": sorted(folds, key=lambda f: f["fold"]),
     }
 
@@ -128,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--address", default=None, help="a Ray cluster to run the folds on")
     parser.add_argument("--out", type=Path, default=Path("bench/results/unseen.json"))
     args = parser.parse_args(argv)
-    from hcvae.demonstrator import write_dataset
+    from hcvae.demonstrator import touch_draws, write_dataset
     from hcvae.pipeline import cpu_model, job_recipe, model_schedule
     from hcvae.recording import RecordingError
     from hcvae.training import fold_split, schedule_dict
@@ -146,7 +123,11 @@ def main(argv: list[str] | None = None) -> int:
         with tempfile.TemporaryDirectory() as tmp:
             data = args.data or write_dataset(tmp, seed=args.seed, letters=(), **reps)
             touches = load_touches(data, args.touches)
-        fresh = fresh_draws(list(touches), args.seed, args.fresh) if args.fresh else None
+        fresh = (
+            touch_draws(range(args.seed + 1, args.seed + 1 + args.fresh), tuple(touches))
+            if args.fresh
+            else None
+        )
         schedules = {
             # the shipped recipe for the demonstrator's touches, as `hcvae-train` has it
             name: model_schedule("touch", "fast", args.steps, job_recipe(name, args.data is None))
@@ -192,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
         else f"{args.folds} folds",
         "folds": 1 if fresh else args.folds,
         "seed": args.seed,
-        "targets": TARGETS,
+        "targets": {k: QUALITY_TARGETS[k] for k in ("position_m", "force_n")},
         "touches": results,
     }
     from hcvae_common.atomic import atomic_write_text

@@ -22,6 +22,7 @@ The layout written by `write_dataset`:
 from __future__ import annotations
 
 import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -282,3 +283,27 @@ def write_dataset(
                 path = out / "touch" / name / f"{name}_a{int(angle):03d}_{rep:02d}.csv"
                 save_recording(path, touch_recording(style, angle, rng))
     return out
+
+
+def touch_draws(
+    seeds,
+    touches: tuple[str, ...] = tuple(TOUCH_STYLES),
+    touch_repetitions: int = TOUCH_REPETITIONS,
+) -> dict:
+    """{touch: TouchDemos} of the demonstrator's draws for `seeds`, pooled in seed order,
+    each source named ``seed<S>/<file>``: written and read back as `write_dataset` and
+    `hcvae-train` do, so the demonstrations are those a training on that seed sees."""
+    from hcvae.preprocess import TouchDemos, touch_demos
+    from hcvae.recording import load_folder
+
+    parts = {name: [] for name in touches}
+    for seed in seeds:
+        with tempfile.TemporaryDirectory() as tmp:
+            data = write_dataset(
+                tmp, seed=seed, letters=(), touches=touches, touch_repetitions=touch_repetitions
+            )
+            for name in touches:
+                d = touch_demos(load_folder(data / "touch" / name))
+                sources = tuple(f"seed{seed}/{Path(src).name}" for src in d.sources)
+                parts[name].append(TouchDemos(d.trajectories, d.durations_s, sources))
+    return {name: TouchDemos.concatenate(p) for name, p in parts.items()}

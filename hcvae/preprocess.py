@@ -178,6 +178,15 @@ class TouchDemos:
     def angles_rad(self) -> np.ndarray:
         return np.arctan2(self.trajectories[:, -1, 1], self.trajectories[:, -1, 0])
 
+    @staticmethod
+    def concatenate(parts: list[TouchDemos]) -> TouchDemos:
+        """The demonstrations of `parts`, one after another."""
+        return TouchDemos(
+            np.concatenate([d.trajectories for d in parts]),
+            np.concatenate([d.durations_s for d in parts]),
+            tuple(src for d in parts for src in d.sources),
+        )
+
     def subset(self, idx) -> TouchDemos:
         """The demonstrations at the indices `idx`, in that order."""
         idx = np.asarray(idx, dtype=int)

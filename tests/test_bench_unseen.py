@@ -2,6 +2,7 @@
 bench/bench_unseen.py's bookkeeping)."""
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -40,11 +41,25 @@ def test_every_demonstration_is_held_out_exactly_once():
         fold_split(4, 5)
 
 
+def test_demonstrator_draws_are_the_files_a_training_reads(dataset):
+    from hcvae.demonstrator import touch_draws
+
+    draws = touch_draws([7, 8], ("pen-short",), touch_repetitions=3)["pen-short"]
+    seed7 = touch_demos(load_folder(dataset / "touch" / "pen-short"))  # the fixture: seed 7
+    n = len(seed7.trajectories)
+    assert len(draws.trajectories) == 2 * n
+    np.testing.assert_array_equal(draws.trajectories[:n], seed7.trajectories)
+    assert not np.allclose(draws.trajectories[n:], seed7.trajectories)
+    assert draws.sources[0] == "seed7/" + Path(seed7.sources[0]).name
+    assert draws.sources[n].startswith("seed8/")
+
+
 def test_a_fold_trains_without_its_demonstrations_and_scores_on_them(dataset):
     demos = touch_demos(load_folder(dataset / "touch" / "pen-short"))
     held = fold_split(len(demos.trajectories), 3, seed=0)[1]
     fold = train_without_fold(demos, 1, 3, schedule=TINY, seed=0, config=TouchCVAEConfig(hidden=32))
     assert fold["held_out"] == [demos.sources[i] for i in held]
+    assert fold["trained_on"] == len(demos.trajectories) - len(held)
     assert fold["unseen"]["demonstrations"] == len(held)
     for decoded in ("reconstruction", "z_mean"):
         e = fold["unseen"][decoded]
