@@ -41,7 +41,15 @@ import numpy as np
 import torch
 
 from hcvae.demonstrator import LETTERS, TOUCH_STYLES
-from hcvae.pipeline import cpu_model, job_recipe, model_schedule, select, train_models
+from hcvae.models import TouchCVAEConfig
+from hcvae.pipeline import (
+    cpu_model,
+    job_recipe,
+    model_schedule,
+    select,
+    touch_model_config,
+    train_models,
+)
 from hcvae.training import QUALITY_TARGETS, schedule_dict
 from hcvae_common.atomic import atomic_write_text
 
@@ -58,12 +66,14 @@ def figures(model: dict) -> dict:
     return {"endpoint_m": model["zero_latent_max_endpoint_error_m"]}
 
 
-def recipe(group: str, name: str, touch_schedule: dict | None) -> dict:
+def recipe(
+    group: str, name: str, touch_schedule: dict | None, touch_config: dict | None = None
+) -> dict:
     """The schedule `name` trains with in this bench (the shipped recipe, with the
-    bench's `--touch-schedule` changes), as saved in each cell."""
-    return schedule_dict(
-        model_schedule(group, "fast", None, job_recipe(name, True, touch_schedule))
-    )
+    bench's `--touch-schedule` changes), as saved in each cell; a touch's network changes
+    (`--touch-config`) beside it, under "model"."""
+    out = schedule_dict(model_schedule(group, "fast", None, job_recipe(name, True, touch_schedule)))
+    return {**out, "model": dict(touch_config)} if touch_config and group != "letters" else out
 
 
 def cell_dir(root: Path, seed: int, threads: int, cpu: str) -> Path:
@@ -118,7 +128,9 @@ def check_recipes(runs: list[dict], wanted: dict[str, dict], source: Path) -> No
     for r in runs:
         for name, sched in r.get("schedules", {}).items():
             if name in wanted and sched != wanted[name]:
-                changed = sorted(k for k in wanted[name] if sched.get(k) != wanted[name][k])
+                changed = sorted(
+                    k for k in {*wanted[name], *sched} if sched.get(k) != wanted[name].get(k)
+                )
                 raise ValueError(
                     f"{source}: {name} (seed {r['seed']}, {r['threads']} thread(s)) was trained "
                     f"with another recipe ({', '.join(changed)} differ); use another --out"
@@ -141,6 +153,13 @@ def main() -> None:
         default=None,
         help='changes to the touch schedule, as JSON, e.g. \'{"lr": 0.001, "steps": 2000}\' '
         "(the recipe experiments of docs/DESIGN.md)",
+    )
+    parser.add_argument(
+        "--touch-config",
+        type=json.loads,
+        default=None,
+        help="changes to CVAE_traj's network (TouchCVAEConfig fields), as JSON, e.g. "
+        "'{\"encoder_frames_per_step\": 10}'",
     )
     parser.add_argument("--out", type=Path, default=Path("bench/results/robustness.json"))
     parser.add_argument(
@@ -169,9 +188,13 @@ def main() -> None:
         seeds = [int(s) for s in args.seeds.split(",")]
         thread_counts = [int(t) for t in args.threads.split(",")]
         selected = select(DEMONSTRATOR_MODELS, args.models)
+        touch_model_config(TouchCVAEConfig().seq_len, args.touch_config)
     except ValueError as e:
         sys.exit(f"bench_robustness: {e}")
-    wanted = {name: recipe(group, name, args.touch_schedule) for group, name in selected}
+    wanted = {
+        name: recipe(group, name, args.touch_schedule, args.touch_config)
+        for group, name in selected
+    }
     cores = os.cpu_count() or 1
     cpu = cpu_model()
     out = {
@@ -190,9 +213,10 @@ def main() -> None:
     out["commands"].append(
         " ".join(["bench/bench_robustness.py", *sys.argv[1:]]) + f"  # {out['date']}, {cpu}"
     )
-    if args.shipped is not None and args.touch_schedule:
+    if args.shipped is not None and (args.touch_schedule or args.touch_config):
         sys.exit(
-            "bench_robustness: --shipped is a run of the shipped recipe; not with --touch-schedule"
+            "bench_robustness: --shipped is a run of the shipped recipe; not with "
+            "--touch-schedule or --touch-config"
         )
     if args.shipped is not None:
         shipped = json.loads(args.shipped.read_text())
@@ -245,6 +269,7 @@ def main() -> None:
                     threads=threads,
                     progress=False,
                     touch_schedule=args.touch_schedule,
+                    touch_config=args.touch_config,
                 )
                 wall = time.perf_counter() - t0
             run["wall_time_s"] += wall

@@ -75,6 +75,13 @@ class TouchCVAEConfig:
     latent_batchnorm: batch normalisation, without affine parameters, of the posterior
         mean (BN-VAE, Zhu et al. 2020): the mean's spread over a batch is held at 1, so
         the KL of eq. (3) cannot reach 0 and the posterior cannot collapse.
+    encoder_frames_per_step: samples that one step of the encoder's LSTM reads, side by
+        side: Tacotron's reduction factor (Wang et al. 2017), on the encoder only. 1 is
+        Table I, one step a sample. At r the encoder runs N / r steps of the same 2 x 256
+        LSTM, about half a training step's arithmetic less at r = 10 (the decoder, which
+        writes the touch, keeps one step a sample: at 2 or more samples a step it missed
+        the position target; docs/DESIGN.md, "Fewer LSTM steps"). N must be a multiple
+        of it.
     """
 
     seq_len: int = 100  # N
@@ -87,18 +94,25 @@ class TouchCVAEConfig:
     time_features: int = 8  # sin/cos of 2*pi*k*tau, k = 1..8, beside tau in the decoder input
     encoder_chord_frame: bool = True
     latent_batchnorm: bool = True
+    encoder_frames_per_step: int = 1  # Table I
 
     # what checkpoints written before a field existed were trained with
     LEGACY_DEFAULTS = {"encoder_chord_frame": False, "latent_batchnorm": False}
 
     def __post_init__(self):
-        for name in ("seq_len", "channels", "hidden", "layers", "latent_dim", "fnn_hidden"):
+        names = ("seq_len", "channels", "hidden", "layers", "latent_dim", "fnn_hidden")
+        for name in (*names, "encoder_frames_per_step"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.time_features < 0:
             raise ValueError(f"time_features must be >= 0, got {self.time_features}")
         if self.seq_len < 2:
             raise ValueError("seq_len must be >= 2")
+        if self.seq_len % self.encoder_frames_per_step:
+            raise ValueError(
+                f"seq_len {self.seq_len} is not a multiple of encoder_frames_per_step "
+                f"{self.encoder_frames_per_step}"
+            )
         if self.encoder_chord_frame and self.channels != 3:
             raise ValueError("encoder_chord_frame needs channels == 3 (x, y, fz)")
 
@@ -174,7 +188,8 @@ class TouchCVAE(nn.Module):
         super().__init__()
         self.config = c = config
         n_label = 2 if c.encoder_chord_frame else c.channels  # label as the encoder sees it
-        self.encoder = nn.LSTM(c.channels + n_label, c.hidden, c.layers, batch_first=True)
+        frames = c.encoder_frames_per_step
+        self.encoder = nn.LSTM(frames * c.channels + n_label, c.hidden, c.layers, batch_first=True)
         self.to_latent = _fnn(c.hidden + n_label, c.fnn_hidden, 2 * c.latent_dim)
         self.latent_norm = (
             nn.BatchNorm1d(c.latent_dim, affine=False) if c.latent_batchnorm else nn.Identity()
@@ -216,7 +231,9 @@ class TouchCVAE(nn.Module):
         b, n, _ = x.shape
         if self.config.encoder_chord_frame:
             x, label = self.chord_frame(x, label)
-        inp = torch.cat([x, label[:, None].expand(b, n, -1)], dim=-1)
+        steps = n // self.config.encoder_frames_per_step
+        x = x.reshape(b, steps, -1)  # each step's samples side by side, in time order
+        inp = torch.cat([x, label[:, None].expand(b, steps, -1)], dim=-1)
         _, (h, _) = self.encoder(inp)
         mu, logvar = self.to_latent(torch.cat([h[-1], label], -1)).float().chunk(2, dim=-1)
         return self.latent_norm(mu), logvar

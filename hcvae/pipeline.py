@@ -32,6 +32,7 @@ from hcvae.checkpoint import save_checkpoint
 from hcvae.data_report import ModelReport, inspect_folder, inspect_model
 from hcvae.demonstrator import write_dataset
 from hcvae.importers import read_import_record
+from hcvae.models import TouchCVAEConfig
 from hcvae.plots import plot_data_report, plot_loss_curves
 from hcvae.preprocess import letter_lines, touch_demos
 from hcvae.recording import RecordingError, load_folder
@@ -197,13 +198,15 @@ def train_one(
     data_summary: dict | None = None,
     method: str = "cvae",
     recipe: dict | None = None,
+    touch_config: dict | None = None,
 ) -> dict:
     """Trains on `recordings` (from `load_folder`), saves the checkpoint and its
     loss-curve figure; returns the metrics.
 
     `recipe` (the shipped recipe's, `SHIPPED_RECIPE`) changes the schedule's fields, and
-    `steps`, if given, then replaces its number of steps; `tool` is the tool a touch was
-    demonstrated with, recorded in its checkpoint."""
+    `steps`, if given, then replaces its number of steps; `touch_config` changes
+    CVAE_traj's `TouchCVAEConfig` fields (saved in its checkpoint); `tool` is the tool a
+    touch was demonstrated with, recorded in its checkpoint."""
     recs = recordings
     if group == "touch" and method != "cvae":  # a movement-primitive baseline: seconds
         model = fit_baseline(method, touch_demos(recs), name=name, tool=tool)
@@ -229,10 +232,12 @@ def train_one(
         kind, fname, title = "stroke_order", f"point_{name}", f"VAE_point '{name}'"
     else:
         sched = model_schedule(group, schedule, steps, recipe)
+        demos = touch_demos(recs)
         result = train_touch(
-            touch_demos(recs),
+            demos,
             schedule=sched,
             seed=seed,
+            config=touch_model_config(demos.trajectories.shape[1], touch_config),
             progress=progress,
             desc=f"CVAE_traj {name}",
         )
@@ -297,6 +302,22 @@ def model_schedule(
     return base if steps is None else dataclasses.replace(base, steps=steps, epochs=0)
 
 
+def touch_model_config(seq_len: int, changes: dict | None = None) -> TouchCVAEConfig:
+    """CVAE_traj's configuration for demonstrations of `seq_len` samples: the defaults
+    (Table I), with `changes` (`TouchCVAEConfig` fields). Raises ValueError on an unknown
+    field or a value the configuration refuses."""
+    changes = dict(changes or {})
+    fields = {f.name for f in dataclasses.fields(TouchCVAEConfig)}
+    unknown = sorted(set(changes) - fields)
+    if unknown or "seq_len" in changes:
+        bad = ", ".join(unknown) or "seq_len (set by the demonstrations)"
+        raise ValueError(f"unknown touch model field(s): {bad}")
+    try:
+        return TouchCVAEConfig(seq_len=seq_len, **changes)
+    except TypeError as e:  # a value of the wrong type, e.g. a string for a width
+        raise ValueError(f"touch model config {changes}: {e}") from None
+
+
 def job_recipe(name: str, shipped_recipe: bool, touch_schedule: dict | None = None) -> dict:
     """A touch's changes to its schedule: the shipped recipe's (`SHIPPED_RECIPE`, on the
     built-in demonstrator with the fast schedule), then the caller's `touch_schedule`."""
@@ -359,6 +380,7 @@ def train_models(
     on_warning: Callable[[str], None] | None = None,
     method: str = "cvae",
     touch_schedule: dict | None = None,
+    touch_config: dict | None = None,
 ) -> dict:
     """Trains the selected models and writes them, their loss curves and a summary to out_dir.
 
@@ -384,12 +406,17 @@ def train_models(
         touch_schedule: changes to the touch models' schedule (`Schedule` fields, e.g.
             {"lr": 1e-3, "steps": 2500}), on top of the shipped recipe: for trying a
             recipe (`bench/bench_robustness.py --touch-schedule`).
+        touch_config: changes to CVAE_traj's configuration (`TouchCVAEConfig` fields,
+            e.g. {"encoder_frames_per_step": 10}), for trying a network
+            (`bench/bench_robustness.py --touch-config`); each checkpoint saves its own.
 
     Returns the summary (also written as ``training_summary.json``).
     """
     unknown = set(touch_schedule or {}) - {f.name for f in dataclasses.fields(Schedule)}
     if unknown:
         raise ValueError(f"unknown schedule field(s): {', '.join(sorted(unknown))}")
+    if touch_config:
+        touch_model_config(TouchCVAEConfig().seq_len, touch_config)  # refused before any work
     if schedule not in POINT_SCHEDULES:
         raise ValueError(f"unknown schedule {schedule!r}; available: {', '.join(POINT_SCHEDULES)}")
     if workers is not None and workers < 1:
@@ -440,6 +467,7 @@ def train_models(
                     half=half,
                     steps=steps,
                     recipe=job_recipe(name, shipped_recipe, touch_schedule),
+                    touch_config=touch_config,
                     tool=job_tool,
                     data_summary=report.summary(),
                     method=method,

@@ -87,3 +87,19 @@ def test_each_cell_keeps_its_models_in_a_folder_of_its_own(bench):
     assert a != bench.cell_dir(Path("kept"), 1, 2, "AMD EPYC (family 23, model 1)")
     assert a != bench.cell_dir(Path("kept"), 1, 1, "AMD EPYC (family 25, model 1)")
     assert bench.cell_dir(Path("kept"), 0, 1, "???").name == "seed0_threads1_cpu"
+
+
+def test_a_network_change_is_part_of_a_cells_recipe(bench):
+    plain = bench.recipe("touch", "pen-long", None)
+    wider = bench.recipe("touch", "pen-long", None, {"encoder_frames_per_step": 10})
+    assert wider == {**plain, "model": {"encoder_frames_per_step": 10}}
+    assert bench.recipe("letters", "A", None, {"encoder_frames_per_step": 10}) == bench.recipe(
+        "letters", "A", None
+    )
+    cell = _run(bench, 0, 1, 0.01, name="pen-long")
+    cell["schedules"] = {"pen-long": wider}
+    with pytest.raises(ValueError, match="model"):  # either way round
+        bench.check_recipes([cell], {"pen-long": plain}, Path("r.json"))
+    cell["schedules"] = {"pen-long": plain}
+    with pytest.raises(ValueError, match="model"):
+        bench.check_recipes([cell], {"pen-long": wider}, Path("r.json"))

@@ -131,3 +131,30 @@ def test_config_of_an_older_checkpoint_keeps_its_architecture():
     assert TouchCVAEConfig.from_dict(TouchCVAEConfig().to_dict()) == TouchCVAEConfig()
     with pytest.raises(ValueError, match="channels == 3"):
         TouchCVAEConfig(channels=2)
+
+
+def test_the_encoder_can_read_several_samples_a_step():
+    """encoder_frames_per_step = r: the encoder's LSTM runs N / r steps, each reading r
+    consecutive samples; the decoder still writes one sample a step. The posterior is the
+    same function of the stroke whatever the batch, and a stroke that differs only in its
+    last samples gets another posterior (every sample is read)."""
+    assert TouchCVAEConfig().encoder_frames_per_step == 1  # Table I
+    torch.manual_seed(0)
+    cvae = TouchCVAE(TouchCVAEConfig(hidden=16, encoder_frames_per_step=10)).eval()
+    assert cvae.encoder.input_size == 10 * 3 + 2 and cvae.decoder.hidden_size == 16
+    x = torch.randn(4, 100, 3)
+    mu, logvar = cvae.encode(x, x[:, -1])
+    assert mu.shape == (4, 3) and logvar.shape == (4, 3)
+    one, _ = cvae.encode(x[2:3], x[2:3, -1])
+    assert torch.allclose(one, mu[2:3], atol=1e-6)
+    late = x.clone()
+    late[:, 95:99] += 0.5  # the last step's samples, the end point (the label) unchanged
+    assert not torch.allclose(cvae.encode(late, late[:, -1])[0], mu, atol=1e-4)
+    assert cvae(x, x[:, -1])[0].shape == (4, 100, 3)
+    for bad, match in [(3, "not a multiple"), (0, ">= 1")]:
+        with pytest.raises(ValueError, match=match):
+            TouchCVAEConfig(encoder_frames_per_step=bad)
+    # a checkpoint written before the field existed was trained at one sample a step
+    legacy = TouchCVAEConfig().to_dict()
+    del legacy["encoder_frames_per_step"]
+    assert TouchCVAEConfig.from_dict(legacy).encoder_frames_per_step == 1

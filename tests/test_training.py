@@ -75,14 +75,9 @@ def test_without_bf16_the_touch_trains_in_fp32_as_an_fp32_schedule(dataset, monk
 
 
 def test_hcvae_train_warns_once_where_the_cpu_has_no_bf16_lstm(dataset, tmp_path, monkeypatch):
-    import hcvae.pipeline as pipeline
     import hcvae.training as training
 
     monkeypatch.setattr(training, "bf16_autocast_works", lambda: False)
-    small = TouchCVAEConfig(hidden=16, layers=1)  # Table I's size costs a minute here
-    monkeypatch.setattr(
-        pipeline, "train_touch", lambda demos, **kw: train_touch(demos, config=small, **kw)
-    )
     warnings = []
     summary = train_models(
         out_dir=tmp_path,
@@ -92,6 +87,8 @@ def test_hcvae_train_warns_once_where_the_cpu_has_no_bf16_lstm(dataset, tmp_path
         workers=1,
         progress=False,
         on_warning=warnings.append,
+        # Table I's size costs a minute here; the encoder reading 4 samples a step
+        touch_config={"hidden": 16, "layers": 1, "encoder_frames_per_step": 4},
     )
     assert [w for w in warnings if "bf16" in w] == [
         "this CPU's torch has no bf16 LSTM (oneDNN needs AVX-512): the touches train in fp32, "
@@ -100,6 +97,20 @@ def test_hcvae_train_warns_once_where_the_cpu_has_no_bf16_lstm(dataset, tmp_path
     assert {m["precision"] for m in summary["models"]} == {"fp32"}
     ckpt = load_checkpoint(tmp_path / "touch_pen-short.pt")
     assert ckpt.provenance["metrics"]["precision"] == "fp32"
+    # the network it was trained as is the one saved, and the one loaded
+    assert (ckpt.model.config.hidden, ckpt.model.config.encoder_frames_per_step) == (16, 4)
+    assert ckpt.model.encoder.input_size == 4 * 3 + 2
+
+
+def test_a_touch_network_change_is_checked_before_any_training(dataset, tmp_path):
+    for changes, match in [
+        ({"encoder_frames_per_step": 3}, "not a multiple"),  # N = 100
+        ({"hiden": 16}, "unknown touch model field.*hiden"),
+        ({"seq_len": 50}, "seq_len"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            train_models(out_dir=tmp_path, data_dir=dataset, touch_config=changes, progress=False)
+    assert not list(tmp_path.glob("*.pt"))
 
 
 def test_force_weight_scales_the_force_channel_of_the_loss(dataset):
