@@ -416,6 +416,8 @@ def train_models(
     if unknown:
         raise ValueError(f"unknown schedule field(s): {', '.join(sorted(unknown))}")
     if touch_config:
+        if method != "cvae":
+            raise ValueError(f"a touch network change is for CVAE_traj, not method {method!r}")
         touch_model_config(TouchCVAEConfig().seq_len, touch_config)  # refused before any work
     if schedule not in POINT_SCHEDULES:
         raise ValueError(f"unknown schedule {schedule!r}; available: {', '.join(POINT_SCHEDULES)}")

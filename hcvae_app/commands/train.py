@@ -10,6 +10,7 @@ Examples:
     python tools/train.py --model A --schedule paper --out runs/paper_A
     python tools/train.py --data my_data --model wipe --tool grinder --steps 300 --out runs/try
     python tools/train.py --model touches --method promp --out runs/baselines
+    python tools/train.py --model touches --touch-config '{"encoder_frames_per_step": 10}'
 
 Before training, the data report (hcvae-inspect) checks every model's recordings: its
 warnings are printed, and a model trains on the recordings it calls usable (e.g. a
@@ -70,10 +71,30 @@ def main(argv: list[str] | None = None) -> int:
         default="cvae",
         help="touch models: cvae (CVAE_traj), or the movement-primitive baselines promp or dmp",
     )
+    parser.add_argument(
+        "--touch-config",
+        default=None,
+        help="changes to CVAE_traj's network as JSON (TouchCVAEConfig fields; default: "
+        "Table I), e.g. '{\"encoder_frames_per_step\": 10}': the encoder reads 10 samples "
+        "a step, a touch trains about 1.8x faster (docs/DESIGN.md, 'Fewer LSTM steps')",
+    )
     args = parser.parse_args(argv)
 
     def run():
+        import json
+
         from hcvae.pipeline import train_models
+
+        touch_config = None
+        if args.touch_config is not None:
+            try:
+                touch_config = json.loads(args.touch_config)
+            except json.JSONDecodeError as e:
+                raise ValueError(f"--touch-config is not JSON ({e})") from None
+            if not isinstance(touch_config, dict):
+                raise ValueError(
+                    '--touch-config must be a JSON object, e.g. {"encoder_frames_per_step": 10}'
+                )
 
         summary = train_models(
             out_dir=args.out,
@@ -87,6 +108,7 @@ def main(argv: list[str] | None = None) -> int:
             steps=args.steps,
             tool=args.tool,
             method=args.method,
+            touch_config=touch_config,
             on_warning=lambda w: print(f"warning: {w}", file=sys.stderr, flush=True),
         )
         for m in summary["models"]:
