@@ -142,6 +142,12 @@ def check_recipes(runs: list[dict], wanted: dict[str, dict], source: Path) -> No
             )
 
 
+def _fail(message: str) -> None:
+    """A user's mistake: one line, exit 2 (as every CLI of the project)."""
+    print(f"bench_robustness: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", default="0,1,2")
@@ -190,7 +196,7 @@ def main() -> None:
         selected = select(DEMONSTRATOR_MODELS, args.models)
         touch_model_config(TouchCVAEConfig().seq_len, args.touch_config)
     except ValueError as e:
-        sys.exit(f"bench_robustness: {e}")
+        _fail(str(e))
     wanted = {
         name: recipe(group, name, args.touch_schedule, args.touch_config)
         for group, name in selected
@@ -207,16 +213,15 @@ def main() -> None:
         try:
             check_recipes(out["runs"], wanted, args.out)
         except ValueError as e:
-            sys.exit(f"bench_robustness: {e}")
+            _fail(str(e))
     out["date"] = datetime.now(UTC).isoformat(timespec="seconds")
     out.setdefault("commands", [])
     out["commands"].append(
         " ".join(["bench/bench_robustness.py", *sys.argv[1:]]) + f"  # {out['date']}, {cpu}"
     )
     if args.shipped is not None and (args.touch_schedule or args.touch_config):
-        sys.exit(
-            "bench_robustness: --shipped is a run of the shipped recipe; not with "
-            "--touch-schedule or --touch-config"
+        _fail(
+            "--shipped is a run of the shipped recipe; not with --touch-schedule or --touch-config"
         )
     if args.shipped is not None:
         shipped = json.loads(args.shipped.read_text())
@@ -225,9 +230,7 @@ def main() -> None:
         models = [m for m in shipped["models"] if m["name"] in wanted and m["name"] in this_run]
         key = (shipped["seed"], shipped["threads"], cpu)
         if any(cell_key(r) == key for r in out["runs"]):
-            sys.exit(
-                f"bench_robustness: {args.out} has seed {key[0]} at {key[1]} thread(s) already"
-            )
+            _fail(f"{args.out} has seed {key[0]} at {key[1]} thread(s) already")
         out["runs"].append(
             {
                 "seed": shipped["seed"],

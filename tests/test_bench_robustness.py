@@ -103,3 +103,32 @@ def test_a_network_change_is_part_of_a_cells_recipe(bench):
     cell["schedules"] = {"pen-long": plain}
     with pytest.raises(ValueError, match="model"):
         bench.check_recipes([cell], {"pen-long": wider}, Path("r.json"))
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (
+            ["--touch-config", '{"encoder_frames": 10}'],
+            "unknown touch model field(s): encoder_frames",
+        ),
+        (["--seeds", "0,x"], "invalid literal for int()"),
+        (["--models", "brush"], "unknown model 'brush'"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(args, words, tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "r.json"
+    root = Path(__file__).resolve().parents[1]
+    r = subprocess.run(
+        [sys.executable, str(root / "bench" / "bench_robustness.py"), *args, "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=root,
+    )
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0], r.stderr
+    assert not out.exists()

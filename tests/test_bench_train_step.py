@@ -1,0 +1,56 @@
+"""bench/bench_train_step.py's bookkeeping: which networks it times, how, and its errors.
+(Its figures are timings; tests never time things.)"""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hcvae.preprocess import touch_demos
+from hcvae.recording import load_folder
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def bench(load_bench):
+    return load_bench("bench_train_step")
+
+
+def test_each_network_is_timed_in_every_round(bench, dataset):
+    demos = touch_demos(load_folder(dataset / "touch" / "pen-short"))
+    small = {"hidden": 16, "layers": 1}
+    times, configs = bench.step_times(
+        demos, [{"encoder_frames_per_step": 10}], steps=3, rounds=2, base=small
+    )
+    assert [c.encoder_frames_per_step for c in configs] == [1, 10]
+    assert {(c.hidden, c.layers) for c in configs} == {(16, 1)}
+    assert [len(t) for t in times] == [2, 2]
+    assert all(t > 0 for per in times for t in per)
+    # Table I's network unless a base is given
+    assert bench.step_times(demos, [], steps=1, rounds=1)[1][0].hidden == 256
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--touch-config", "{nope"], "bench_train_step: Expecting property name"),
+        (["--touch-config", "[1]"], "must be a JSON object"),
+        (["--touch-config", '{"encoder_frames_per_step": 3}'], "not a multiple"),
+        (["--rounds", "0"], "--rounds must be at least 1"),
+        (["--touch", "brush"], "unknown touch 'brush'"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(args, words, tmp_path):
+    out = tmp_path / "t.json"
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "bench_train_step.py"), *args, "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0], r.stderr
+    assert not out.exists()
