@@ -1,12 +1,15 @@
 """How much faster does a change of CVAE_traj's network train, on this machine?
 
 Times short trainings of one touch (`train_touch`: the training loop, loss, precision and
-batch that `hcvae-train` uses, with one held-out evaluation at the end) for Table I's
-network and for each `--touch-config` change, in interleaved rounds so that a drift of the
-machine's speed reaches every network alike. Reported per network: the median seconds a
-step over the rounds, and its ratio to Table I's in the same run. Accuracy is not judged
-here: a change's held-out figures over seeds and threads come from
-`bench/bench_robustness.py --touch-config`.
+batch that `hcvae-train` uses) for Table I's network and for each `--touch-config` change,
+in interleaved rounds so that a drift of the machine's speed reaches every network alike.
+Each round trains each network twice, for `--steps` and for a fifth of them: the
+difference is the cost of the extra steps alone (a training also pays a fixed cost, about
+as much as a hundred steps: the held-out evaluation, and the latent statistics and the
+reported figures over the whole rotated training set). Reported per network: the median
+over the rounds of the seconds a step and of the fixed cost, and their ratios to Table
+I's in the same run. Accuracy is not judged here: a change's held-out figures over seeds
+and threads come from `bench/bench_robustness.py --touch-config`.
 
 Usage: .venv/bin/python bench/bench_train_step.py
        [--touch-config '{"encoder_frames_per_step": 10}' ...] [--steps 100] [--rounds 3]
@@ -36,20 +39,45 @@ DEFAULT_CHANGE = {"encoder_frames_per_step": 10}
 
 def step_times(
     demos, changes: list[dict], steps: int, rounds: int, base: dict | None = None
-) -> tuple[list[list[float]], list]:
-    """Seconds a step of each network, one list of rounds per network, and the networks:
-    `base` (Table I's by default) first, then `base` with each of `changes`. The networks
-    take turns within each round."""
-    schedule = dataclasses.replace(TOUCH_SCHEDULES["fast"], steps=steps, epochs=0, eval_every=steps)
+) -> tuple[list[dict], list]:
+    """Per network, its rounds' seconds a step and fixed seconds a training (lists), and
+    the networks: `base` (Table I's by default) first, then `base` with each of
+    `changes`. The networks take turns within each round. `steps` >= 2."""
     n = demos.trajectories.shape[1]
     configs = [touch_model_config(n, {**(base or {}), **c}) for c in [{}, *changes]]
-    times = [[] for _ in configs]
+    short = max(1, steps // 5)
+    times = [{"step_s": [], "fixed_s": []} for _ in configs]
     for _ in range(rounds):
         for i, config in enumerate(configs):
-            r = train_touch(demos, schedule=schedule, seed=0, config=config, progress=False)
-            assert len(r.history["step"]) == steps
-            times[i].append(r.wall_time_s / steps)
+            wall = {}
+            for k in (short, steps):
+                schedule = dataclasses.replace(
+                    TOUCH_SCHEDULES["fast"], steps=k, epochs=0, eval_every=k
+                )
+                r = train_touch(demos, schedule=schedule, seed=0, config=config, progress=False)
+                assert len(r.history["step"]) == k
+                wall[k] = r.wall_time_s
+            step_s = (wall[steps] - wall[short]) / (steps - short)
+            times[i]["step_s"].append(step_s)
+            times[i]["fixed_s"].append(wall[steps] - steps * step_s)
     return times, configs
+
+
+def summarize(times: list[dict], changes: list[dict]) -> list[dict]:
+    """`step_times`' rounds per network, with their medians and the ratios of Table I's
+    medians to them (above 1: faster than Table I)."""
+    networks = [{"change": {}, "note": "Table I"}] + [{"change": c} for c in changes]
+    for net, t in zip(networks, times, strict=True):
+        net.update(
+            step_s_rounds=t["step_s"],
+            step_s_median=float(np.median(t["step_s"])),
+            fixed_s_rounds=t["fixed_s"],
+            fixed_s_median=float(np.median(t["fixed_s"])),
+        )
+    for net in networks:
+        net["step_speedup_vs_table_one"] = networks[0]["step_s_median"] / net["step_s_median"]
+        net["fixed_speedup_vs_table_one"] = networks[0]["fixed_s_median"] / net["fixed_s_median"]
+    return networks
 
 
 def main() -> int:
@@ -73,9 +101,9 @@ def main() -> int:
             if not isinstance(c, dict):
                 raise ValueError(f"--touch-config must be a JSON object, got {c!r}")
             touch_model_config(100, c)
-        for name in ("steps", "rounds", "threads"):
-            if getattr(args, name) < 1:
-                raise ValueError(f"--{name} must be at least 1")
+        for name, least in (("steps", 2), ("rounds", 1), ("threads", 1)):
+            if getattr(args, name) < least:
+                raise ValueError(f"--{name} must be at least {least}")
         if args.touch not in TOUCH_STYLES:
             raise ValueError(f"unknown touch {args.touch!r}; available: {', '.join(TOUCH_STYLES)}")
     except ValueError as e:  # json.JSONDecodeError is one
@@ -84,10 +112,7 @@ def main() -> int:
     torch.set_num_threads(args.threads)
     demos = touch_draws([0], (args.touch,))[args.touch]
     times, _ = step_times(demos, changes, args.steps, args.rounds)
-    medians = [float(np.median(t)) for t in times]
-    networks = [{"change": {}, "note": "Table I"}] + [{"change": c} for c in changes]
-    for net, t, m in zip(networks, times, medians, strict=True):
-        net.update(step_s_rounds=t, step_s_median=m, speedup_vs_table_one=medians[0] / m)
+    networks = summarize(times, changes)
     out = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
         "machine": f"{platform.machine()}, {cpu_model()}",
@@ -106,8 +131,9 @@ def main() -> int:
     for net in networks:
         print(
             f"{json.dumps(net['change']) if net['change'] else 'Table I':>32}: "
-            f"{net['step_s_median'] * 1e3:6.1f} ms a step, "
-            f"{net['speedup_vs_table_one']:.2f}x Table I's"
+            f"{net['step_s_median'] * 1e3:6.1f} ms a step ({net['step_speedup_vs_table_one']:.2f}x "
+            f"Table I's), {net['fixed_s_median']:5.1f} s fixed a training "
+            f"({net['fixed_speedup_vs_table_one']:.2f}x)"
         )
     print(f"({out['precision']}, {args.threads} thread(s), {out['machine']}) -> {args.out}")
     return 0

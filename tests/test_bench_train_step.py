@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from hcvae.preprocess import touch_demos
@@ -26,10 +27,24 @@ def test_each_network_is_timed_in_every_round(bench, dataset):
     )
     assert [c.encoder_frames_per_step for c in configs] == [1, 10]
     assert {(c.hidden, c.layers) for c in configs} == {(16, 1)}
-    assert [len(t) for t in times] == [2, 2]
-    assert all(t > 0 for per in times for t in per)
+    assert [len(t["step_s"]) for t in times] == [2, 2]
+    assert [len(t["fixed_s"]) for t in times] == [2, 2]
+    assert all(np.isfinite(per["step_s"]).all() for per in times)  # no timing checked
     # Table I's network unless a base is given
-    assert bench.step_times(demos, [], steps=1, rounds=1)[1][0].hidden == 256
+    assert bench.step_times(demos, [], steps=2, rounds=1)[1][0].hidden == 256
+
+
+def test_the_summary_gives_medians_and_ratios_to_table_one(bench):
+    times = [
+        {"step_s": [0.5, 0.7, 0.6], "fixed_s": [20.0, 22.0, 21.0]},
+        {"step_s": [0.3, 0.2, 0.4], "fixed_s": [14.0, 14.0, 15.0]},
+    ]
+    table, change = bench.summarize(times, [{"encoder_frames_per_step": 10}])
+    assert table["change"] == {} and change["change"] == {"encoder_frames_per_step": 10}
+    assert (table["step_s_median"], change["step_s_median"]) == (0.6, 0.3)
+    assert change["step_speedup_vs_table_one"] == pytest.approx(2.0)
+    assert change["fixed_speedup_vs_table_one"] == pytest.approx(21.0 / 14.0)
+    assert table["step_speedup_vs_table_one"] == 1.0
 
 
 @pytest.mark.parametrize(
@@ -39,6 +54,7 @@ def test_each_network_is_timed_in_every_round(bench, dataset):
         (["--touch-config", "[1]"], "must be a JSON object"),
         (["--touch-config", '{"encoder_frames_per_step": 3}'], "not a multiple"),
         (["--rounds", "0"], "--rounds must be at least 1"),
+        (["--steps", "1"], "--steps must be at least 2"),
         (["--touch", "brush"], "unknown touch 'brush'"),
     ],
 )
