@@ -78,7 +78,7 @@ class TouchCVAEConfig:
     encoder_frames_per_step: samples that one step of the encoder's LSTM reads, side by
         side: Tacotron's reduction factor (Wang et al. 2017), on the encoder only. 1 is
         Table I, one step a sample. At r the encoder runs N / r steps of the same 2 x 256
-        LSTM, about half a training step's arithmetic less at r = 10 (the decoder, which
+        LSTM, a training step 1.5x faster at r = 10 (the decoder, which
         writes the touch, keeps one step a sample: at 2 or more samples a step it missed
         the position target; docs/DESIGN.md, "Fewer LSTM steps"). N must be a multiple
         of it.

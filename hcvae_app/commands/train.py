@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="changes to CVAE_traj's network as JSON (TouchCVAEConfig fields; default: "
         "Table I), e.g. '{\"encoder_frames_per_step\": 10}': the encoder reads 10 samples "
-        "a step, a touch trains about 1.8x faster (docs/DESIGN.md, 'Fewer LSTM steps')",
+        "a step, a touch trains about 1.5x faster (docs/DESIGN.md, 'Fewer LSTM steps')",
     )
     args = parser.parse_args(argv)
 
