@@ -148,7 +148,7 @@ def _fail(message: str) -> None:
     sys.exit(2)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", default="0,1,2")
     parser.add_argument("--threads", default="1,2")
@@ -189,7 +189,7 @@ def main() -> None:
         "hcvae/pretrained/training_summary.json, made by `make train`), counted as its seed "
         "and thread count instead of training that case again",
     )
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     try:
         seeds = [int(s) for s in args.seeds.split(",")]
         thread_counts = [int(t) for t in args.threads.split(",")]
@@ -217,7 +217,8 @@ def main() -> None:
     out["date"] = datetime.now(UTC).isoformat(timespec="seconds")
     out.setdefault("commands", [])
     out["commands"].append(
-        " ".join(["bench/bench_robustness.py", *sys.argv[1:]]) + f"  # {out['date']}, {cpu}"
+        " ".join(["bench/bench_robustness.py", *(sys.argv[1:] if argv is None else argv)])
+        + f"  # {out['date']}, {cpu}"
     )
     if args.shipped is not None and (args.touch_schedule or args.touch_config):
         _fail(

@@ -80,7 +80,7 @@ def summarize(times: list[dict], changes: list[dict]) -> list[dict]:
     return networks
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--touch-config",
@@ -94,7 +94,7 @@ def main() -> int:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--touch", default="pen-long", help=", ".join(TOUCH_STYLES))
     parser.add_argument("--out", type=Path, default=Path("bench/results/train_step.json"))
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     try:
         changes = [json.loads(c) for c in args.touch_config or [json.dumps(DEFAULT_CHANGE)]]
         for c in changes:
@@ -123,7 +123,9 @@ def main() -> int:
         "steps": args.steps,
         "rounds": args.rounds,
         "batch": TOUCH_SCHEDULES["fast"].batch_size,
-        "command": " ".join(["bench/bench_train_step.py", *sys.argv[1:]]),
+        "command": " ".join(
+            ["bench/bench_train_step.py", *(sys.argv[1:] if argv is None else argv)]
+        ),
         "networks": networks,
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)

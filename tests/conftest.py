@@ -33,3 +33,25 @@ def load_bench():
     """Loads a script of bench/ as a module (bench/ is not a package), for testing its
     bookkeeping: ``load_bench("bench_robustness")``."""
     return _load_bench
+
+
+def _bench_refuses(name: str, args: list[str], words: str, out, capsys) -> None:
+    from pathlib import Path
+
+    try:
+        code = _load_bench(name).main([*args, "--out", str(out)])
+    except SystemExit as e:
+        code = e.code
+    err = capsys.readouterr().err
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0], err
+    assert not Path(out).exists()
+
+
+@pytest.fixture(scope="session")
+def bench_refuses():
+    """Runs a script of bench/ (its main, with these arguments) and checks that it refuses
+    the input: one line on stderr holding `words`, exit 2, nothing written to `out`:
+    ``bench_refuses("bench_robustness", ["--seeds", "x"], "invalid literal", out, capsys)``."""
+    return _bench_refuses

@@ -116,19 +116,5 @@ def test_a_network_change_is_part_of_a_cells_recipe(bench):
         (["--models", "brush"], "unknown model 'brush'"),
     ],
 )
-def test_bad_input_is_one_line_and_exit_2(args, words, tmp_path):
-    import subprocess
-    import sys
-
-    out = tmp_path / "r.json"
-    root = Path(__file__).resolve().parents[1]
-    r = subprocess.run(
-        [sys.executable, str(root / "bench" / "bench_robustness.py"), *args, "--out", str(out)],
-        capture_output=True,
-        text=True,
-        cwd=root,
-    )
-    assert r.returncode == 2, r.stderr
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and words in lines[0], r.stderr
-    assert not out.exists()
+def test_bad_input_is_one_line_and_exit_2(args, words, tmp_path, bench_refuses, capsys):
+    bench_refuses("bench_robustness", args, words, tmp_path / "r.json", capsys)

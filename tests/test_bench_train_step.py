@@ -1,17 +1,11 @@
 """bench/bench_train_step.py's bookkeeping: which networks it times, how, and its errors.
 (Its figures are timings; tests never time things.)"""
 
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from hcvae.preprocess import touch_demos
 from hcvae.recording import load_folder
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -58,15 +52,5 @@ def test_the_summary_gives_medians_and_ratios_to_table_one(bench):
         (["--touch", "brush"], "unknown touch 'brush'"),
     ],
 )
-def test_bad_input_is_one_line_and_exit_2(args, words, tmp_path):
-    out = tmp_path / "t.json"
-    r = subprocess.run(
-        [sys.executable, str(ROOT / "bench" / "bench_train_step.py"), *args, "--out", str(out)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-    )
-    assert r.returncode == 2, r.stderr
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and words in lines[0], r.stderr
-    assert not out.exists()
+def test_bad_input_is_one_line_and_exit_2(args, words, tmp_path, bench_refuses, capsys):
+    bench_refuses("bench_train_step", args, words, tmp_path / "t.json", capsys)
