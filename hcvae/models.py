@@ -102,7 +102,10 @@ class TouchCVAEConfig:
     def __post_init__(self):
         names = ("seq_len", "channels", "hidden", "layers", "latent_dim", "fnn_hidden")
         for name in (*names, "encoder_frames_per_step"):
-            if getattr(self, name) < 1:
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise ValueError(f"{name} must be an integer, got {value!r}")
+            if value < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.time_features < 0:
             raise ValueError(f"time_features must be >= 0, got {self.time_features}")

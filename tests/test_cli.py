@@ -81,7 +81,8 @@ def test_generate_writes_a_plot(tmp_path):
         ("train", ["--model", "Q", "--schedule", "nope"], "unknown schedule 'nope'"),
         ("train", ["--touch-config", "{frames: 10"], "--touch-config is not JSON"),
         ("train", ["--touch-config", "[10]"], "--touch-config must be a JSON object"),
-        ("train", ["--touch-config", '{"hidden": "wide"}'], "touch model config"),
+        ("train", ["--touch-config", '{"hidden": "wide"}'], "hidden must be an integer"),
+        ("train", ["--touch-config", '{"encoder_frames_per_step": 2.5}'], "must be an integer"),
         ("train", ["--touch-config", '{"encoder_frames_per_step": 7}'], "not a multiple"),
         (
             "train",

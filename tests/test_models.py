@@ -151,7 +151,7 @@ def test_the_encoder_can_read_several_samples_a_step():
     late[:, 95:99] += 0.5  # the last step's samples, the end point (the label) unchanged
     assert not torch.allclose(cvae.encode(late, late[:, -1])[0], mu, atol=1e-4)
     assert cvae(x, x[:, -1])[0].shape == (4, 100, 3)
-    for bad, match in [(3, "not a multiple"), (0, ">= 1")]:
+    for bad, match in [(3, "not a multiple"), (0, ">= 1"), (2.5, "an integer"), (True, "integer")]:
         with pytest.raises(ValueError, match=match):
             TouchCVAEConfig(encoder_frames_per_step=bad)
     # a checkpoint written before the field existed was trained at one sample a step
