@@ -41,13 +41,12 @@ import numpy as np
 import torch
 
 from hcvae.demonstrator import LETTERS, TOUCH_STYLES
-from hcvae.models import TouchCVAEConfig
 from hcvae.pipeline import (
     cpu_model,
     job_recipe,
     model_schedule,
+    parse_touch_config,
     select,
-    touch_model_config,
     train_models,
 )
 from hcvae.training import QUALITY_TARGETS, schedule_dict
@@ -162,7 +161,6 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument(
         "--touch-config",
-        type=json.loads,
         default=None,
         help="changes to CVAE_traj's network (TouchCVAEConfig fields), as JSON, e.g. "
         "'{\"encoder_frames_per_step\": 10}'",
@@ -194,7 +192,7 @@ def main(argv: list[str] | None = None) -> None:
         seeds = [int(s) for s in args.seeds.split(",")]
         thread_counts = [int(t) for t in args.threads.split(",")]
         selected = select(DEMONSTRATOR_MODELS, args.models)
-        touch_model_config(TouchCVAEConfig().seq_len, args.touch_config)
+        args.touch_config = parse_touch_config(args.touch_config)
     except ValueError as e:
         _fail(str(e))
     wanted = {

@@ -30,7 +30,7 @@ import numpy as np
 import torch
 
 from hcvae.demonstrator import TOUCH_STYLES, touch_draws
-from hcvae.pipeline import cpu_model, touch_model_config
+from hcvae.pipeline import cpu_model, parse_touch_config, touch_model_config
 from hcvae.training import TOUCH_SCHEDULES, precision, train_touch
 from hcvae_common.atomic import atomic_write_text
 
@@ -96,11 +96,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("bench/results/train_step.json"))
     args = parser.parse_args(argv)
     try:
-        changes = [json.loads(c) for c in args.touch_config or [json.dumps(DEFAULT_CHANGE)]]
-        for c in changes:
-            if not isinstance(c, dict):
-                raise ValueError(f"--touch-config must be a JSON object, got {c!r}")
-            touch_model_config(100, c)
+        texts = args.touch_config or [json.dumps(DEFAULT_CHANGE)]
+        changes = [parse_touch_config(c) for c in texts]
         for name, least in (("steps", 2), ("rounds", 1), ("threads", 1)):
             if getattr(args, name) < least:
                 raise ValueError(f"--{name} must be at least {least}")

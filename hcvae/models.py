@@ -106,7 +106,7 @@ class TouchCVAEConfig:
             if not isinstance(value, int) or isinstance(value, bool):
                 raise ValueError(f"{name} must be an integer, got {value!r}")
             if value < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+                raise ValueError(f"{name} must be >= 1, got {value}")
         if self.time_features < 0:
             raise ValueError(f"time_features must be >= 0, got {self.time_features}")
         if self.seq_len < 2:

@@ -318,6 +318,23 @@ def touch_model_config(seq_len: int, changes: dict | None = None) -> TouchCVAECo
         raise ValueError(f"touch model config {changes}: {e}") from None
 
 
+def parse_touch_config(text: str | None) -> dict | None:
+    """A `--touch-config` argument: a JSON object of `TouchCVAEConfig` changes, checked by
+    `touch_model_config`. None stays None; anything else raises ValueError."""
+    if text is None:
+        return None
+    try:
+        changes = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"--touch-config is not JSON ({e})") from None
+    if not isinstance(changes, dict):
+        raise ValueError(
+            '--touch-config must be a JSON object, e.g. {"encoder_frames_per_step": 10}'
+        )
+    touch_model_config(TouchCVAEConfig().seq_len, changes)
+    return changes
+
+
 def job_recipe(name: str, shipped_recipe: bool, touch_schedule: dict | None = None) -> dict:
     """A touch's changes to its schedule: the shipped recipe's (`SHIPPED_RECIPE`, on the
     built-in demonstrator with the fast schedule), then the caller's `touch_schedule`."""

@@ -112,6 +112,8 @@ def test_a_network_change_is_part_of_a_cells_recipe(bench):
             ["--touch-config", '{"encoder_frames": 10}'],
             "unknown touch model field(s): encoder_frames",
         ),
+        (["--touch-config", "[10]"], "--touch-config must be a JSON object"),
+        (["--touch-config", "{nope"], "--touch-config is not JSON"),
         (["--seeds", "0,x"], "invalid literal for int()"),
         (["--models", "brush"], "unknown model 'brush'"),
     ],

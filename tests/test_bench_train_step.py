@@ -44,7 +44,7 @@ def test_the_summary_gives_medians_and_ratios_to_table_one(bench):
 @pytest.mark.parametrize(
     "args, words",
     [
-        (["--touch-config", "{nope"], "bench_train_step: Expecting property name"),
+        (["--touch-config", "{nope"], "bench_train_step: --touch-config is not JSON"),
         (["--touch-config", "[1]"], "must be a JSON object"),
         (["--touch-config", '{"encoder_frames_per_step": 3}'], "not a multiple"),
         (["--rounds", "0"], "--rounds must be at least 1"),

@@ -81,21 +81,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     def run():
-        import json
+        from hcvae.pipeline import parse_touch_config, train_models
 
-        from hcvae.pipeline import train_models
-
-        touch_config = None
-        if args.touch_config is not None:
-            try:
-                touch_config = json.loads(args.touch_config)
-            except json.JSONDecodeError as e:
-                raise ValueError(f"--touch-config is not JSON ({e})") from None
-            if not isinstance(touch_config, dict):
-                raise ValueError(
-                    '--touch-config must be a JSON object, e.g. {"encoder_frames_per_step": 10}'
-                )
-
+        touch_config = parse_touch_config(args.touch_config)
         summary = train_models(
             out_dir=args.out,
             data_dir=args.data,
