@@ -44,6 +44,7 @@ from hcvae.demonstrator import LETTERS, TOUCH_STYLES
 from hcvae.pipeline import (
     cpu_model,
     job_recipe,
+    job_touch_config,
     model_schedule,
     parse_touch_config,
     select,
@@ -69,10 +70,12 @@ def recipe(
     group: str, name: str, touch_schedule: dict | None, touch_config: dict | None = None
 ) -> dict:
     """The schedule `name` trains with in this bench (the shipped recipe, with the
-    bench's `--touch-schedule` changes), as saved in each cell; a touch's network changes
-    (`--touch-config`) beside it, under "model"."""
+    bench's `--touch-schedule` changes), as saved in each cell; a touch's changes to
+    Table I's network (the shipped recipe's, with `--touch-config`'s) beside it, under
+    "model"."""
     out = schedule_dict(model_schedule(group, "fast", None, job_recipe(name, True, touch_schedule)))
-    return {**out, "model": dict(touch_config)} if touch_config and group != "letters" else out
+    model = job_touch_config(True, touch_config)
+    return {**out, "model": model} if model and group != "letters" else out
 
 
 def cell_dir(root: Path, seed: int, threads: int, cpu: str) -> Path:

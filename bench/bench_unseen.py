@@ -13,8 +13,9 @@ training is judged on (0.5 mm, 0.05 N).
 
 Without --data the built-in demonstrator's data for --seed is used (`--repetitions` of
 each touch at each of its directions; its own default is 10), trained with the shipped
-recipe; a user's folder (``DIR/touch/<name>/*.csv``, as `hcvae-train` reads it) trains with
-the fast schedule. Each fold trains one model, so a run costs K trainings of each touch,
+recipe (its schedules and its network, `SHIPPED_TOUCH_CONFIG`); a user's folder
+(``DIR/touch/<name>/*.csv``, as `hcvae-train` reads it) trains with the fast schedule and
+Table I's network. `--touch-config` changes the network on top of either. Each fold trains one model, so a run costs K trainings of each touch,
 one per core at one thread (Ray: `--address` runs them on a cluster).
 
 With the demonstrator, `--fresh K` replaces the folds: each touch is trained once on all
@@ -25,7 +26,7 @@ needs.
 
 Usage: .venv/bin/python bench/bench_unseen.py [--data DIR] [--touches all|NAME,...]
        [--folds 5 | --fresh K] [--repetitions R] [--seed 0] [--steps N] [--address RAY]
-       [--out bench/results/unseen.json]
+       [--touch-config JSON] [--out bench/results/unseen.json]
 """
 
 from __future__ import annotations
@@ -50,14 +51,11 @@ def _fold_job(job: dict) -> dict:
     from hcvae.training import train_and_score, train_without_fold
 
     torch.set_num_threads(1)
+    common = {"schedule": job["schedule"], "seed": job["seed"], "config": job["config"]}
     if "unseen" in job:  # --fresh: all the demonstrations, scored on fresh draws
-        out = train_and_score(
-            job["demos"], job["unseen"], schedule=job["schedule"], seed=job["seed"]
-        )
+        out = train_and_score(job["demos"], job["unseen"], **common)
         return {"touch": job["touch"], "fold": 0, **out}
-    out = train_without_fold(
-        job["demos"], job["fold"], job["folds"], schedule=job["schedule"], seed=job["seed"]
-    )
+    out = train_without_fold(job["demos"], job["fold"], job["folds"], **common)
     return {"touch": job["touch"], **out}
 
 
@@ -77,13 +75,15 @@ def load_touches(data: Path, names: str = "all") -> dict:
     return {name: touch_demos(load_folder(found[name])) for name in wanted}
 
 
-def summarize(name: str, folds: list[dict], schedule: dict) -> dict:
+def summarize(name: str, folds: list[dict], schedule: dict, model: dict | None = None) -> dict:
+    """One touch's folds pooled; `model`: its changes to Table I's network."""
     from hcvae.training import pool_folds
 
     pooled = pool_folds(folds)
     return {
         "touch": name,
         "schedule": schedule,
+        "model": dict(model or {}),
         **pooled,
         "trained_on_mean": float(np.mean([f["trained_on"] for f in folds])),
         "unseen_meets_targets": pooled["reconstruction_position_rmse_m"]
@@ -103,10 +103,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="the folds' shuffle and training")
     parser.add_argument("--steps", type=int, default=None, help="replace the schedule's steps")
     parser.add_argument("--address", default=None, help="a Ray cluster to run the folds on")
+    parser.add_argument(
+        "--touch-config",
+        default=None,
+        help="changes to the touch network (JSON TouchCVAEConfig fields) on top of the "
+        "shipped recipe's, e.g. '{\"encoder_frames_per_step\": 1}' for Table I's",
+    )
     parser.add_argument("--out", type=Path, default=Path("bench/results/unseen.json"))
     args = parser.parse_args(argv)
     from hcvae.demonstrator import touch_draws, write_dataset
-    from hcvae.pipeline import cpu_model, job_recipe, model_schedule
+    from hcvae.pipeline import (
+        cpu_model,
+        job_recipe,
+        job_touch_config,
+        model_schedule,
+        parse_touch_config,
+        touch_model_config,
+    )
     from hcvae.recording import RecordingError
     from hcvae.training import fold_split, schedule_dict
 
@@ -133,6 +146,12 @@ def main(argv: list[str] | None = None) -> int:
             name: model_schedule("touch", "fast", args.steps, job_recipe(name, args.data is None))
             for name in touches
         }
+        # the shipped recipe's network for the demonstrator's touches, as for the schedules
+        network = job_touch_config(args.data is None, parse_touch_config(args.touch_config))
+        configs = {
+            name: touch_model_config(d.trajectories.shape[1], network)
+            for name, d in touches.items()
+        }
         for name, demos in touches.items():
             try:
                 if fresh is None:
@@ -145,7 +164,13 @@ def main(argv: list[str] | None = None) -> int:
     from hcvae_app.sweep import map_on_ray
 
     base = {
-        name: {"touch": name, "demos": d, "schedule": schedules[name], "seed": args.seed}
+        name: {
+            "touch": name,
+            "demos": d,
+            "schedule": schedules[name],
+            "config": configs[name],
+            "seed": args.seed,
+        }
         for name, d in touches.items()
     }
     if fresh is None:
@@ -158,7 +183,9 @@ def main(argv: list[str] | None = None) -> int:
         jobs = [{**base[name], "unseen": fresh[name]} for name in touches]
     runs = map_on_ray(_fold_job, jobs, address=args.address, desc="folds")
     results = [
-        summarize(name, [r for r in runs if r["touch"] == name], schedule_dict(schedules[name]))
+        summarize(
+            name, [r for r in runs if r["touch"] == name], schedule_dict(schedules[name]), network
+        )
         for name in touches
     ]
     out = {

@@ -156,6 +156,16 @@ SHIPPED_RECIPE: dict[str, dict] = {
     "pen-long": {"steps": 2000, "lr": 2e-3},
 }
 
+# The shipped recipe's CVAE_traj network: Table I's, with the encoder's LSTM reading ten
+# samples a step (`TouchCVAEConfig.encoder_frames_per_step`). Measured on the
+# demonstrator over 3 seeds x {1, 2} threads (bench/bench_robustness.py --touch-config):
+# better held-out position than Table I's in every cell and force in most, better on
+# demonstrations never seen for the pens, and a training step 1.5x faster
+# (docs/DESIGN.md, "Fewer LSTM steps"). On a user's own recordings the network stays
+# Table I's unless `touch_config` asks otherwise: the change was measured on this
+# demonstrator only.
+SHIPPED_TOUCH_CONFIG: dict = {"encoder_frames_per_step": 10}
+
 
 def cpu_model() -> str:
     """The CPU's model name, with its x86 family and model numbers where /proc/cpuinfo has
@@ -341,6 +351,13 @@ def job_recipe(name: str, shipped_recipe: bool, touch_schedule: dict | None = No
     return {**(SHIPPED_RECIPE.get(name, {}) if shipped_recipe else {}), **(touch_schedule or {})}
 
 
+def job_touch_config(shipped_recipe: bool, touch_config: dict | None = None) -> dict:
+    """CVAE_traj's changes to Table I's network: the shipped recipe's
+    (`SHIPPED_TOUCH_CONFIG`, on the built-in demonstrator with the fast schedule), then
+    the caller's `touch_config` ({"encoder_frames_per_step": 1} gives Table I back)."""
+    return {**(SHIPPED_TOUCH_CONFIG if shipped_recipe else {}), **(touch_config or {})}
+
+
 def _train_seeded(job: dict) -> dict:
     """One model, the global RNGs seeded first (each model on its own, so the result does
     not depend on which models were trained before it, or in which process)."""
@@ -402,7 +419,8 @@ def train_models(
     """Trains the selected models and writes them, their loss curves and a summary to out_dir.
 
     Without `data_dir` the seeded demonstrator writes the recordings, and with the fast
-    schedule the models are trained by the shipped recipe (`SHIPPED_RECIPE`).
+    schedule the models are trained by the shipped recipe (`SHIPPED_RECIPE`, and
+    CVAE_traj's network `SHIPPED_TOUCH_CONFIG`).
 
     Args:
         workers: processes that train models side by side; None takes
@@ -424,7 +442,8 @@ def train_models(
             {"lr": 1e-3, "steps": 2500}), on top of the shipped recipe: for trying a
             recipe (`bench/bench_robustness.py --touch-schedule`).
         touch_config: changes to CVAE_traj's configuration (`TouchCVAEConfig` fields,
-            e.g. {"encoder_frames_per_step": 10}), for trying a network
+            e.g. {"encoder_frames_per_step": 10}), on top of the shipped recipe's network
+            (`job_touch_config`): for trying a network
             (`bench/bench_robustness.py --touch-config`); each checkpoint saves its own.
 
     Returns the summary (also written as ``training_summary.json``).
@@ -486,7 +505,11 @@ def train_models(
                     half=half,
                     steps=steps,
                     recipe=job_recipe(name, shipped_recipe, touch_schedule),
-                    touch_config=touch_config,
+                    touch_config=(
+                        job_touch_config(shipped_recipe, touch_config)
+                        if group == "touch" and method == "cvae"
+                        else None
+                    ),
                     tool=job_tool,
                     data_summary=report.summary(),
                     method=method,

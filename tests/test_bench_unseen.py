@@ -122,11 +122,13 @@ def test_bad_arguments_are_one_line_and_exit_2(bench, dataset, tmp_path, capsys)
     assert bench.main([*data, "--steps", "0", "--out", str(out)]) == 2
     assert bench.main([*data, "--fresh", "2", "--out", str(out)]) == 2
     assert bench.main(["--repetitions", "0", "--out", str(out)]) == 2
+    assert bench.main([*data, "--touch-config", '{"encoder_frames_per_step": 7}']) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 7 and all(line.startswith("error: ") for line in err), err
+    assert len(err) == 8 and all(line.startswith("error: ") for line in err), err
     assert "at least 2 folds" in err[0] and "unknown touch 'no-such'" in err[1]
     assert "too few" in err[3] and "--steps" in err[4]
     assert "not with --data" in err[5] and "--repetitions" in err[6]
+    assert "not a multiple" in err[7]
     assert not out.exists()
 
 
@@ -151,6 +153,7 @@ def test_the_bench_cross_validates_a_users_folder(bench, dataset, tmp_path):
     assert len(held) == len(set(held)) == touch["demonstrations"] == 9
     assert touch["reconstruction_position_rmse_m"] > 0 and touch["z_mean_force_rmse_n"] > 0
     assert touch["trained_on_mean"] == 6
+    assert touch["model"] == {}  # a user's folder: Table I's network
 
 
 @pytest.mark.slow  # Ray and a training of Table I's network (make test-slow)
@@ -163,6 +166,9 @@ def test_the_bench_scores_the_demonstrators_touch_on_fresh_draws(bench, tmp_path
     args = ["--touches", "pen-short", "--fresh", "2", "--repetitions", "2", "--steps", "3"]
     assert bench.main([*args, "--out", str(out)]) == 0
     (touch,) = json.loads(out.read_text())["touches"]
+    from hcvae.pipeline import SHIPPED_TOUCH_CONFIG
+
+    assert touch["model"] == SHIPPED_TOUCH_CONFIG  # the shipped recipe's network
     assert touch["trained_on_mean"] == 2 * len(TOUCH_ANGLES_DEG)
     per_draw = TOUCH_REPETITIONS * len(TOUCH_ANGLES_DEG)
     assert touch["demonstrations"] == 2 * per_draw

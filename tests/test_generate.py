@@ -32,18 +32,21 @@ def test_the_shipped_models_stay_under_40_mb():
 
 
 def test_shipped_touches_follow_the_shipped_recipe():
-    """Each shipped touch model was trained with the whole schedule `make train` gives it
-    today (a recipe change without a retrain of the shipped models fails here), and
+    """Each shipped touch model was trained with the whole schedule and the network
+    `make train` gives it today (a recipe change without a retrain of the shipped models
+    fails here), and
     records what retraining it bit for bit needs."""
     from hcvae.checkpoint import load_checkpoint
     from hcvae.generate import PRETRAINED_DIR
-    from hcvae.pipeline import job_recipe, model_schedule
+    from hcvae.pipeline import job_recipe, job_touch_config, model_schedule, touch_model_config
     from hcvae.training import schedule_dict
 
     for touch in TOUCHES:
         ck = load_checkpoint(PRETRAINED_DIR / f"touch_{touch}.pt")
         want = schedule_dict(model_schedule("touch", "fast", None, job_recipe(touch, True)))
         assert ck.provenance["schedule"] == want, touch
+        network = touch_model_config(ck.model.config.seq_len, job_touch_config(True))
+        assert ck.model.config == network, touch  # and the recipe's network
         assert ck.provenance["data"] == "synthetic demonstrator, seed 0"
         for key in ("torch", "threads", "cpu"):
             assert ck.provenance[key], (touch, key)

@@ -102,6 +102,39 @@ def test_hcvae_train_warns_once_where_the_cpu_has_no_bf16_lstm(dataset, tmp_path
     assert ckpt.model.encoder.input_size == 4 * 3 + 2
 
 
+def test_the_shipped_recipes_network_is_for_the_demonstrator_only(dataset, tmp_path, monkeypatch):
+    """The built-in demonstrator's touches train with `SHIPPED_TOUCH_CONFIG` (the encoder
+    reading ten samples a step); a user's folder with Table I's network; the caller's
+    changes go on top of either (Table I's own value back included)."""
+    import hcvae.pipeline as pipeline
+    from hcvae.demonstrator import write_dataset
+
+    frames = pipeline.SHIPPED_TOUCH_CONFIG["encoder_frames_per_step"]
+    assert frames > 1
+    assert pipeline.job_touch_config(False) == {}
+    assert pipeline.job_touch_config(True)["encoder_frames_per_step"] == frames
+    back = pipeline.job_touch_config(True, {"encoder_frames_per_step": 1, "hidden": 8})
+    assert (back["encoder_frames_per_step"], back["hidden"]) == (1, 8)
+    # the demonstrator's whole dataset (36 letters) is not needed to train one touch
+    monkeypatch.setattr(
+        pipeline, "write_dataset", lambda out, seed: write_dataset(out, seed=seed, letters=())
+    )
+    small = {"hidden": 16, "layers": 1}  # Table I's size costs a minute here
+    for data_dir, want in [(None, frames), (dataset, 1)]:
+        out = tmp_path / str(want)
+        train_models(
+            out_dir=out,
+            data_dir=data_dir,
+            models=["pen-short"],
+            steps=1,
+            workers=1,
+            progress=False,
+            touch_config=small,
+        )
+        config = load_checkpoint(out / "touch_pen-short.pt").model.config
+        assert (config.encoder_frames_per_step, config.hidden) == (want, 16), data_dir
+
+
 def test_a_touch_network_change_is_checked_before_any_training(dataset, tmp_path):
     for changes, match in [
         ({"encoder_frames_per_step": 3}, "not a multiple"),  # N = 100
