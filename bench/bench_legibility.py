@@ -56,7 +56,9 @@ def parse_cases(text: str) -> list[tuple[float, str]]:
 
 
 def _reading(read_as, runner_up, distance, runner_up_distance, legible) -> dict:
-    ratio = distance / runner_up_distance if runner_up_distance > 0 else float("inf")
+    # distance <= runner_up_distance (the best reading first): both 0 is a tie, ratio 1
+    # (infinity here was no JSON the results file could hold)
+    ratio = distance / runner_up_distance if runner_up_distance > 0 else 1.0
     return {"read_as": read_as, "runner_up": runner_up, "ratio": ratio, "legible": legible}
 
 

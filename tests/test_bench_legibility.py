@@ -58,3 +58,12 @@ def test_illegible_glyphs_and_the_worst_margin_read(bench):
         "worst_ratio": None,
         "worst_glyph": None,
     }
+
+
+def test_a_tie_at_zero_distance_is_a_ratio_of_one_and_stays_json(bench):
+    import json
+
+    tie = bench._reading("O", "0", 0.0, 0.0, False)
+    assert tie["ratio"] == 1.0
+    assert json.loads(json.dumps(tie, allow_nan=False)) == tie
+    assert bench._reading("O", "0", 1.0, 4.0, True)["ratio"] == 0.25
