@@ -158,10 +158,11 @@ SHIPPED_RECIPE: dict[str, dict] = {
 
 # The shipped recipe's CVAE_traj network: Table I's, with the encoder's LSTM reading ten
 # samples a step (`TouchCVAEConfig.encoder_frames_per_step`). Measured on the
-# demonstrator over 3 seeds x {1, 2} threads (bench/bench_robustness.py --touch-config):
-# better held-out position than Table I's in every cell and force in most, better on
-# demonstrations never seen for the pens, and a training step 1.5x faster
-# (docs/DESIGN.md, "Fewer LSTM steps"). On a user's own recordings the network stays
+# demonstrator over 3 seeds x {1, 2} threads (bench/results/robustness_encoder10.json):
+# better held-out position than Table I's in all 24 cells and force in 22 (worst case
+# 0.332 mm / 0.0366 N against 0.430 / 0.0438), better on demonstrations never seen for
+# the pens, and a training step 1.5x faster, in fp32 (docs/DESIGN.md, "Fewer LSTM
+# steps"). On a user's own recordings the network stays
 # Table I's unless `touch_config` asks otherwise: the change was measured on this
 # demonstrator only.
 SHIPPED_TOUCH_CONFIG: dict = {"encoder_frames_per_step": 10}
