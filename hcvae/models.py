@@ -81,7 +81,7 @@ class TouchCVAEConfig:
         LSTM, a training step 1.5x faster at r = 10 (the decoder, which
         writes the touch, keeps one step a sample: at 2 or more samples a step it missed
         the position target; docs/DESIGN.md, "Fewer LSTM steps"). N must be a multiple
-        of it.
+        of it. The shipped recipe trains with 10 (`hcvae.pipeline.SHIPPED_TOUCH_CONFIG`).
     """
 
     seq_len: int = 100  # N
