@@ -15,8 +15,9 @@ Without --data the built-in demonstrator's data for --seed is used (`--repetitio
 each touch at each of its directions; its own default is 10), trained with the shipped
 recipe (its schedules and its network, `SHIPPED_TOUCH_CONFIG`); a user's folder
 (``DIR/touch/<name>/*.csv``, as `hcvae-train` reads it) trains with the fast schedule and
-Table I's network. `--touch-config` changes the network on top of either. Each fold trains one model, so a run costs K trainings of each touch,
-one per core at one thread (Ray: `--address` runs them on a cluster).
+Table I's network. `--touch-config` changes the network on top of either. Each fold
+trains one model, so a run costs K trainings of each touch, one per core at one thread
+(Ray: `--address` runs them on a cluster).
 
 With the demonstrator, `--fresh K` replaces the folds: each touch is trained once on all
 of the seed's demonstrations and scored on K fresh draws (seeds --seed + 1 .. + K, at the

@@ -156,7 +156,7 @@ def test_the_bench_cross_validates_a_users_folder(bench, dataset, tmp_path):
     assert touch["model"] == {}  # a user's folder: Table I's network
 
 
-@pytest.mark.slow  # Ray and a training of Table I's network (make test-slow)
+@pytest.mark.slow  # Ray and a training of the shipped network (make test-slow)
 def test_the_bench_scores_the_demonstrators_touch_on_fresh_draws(bench, tmp_path):
     import json
 
