@@ -4,6 +4,7 @@
 import numpy as np
 import pytest
 
+from hcvae.models import TouchCVAEConfig
 from hcvae.preprocess import touch_demos
 from hcvae.recording import load_folder
 
@@ -24,8 +25,10 @@ def test_each_network_is_timed_in_every_round(bench, dataset):
     assert [len(t["step_s"]) for t in times] == [2, 2]
     assert [len(t["fixed_s"]) for t in times] == [2, 2]
     assert all(np.isfinite(per["step_s"]).all() for per in times)  # no timing checked
-    # Table I's network unless a base is given
-    assert bench.step_times(demos, [], steps=2, rounds=1)[1][0].hidden == 256
+    # Table I's network unless a base is given (no rounds: nothing trained)
+    times, (table_one,) = bench.step_times(demos, [], steps=2, rounds=0)
+    assert table_one == TouchCVAEConfig(seq_len=demos.trajectories.shape[1])
+    assert times == [{"step_s": [], "fixed_s": []}]
 
 
 def test_the_summary_gives_medians_and_ratios_to_table_one(bench):
