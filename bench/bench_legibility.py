@@ -31,7 +31,7 @@ from drake_systems.station import text_half_extent_m
 from hcvae.generate import available_touches, generate_text
 from hcvae.letters import GLYPHS
 from hcvae.pipeline import cpu_model
-from hcvae_app.legibility import LEGIBLE_RATIO
+from hcvae_app.legibility import LEGIBLE_RATIO, Reading
 from hcvae_common.atomic import atomic_write_text
 
 # (letter height [mm], touch): the sizes where the swing matters, largest first
@@ -56,9 +56,7 @@ def parse_cases(text: str) -> list[tuple[float, str]]:
 
 
 def _reading(read_as, runner_up, distance, runner_up_distance, legible) -> dict:
-    # distance <= runner_up_distance (the best reading first): both 0 is a tie, ratio 1
-    # (infinity here was no JSON the results file could hold)
-    ratio = distance / runner_up_distance if runner_up_distance > 0 else 1.0
+    ratio = Reading(read_as, distance, runner_up, runner_up_distance).ratio
     return {"read_as": read_as, "runner_up": runner_up, "ratio": ratio, "legible": legible}
 
 

@@ -66,8 +66,14 @@ class Reading:
     runner_up: str
     runner_up_m: float
 
+    @property
+    def ratio(self) -> float:
+        """The nearest glyph's distance over the runner-up's (<= 1: nearest first); two
+        glyphs both at distance 0 are a tie, 1."""
+        return self.distance_m / self.runner_up_m if self.runner_up_m > 0 else 1.0
+
     def legible_as(self, char: str) -> bool:
-        return self.char == char and self.distance_m <= LEGIBLE_RATIO * self.runner_up_m
+        return self.char == char and self.ratio <= LEGIBLE_RATIO
 
 
 def _reference(char: str, height_m: float) -> np.ndarray:

@@ -273,6 +273,20 @@ def test_the_centre_line_does_not_mend_a_missing_stroke():
         assert less.distance_m > whole.distance_m + 5e-4, (char, whole, less)
 
 
+def test_a_reading_is_legible_by_its_ratio_to_the_runner_up():
+    """Legible: read as itself, at most LEGIBLE_RATIO of the runner-up's distance; a tie at
+    distance 0 is ratio 1, so not legible (it was, by 0 <= 0.85 * 0)."""
+    from hcvae_app.legibility import LEGIBLE_RATIO, Reading
+
+    near = Reading("O", 1e-3, "Q", 1e-3 / LEGIBLE_RATIO)
+    assert near.ratio == pytest.approx(LEGIBLE_RATIO) and near.legible_as("O")
+    assert not near.legible_as("Q")
+    assert not Reading("O", 1e-3, "Q", 1.1e-3).legible_as("O")  # too near the runner-up
+    tie = Reading("O", 0.0, "0", 0.0)
+    assert tie.ratio == 1.0 and not tie.legible_as("O")
+    assert Reading("O", 0.0, "Q", 1e-3).ratio == 0.0
+
+
 def test_characters_that_do_not_read_back_are_told_to_the_user():
     """The run's warning names each character read as another or too near a runner-up;
     a text that reads back, a cell with no mark to read, or a user's letter that is none
