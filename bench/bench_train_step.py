@@ -30,11 +30,16 @@ import numpy as np
 import torch
 
 from hcvae.demonstrator import TOUCH_STYLES, touch_draws
-from hcvae.pipeline import cpu_model, parse_touch_config, touch_model_config
+from hcvae.pipeline import (
+    SHIPPED_TOUCH_CONFIG,
+    cpu_model,
+    parse_touch_config,
+    touch_model_config,
+)
 from hcvae.training import TOUCH_SCHEDULES, precision, train_touch
 from hcvae_common.atomic import atomic_write_text
 
-DEFAULT_CHANGE = {"encoder_frames_per_step": 10}
+DEFAULT_CHANGE = SHIPPED_TOUCH_CONFIG  # the shipped recipe's network against Table I's
 
 
 def step_times(

@@ -216,7 +216,8 @@ def train_one(
 
     `recipe` (the shipped recipe's, `SHIPPED_RECIPE`) changes the schedule's fields, and
     `steps`, if given, then replaces its number of steps; `touch_config` changes
-    CVAE_traj's `TouchCVAEConfig` fields (saved in its checkpoint); `tool` is the tool a
+    CVAE_traj's `TouchCVAEConfig` fields (saved in its checkpoint; letters and the
+    movement-primitive baselines have no such network and ignore it); `tool` is the tool a
     touch was demonstrated with, recorded in its checkpoint."""
     recs = recordings
     if group == "touch" and method != "cvae":  # a movement-primitive baseline: seconds
@@ -506,11 +507,7 @@ def train_models(
                     half=half,
                     steps=steps,
                     recipe=job_recipe(name, shipped_recipe, touch_schedule),
-                    touch_config=(
-                        job_touch_config(shipped_recipe, touch_config)
-                        if group == "touch" and method == "cvae"
-                        else None
-                    ),
+                    touch_config=job_touch_config(shipped_recipe, touch_config),
                     tool=job_tool,
                     data_summary=report.summary(),
                     method=method,
