@@ -82,6 +82,11 @@ class TouchCVAEConfig:
         writes the touch, keeps one step a sample: at 2 or more samples a step it missed
         the position target; docs/DESIGN.md, "Fewer LSTM steps"). N must be a multiple
         of it. The shipped recipe trains with 10 (`hcvae.pipeline.SHIPPED_TOUCH_CONFIG`).
+    decoder_layers: the decoder's LSTM layers; None gives `layers` (Table I: 2 each
+        way). The encoder keeps `layers`. The decoder's second layer is most of a training
+        step once the encoder reads ten samples a step; one layer trained 2.3x faster
+        but missed two targets on the first seed (docs/DESIGN.md, "One decoder layer,
+        or half the batch").
     """
 
     seq_len: int = 100  # N
@@ -95,6 +100,7 @@ class TouchCVAEConfig:
     encoder_chord_frame: bool = True
     latent_batchnorm: bool = True
     encoder_frames_per_step: int = 1  # Table I
+    decoder_layers: int | None = None  # None: `layers` (Table I)
 
     # what checkpoints written before a field existed were trained with
     LEGACY_DEFAULTS = {"encoder_chord_frame": False, "latent_batchnorm": False}
@@ -107,6 +113,14 @@ class TouchCVAEConfig:
                 raise ValueError(f"{name} must be an integer, got {value!r}")
             if value < 1:
                 raise ValueError(f"{name} must be >= 1, got {value}")
+        if self.decoder_layers is not None and (
+            not isinstance(self.decoder_layers, int)
+            or isinstance(self.decoder_layers, bool)
+            or self.decoder_layers < 1
+        ):
+            raise ValueError(
+                f"decoder_layers must be an integer >= 1 or null, got {self.decoder_layers!r}"
+            )
         if self.time_features < 0:
             raise ValueError(f"time_features must be >= 0, got {self.time_features}")
         if self.seq_len < 2:
@@ -118,6 +132,11 @@ class TouchCVAEConfig:
             )
         if self.encoder_chord_frame and self.channels != 3:
             raise ValueError("encoder_chord_frame needs channels == 3 (x, y, fz)")
+
+    @property
+    def decoder_depth(self) -> int:
+        """The decoder's LSTM layers."""
+        return self.layers if self.decoder_layers is None else self.decoder_layers
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -197,10 +216,11 @@ class TouchCVAE(nn.Module):
         self.latent_norm = (
             nn.BatchNorm1d(c.latent_dim, affine=False) if c.latent_batchnorm else nn.Identity()
         )
-        self.from_latent = _fnn(c.latent_dim + c.channels, c.fnn_hidden, 2 * c.layers * c.hidden)
+        depth = c.decoder_depth
+        self.from_latent = _fnn(c.latent_dim + c.channels, c.fnn_hidden, 2 * depth * c.hidden)
         n_time = 1 + 2 * c.time_features
         self.decoder = nn.LSTM(
-            c.latent_dim + c.channels + n_time, c.hidden, c.layers, batch_first=True
+            c.latent_dim + c.channels + n_time, c.hidden, depth, batch_first=True
         )
         self.head = nn.Linear(c.hidden, c.channels)
         tau = torch.linspace(0, 1, c.seq_len)
@@ -246,7 +266,7 @@ class TouchCVAE(nn.Module):
         c = self.config
         b = z.shape[0]
         zl = torch.cat([z, label], dim=-1)
-        h0, c0 = self.from_latent(zl).view(b, 2, c.layers, c.hidden).permute(1, 2, 0, 3)
+        h0, c0 = self.from_latent(zl).view(b, 2, c.decoder_depth, c.hidden).permute(1, 2, 0, 3)
         time = self.time.expand(b, -1, -1)  # (B, N, 1 + 2K)
         inp = torch.cat([zl[:, None].expand(b, c.seq_len, -1), time], dim=-1)
         out, _ = self.decoder(inp, (h0.contiguous(), c0.contiguous()))  # (B, N, H)

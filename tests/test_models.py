@@ -158,3 +158,28 @@ def test_the_encoder_can_read_several_samples_a_step():
     legacy = TouchCVAEConfig().to_dict()
     del legacy["encoder_frames_per_step"]
     assert TouchCVAEConfig.from_dict(legacy).encoder_frames_per_step == 1
+
+
+def test_the_decoder_may_have_fewer_layers_than_the_encoder():
+    """decoder_layers: the decoder's LSTM depth, its initial state sized to it; the
+    encoder keeps `layers`. None (the default, and every checkpoint written before the
+    field existed) is Table I's: the decoder as deep as the encoder."""
+    assert TouchCVAEConfig().decoder_layers is None and TouchCVAEConfig().decoder_depth == 2
+    torch.manual_seed(0)
+    cvae = TouchCVAE(TouchCVAEConfig(hidden=16, decoder_layers=1)).eval()
+    assert (cvae.encoder.num_layers, cvae.decoder.num_layers) == (2, 1)
+    assert cvae.from_latent[-1].out_features == 2 * 1 * 16  # (h0, c0) of one layer
+    x = torch.randn(4, 100, 3)
+    y, mu, _ = cvae(x, x[:, -1])
+    assert y.shape == (4, 100, 3) and mu.shape == (4, 3)
+    # the decoder's output depends on z through its initial state and its input
+    z = torch.zeros(4, 3)
+    assert not torch.allclose(cvae.decode(z, x[:, -1]), cvae.decode(z + 1, x[:, -1]))
+    deep = TouchCVAE(TouchCVAEConfig(hidden=16, decoder_layers=3))
+    assert (deep.encoder.num_layers, deep.decoder.num_layers) == (2, 3)
+    for bad, match in [(0, ">= 1"), (1.0, "integer"), (True, "integer"), ("1", "integer")]:
+        with pytest.raises(ValueError, match=match):
+            TouchCVAEConfig(decoder_layers=bad)
+    legacy = TouchCVAEConfig().to_dict()
+    del legacy["decoder_layers"]
+    assert TouchCVAEConfig.from_dict(legacy).decoder_depth == 2
