@@ -20,9 +20,12 @@ setup: $(STAMP)
 demo: setup
 	$(BIN)/hcvae-run --char A --touch short
 
-# the suite (under 3 minutes on 2 cores); the end-to-end runs are `make test-slow`
+# the suite (under 3 minutes on 2 cores); the end-to-end runs are `make test-slow`.
+# Two test processes (pytest-xdist), one torch/OpenMP thread each: on 2 cores the suite
+# took 2:38 in one process, 1:24 this way, and 5:34 with two processes at torch's default
+# two threads each (oversubscribed). A test that asks for threads still gets them.
 test: setup
-	$(BIN)/python -m pytest -q
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n 2
 
 test-slow: setup
 	$(BIN)/python -m pytest -q -m slow

@@ -120,7 +120,11 @@ class SerialChain:
 
 
 # 3-vector and 3 x 3 helpers, written out: numba's `@` and np.cross on such small
-# arrays go through BLAS calls and temporaries that cost more than the arithmetic
+# arrays go through BLAS calls and temporaries that cost more than the arithmetic.
+# Arrays are filled element by element, not by slice assignment (`A[:, :3] = B`): numba
+# compiles a shape check with a formatted error message for each such assignment, which
+# took most of a cold compile of `chain_kinematics` (13 s against 5 s, and 12 against 6 us
+# a call; docs/DESIGN.md, "The kernels' first compile").
 
 
 @numba.njit(cache=True, inline="always")
@@ -184,13 +188,19 @@ def chain_kinematics(q, v, links, axes, tip, masses, coms, gravity, index):
         rot[2, 0] -= s * a[1]
         rot[2, 1] += s * a[0]
         R = _mm(R, rot)
-        R_M[i] = R
-        o[i] = p
-        z[i] = _mv(R, a)
+        z_i = _mv(R, a)
+        for r in range(3):
+            for m in range(3):
+                R_M[i, r, m] = R[r, m]
+            o[i, r] = p[r]
+            z[i, r] = z_i[r]
     p_tip = p + _mv(R, tip[:, 3])
     X_WT = np.empty((3, 4))
-    X_WT[:, :3] = _mm(R, tip[:, :3])
-    X_WT[:, 3] = p_tip
+    R_WT = _mm(R, tip[:, :3])
+    for r in range(3):
+        for m in range(3):
+            X_WT[r, m] = R_WT[r, m]
+        X_WT[r, 3] = p_tip[r]
     qd = np.empty(n)
     for i in range(n):
         qd[i] = v[index[i]]
@@ -199,8 +209,9 @@ def chain_kinematics(q, v, links, axes, tip, masses, coms, gravity, index):
     v_tip = np.zeros(3)
     for i in range(n):
         col = _cross(z[i], p_tip - o[i])
-        J[:3, index[i]] = z[i]
-        J[3:, index[i]] = col
+        for r in range(3):
+            J[r, index[i]] = z[i, r]
+            J[3 + r, index[i]] = col[r]
         v_tip += col * qd[i]
     # J' v: z_i turns with the body before it (z_i' = w_{i-1} x z_i), o_i moves with it
     # (v_o: its velocity, the joints before it turning); scalars, no temporaries
@@ -254,6 +265,10 @@ def _tip_kinematics(qs, links, axes, tip, masses, coms, gravity, index):
     v = np.zeros(qs.shape[1])
     for k in range(K):
         X_WT, J_k, _, _ = chain_kinematics(qs[k], v, links, axes, tip, masses, coms, gravity, index)
-        X[k] = X_WT
-        J[k] = J_k
+        for r in range(3):
+            for m in range(4):
+                X[k, r, m] = X_WT[r, m]
+        for r in range(6):
+            for m in range(n):
+                J[k, r, m] = J_k[r, m]
     return X, J

@@ -514,11 +514,12 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     tan = cmd[_CMD_T : _CMD_T + 3] - np.sum(cmd[_CMD_T : _CMD_T + 3] * nrm) * nrm
     tan = tan / np.sqrt(np.sum(tan**2))
     R_WF = np.empty((3, 3))
-    R_WF[:, 0] = tan
+    for i in range(3):
+        R_WF[i, 0] = tan[i]
+        R_WF[i, 2] = nrm[i]
     R_WF[0, 1] = nrm[1] * tan[2] - nrm[2] * tan[1]
     R_WF[1, 1] = nrm[2] * tan[0] - nrm[0] * tan[2]
     R_WF[2, 1] = nrm[0] * tan[1] - nrm[1] * tan[0]
-    R_WF[:, 2] = nrm
     # the tip's spatial velocity V = J v^, [w; v]
     # the tip's angular velocity, J_w v^ (its translational velocity is filtered in task
     # space below)
@@ -607,7 +608,9 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
             Pphi = P @ phi
             gain = Pphi / (k[_K_SURFACE_KEEP] + phi @ Pphi)
             slope += gain * (-e_v[2] - phi @ slope)
-            P = (P - np.outer(gain, Pphi)) / k[_K_SURFACE_KEEP]
+            for i in range(2):
+                for j in range(2):
+                    P[i, j] = (P[i, j] - gain[i] * Pphi[j]) / k[_K_SURFACE_KEEP]
             P = 0.5 * (P + P.T)
             for i in range(2):  # no wind-up where the motion does not excite a slope
                 if P[i, i] > k[_K_SURFACE_P0]:  # D P D, P_ii down to the prior's
@@ -666,16 +669,21 @@ def _torque_step(x, filters, cmd, wrench, X_WT, J, bias, tau_gravity, k):
     # the torque with disturbance compensation, clamped; then the DOB's low-pass state:
     # w = g_d / (s + g_d) (tau_m + g_d I v^_d), tau^_dis = w - g_d I v^_d, with tau_m the
     # torque less the model's gravity compensation (backward Euler)
-    x_next = np.empty(x.shape[0])
-    x_next[: 3 * n] = filters
-    x_next[3 * n :] = x[3 * n :]
+    # (element by element, as in `chain_kinematics`: a slice assignment compiles a shape
+    # check with a formatted message, seconds of each cold compile)
+    x_next = x.copy()
+    for i in range(3 * n):
+        x_next[i] = filters[i]
     x_next[o + _TARE] = tare_sum
     x_next[o + _TARE + 1] = tare_count
     x_next[o + _FORCE_INTEGRAL] = force_integral
-    x_next[o + _SURFACE : o + _SURFACE + 2] = slope
-    x_next[o + _SURFACE + 2 : o + _SURFACE + 6] = P.ravel()
+    for i in range(2):
+        x_next[o + _SURFACE + i] = slope[i]
+        for j in range(2):
+            x_next[o + _SURFACE + 2 + 2 * i + j] = P[i, j]
     x_next[o + _SURFACE + 6] = lift
-    x_next[o + _FRICTION : o + _FRICTION + 3] = f_t
+    for i in range(3):
+        x_next[o + _FRICTION + i] = f_t[i]
     for m in range(3):
         x_next[c + m] = cmd[_CMD_P + m]
         x_next[c + 3 + m] = v_cmd[m]
