@@ -275,7 +275,7 @@ def _advance(
     plant_context = h.plant.GetMyContextFromRoot(root)
     checked, t = 0, 0.0
     with tqdm(
-        total=round(end_time, 3),
+        total=end_time,  # (rounded, it could end below the simulated time: tqdm warned)
         unit="sim s",
         desc=f"{scenario.label} {h.touch.touch.name}",
         disable=not progress,
@@ -294,7 +294,7 @@ def _advance(
             new = h.logger.logs(root, first=checked)
             times = new["t"]
             checked += len(times)
-            bar.update(round(root.get_time() - bar.n, 6))
+            bar.update(min(root.get_time(), end_time) - bar.n)
             finite = all(np.all(np.isfinite(new[k])) for k in ("state", "contact_forces"))
             if not finite or not np.all(np.isfinite(h.plant.GetPositions(plant_context))):
                 return f"the simulation blew up (NaN) by t = {root.get_time():.3f} s"
