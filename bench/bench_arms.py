@@ -97,8 +97,11 @@ def figure(rows: list[dict], arms, surface_labels, path: Path) -> None:
         )
         ax.set_xticks([])
         ax.set_yticks([])
-    fig.suptitle("'A' with pen-short on each arm and work piece (u, v in mm)", fontsize=11)
-    fig.tight_layout()
+    fig.suptitle(
+        "'A' with pen-short on each arm and work piece (each panel 60 x 60 mm of its u, v)",
+        fontsize=11,
+    )
+    fig.tight_layout(rect=(0, 0, 1, 0.98))  # (tight_layout alone lays the title over a row)
     save_figure(fig, path)
 
 
