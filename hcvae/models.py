@@ -107,20 +107,14 @@ class TouchCVAEConfig:
 
     def __post_init__(self):
         names = ("seq_len", "channels", "hidden", "layers", "latent_dim", "fnn_hidden")
-        for name in (*names, "encoder_frames_per_step"):
+        for name in (*names, "encoder_frames_per_step", "decoder_layers"):
             value = getattr(self, name)
+            if value is None and name == "decoder_layers":  # as deep as the encoder
+                continue
             if not isinstance(value, int) or isinstance(value, bool):
                 raise ValueError(f"{name} must be an integer, got {value!r}")
             if value < 1:
                 raise ValueError(f"{name} must be >= 1, got {value}")
-        if self.decoder_layers is not None and (
-            not isinstance(self.decoder_layers, int)
-            or isinstance(self.decoder_layers, bool)
-            or self.decoder_layers < 1
-        ):
-            raise ValueError(
-                f"decoder_layers must be an integer >= 1 or null, got {self.decoder_layers!r}"
-            )
         if self.time_features < 0:
             raise ValueError(f"time_features must be >= 0, got {self.time_features}")
         if self.seq_len < 2:
