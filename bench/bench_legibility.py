@@ -55,9 +55,13 @@ def parse_cases(text: str) -> list[tuple[float, str]]:
     return out
 
 
-def _reading(read_as, runner_up, distance, runner_up_distance, legible) -> dict:
-    ratio = Reading(read_as, distance, runner_up, runner_up_distance).ratio
-    return {"read_as": read_as, "runner_up": runner_up, "ratio": ratio, "legible": legible}
+def _reading(reading: Reading, legible: bool) -> dict:
+    return {
+        "read_as": reading.char,
+        "runner_up": reading.runner_up,
+        "ratio": reading.ratio,
+        "legible": legible,
+    }
 
 
 def _text_run(job: dict) -> list[dict]:
@@ -87,17 +91,11 @@ def _text_run(job: dict) -> list[dict]:
                 "centreline": None
                 if g["read_as"] is None
                 else _reading(
-                    g["read_as"], g["runner_up"], g["chamfer_mm"], g["runner_up_mm"], g["legible"]
+                    # the run's reading, from its summary (mm: the ratio needs no unit)
+                    Reading(g["read_as"], g["chamfer_mm"], g["runner_up"], g["runner_up_mm"]),
+                    g["legible"],
                 ),
-                "as_drawn": None
-                if drawn is None
-                else _reading(
-                    drawn.char,
-                    drawn.runner_up,
-                    drawn.distance_m,
-                    drawn.runner_up_m,
-                    drawn.legible_as(g["char"]),
-                ),
+                "as_drawn": None if drawn is None else _reading(drawn, drawn.legible_as(g["char"])),
             }
         )
     return rows

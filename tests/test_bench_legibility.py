@@ -63,7 +63,9 @@ def test_illegible_glyphs_and_the_worst_margin_read(bench):
 def test_a_tie_at_zero_distance_is_a_ratio_of_one_and_stays_json(bench):
     import json
 
-    tie = bench._reading("O", "0", 0.0, 0.0, False)
-    assert tie["ratio"] == 1.0
+    from hcvae_app.legibility import Reading
+
+    tie = bench._reading(Reading("O", 0.0, "0", 0.0), False)
+    assert tie == {"read_as": "O", "runner_up": "0", "ratio": 1.0, "legible": False}
     assert json.loads(json.dumps(tie, allow_nan=False)) == tie
-    assert bench._reading("O", "0", 1.0, 4.0, True)["ratio"] == 0.25
+    assert bench._reading(Reading("O", 1.0, "0", 4.0), True)["ratio"] == 0.25
