@@ -87,6 +87,14 @@ class TouchCVAEConfig:
         step once the encoder reads ten samples a step; one layer trained 2.3x faster
         but missed two targets on the first seed (docs/DESIGN.md, "One decoder layer,
         or half the batch").
+    decoder_chord_frame: the decoder writes the stroke in its own frame, as the encoder
+        reads it: it is shown the label's invariants (chord length and end force) instead
+        of the label, writes the deviation along and across the chord and the force, and
+        that is rotated onto the label's direction. The decoder is then equivariant to a
+        rotation of the stroke by construction, which is what the rotation augmentation
+        of Sec. II-C teaches it from the data (the paper rotates one direction's
+        demonstrations into all 18). It changes no layer of Table I, only the first
+        layers' input width (the label's 3 numbers become 2).
     """
 
     seq_len: int = 100  # N
@@ -101,6 +109,7 @@ class TouchCVAEConfig:
     latent_batchnorm: bool = True
     encoder_frames_per_step: int = 1  # Table I
     decoder_layers: int | None = None  # None: `layers` (Table I)
+    decoder_chord_frame: bool = False
 
     # what checkpoints written before a field existed were trained with
     LEGACY_DEFAULTS = {"encoder_chord_frame": False, "latent_batchnorm": False}
@@ -124,8 +133,9 @@ class TouchCVAEConfig:
                 f"seq_len {self.seq_len} is not a multiple of encoder_frames_per_step "
                 f"{self.encoder_frames_per_step}"
             )
-        if self.encoder_chord_frame and self.channels != 3:
-            raise ValueError("encoder_chord_frame needs channels == 3 (x, y, fz)")
+        for flag in ("encoder_chord_frame", "decoder_chord_frame"):
+            if getattr(self, flag) and self.channels != 3:
+                raise ValueError(f"{flag} needs channels == 3 (x, y, fz)")
 
     @property
     def decoder_depth(self) -> int:
@@ -211,11 +221,10 @@ class TouchCVAE(nn.Module):
             nn.BatchNorm1d(c.latent_dim, affine=False) if c.latent_batchnorm else nn.Identity()
         )
         depth = c.decoder_depth
-        self.from_latent = _fnn(c.latent_dim + c.channels, c.fnn_hidden, 2 * depth * c.hidden)
+        n_cond = c.latent_dim + (2 if c.decoder_chord_frame else c.channels)  # z and label
+        self.from_latent = _fnn(n_cond, c.fnn_hidden, 2 * depth * c.hidden)
         n_time = 1 + 2 * c.time_features
-        self.decoder = nn.LSTM(
-            c.latent_dim + c.channels + n_time, c.hidden, depth, batch_first=True
-        )
+        self.decoder = nn.LSTM(n_cond + n_time, c.hidden, depth, batch_first=True)
         self.head = nn.Linear(c.hidden, c.channels)
         tau = torch.linspace(0, 1, c.seq_len)
         k = torch.arange(1, c.time_features + 1, dtype=torch.float32)
@@ -223,6 +232,15 @@ class TouchCVAE(nn.Module):
         time = torch.cat([tau[:, None], torch.sin(angle), torch.cos(angle)], dim=-1)  # (N, 1+2K)
         self.register_buffer("tau", tau, persistent=False)
         self.register_buffer("time", time, persistent=False)
+
+    @staticmethod
+    def chord_direction(label: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The label's chord length (B, 1) and unit direction (B, 2)."""
+        length = label[:, :2].norm(dim=-1, keepdim=True)
+        # a zero-length label has no direction; any frame will do
+        unit_x = torch.zeros_like(label[:, :2])
+        unit_x[:, 0] = 1.0
+        return length, torch.where(length > 1e-6, label[:, :2] / length.clamp_min(1e-6), unit_x)
 
     def chord_frame(
         self, x: torch.Tensor, label: torch.Tensor
@@ -232,11 +250,7 @@ class TouchCVAE(nn.Module):
         Returns ((along, across) deviation from the chord label * tau, fz) per sample, and
         (chord length, end force): nothing that changes when the stroke is rotated.
         """
-        length = label[:, :2].norm(dim=-1, keepdim=True)
-        # a zero-length label has no direction; any frame will do
-        unit_x = torch.zeros_like(label[:, :2])
-        unit_x[:, 0] = 1.0
-        d = torch.where(length > 1e-6, label[:, :2] / length.clamp_min(1e-6), unit_x)
+        length, d = self.chord_direction(label)
         dev = x[..., :2] - self.tau[None, :, None] * label[:, None, :2]
         along = (dev * d[:, None]).sum(-1)
         across = dev[..., 1] * d[:, None, 0] - dev[..., 0] * d[:, None, 1]
@@ -259,12 +273,20 @@ class TouchCVAE(nn.Module):
         """z: (B, J), label: (B, C) -> (B, N, C)."""
         c = self.config
         b = z.shape[0]
-        zl = torch.cat([z, label], dim=-1)
+        if c.decoder_chord_frame:  # the label's invariants: chord length and end force
+            length, d = self.chord_direction(label)
+            zl = torch.cat([z, length, label[:, 2:3]], dim=-1)
+        else:
+            zl = torch.cat([z, label], dim=-1)
         h0, c0 = self.from_latent(zl).view(b, 2, c.decoder_depth, c.hidden).permute(1, 2, 0, 3)
         time = self.time.expand(b, -1, -1)  # (B, N, 1 + 2K)
         inp = torch.cat([zl[:, None].expand(b, c.seq_len, -1), time], dim=-1)
         out, _ = self.decoder(inp, (h0.contiguous(), c0.contiguous()))  # (B, N, H)
         y = self.head(out).float()
+        if c.decoder_chord_frame:  # (along, across) onto the label's direction
+            dx, dy = d[:, None, 0:1].float(), d[:, None, 1:2].float()
+            along, across = y[..., 0:1], y[..., 1:2]
+            y = torch.cat([along * dx - across * dy, along * dy + across * dx, y[..., 2:]], -1)
         if c.chord_residual:
             y = y + self.tau[None, :, None] * label[:, None].float()
         return y

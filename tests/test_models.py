@@ -183,3 +183,34 @@ def test_the_decoder_may_have_fewer_layers_than_the_encoder():
     legacy = TouchCVAEConfig().to_dict()
     del legacy["decoder_layers"]
     assert TouchCVAEConfig.from_dict(legacy).decoder_depth == 2
+
+
+def test_the_decoder_may_write_the_stroke_in_its_own_frame():
+    """decoder_chord_frame: the decoder sees the label's invariants only and writes the
+    stroke along and across its chord, so that a rotated label gives the rotated stroke,
+    with the same force, and the end point still follows the label (chord residual)."""
+    assert not TouchCVAEConfig().decoder_chord_frame  # Table I's decoder by default
+    torch.manual_seed(0)
+    cvae = TouchCVAE(TouchCVAEConfig(hidden=16, decoder_chord_frame=True)).eval()
+    assert cvae.decoder.input_size == 3 + 2 + 17 and cvae.from_latent[0].in_features == 5
+    label = torch.tensor([[1.5, 0.4, 0.2], [0.0, 0.0, -0.1], [-0.3, 2.0, 0.0]])
+    z = torch.randn(3, 3)
+    with torch.no_grad():
+        y = cvae.decode(z, label)
+        for angle in (0.7, -2.4):
+            y_r = cvae.decode(z, _rotate(label[:, None], angle)[:, 0])
+            torch.testing.assert_close(y_r[::2], _rotate(y, angle)[::2], atol=1e-5, rtol=0)
+        legacy = TouchCVAE(TouchCVAEConfig(hidden=16)).eval()
+        y_l = legacy.decode(z, label)
+        assert not torch.allclose(legacy.decode(z, _rotate(label[:, None], 0.7)[:, 0]),
+                                  _rotate(y_l, 0.7), atol=1e-3)
+    # the zero-length label has no direction to rotate with; it is still decoded
+    assert torch.isfinite(y[1]).all()
+    # the stroke is seen: another z or another chord length gives another stroke
+    assert not torch.allclose(cvae.decode(z + 1, label), y, atol=1e-4)
+    assert not torch.allclose(cvae.decode(z, 1.5 * label), 1.5 * y, atol=1e-3)
+    with pytest.raises(ValueError, match="decoder_chord_frame needs channels == 3"):
+        TouchCVAEConfig(channels=2, encoder_chord_frame=False, decoder_chord_frame=True)
+    legacy_dict = TouchCVAEConfig().to_dict()
+    del legacy_dict["decoder_chord_frame"]
+    assert not TouchCVAEConfig.from_dict(legacy_dict).decoder_chord_frame
