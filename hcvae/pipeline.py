@@ -146,31 +146,26 @@ def select(found: dict, models: str | list[str]) -> list[tuple[str, str]]:
     return list(dict.fromkeys(out))
 
 
-# The shipped recipe (the built-in demonstrator, the fast schedule) trains the touches for
-# half the fast schedule's steps (the pens at a higher learning rate), with the network
-# below: measured to meet their targets for every seed there (bench/bench_robustness.py),
-# and so that the shipped set trains within its time target (docs/DESIGN.md, "Training").
-# Each checkpoint's provenance records the schedule it was trained with.
+# The shipped recipe (the built-in demonstrator, the fast schedule) trains the pen touches
+# with a higher learning rate for fewer steps than the schedule's: measured to meet their
+# targets for every seed there (bench/bench_robustness.py), and the shipped set stays
+# within its training-time target (docs/DESIGN.md, "Training"). Each checkpoint's
+# provenance records the schedule it was trained with.
 SHIPPED_RECIPE: dict[str, dict] = {
-    "pen-short": {"steps": 1000, "lr": 2e-3},
-    "pen-long": {"steps": 1000, "lr": 2e-3},
-    "grinding-short": {"steps": 1500},
-    "grinding-long": {"steps": 1500},
+    "pen-short": {"steps": 2000, "lr": 2e-3},
+    "pen-long": {"steps": 2000, "lr": 2e-3},
 }
 
-# The shipped recipe's CVAE_traj network: Table I's layers, with the encoder's LSTM
-# reading ten samples a step (`TouchCVAEConfig.encoder_frames_per_step`), the decoder
-# writing the stroke in its own frame (`decoder_chord_frame`) and shown sin/cos of the
-# time up to 24 cycles a stroke (`time_features`). Measured on the demonstrator over
-# 3 seeds x {1, 2} threads (docs/BENCHMARKS.md, "The shipped recipe"), in fp32
-# (docs/DESIGN.md, "The decoder in the stroke's frame"). On a user's own recordings the
-# network stays Table I's unless `touch_config` asks otherwise: the changes were measured
-# on this demonstrator only.
-SHIPPED_TOUCH_CONFIG: dict = {
-    "encoder_frames_per_step": 10,
-    "decoder_chord_frame": True,
-    "time_features": 24,
-}
+# The shipped recipe's CVAE_traj network: Table I's, with the encoder's LSTM reading ten
+# samples a step (`TouchCVAEConfig.encoder_frames_per_step`). Measured on the
+# demonstrator over 3 seeds x {1, 2} threads (bench/results/robustness_encoder10.json):
+# better held-out position than Table I's in all 24 cells and force in 22 (worst case
+# 0.332 mm / 0.0366 N against 0.430 / 0.0438), better on demonstrations never seen for
+# the pens, and a training step 1.5x faster, in fp32 (docs/DESIGN.md, "Fewer LSTM
+# steps"). On a user's own recordings the network stays
+# Table I's unless `touch_config` asks otherwise: the change was measured on this
+# demonstrator only.
+SHIPPED_TOUCH_CONFIG: dict = {"encoder_frames_per_step": 10}
 
 
 def cpu_model() -> str:

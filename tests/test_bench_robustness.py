@@ -75,7 +75,7 @@ def test_a_resumed_matrix_refuses_cells_of_another_recipe(bench):
 
 def test_the_bench_recipe_is_the_shipped_one(bench):
     pen = bench.recipe("touch", "pen-short", None)
-    assert (pen["steps"], pen["lr"]) == (1000, 2e-3)  # SHIPPED_RECIPE's
+    assert (pen["steps"], pen["lr"]) == (2000, 2e-3)  # SHIPPED_RECIPE's
     grinder = bench.recipe("touch", "grinding-long", {"steps": 10})
     assert grinder["steps"] == 10 and grinder["latent_norm_freeze"] > 0
     assert bench.recipe("letters", "A", {"steps": 10})["steps"] != 10  # touches only
@@ -97,7 +97,7 @@ def test_a_network_change_is_part_of_a_cells_recipe(bench):
     # the shipped network asked for again is the same recipe
     assert bench.recipe("touch", "pen-long", None, dict(SHIPPED_TOUCH_CONFIG)) == shipped
     table_one = bench.recipe("touch", "pen-long", None, {"encoder_frames_per_step": 1})
-    assert table_one == {**shipped, "model": {**SHIPPED_TOUCH_CONFIG, "encoder_frames_per_step": 1}}
+    assert table_one == {**shipped, "model": {"encoder_frames_per_step": 1}}
     assert bench.recipe("letters", "A", None, {"encoder_frames_per_step": 1}) == bench.recipe(
         "letters", "A", None
     )
