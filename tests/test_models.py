@@ -202,8 +202,9 @@ def test_the_decoder_may_write_the_stroke_in_its_own_frame():
             torch.testing.assert_close(y_r[::2], _rotate(y, angle)[::2], atol=1e-5, rtol=0)
         legacy = TouchCVAE(TouchCVAEConfig(hidden=16)).eval()
         y_l = legacy.decode(z, label)
-        assert not torch.allclose(legacy.decode(z, _rotate(label[:, None], 0.7)[:, 0]),
-                                  _rotate(y_l, 0.7), atol=1e-3)
+        assert not torch.allclose(
+            legacy.decode(z, _rotate(label[:, None], 0.7)[:, 0]), _rotate(y_l, 0.7), atol=1e-3
+        )
     # the zero-length label has no direction to rotate with; it is still decoded
     assert torch.isfinite(y[1]).all()
     # the stroke is seen: another z or another chord length gives another stroke
