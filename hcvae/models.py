@@ -94,7 +94,10 @@ class TouchCVAEConfig:
         rotation of the stroke by construction, which is what the rotation augmentation
         of Sec. II-C teaches it from the data (the paper rotates one direction's
         demonstrations into all 18). It changes no layer of Table I, only the first
-        layers' input width (the label's 3 numbers become 2).
+        layers' input width (the label's 3 numbers become 2). With 24 time features
+        it fitted better at half the steps than Table I's decoder, but a grinder then
+        missed the force target on one seed (docs/DESIGN.md, "The decoder in the
+        stroke's frame"), so the shipped recipe does not use it.
     """
 
     seq_len: int = 100  # N
