@@ -278,9 +278,11 @@ def test_a_reading_is_legible_by_its_ratio_to_the_runner_up():
     distance 0 is ratio 1, so not legible (it was, by 0 <= 0.85 * 0)."""
     from hcvae_app.legibility import LEGIBLE_RATIO, Reading
 
-    near = Reading("O", 1e-3, "Q", 1e-3 / LEGIBLE_RATIO)
-    assert near.ratio == pytest.approx(LEGIBLE_RATIO) and near.legible_as("O")
+    # just inside and just outside the margin (on it, the verdict would rest on rounding)
+    near = Reading("O", 1e-3, "Q", 1e-3 / (0.99 * LEGIBLE_RATIO))
+    assert near.ratio == pytest.approx(0.99 * LEGIBLE_RATIO) and near.legible_as("O")
     assert not near.legible_as("Q")
+    assert not Reading("O", 1e-3, "Q", 1e-3 / (1.01 * LEGIBLE_RATIO)).legible_as("O")
     assert not Reading("O", 1e-3, "Q", 1.1e-3).legible_as("O")  # too near the runner-up
     tie = Reading("O", 0.0, "0", 0.0)
     assert tie.ratio == 1.0 and not tie.legible_as("O")
