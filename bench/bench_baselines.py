@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import tempfile
 import time
 from datetime import UTC, datetime
@@ -45,6 +44,7 @@ import torch
 from hcvae.baselines import DMPTouch, ProMPTouch
 from hcvae.demonstrator import TOUCHES, write_dataset
 from hcvae.generate import PRETRAINED_DIR, TouchModel, touch_model
+from hcvae.pipeline import machine_description
 from hcvae.preprocess import count_cycles, rotate_xy, rotation_augment, touch_demos
 from hcvae.recording import load_folder
 from hcvae.training import TOUCH_SCHEDULES, touch_errors, train_touch
@@ -301,7 +301,7 @@ def main() -> None:
     training = json.loads((PRETRAINED_DIR / "training_summary.json").read_text())
     result = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "machine": f"{platform.machine()}, {torch.get_num_threads()} torch threads",
+        "machine": f"{machine_description()}, {torch.get_num_threads()} torch threads",
         "command": "bench/bench_baselines.py",
     }
     with tempfile.TemporaryDirectory() as tmp:

@@ -19,15 +19,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 from dataclasses import replace
 from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
 
-from hcvae.pipeline import cpu_model
+from hcvae.pipeline import machine_description
 from hcvae_common.atomic import atomic_write_text
 
 ARMS = ("arm6", "xarm6", "panda", "iiwa")
@@ -139,7 +137,7 @@ def main() -> None:
         )
     out = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {cpu_model()}",
+        "machine": machine_description(),
         "command": "bench/bench_friction.py --arms "
         + args.arms
         + f" --dob-cutoffs {args.dob_cutoffs}"

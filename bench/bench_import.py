@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import shutil
 import tempfile
 import time
@@ -38,6 +37,7 @@ from hcvae.demonstrator import TOUCH_STYLES, letter_recording, touch_recording
 from hcvae.device_logs import robot_log, tablet_log, wiping_recording
 from hcvae.importers import RobotOptions, TabletOptions, import_files, import_robot
 from hcvae.letters import PAPER_LETTERS as LETTERS  # the figures in docs are for these
+from hcvae.pipeline import machine_description
 from hcvae.recording import CHANNEL
 from hcvae_common.atomic import atomic_write_text
 
@@ -331,7 +331,7 @@ def main() -> None:
     args = parser.parse_args()
     result = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}",
+        "machine": machine_description(),
     }
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

@@ -19,8 +19,6 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
-import os
-import platform
 import sys
 from datetime import UTC, datetime
 from pathlib import Path
@@ -30,7 +28,7 @@ import numpy as np
 from drake_systems.station import text_half_extent_m
 from hcvae.generate import available_touches, generate_text
 from hcvae.letters import GLYPHS
-from hcvae.pipeline import cpu_model
+from hcvae.pipeline import machine_description
 from hcvae_app.legibility import LEGIBLE_RATIO, Reading
 from hcvae_common.atomic import atomic_write_text
 
@@ -165,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
         results.append({"size_mm": size, "touch": touch, **summarize(rows), "glyphs": rows})
     out = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {cpu_model()}",
+        "machine": machine_description(),
         "command": "bench/bench_legibility.py " + " ".join(sys.argv[1:] if argv is None else argv),
         "models": models or "shipped",
         "chunk": args.chunk,

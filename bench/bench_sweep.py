@@ -22,13 +22,13 @@ import argparse
 import json
 import multiprocessing
 import os
-import platform
 import tempfile
 import time
 from datetime import UTC, datetime
 from pathlib import Path
 
 from hcvae.letters import PAPER_LETTERS as LETTERS  # the figures in docs are for these
+from hcvae.pipeline import machine_description
 from hcvae_app.run import simulate
 from hcvae_app.sweep import Grid, run_one, run_sweep, scenario_of
 from hcvae_common.atomic import atomic_write_text
@@ -64,7 +64,7 @@ def main() -> None:
     in_tasks = sum(r["run_wall_s"] for r in result.rows)
     out = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "machine": f"{platform.machine()}, {cores} cores",
+        "machine": machine_description(),
         "runs": len(rows),
         "simulated_s": simulated,
         "single_process_wall_s": single,

@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
 import time
 from datetime import UTC, datetime
@@ -26,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from hcvae.generate import available_letters, generate_text
-from hcvae.pipeline import cpu_model
+from hcvae.pipeline import machine_description
 from hcvae_app.speed import plant_alone_rtf
 from hcvae_common.atomic import atomic_write_text
 
@@ -146,7 +144,7 @@ def main() -> int:
     glyphs = available_letters()
     out = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {cpu_model()}",
+        "machine": machine_description(),
         "command": "bench/bench_text.py",
         "decode_10_characters_s": decode_time(),
         "text_run": text_run(),

@@ -34,8 +34,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
 import tempfile
 from datetime import UTC, datetime
@@ -114,9 +112,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     from hcvae.demonstrator import touch_draws, write_dataset
     from hcvae.pipeline import (
-        cpu_model,
         job_recipe,
         job_touch_config,
+        machine_description,
         model_schedule,
         parse_touch_config,
         touch_model_config,
@@ -191,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     out = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {cpu_model()}",
+        "machine": machine_description(),
         "command": "bench/bench_unseen.py " + " ".join(sys.argv[1:] if argv is None else argv),
         "data": str(args.data)
         if args.data

@@ -193,6 +193,13 @@ def cpu_model() -> str:
     return name
 
 
+def machine_description() -> str:
+    """What a bench's results say of the machine they were measured on: the architecture,
+    the cores and `cpu_model` (a result that names the CPU's generation can be compared
+    with another machine's)."""
+    return f"{platform.machine()}, {os.cpu_count()} cores, {cpu_model()}"
+
+
 def train_one(
     group: str,
     name: str,

@@ -58,6 +58,17 @@ def test_the_cpu_model_tells_cpu_generations_apart():
         assert name.endswith(f"(family {family[1]}, model {model[1]})"), name
 
 
+def test_benches_describe_the_machine_with_its_cpu_model():
+    """The benches' results name the machine by its architecture, its cores and its CPU
+    with the generation (a bare "x86_64, 2 cores" said nothing of which CPU it was)."""
+    import os
+
+    from hcvae.pipeline import cpu_model, machine_description
+
+    text = machine_description()
+    assert f"{os.cpu_count()} cores" in text and text.endswith(cpu_model())
+
+
 def test_a_resumed_matrix_refuses_cells_of_another_recipe(bench):
     wanted = {"grinding-short": bench.recipe("touch", "grinding-short", None)}
     bench.check_recipes([_run(bench, 0, 1, 0.04)], wanted, Path("r.json"))  # same recipe
