@@ -278,7 +278,10 @@ def test_a_reading_is_legible_by_its_ratio_to_the_runner_up():
     distance 0 is ratio 1, so not legible (it was, by 0 <= 0.85 * 0)."""
     from hcvae_app.legibility import LEGIBLE_RATIO, Reading
 
-    # just inside and just outside the margin (on it, the verdict would rest on rounding)
+    # on the margin (its ratio exactly LEGIBLE_RATIO, a division by 1), just inside and
+    # just outside it
+    on = Reading("O", LEGIBLE_RATIO, "Q", 1.0)
+    assert on.ratio == LEGIBLE_RATIO and on.legible_as("O") and not on.legible_as("Q")
     near = Reading("O", 1e-3, "Q", 1e-3 / (0.99 * LEGIBLE_RATIO))
     assert near.ratio == pytest.approx(0.99 * LEGIBLE_RATIO) and near.legible_as("O")
     assert not near.legible_as("Q")
