@@ -29,7 +29,6 @@ import argparse
 import contextlib
 import json
 import os
-import platform
 import re
 import sys
 import tempfile
@@ -45,6 +44,7 @@ from hcvae.pipeline import (
     cpu_model,
     job_recipe,
     job_touch_config,
+    machine_description,
     model_schedule,
     parse_touch_config,
     select,
@@ -205,7 +205,7 @@ def main(argv: list[str] | None = None) -> None:
     cores = os.cpu_count() or 1
     cpu = cpu_model()
     out = {
-        "machine": f"{platform.machine()}, {cores} cores, {cpu}",
+        "machine": machine_description(),
         "torch": str(torch.__version__),
         "runs": [],
     }

@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import platform
 import sys
 from datetime import UTC, datetime
 from pathlib import Path
@@ -32,7 +31,7 @@ import torch
 from hcvae.demonstrator import TOUCH_STYLES, touch_draws
 from hcvae.pipeline import (
     SHIPPED_TOUCH_CONFIG,
-    cpu_model,
+    machine_description,
     parse_touch_config,
     touch_model_config,
 )
@@ -117,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
     networks = summarize(times, changes)
     out = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "machine": f"{platform.machine()}, {cpu_model()}",
+        "machine": machine_description(),
         "torch": str(torch.__version__),
         "threads": args.threads,
         "precision": precision(TOUCH_SCHEDULES["fast"]),
