@@ -56,7 +56,8 @@ class TouchCVAEConfig:
     """Args:
     seq_len: N, samples per stroke (the paper's 100).
     channels: (x, y, fz) of the offset trajectory.
-    hidden: LSTM units (Table I: 256).
+    hidden: LSTM units (Table I: 256). The shipped recipe trains the demonstrator's
+        touches with 128 and `decoder_chord_frame` (`hcvae.pipeline.SHIPPED_TOUCH_CONFIG`).
     layers: LSTM layers (Table I: 2).
     latent_dim: dimension of z_traj (Table I: 3).
     fnn_hidden: width of the tanh FNNs.
@@ -94,10 +95,10 @@ class TouchCVAEConfig:
         rotation of the stroke by construction, which is what the rotation augmentation
         of Sec. II-C teaches it from the data (the paper rotates one direction's
         demonstrations into all 18). It changes no layer of Table I, only the first
-        layers' input width (the label's 3 numbers become 2). With 24 time features
-        it fitted better at half the steps than Table I's decoder, but a grinder then
-        missed the force target on one seed (docs/DESIGN.md, "The decoder in the
-        stroke's frame"), so the shipped recipe does not use it.
+        layers' input width (the label's 3 numbers become 2). With 24 time features it
+        fits about twice as well as Table I's decoder at the same steps, and at 128 LSTM
+        units still better than Table I's at 256: the shipped recipe's network
+        (docs/DESIGN.md, "The decoder in the stroke's frame", "The shipped network").
     """
 
     seq_len: int = 100  # N

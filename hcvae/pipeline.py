@@ -156,16 +156,25 @@ SHIPPED_RECIPE: dict[str, dict] = {
     "pen-long": {"steps": 2000, "lr": 2e-3},
 }
 
-# The shipped recipe's CVAE_traj network: Table I's, with the encoder's LSTM reading ten
-# samples a step (`TouchCVAEConfig.encoder_frames_per_step`). Measured on the
-# demonstrator over 3 seeds x {1, 2} threads (bench/results/robustness_encoder10.json):
-# better held-out position than Table I's in all 24 cells and force in 22 (worst case
-# 0.332 mm / 0.0366 N against 0.430 / 0.0438), better on demonstrations never seen for
-# the pens, and a training step 1.5x faster, in fp32 (docs/DESIGN.md, "Fewer LSTM
-# steps"). On a user's own recordings the network stays
-# Table I's unless `touch_config` asks otherwise: the change was measured on this
-# demonstrator only.
-SHIPPED_TOUCH_CONFIG: dict = {"encoder_frames_per_step": 10}
+# The shipped recipe's CVAE_traj network (since 2026-12-21, fourteenth session): Table I's
+# two layers each way and 3 latent dimensions, with
+# - the encoder's LSTM reading ten samples a step (`encoder_frames_per_step`);
+# - the decoder writing the stroke in its own frame (`decoder_chord_frame`: equivariant to
+#   the stroke's direction by construction, which the paper's rotation augmentation teaches
+#   from data), with 24 time features;
+# - 128 LSTM units instead of Table I's 256: a training step 4.4x faster than with 256 on
+#   this recipe, which is what brings the shipped set under its training-time target.
+# Table I's decoder lost the position target at 128 units; in its own frame the decoder
+# does better at 128 than Table I's at 256 in every measured cell
+# (bench/results/robustness.json; docs/DESIGN.md, "The shipped network"). On a user's own
+# recordings the network stays Table I's unless `touch_config` asks otherwise: the change
+# was measured on this demonstrator only.
+SHIPPED_TOUCH_CONFIG: dict = {
+    "encoder_frames_per_step": 10,
+    "decoder_chord_frame": True,
+    "time_features": 24,
+    "hidden": 128,
+}
 
 
 def cpu_model() -> str:

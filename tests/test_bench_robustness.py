@@ -107,19 +107,21 @@ def test_a_network_change_is_part_of_a_cells_recipe(bench):
     assert shipped["model"] == SHIPPED_TOUCH_CONFIG  # the shipped recipe's own network
     # the shipped network asked for again is the same recipe
     assert bench.recipe("touch", "pen-long", None, dict(SHIPPED_TOUCH_CONFIG)) == shipped
-    table_one = bench.recipe("touch", "pen-long", None, {"encoder_frames_per_step": 1})
-    assert table_one == {**shipped, "model": {"encoder_frames_per_step": 1}}
+    # a change goes on top of the shipped network, field by field
+    one_step = bench.recipe("touch", "pen-long", None, {"encoder_frames_per_step": 1})
+    assert one_step == {**shipped, "model": {**SHIPPED_TOUCH_CONFIG, "encoder_frames_per_step": 1}}
+    assert one_step != shipped
     assert bench.recipe("letters", "A", None, {"encoder_frames_per_step": 1}) == bench.recipe(
         "letters", "A", None
     )
     assert "model" not in bench.recipe("letters", "A", None)
     cell = _run(bench, 0, 1, 0.01, name="pen-long")
-    cell["schedules"] = {"pen-long": table_one}
+    cell["schedules"] = {"pen-long": one_step}
     with pytest.raises(ValueError, match="model"):  # either way round
         bench.check_recipes([cell], {"pen-long": shipped}, Path("r.json"))
     cell["schedules"] = {"pen-long": shipped}
     with pytest.raises(ValueError, match="model"):
-        bench.check_recipes([cell], {"pen-long": table_one}, Path("r.json"))
+        bench.check_recipes([cell], {"pen-long": one_step}, Path("r.json"))
     # a cell of the recipe before the network change (no "model") is another recipe too
     before = {k: v for k, v in shipped.items() if k != "model"}
     cell["schedules"] = {"pen-long": before}
