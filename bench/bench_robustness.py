@@ -166,7 +166,7 @@ def main(argv: list[str] | None = None) -> None:
         "--touch-config",
         default=None,
         help="changes to CVAE_traj's network (TouchCVAEConfig fields), as JSON, e.g. "
-        "'{\"encoder_frames_per_step\": 10}'",
+        "'{\"hidden\": 192}', or a network's name: shipped, table-1",
     )
     parser.add_argument("--out", type=Path, default=Path("bench/results/robustness.json"))
     parser.add_argument(

@@ -106,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         "--touch-config",
         default=None,
         help="changes to the touch network (JSON TouchCVAEConfig fields) on top of the "
-        "shipped recipe's, e.g. '{\"encoder_frames_per_step\": 1}' for Table I's",
+        "default ('shipped' or 'table-1' name the two networks)",
     )
     parser.add_argument("--out", type=Path, default=Path("bench/results/unseen.json"))
     args = parser.parse_args(argv)

@@ -176,6 +176,14 @@ SHIPPED_TOUCH_CONFIG: dict = {
     "hidden": 128,
 }
 
+# Networks a `--touch-config` may name: the shipped one (for a user's own recordings, which
+# otherwise train with Table I's), and Table I's fields back (for the demonstrator, which
+# otherwise trains with the shipped one).
+TOUCH_NETWORKS: dict[str, dict] = {
+    "shipped": SHIPPED_TOUCH_CONFIG,
+    "table-1": {k: getattr(TouchCVAEConfig(), k) for k in SHIPPED_TOUCH_CONFIG},
+}
+
 
 def cpu_model() -> str:
     """The CPU's model name, with its x86 family and model numbers where /proc/cpuinfo has
@@ -348,16 +356,21 @@ def touch_model_config(seq_len: int, changes: dict | None = None) -> TouchCVAECo
 
 def parse_touch_config(text: str | None) -> dict | None:
     """A `--touch-config` argument: a JSON object of `TouchCVAEConfig` changes, checked by
-    `touch_model_config`. None stays None; anything else raises ValueError."""
+    `touch_model_config`, or a name of `TOUCH_NETWORKS` ("shipped", "table-1"). None stays
+    None; anything else raises ValueError."""
     if text is None:
         return None
+    if text in TOUCH_NETWORKS:
+        return dict(TOUCH_NETWORKS[text])
     try:
         changes = json.loads(text)
     except json.JSONDecodeError as e:
-        raise ValueError(f"--touch-config is not JSON ({e})") from None
+        names = ", ".join(TOUCH_NETWORKS)
+        raise ValueError(f"--touch-config is not JSON ({e}), nor a network name: {names}") from None
     if not isinstance(changes, dict):
         raise ValueError(
-            '--touch-config must be a JSON object, e.g. {"encoder_frames_per_step": 10}'
+            '--touch-config must be a JSON object, e.g. {"encoder_frames_per_step": 10}, '
+            f"or one of {', '.join(TOUCH_NETWORKS)}"
         )
     touch_model_config(TouchCVAEConfig().seq_len, changes)
     return changes
@@ -372,7 +385,7 @@ def job_recipe(name: str, shipped_recipe: bool, touch_schedule: dict | None = No
 def job_touch_config(shipped_recipe: bool, touch_config: dict | None = None) -> dict:
     """CVAE_traj's changes to Table I's network: the shipped recipe's
     (`SHIPPED_TOUCH_CONFIG`, on the built-in demonstrator with the fast schedule), then
-    the caller's `touch_config` ({"encoder_frames_per_step": 1} gives Table I back)."""
+    the caller's `touch_config` (`TOUCH_NETWORKS["table-1"]` gives Table I back)."""
     return {**(SHIPPED_TOUCH_CONFIG if shipped_recipe else {}), **(touch_config or {})}
 
 

@@ -80,6 +80,7 @@ def test_generate_writes_a_plot(tmp_path):
         ("train", ["--data", "/nonexistent/dir"], "no such data folder"),
         ("train", ["--model", "Q", "--schedule", "nope"], "unknown schedule 'nope'"),
         ("train", ["--touch-config", "{frames: 10"], "--touch-config is not JSON"),
+        ("train", ["--touch-config", "wide"], "nor a network name: shipped, table-1"),
         ("train", ["--touch-config", "[10]"], "--touch-config must be a JSON object"),
         ("train", ["--touch-config", '{"hidden": "wide"}'], "hidden must be an integer"),
         ("train", ["--touch-config", '{"encoder_frames_per_step": 2.5}'], "must be an integer"),

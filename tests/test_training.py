@@ -115,6 +115,13 @@ def test_the_shipped_recipes_network_is_for_the_demonstrator_only(dataset, tmp_p
     assert pipeline.job_touch_config(True)["encoder_frames_per_step"] == frames
     back = pipeline.job_touch_config(True, {"encoder_frames_per_step": 1, "hidden": 8})
     assert (back["encoder_frames_per_step"], back["hidden"]) == (1, 8)
+    # the two named networks: the shipped one for a user's data, Table I's back for ours
+    shipped = pipeline.parse_touch_config("shipped")
+    assert pipeline.job_touch_config(False, shipped) == pipeline.SHIPPED_TOUCH_CONFIG
+    table_one = pipeline.job_touch_config(True, pipeline.parse_touch_config("table-1"))
+    assert pipeline.touch_model_config(100, table_one) == TouchCVAEConfig()
+    shipped["hidden"] = 1  # a copy: the recipe itself is never changed through it
+    assert pipeline.SHIPPED_TOUCH_CONFIG["hidden"] != 1
     # the demonstrator's whole dataset (36 letters) is not needed to train one touch
     monkeypatch.setattr(
         pipeline, "write_dataset", lambda out, seed: write_dataset(out, seed=seed, letters=())

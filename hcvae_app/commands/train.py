@@ -3,8 +3,7 @@
 Without --data, the seeded synthetic demonstrator writes the recordings first, and the
 result is the shipped models. With --data DIR, every letters/<name>/ and touch/<name>/
 folder of recordings in DIR is a model that can be trained (the touches with Table I's
-network; the shipped recipe's encoder reading ten samples a step is one
-`--touch-config` away).
+network; the shipped recipe's network is `--touch-config shipped` away).
 
 Examples:
     python tools/train.py --model all --out hcvae/pretrained
@@ -12,8 +11,9 @@ Examples:
     python tools/train.py --model A --schedule paper --out runs/paper_A
     python tools/train.py --data my_data --model wipe --tool grinder --steps 300 --out runs/try
     python tools/train.py --model touches --method promp --out runs/baselines
-    python tools/train.py --data my_data --model wipe --touch-config '{"encoder_frames_per_step": 10}'
-    python tools/train.py --model touches --touch-config '{"encoder_frames_per_step": 1}'
+    python tools/train.py --data my_data --model wipe --touch-config shipped
+    python tools/train.py --model touches --touch-config table-1
+    python tools/train.py --data my_data --model wipe --touch-config '{"hidden": 192}'
 
 Before training, the data report (hcvae-inspect) checks every model's recordings: its
 warnings are printed, and a model trains on the recordings it calls usable (e.g. a
@@ -78,10 +78,10 @@ def main(argv: list[str] | None = None) -> int:
         "--touch-config",
         default=None,
         help="changes to CVAE_traj's network as JSON (TouchCVAEConfig fields), on top of "
-        "the default: Table I's, except that without --data (the shipped recipe) the encoder "
-        "reads 10 samples a step. '{\"encoder_frames_per_step\": 10}' asks for that on your "
-        "data, a touch trains about 1.5x faster; 1 gives Table I's back (docs/DESIGN.md, "
-        "'Fewer LSTM steps')",
+        "the default: Table I's with --data, the shipped network without (the decoder in "
+        "the stroke's frame, 128 LSTM units: a touch trains about 4x faster). 'shipped' asks "
+        "for the shipped network on your data, 'table-1' for Table I's on the demonstrator "
+        "(docs/DESIGN.md, 'The shipped network')",
     )
     args = parser.parse_args(argv)
 
