@@ -50,20 +50,13 @@ from hcvae.pipeline import (
     select,
     train_models,
 )
-from hcvae.training import QUALITY_TARGETS, schedule_dict
+from hcvae.training import QUALITY_TARGETS, schedule_dict, target_figures
 from hcvae_common.atomic import atomic_write_text
 
 # the matrix the targets are judged on (issue 15), whatever one run of the bench trains
 MATRIX_SEEDS, MATRIX_THREADS = (0, 1, 2), (1, 2)
 # the built-in demonstrator's models, by group (as `hcvae.pipeline.discover` finds them)
 DEMONSTRATOR_MODELS = {"letters": dict.fromkeys(LETTERS), "touch": dict.fromkeys(TOUCH_STYLES)}
-
-
-def figures(model: dict) -> dict:
-    if model["kind"] == "touch":
-        h = model["heldout_rotations"]
-        return {"position_m": h["position_rmse_m"], "force_n": h["force_rmse_n"]}
-    return {"endpoint_m": model["zero_latent_max_endpoint_error_m"]}
 
 
 def recipe(
@@ -243,7 +236,7 @@ def main(argv: list[str] | None = None) -> None:
                 "wall_time_s": shipped.get("this_run_wall_time_s")
                 if len(shipped.get("this_run_models", [])) == len(shipped["models"])
                 else None,
-                "models": {m["name"]: figures(m) for m in models},
+                "models": {m["name"]: target_figures(m) for m in models},
                 "schedules": {m["name"]: wanted[m["name"]] for m in models},
                 "source": str(args.shipped),
             }
@@ -279,7 +272,7 @@ def main(argv: list[str] | None = None) -> None:
                 wall = time.perf_counter() - t0
             run["wall_time_s"] += wall
             for m in summary["models"]:
-                run["models"][m["name"]] = figures(m)
+                run["models"][m["name"]] = target_figures(m)
                 # bf16 autocast, or fp32 where this CPU has no bf16 LSTM
                 run["precision"][m["name"]] = m.get("precision")
                 run["schedules"][m["name"]] = wanted[m["name"]]

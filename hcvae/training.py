@@ -45,6 +45,24 @@ FORCE_SCALE_FLOOR = 0.5
 QUALITY_TARGETS = {"position_m": 5e-4, "force_n": 0.05, "endpoint_m": 2e-3}
 
 
+def target_figures(model: dict) -> dict[str, float]:
+    """The figures of one model's training summary entry (`hcvae.pipeline.train_models`'
+    "models") that `QUALITY_TARGETS` judges: a touch's held-out position and force RMSE,
+    a letter's worst stroke endpoint at z = 0. None for a movement-primitive baseline,
+    which has no held-out figures of its own."""
+    if model["kind"] == "touch":
+        held = model["heldout_rotations"]
+        return {"position_m": held["position_rmse_m"], "force_n": held["force_rmse_n"]}
+    if model["kind"] == "stroke_order":
+        return {"endpoint_m": model["zero_latent_max_endpoint_error_m"]}
+    return {}
+
+
+def missed_targets(model: dict) -> dict[str, float]:
+    """The figures of `target_figures` over their `QUALITY_TARGETS`, by key."""
+    return {k: v for k, v in target_figures(model).items() if not v <= QUALITY_TARGETS[k]}
+
+
 @dataclass(frozen=True)
 class Schedule:
     """Args:

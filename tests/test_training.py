@@ -402,3 +402,75 @@ if __name__ == "__main__":
     if not gone:
         os.kill(worker, signal.SIGKILL)
     assert gone
+
+
+def _entry(kind: str, **figures) -> dict:
+    if kind == "touch":
+        held = {"position_rmse_m": figures["position_m"], "force_rmse_n": figures["force_n"]}
+        return {"name": "t", "kind": kind, "heldout_rotations": held}
+    if kind == "stroke_order":
+        return {
+            "name": "A",
+            "kind": kind,
+            "zero_latent_max_endpoint_error_m": figures["endpoint_m"],
+        }
+    return {"name": "t", "kind": kind}
+
+
+def test_missed_targets_judge_each_figure_against_its_target():
+    from hcvae.training import QUALITY_TARGETS, missed_targets, target_figures
+
+    at = _entry(
+        "touch", position_m=QUALITY_TARGETS["position_m"], force_n=QUALITY_TARGETS["force_n"]
+    )
+    assert target_figures(at) == {k: QUALITY_TARGETS[k] for k in ("position_m", "force_n")}
+    assert missed_targets(at) == {}  # a figure on its target meets it
+    over = _entry("touch", position_m=5.2e-4, force_n=0.01)
+    assert missed_targets(over) == {"position_m": 5.2e-4}
+    assert set(missed_targets(_entry("touch", position_m=1e-4, force_n=float("nan")))) == {
+        "force_n"
+    }
+    assert missed_targets(_entry("stroke_order", endpoint_m=2.5e-3)) == {"endpoint_m": 2.5e-3}
+    assert missed_targets(_entry("stroke_order", endpoint_m=1e-3)) == {}
+    assert target_figures(_entry("touch (promp)")) == {}  # a baseline has none of its own
+
+
+def test_report_targets_warns_per_missed_figure_or_says_all_met(capsys):
+    from hcvae_app.commands.train import report_targets
+
+    met = [_entry("touch", position_m=2e-4, force_n=0.01), _entry("stroke_order", endpoint_m=1e-3)]
+    assert report_targets(met + [_entry("touch (dmp)")]) == 0
+    out = capsys.readouterr()
+    assert out.err == ""
+    assert out.out.startswith("all 2 model(s) meet the quality targets")
+    missed = [_entry("touch", position_m=5.22e-4, force_n=0.057), *met]
+    assert report_targets(missed) == 2
+    out = capsys.readouterr()
+    assert out.err.splitlines() == [
+        "warning: t: held-out position 0.522 mm, over the target of 0.500 mm",
+        "warning: t: held-out force 0.0570 N, over the target of 0.0500 N",
+    ]
+    assert "meet" not in out.out
+    assert report_targets([_entry("touch (promp)")]) == 0  # nothing to judge, nothing said
+    assert capsys.readouterr() == ("", "")
+
+
+def test_hcvae_train_prints_each_models_figures_and_the_misses(dataset, tmp_path, capsys):
+    """A run of one step misses the targets: the user is told which figure, by how much."""
+    from hcvae_app.commands.train import main
+
+    small = '{"hidden": 16, "layers": 1, "encoder_frames_per_step": 4}'
+    argv = ["--data", str(dataset), "--model", "A", "pen-short", "--steps", "1", "--workers", "1"]
+    assert main([*argv, "--touch-config", small, "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr()
+    summary = json.loads((tmp_path / "training_summary.json").read_text())
+    by_name = {m["name"]: m for m in summary["models"]}
+    touch = by_name["pen-short"]["heldout_rotations"]
+    assert (
+        f"held-out {touch['position_rmse_m'] * 1e3:.3f} mm / {touch['force_rmse_n']:.4f} N"
+        in out.out
+    )
+    endpoint = by_name["A"]["zero_latent_max_endpoint_error_m"]
+    assert f"endpoint {endpoint * 1e3:.3f} mm" in out.out
+    warned = [line for line in out.err.splitlines() if "over the target" in line]
+    assert any(line.startswith("warning: pen-short: held-out position") for line in warned)

@@ -29,6 +29,45 @@ from pathlib import Path
 
 from hcvae_common.cli import run_cli
 
+_TARGET_NAMES = {
+    "position_m": "held-out position",
+    "force_n": "held-out force",
+    "endpoint_m": "worst stroke endpoint at z = 0",
+}
+
+
+def _shown(key: str, value: float) -> str:
+    return f"{value:.4f} N" if key == "force_n" else f"{value * 1e3:.3f} mm"
+
+
+def report_targets(models: list[dict]) -> int:
+    """Prints, for the models just trained, whether their figures meet the quality targets
+    (`hcvae.training.QUALITY_TARGETS`): a warning on stderr for each figure over its
+    target, else one line that all meet them. A miss is not an error (the model is
+    saved); it says that this run did not reproduce the demonstrations as well as the
+    shipped recipe is measured to (docs/BENCHMARKS.md). Returns the number of misses."""
+    from hcvae.training import QUALITY_TARGETS, missed_targets, target_figures
+
+    judged = [m for m in models if target_figures(m)]
+    misses = 0
+    for m in judged:
+        for key, value in missed_targets(m).items():
+            misses += 1
+            print(
+                f"warning: {m['name']}: {_TARGET_NAMES[key]} {_shown(key, value)}, over the "
+                f"target of {_shown(key, QUALITY_TARGETS[key])}",
+                file=sys.stderr,
+                flush=True,
+            )
+    if judged and not misses:
+        print(
+            f"all {len(judged)} model(s) meet the quality targets (touches held out: "
+            f"{_shown('position_m', QUALITY_TARGETS['position_m'])} and "
+            f"{_shown('force_n', QUALITY_TARGETS['force_n'])}; letters' endpoints "
+            f"{_shown('endpoint_m', QUALITY_TARGETS['endpoint_m'])})"
+        )
+    return misses
+
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
@@ -87,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def run():
         from hcvae.pipeline import parse_touch_config, train_models
+        from hcvae.training import target_figures
 
         touch_config = parse_touch_config(args.touch_config)
         summary = train_models(
@@ -110,11 +150,16 @@ def main(argv: list[str] | None = None) -> int:
                 if "active_units" in m
                 else ""
             )
-            print(f"{m['kind']:>14} {m['name']:<16} {m['wall_time_s']:7.1f} s{latent}")
+            figures = target_figures(m)
+            shown = " / ".join(_shown(k, v) for k, v in figures.items())
+            if shown:
+                shown = f"  {'endpoint' if 'endpoint_m' in figures else 'held-out'} {shown}"
+            print(f"{m['kind']:>14} {m['name']:<16} {m['wall_time_s']:7.1f} s{shown}{latent}")
         print(
             f"trained {len(summary['this_run_models'])} model(s) in {summary['this_run_wall_time_s']:.0f} s "
             f"({summary['workers']} worker(s) x {summary['threads']} thread(s)) -> {args.out}"
         )
+        report_targets([m for m in summary["models"] if m["name"] in summary["this_run_models"]])
 
     return run_cli(run)
 
