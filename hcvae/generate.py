@@ -27,6 +27,7 @@ import torch
 from scipy.interpolate import CubicSpline
 
 from hcvae.checkpoint import Checkpoint, CheckpointError, load_checkpoint
+from hcvae.preprocess import rotate_xy, swing_amplitude
 from hcvae.tool import tool_from_name
 
 PRETRAINED_DIR = Path(__file__).parent / "pretrained"
@@ -213,6 +214,39 @@ class TouchModel:
         shown[short, :2] = direction[short] * shortest
         shrink = np.where(short, length / shortest, 1.0)
         return shown, shrink
+
+
+def swing_by_length(touch, trajectories: np.ndarray, parts: int = 3) -> list[dict]:
+    """Whether a touch generator draws its demonstrations' back-and-forth swing, from
+    the shortest demonstrations to the longest.
+
+    The demonstrations (R, N, 3), offset as `touch_demos` gives them, are sorted by
+    length and cut into `parts`; each part's end labels, turned into the held-out
+    directions (half of 20 deg past their own), are decoded with z at the training
+    mean (as a stroke is drawn by default), and the parts' mean `swing_amplitude`s
+    [m] are compared: ``ratio`` is drawn / demonstrated. The held-out figures cannot
+    tell this: a network that draws every stroke with the swing of a middling one is
+    off by a fraction of a millimetre in RMSE, and its small letters' marks are
+    narrower than the demonstrations' would make them."""
+    trajectories = np.asarray(trajectories)
+    lengths = np.linalg.norm(trajectories[:, -1, :2], axis=1)
+    out = []
+    for part in np.array_split(np.argsort(lengths), parts):
+        demos = trajectories[part]
+        labels = rotate_xy(demos, np.deg2rad(10.0))[:, -1]
+        drawn = touch.decode(labels)
+        demonstrated = float(np.mean([swing_amplitude(t) for t in demos]))
+        swing = float(np.mean([swing_amplitude(t) for t in drawn]))
+        out.append(
+            {
+                "lengths_m": [float(lengths[part].min()), float(lengths[part].max())],
+                "demonstrations": len(part),
+                "demonstrated_swing_m": demonstrated,
+                "drawn_swing_m": swing,
+                "ratio": swing / demonstrated,
+            }
+        )
+    return out
 
 
 def model_dirs(model_dir: str | os.PathLike | None = None) -> tuple[Path, ...]:

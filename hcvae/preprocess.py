@@ -214,35 +214,42 @@ def rotation_augment(
     return np.concatenate([rotate_xy(trajs, a) for a in angles])
 
 
-def count_cycles(traj: np.ndarray) -> int:
-    """Back-and-forth cycles of an offset (N, 3) touch trajectory.
-
-    The motion is projected on the axes along and across the chord; the axis with the
-    larger detrended swing is the reciprocation axis, and each pair of sign changes of its
-    detrended signal is one cycle.
-    """
+def reciprocation(traj: np.ndarray) -> np.ndarray:
+    """The back-and-forth motion of an offset (N, 3) touch trajectory, (N,) metres: its
+    motion along or across the chord, whichever swings more, less the smooth progress
+    along the line (a cubic fit over the stroke's time)."""
     chord = traj[-1, :2]
     length = np.linalg.norm(chord)
     d = chord / length if length > 1e-9 else np.array([1.0, 0.0])
     normal = np.array([-d[1], d[0]])
-    n = len(traj)
-    tau = np.linspace(0, 1, n)
-    best, best_swing = 0, -1.0
+    tau = np.linspace(0, 1, len(traj))
+    best, best_swing = None, -1.0
     for axis in (d, normal):
         s = traj[:, :2] @ axis
-        # remove the smooth progress along the line with a low-order polynomial fit
         s = s - np.polyval(np.polyfit(tau, s, 3), tau)
         swing = float(np.std(s))
         if swing > best_swing:
-            # hysteresis: ignore wiggles below 20 % of the swing
-            level = 0.2 * np.max(np.abs(s))
-            sign, changes = 0, 0
-            for v in s:
-                if abs(v) < level:
-                    continue
-                sv = 1 if v > 0 else -1
-                if sign and sv != sign:
-                    changes += 1
-                sign = sv
-            best, best_swing = (changes + 1) // 2, swing
+            best, best_swing = s, swing
     return best
+
+
+def swing_amplitude(traj: np.ndarray) -> float:
+    """The RMS [m] of `reciprocation`: how wide a touch swings back and forth."""
+    return float(np.std(reciprocation(traj)))
+
+
+def count_cycles(traj: np.ndarray) -> int:
+    """Back-and-forth cycles of an offset (N, 3) touch trajectory: each pair of sign
+    changes of its `reciprocation`, ignoring wiggles below 20 % of the largest swing
+    (hysteresis)."""
+    s = reciprocation(traj)
+    level = 0.2 * np.max(np.abs(s))
+    sign, changes = 0, 0
+    for v in s:
+        if abs(v) < level:
+            continue
+        sv = 1 if v > 0 else -1
+        if sign and sv != sign:
+            changes += 1
+        sign = sv
+    return (changes + 1) // 2

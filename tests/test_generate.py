@@ -179,6 +179,58 @@ def test_the_touch_reciprocates(touch):
     assert all(abs(c - want) <= 2 for c in cycles), cycles
 
 
+@pytest.fixture(scope="module")
+def shipped_demos():
+    """The demonstrations the shipped touches were trained on (the demonstrator, seed 0)."""
+    from hcvae.demonstrator import touch_draws
+
+    return touch_draws([0], TOUCHES)
+
+
+@pytest.mark.parametrize("touch", TOUCHES)
+def test_the_touch_draws_its_demonstrations_swing_at_every_length(touch, shipped_demos):
+    """From the shortest third of the demonstrations to the longest, the stroke drawn at z
+    = the mean swings as wide as they do (a small letter's strokes are drawn as the
+    shortest demonstration scaled down, so the short end sets its marks' width)."""
+    from hcvae.generate import swing_by_length
+
+    parts = swing_by_length(touch_model(touch), shipped_demos[touch].trajectories)
+    assert [p["demonstrations"] for p in parts] == [10, 10, 10]
+    assert parts[0]["lengths_m"][1] <= parts[1]["lengths_m"][0]  # sorted by length
+    ratios = [p["ratio"] for p in parts]
+    assert all(0.8 <= r <= 1.25 for r in ratios), ratios
+
+
+def _wavy(ends: np.ndarray, amplitude: float) -> np.ndarray:
+    """Strokes to `ends` (B, 2+), each swinging `amplitude` [m] across its line 5 times."""
+    tau = np.linspace(0, 1, 100)[None, :, None]
+    ends = np.asarray(ends)[:, None, :2]
+    normal = np.stack([-ends[..., 1], ends[..., 0]], -1) / np.linalg.norm(ends, axis=-1)[..., None]
+    xy = tau * ends + amplitude * np.sin(2 * np.pi * 5 * tau) * normal
+    return np.concatenate([xy, np.zeros_like(tau).repeat(len(ends), 0)], -1)
+
+
+def test_swing_by_length_compares_each_length_third_with_the_demonstrations():
+    from hcvae.generate import swing_by_length
+
+    angles = np.linspace(0, 6, 9)
+    lengths = np.linspace(0.01, 0.03, 9)
+    ends = np.c_[lengths * np.cos(angles), lengths * np.sin(angles)]
+    demos = _wavy(ends, 1e-3)
+
+    class HalfSwing:  # draws every stroke with half the demonstrations' swing
+        def decode(self, labels):
+            return _wavy(labels, 0.5e-3)
+
+    parts = swing_by_length(HalfSwing(), demos)
+    assert [p["demonstrations"] for p in parts] == [3, 3, 3]
+    lengths = np.array([p["lengths_m"] for p in parts])
+    np.testing.assert_allclose(lengths, [[0.01, 0.015], [0.0175, 0.0225], [0.025, 0.03]])
+    assert [p["ratio"] for p in parts] == pytest.approx([0.5, 0.5, 0.5], rel=0.02)
+    # the cubic that takes out the progress along the line takes a little of the swing
+    assert parts[0]["demonstrated_swing_m"] == pytest.approx(1e-3 / np.sqrt(2), rel=0.05)
+
+
 def test_seeded_generation_is_reproducible_and_varies():
     a, b = generate_letter("A", "short", seed=4), generate_letter("A", "short", seed=4)
     c = generate_letter("A", "short", seed=5)

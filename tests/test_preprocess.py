@@ -11,6 +11,7 @@ from hcvae.preprocess import (
     letter_points,
     offset_to_start,
     resample,
+    rotate_xy,
     rotation_augment,
     stroke_points,
     touch_demos,
@@ -87,3 +88,19 @@ def test_cycle_count_of_a_clean_touch(name):
     xy, force = touch_path(style, np.mean(style.length_range_m), 0.3, 400, np.random.default_rng(0))
     traj = offset_to_start(resample(np.linspace(0, 1, 400), np.c_[xy, force], 100))
     assert abs(count_cycles(traj) - style.cycles) <= 1
+
+
+def test_swing_amplitude_is_the_rms_of_the_back_and_forth_on_either_axis():
+    from hcvae.preprocess import reciprocation, swing_amplitude
+
+    tau = np.linspace(0, 1, 200)
+    wave = 1e-3 * np.sin(2 * np.pi * 6 * tau)  # 6 cycles, 1 mm amplitude: RMS 1 / sqrt 2 mm
+    along = np.c_[0.02 * tau, np.zeros_like(tau)]
+    across = rotate_xy(np.c_[along, np.zeros_like(tau)] + np.c_[0 * tau, wave, 0 * tau], 0.7)
+    assert swing_amplitude(across) == pytest.approx(1e-3 / np.sqrt(2), rel=0.03)
+    grind = np.c_[0.02 * tau + wave, np.zeros_like(tau), np.zeros_like(tau)]  # along the line
+    assert swing_amplitude(grind) == pytest.approx(1e-3 / np.sqrt(2), rel=0.03)
+    assert all(abs(count_cycles(t) - 6) <= 1 for t in (across, grind))
+    assert reciprocation(across).shape == (200,)
+    straight = np.c_[0.02 * tau, 0.01 * tau**2, np.zeros_like(tau)]  # no back-and-forth
+    assert swing_amplitude(straight) < 1e-6
