@@ -12,10 +12,13 @@ trained on) and each method:
   the trained ones x 5 lengths within the demonstrated range);
 - cycles kept: the share of those 120 decoded strokes whose back-and-forth cycles are
   within +-1 of the demonstrations' median;
+- swing: the back-and-forth swing drawn for each third of the demonstrations (by
+  length) against theirs, as a ratio (`hcvae.generate.swing_by_length`);
 - diversity: the spread (across the line, and force) of 20 seeded samples of one label,
   against the spread of the demonstrations, both in the line's own frame;
 - training time: the baselines' fits timed here; CVAE_traj's as its per-step cost timed
-  here (100 steps) times the shipped recipe's steps;
+  here (100 steps of the shipped checkpoint's network and schedule) times the shipped
+  recipe's steps;
 - decoding time per stroke (one label), as a ratio to CVAE_traj's in this run.
 
 The same on data we did not generate: LASA handwriting shapes (real, Tablet-PC, 7
@@ -43,8 +46,8 @@ import torch
 
 from hcvae.baselines import DMPTouch, ProMPTouch
 from hcvae.demonstrator import TOUCHES, write_dataset
-from hcvae.generate import PRETRAINED_DIR, TouchModel, touch_model
-from hcvae.pipeline import machine_description
+from hcvae.generate import PRETRAINED_DIR, TouchModel, swing_by_length, touch_model
+from hcvae.pipeline import job_recipe, machine_description, model_schedule
 from hcvae.preprocess import count_cycles, rotate_xy, rotation_augment, touch_demos
 from hcvae.recording import load_folder
 from hcvae.training import TOUCH_SCHEDULES, touch_errors, train_touch
@@ -99,6 +102,8 @@ def evaluate(model, demos, *, cvae: TouchModel | None = None) -> dict:
     cycles = np.array([count_cycles(t) for t in gen])
     out["demo_cycles_median"] = median
     out["cycles_within_1"] = float(np.mean(np.abs(cycles - median) <= 1))
+    # the swing drawn against the demonstrations', from the shortest third to the longest
+    out["swing_ratio_by_length"] = [p["ratio"] for p in swing_by_length(model, demos.trajectories)]
     # diversity: 20 seeded samples of each of 4 labels at the median demonstrated length
     length = float(np.median(demos.lengths_m))
     spreads = []
@@ -120,15 +125,16 @@ def evaluate(model, demos, *, cvae: TouchModel | None = None) -> dict:
     return out
 
 
-def cvae_training_time(demos, checkpoint_steps: int) -> float:
-    """CVAE_traj's training time by its recipe: the per-step cost timed over 100 steps
-    here, times the recipe's steps."""
-    schedule = TOUCH_SCHEDULES["fast"]
+def cvae_training_time(demos, name: str, config, steps: int) -> float:
+    """CVAE_traj's training time by the shipped recipe: the per-step cost of the shipped
+    checkpoint's network (`config`) and schedule, timed over 100 steps here, times the
+    recipe's `steps`."""
     import dataclasses
 
+    schedule = model_schedule("touch", "fast", None, job_recipe(name, True))
     short = dataclasses.replace(schedule, steps=100, epochs=0)
-    result = train_touch(demos, schedule=short, seed=0, progress=False)
-    return result.wall_time_s / 100 * checkpoint_steps
+    result = train_touch(demos, schedule=short, seed=0, config=config, progress=False)
+    return result.wall_time_s / 100 * steps
 
 
 def touch_task(data: Path, name: str) -> dict:
@@ -141,7 +147,7 @@ def touch_task(data: Path, name: str) -> dict:
     out = {
         "cvae": {
             **evaluate(cvae, demos, cvae=cvae),
-            "train_s": cvae_training_time(demos, steps),
+            "train_s": cvae_training_time(demos, name, cvae.net.config, steps),
             "train_steps": steps,
         },
         "promp": {**evaluate(promp, demos), "train_s": promp.fit_time_s},
@@ -207,6 +213,7 @@ def lasa_task(tmp: Path, shapes: tuple[str, ...], steps: int) -> dict:
                 "heldout_force_rmse_n",
                 "diversity_force_ratio",
                 "heldout_reconstruction_force_rmse_n",
+                "swing_ratio_by_length",  # smooth shapes: no back-and-forth to draw
             ):
                 rows[m].pop(k, None)
         out[shape] = {"demos": len(files), **rows}
@@ -328,7 +335,8 @@ def main() -> None:
             print(
                 f"{name:>15} {m:>5}: held-out {r['heldout_position_rmse_m'] * 1e3:.3f} mm "
                 f"{r['heldout_force_rmse_n']:.3f} N, unseen end {r['unseen_endpoint_error_mean_m'] * 1e3:.2f} mm, "
-                f"cycles {r['cycles_within_1']:.0%}, diversity {r['diversity_across_ratio']:.2f}/"
+                f"cycles {r['cycles_within_1']:.0%}, swing "
+                f"{'/'.join(f'{x:.2f}' for x in r['swing_ratio_by_length'])}, diversity {r['diversity_across_ratio']:.2f}/"
                 f"{r['diversity_force_ratio']:.2f}, train {r['train_s']:.2f} s, decode x{r['decode_ratio_to_cvae']:.2f}"
             )
     print(f"-> {args.out}")

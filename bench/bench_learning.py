@@ -9,13 +9,15 @@ Measures, on the shipped checkpoints and the seeded demonstrator that trained th
 - touch generalisation to demonstrations never seen: reconstruction RMSE on fresh draws
   of the same seeded demonstrator (the seeds after the training seed), beside the same
   demonstrations decoded from the training encodings' mean;
-- touch character: back-and-forth cycles of generated strokes against the demonstrations;
+- touch character: back-and-forth cycles of generated strokes against the demonstrations,
+  and the swing drawn for each third of the demonstrations (by length) against theirs
+  (`hcvae.generate.swing_by_length`);
 - what z carries (the held-out error with z at the training mean, from the checkpoint),
   and the force error no touch latent can remove: the demonstrator's random-walk drift;
 - decoding time of a whole letter;
 - training time, from the shipped models' training_summary.json.
 
-Usage: .venv/bin/python bench/bench_learning.py [--out bench/results/learning.json]
+Usage: .venv/bin/python bench/bench_learning.py [--models DIR] [--out bench/results/learning.json]
 """
 
 from __future__ import annotations
@@ -30,7 +32,13 @@ from pathlib import Path
 import numpy as np
 
 from hcvae.demonstrator import TOUCH_STYLES, TOUCHES, drifting_force, touch_draws, write_dataset
-from hcvae.generate import PRETRAINED_DIR, generate_letter, stroke_order_model, touch_model
+from hcvae.generate import (
+    PRETRAINED_DIR,
+    generate_letter,
+    stroke_order_model,
+    swing_by_length,
+    touch_model,
+)
 from hcvae.letters import LETTERS
 from hcvae.preprocess import count_cycles, letter_points, touch_demos
 from hcvae.recording import load_folder
@@ -38,11 +46,11 @@ from hcvae.training import POSITION_SCALE_M, demonstration_errors
 from hcvae_common.atomic import atomic_write_text
 
 
-def stroke_order(data: Path) -> dict:
+def stroke_order(data: Path, models: Path | None) -> dict:
     out = {}
     for char in LETTERS:
         demos = letter_points(load_folder(data / "letters" / char))
-        gen = stroke_order_model(char).decode()
+        gen = stroke_order_model(char, models).decode()
         err = np.linalg.norm((gen - demos.mean(axis=0)).reshape(-1, 2, 3)[..., :2], axis=-1)
         out[char] = {
             "max_endpoint_error_m": float(err.max()),
@@ -67,8 +75,8 @@ def unseen(tm, demos) -> dict:
     }
 
 
-def touch(data: Path, name: str, fresh) -> dict:
-    tm = touch_model(name)
+def touch(data: Path, name: str, fresh, models: Path | None) -> dict:
+    tm = touch_model(name, models)
     demos = touch_demos(load_folder(data / "touch" / name))
     lo, hi = tm.length_range_m
     # labels never demonstrated: angles between the training directions, lengths between
@@ -95,6 +103,7 @@ def touch(data: Path, name: str, fresh) -> dict:
             np.mean(np.abs(np.array(gen_cycles) - median_demo) <= 1)
         ),
         "generated_cycles_median": float(np.median(gen_cycles)),
+        "swing_by_length": swing_by_length(tm, demos.trajectories),
         "active_latent_dims": metrics.get("active_units"),
         "heldout_rotation_z_mean_position_rmse_m": z_mean.get("position_rmse_m"),
         "heldout_rotation_z_mean_force_rmse_n": z_mean.get("force_rmse_n"),
@@ -120,14 +129,14 @@ def force_drift_floor(name: str, walks: int = 2000, n: int = 300) -> dict:
     }
 
 
-def decode_time(repeats: int = 20) -> dict:
+def decode_time(models: Path | None, repeats: int = 20) -> dict:
     times = {}
     for char in ("A", "W", "I"):
-        generate_letter(char, "pen-short")  # load and warm up
+        generate_letter(char, "pen-short", model_dir=models)  # load and warm up
         t = []
         for _ in range(repeats):
             t0 = time.perf_counter()
-            generate_letter(char, "pen-short")
+            generate_letter(char, "pen-short", model_dir=models)
             t.append(time.perf_counter() - t0)
         times[char] = float(np.median(t))
     return times
@@ -138,19 +147,27 @@ def main() -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--out", type=Path, default=Path("bench/results/learning.json"))
+    parser.add_argument(
+        "--models",
+        type=Path,
+        default=None,
+        help="a folder of models to score, looked in before the shipped ones (default: "
+        "the shipped models); its training_summary.json gives the training figures",
+    )
     args = parser.parse_args()
-    summary_path = PRETRAINED_DIR / "training_summary.json"
+    summary_path = (args.models or PRETRAINED_DIR) / "training_summary.json"
     training = json.loads(summary_path.read_text()) if summary_path.exists() else {}
     seed = training.get("seed", 0)
     with tempfile.TemporaryDirectory() as tmp:
         data = write_dataset(tmp, seed=seed)
         fresh = touch_draws(range(seed + 1, seed + 1 + UNSEEN_SEEDS), TOUCHES)
         result = {
-            "stroke_order": stroke_order(data),
-            "touch": {name: touch(data, name, fresh) for name in TOUCHES},
+            "stroke_order": stroke_order(data, args.models),
+            "touch": {name: touch(data, name, fresh, args.models) for name in TOUCHES},
             "unseen_seeds": list(range(seed + 1, seed + 1 + UNSEEN_SEEDS)),
         }
-    result["decode_time_s"] = decode_time()
+    result["models"] = str(args.models or "shipped")
+    result["decode_time_s"] = decode_time(args.models)
     models = training.get("models", [])
     all_in_one_run = sorted(training.get("this_run_models", [])) == sorted(
         m["name"] for m in models
@@ -180,6 +197,12 @@ def main() -> int:
             f"{t['force_drift_rms_n']:.3f} N, {t['force_drift_after_offset_and_trend_rms_n']:.3f} N "
             f"after offset and trend"
         )
+        swing = ", ".join(
+            f"{p['lengths_m'][0] * 1e3:.0f}-{p['lengths_m'][1] * 1e3:.0f} mm "
+            f"{p['drawn_swing_m'] * 1e3:.2f} vs {p['demonstrated_swing_m'] * 1e3:.2f} mm"
+            for p in t["swing_by_length"]
+        )
+        print(f"{'':>15}  swing drawn vs demonstrated: {swing}")
         u = t["unseen_demonstrations"]
         print(
             f"{'':>15}  {u['demonstrations']} demonstrations never seen: "
@@ -192,11 +215,14 @@ def main() -> int:
         {k: round(v * 1e3, 2) for k, v in result["decode_time_s"].items()},
     )
     tr = result["training"]
-    print(
-        f"training: all models in {tr['all_models_wall_time_s']} s wall "
-        f"({tr['workers']} worker(s) x {tr['threads']} thread(s)); the models' own times sum "
-        f"to {tr['sum_of_model_times_s']:.0f} s"
-    )
+    if tr["sum_of_model_times_s"] is None:
+        print(f"training: no training_summary.json in {summary_path.parent}")
+    else:
+        print(
+            f"training: all models in {tr['all_models_wall_time_s']} s wall "
+            f"({tr['workers']} worker(s) x {tr['threads']} thread(s)); the models' own "
+            f"times sum to {tr['sum_of_model_times_s']:.0f} s"
+        )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(args.out, json.dumps(result, indent=2) + "\n")
     return 0
