@@ -237,6 +237,7 @@ def main(argv: list[str] | None = None) -> None:
                 if len(shipped.get("this_run_models", [])) == len(shipped["models"])
                 else None,
                 "models": {m["name"]: target_figures(m) for m in models},
+                "precision": {m["name"]: m.get("precision") for m in models},
                 "schedules": {m["name"]: wanted[m["name"]] for m in models},
                 "source": str(args.shipped),
             }
