@@ -40,7 +40,7 @@ from hcvae.generate import (
     touch_model,
 )
 from hcvae.letters import LETTERS
-from hcvae.preprocess import count_cycles, letter_points, touch_demos
+from hcvae.preprocess import count_cycles, letter_points, swing_amplitude, touch_demos
 from hcvae.recording import load_folder
 from hcvae.training import POSITION_SCALE_M, demonstration_errors
 from hcvae_common.atomic import atomic_write_text
@@ -75,6 +75,21 @@ def unseen(tm, demos) -> dict:
     }
 
 
+def swing_at_shortest(tm, demos) -> dict:
+    """The swing drawn at the shortest demonstrated length (8 directions, z at the mean),
+    beside the shortest demonstration's own: a line shorter than that is drawn as this
+    stroke made smaller (`TouchModel.shown_labels`), so it sets a small letter's marks."""
+    shortest = int(np.argmin(demos.lengths_m))
+    length = float(demos.lengths_m[shortest])
+    angles = np.deg2rad(np.arange(10.0, 360.0, 45.0))
+    labels = np.c_[length * np.cos(angles), length * np.sin(angles), np.zeros_like(angles)]
+    return {
+        "length_m": length,
+        "drawn_swing_m": float(np.mean([swing_amplitude(t) for t in tm.decode(labels)])),
+        "demonstrated_swing_m": swing_amplitude(demos.trajectories[shortest]),
+    }
+
+
 def touch(data: Path, name: str, fresh, models: Path | None) -> dict:
     tm = touch_model(name, models)
     demos = touch_demos(load_folder(data / "touch" / name))
@@ -104,6 +119,7 @@ def touch(data: Path, name: str, fresh, models: Path | None) -> dict:
         ),
         "generated_cycles_median": float(np.median(gen_cycles)),
         "swing_by_length": swing_by_length(tm, demos.trajectories),
+        "swing_at_shortest": swing_at_shortest(tm, demos),
         "active_latent_dims": metrics.get("active_units"),
         "heldout_rotation_z_mean_position_rmse_m": z_mean.get("position_rmse_m"),
         "heldout_rotation_z_mean_force_rmse_n": z_mean.get("force_rmse_n"),
@@ -201,6 +217,11 @@ def main() -> int:
             f"{p['lengths_m'][0] * 1e3:.0f}-{p['lengths_m'][1] * 1e3:.0f} mm "
             f"{p['drawn_swing_m'] * 1e3:.2f} vs {p['demonstrated_swing_m'] * 1e3:.2f} mm"
             for p in t["swing_by_length"]
+        )
+        at = t["swing_at_shortest"]
+        swing += (
+            f"; at the shortest, {at['length_m'] * 1e3:.1f} mm: {at['drawn_swing_m'] * 1e3:.2f} vs "
+            f"{at['demonstrated_swing_m'] * 1e3:.2f} mm"
         )
         print(f"{'':>15}  swing drawn vs demonstrated: {swing}")
         u = t["unseen_demonstrations"]
