@@ -48,7 +48,7 @@ QUALITY_TARGETS = {"position_m": 5e-4, "force_n": 0.05, "endpoint_m": 2e-3}
 def target_figures(model: dict) -> dict[str, float]:
     """The figures of one model's training summary entry (`hcvae.pipeline.train_models`'
     "models") that `QUALITY_TARGETS` judges: a touch's held-out position and force RMSE,
-    a letter's worst stroke endpoint at z = 0. None for a movement-primitive baseline,
+    a letter's worst stroke endpoint at z = 0. Empty for a movement-primitive baseline,
     which has no held-out figures of its own."""
     if model["kind"] == "touch":
         held = model["heldout_rotations"]

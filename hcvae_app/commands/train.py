@@ -18,7 +18,9 @@ Examples:
 Before training, the data report (hcvae-inspect) checks every model's recordings: its
 warnings are printed, and a model trains on the recordings it calls usable (e.g. a
 letter's recordings with the most common number of strokes); where training cannot work
-it stops with the reason.
+it stops with the reason. After training, each model's figures are printed (a touch's
+held-out position and force RMSE, a letter's worst stroke endpoint) and judged against the
+quality targets: a warning names each figure over its target.
 """
 
 from __future__ import annotations
