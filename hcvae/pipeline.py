@@ -165,8 +165,9 @@ SHIPPED_RECIPE: dict[str, dict] = {
 # - 128 LSTM units instead of Table I's 256: a training step 4.4x faster than with 256 on
 #   this recipe, which is what brings the shipped set under its training-time target.
 # Table I's decoder lost the position target at 128 units; in its own frame the decoder
-# does better at 128 than Table I's at 256 in every measured cell
-# (bench/results/robustness.json; docs/DESIGN.md, "The shipped network"). On a user's own
+# at 128 does better than Table I's at 256 in force in all 24 cells of the matrix and in
+# position in 22 (bench/results/robustness_chord128.json against robustness_encoder10.json;
+# docs/DESIGN.md, "The shipped network"). On a user's own
 # recordings the network stays Table I's unless `touch_config` asks otherwise: the change
 # was measured on this demonstrator only.
 SHIPPED_TOUCH_CONFIG: dict = {
