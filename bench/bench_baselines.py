@@ -15,10 +15,10 @@ trained on) and each method:
 - swing: the back-and-forth swing drawn for each third of the demonstrations (by
   length) against theirs, as a ratio (`hcvae.generate.swing_by_length`);
 - diversity: the spread (across the line, and force) of 20 seeded samples of one label,
-  against the spread of the demonstrations, both in the line's own frame;
+  against the spread of the demonstrations, both in the line's own frame; beside it, what
+  the same ratio is for the demonstrations nearest the median length against all;
 - training time: the baselines' fits timed here; CVAE_traj's as its per-step cost timed
-  here (100 steps of the shipped checkpoint's network and schedule) times the shipped
-  recipe's steps;
+  here (100 steps of the shipped checkpoint's own network and schedule) times its steps;
 - decoding time per stroke (one label), as a ratio to CVAE_traj's in this run.
 
 The same on data we did not generate: LASA handwriting shapes (real, Tablet-PC, 7
@@ -47,10 +47,10 @@ import torch
 from hcvae.baselines import DMPTouch, ProMPTouch
 from hcvae.demonstrator import TOUCHES, write_dataset
 from hcvae.generate import PRETRAINED_DIR, TouchModel, swing_by_length, touch_model
-from hcvae.pipeline import job_recipe, machine_description, model_schedule
+from hcvae.pipeline import machine_description
 from hcvae.preprocess import count_cycles, rotate_xy, rotation_augment, touch_demos
 from hcvae.recording import load_folder
-from hcvae.training import TOUCH_SCHEDULES, touch_errors, train_touch
+from hcvae.training import TOUCH_SCHEDULES, Schedule, touch_errors, train_touch
 from hcvae_common.atomic import atomic_write_text
 from hcvae_common.figures import new_figure, save_figure
 
@@ -125,16 +125,26 @@ def evaluate(model, demos, *, cvae: TouchModel | None = None) -> dict:
     return out
 
 
-def cvae_training_time(demos, name: str, config, steps: int) -> float:
-    """CVAE_traj's training time by the shipped recipe: the per-step cost of the shipped
-    checkpoint's network (`config`) and schedule, timed over 100 steps here, times the
-    recipe's `steps`."""
+def cvae_training_time(demos, cvae: TouchModel) -> float:
+    """CVAE_traj's training time by the shipped checkpoint's own network and schedule (as
+    its provenance records them): the per-step cost timed over 100 steps here, times the
+    schedule's steps."""
     import dataclasses
 
-    schedule = model_schedule("touch", "fast", None, job_recipe(name, True))
+    schedule = Schedule(**cvae.checkpoint.provenance["schedule"])
     short = dataclasses.replace(schedule, steps=100, epochs=0)
-    result = train_touch(demos, schedule=short, seed=0, config=config, progress=False)
-    return result.wall_time_s / 100 * steps
+    result = train_touch(demos, schedule=short, seed=0, config=cvae.net.config, progress=False)
+    return result.wall_time_s / 100 * schedule.steps
+
+
+def demonstrations_across_spread_at_one_length(demos, count: int = 8) -> float:
+    """The across-the-line spread (`line_frame_spread`) of the `count` demonstrations
+    nearest the median length, over that of all of them: what the diversity ratio, which
+    sets the samples of one label against demonstrations of every length, would be for
+    demonstrations of one length."""
+    lengths = demos.lengths_m
+    near = np.argsort(np.abs(lengths - np.median(lengths)))[:count]
+    return line_frame_spread(demos.trajectories[near])[0] / line_frame_spread(demos.trajectories)[0]
 
 
 def touch_task(data: Path, name: str) -> dict:
@@ -143,16 +153,18 @@ def touch_task(data: Path, name: str) -> dict:
     tool = cvae.tool
     promp = ProMPTouch.fit(demos, name=name, tool=tool)
     dmp = DMPTouch.fit(demos, name=name, tool=tool)
-    steps = cvae.checkpoint.provenance["schedule"]["steps"]
     out = {
         "cvae": {
             **evaluate(cvae, demos, cvae=cvae),
-            "train_s": cvae_training_time(demos, name, cvae.net.config, steps),
-            "train_steps": steps,
+            "train_s": cvae_training_time(demos, cvae),
+            "train_steps": cvae.checkpoint.provenance["schedule"]["steps"],
         },
         "promp": {**evaluate(promp, demos), "train_s": promp.fit_time_s},
         "dmp": {**evaluate(dmp, demos), "train_s": dmp.fit_time_s},
     }
+    out["demonstrations_one_length_across_ratio"] = demonstrations_across_spread_at_one_length(
+        demos
+    )
     ref = out["cvae"]["decode_s_per_stroke"]
     for m in METHODS:
         out[m]["decode_ratio_to_cvae"] = out[m]["decode_s_per_stroke"] / ref
@@ -339,6 +351,10 @@ def main() -> None:
                 f"{'/'.join(f'{x:.2f}' for x in r['swing_ratio_by_length'])}, diversity {r['diversity_across_ratio']:.2f}/"
                 f"{r['diversity_force_ratio']:.2f}, train {r['train_s']:.2f} s, decode x{r['decode_ratio_to_cvae']:.2f}"
             )
+        print(
+            f"{name:>15}  the demonstrations nearest the median length spread "
+            f"{rows['demonstrations_one_length_across_ratio']:.2f} as much across the line as all"
+        )
     print(f"-> {args.out}")
 
 
