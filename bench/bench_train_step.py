@@ -13,7 +13,7 @@ and threads come from `bench/bench_robustness.py --touch-config`.
 
 Usage: .venv/bin/python bench/bench_train_step.py
        [--touch-config '{"encoder_frames_per_step": 10}' ...] [--steps 100] [--rounds 3]
-       [--threads 1] [--touch pen-long] [--out bench/results/train_step.json]
+       [--threads 1] [--fp32] [--touch pen-long] [--out bench/results/train_step.json]
 """
 
 from __future__ import annotations
@@ -35,18 +35,24 @@ from hcvae.pipeline import (
     parse_touch_config,
     touch_model_config,
 )
-from hcvae.training import TOUCH_SCHEDULES, precision, train_touch
+from hcvae.training import TOUCH_SCHEDULES, Schedule, precision, train_touch
 from hcvae_common.atomic import atomic_write_text
 
 DEFAULT_CHANGE = SHIPPED_TOUCH_CONFIG  # the shipped recipe's network against Table I's
 
 
 def step_times(
-    demos, changes: list[dict], steps: int, rounds: int, base: dict | None = None
+    demos,
+    changes: list[dict],
+    steps: int,
+    rounds: int,
+    base: dict | None = None,
+    schedule: Schedule = TOUCH_SCHEDULES["fast"],
 ) -> tuple[list[dict], list]:
     """Per network, its rounds' seconds a step and fixed seconds a training (lists), and
     the networks: `base` (Table I's by default) first, then `base` with each of
-    `changes`. The networks take turns within each round. `steps` >= 2."""
+    `changes`, each trained with `schedule`'s loop and precision for the steps timed. The
+    networks take turns within each round. `steps` >= 2."""
     n = demos.trajectories.shape[1]
     configs = [touch_model_config(n, {**(base or {}), **c}) for c in [{}, *changes]]
     short = max(1, steps // 5)
@@ -55,10 +61,8 @@ def step_times(
         for i, config in enumerate(configs):
             wall = {}
             for k in (short, steps):
-                schedule = dataclasses.replace(
-                    TOUCH_SCHEDULES["fast"], steps=k, epochs=0, eval_every=k
-                )
-                r = train_touch(demos, schedule=schedule, seed=0, config=config, progress=False)
+                timed = dataclasses.replace(schedule, steps=k, epochs=0, eval_every=k)
+                r = train_touch(demos, schedule=timed, seed=0, config=config, progress=False)
                 assert len(r.history["step"]) == k
                 wall[k] = r.wall_time_s
             step_s = (wall[steps] - wall[short]) / (steps - short)
@@ -96,6 +100,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=100)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument(
+        "--fp32", action="store_true", help="fp32 even where the CPU has a bf16 LSTM"
+    )
     parser.add_argument("--touch", default="pen-long", help=", ".join(TOUCH_STYLES))
     parser.add_argument("--out", type=Path, default=Path("bench/results/train_step.json"))
     args = parser.parse_args(argv)
@@ -112,14 +119,15 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     torch.set_num_threads(args.threads)
     demos = touch_draws([0], (args.touch,))[args.touch]
-    times, _ = step_times(demos, changes, args.steps, args.rounds)
+    schedule = dataclasses.replace(TOUCH_SCHEDULES["fast"], bf16=not args.fp32)
+    times, _ = step_times(demos, changes, args.steps, args.rounds, schedule=schedule)
     networks = summarize(times, changes)
     out = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
         "machine": machine_description(),
         "torch": str(torch.__version__),
         "threads": args.threads,
-        "precision": precision(TOUCH_SCHEDULES["fast"]),
+        "precision": precision(schedule),
         "touch": args.touch,
         "steps": args.steps,
         "rounds": args.rounds,
