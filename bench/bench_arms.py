@@ -24,6 +24,7 @@ import tempfile
 from datetime import UTC, datetime
 from pathlib import Path
 
+from drake_systems.plan import make_plan
 from hcvae.pipeline import cpu_model
 from hcvae_common.atomic import atomic_write_text
 
@@ -40,14 +41,15 @@ def surfaces(folder: Path) -> list[str]:
 
 
 def one(arm: str, surface: str) -> dict:
-    from drake_systems.diagram import cell_of
+    from drake_systems.plan import make_plan
     from drake_systems.scenario import Scenario
     from hcvae_app.run import simulate
     from hcvae_app.speed import plant_alone_rtf
 
     scenario = Scenario(char="A", touch="pen-short", arm=arm, surface=surface)
-    cell = cell_of(scenario)
-    r = simulate(scenario, progress=False, record_html=False)
+    plan = make_plan(scenario)
+    cell = plan.cell
+    r = simulate(plan, progress=False, record_html=False)
     s = r.summary
     # the reference: this arm on this surface, with the contact solver the run used
     reference = plant_alone_rtf(solver=s["contact_solver"], seconds=2.0, cell=cell)

@@ -44,17 +44,18 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from drake_systems.plan import make_plan
 from hcvae.baselines import DMPTouch, ProMPTouch
 from hcvae.demonstrator import TOUCHES, write_dataset
 from hcvae.generate import PRETRAINED_DIR, TouchModel, swing_by_length, touch_model
 from hcvae.pipeline import machine_description
 from hcvae.preprocess import count_cycles, rotate_xy, rotation_augment, touch_demos
 from hcvae.recording import load_folder
+from hcvae.tool import TOUCH_METHODS as METHODS
 from hcvae.training import TOUCH_SCHEDULES, Schedule, touch_errors, train_touch
 from hcvae_common.atomic import atomic_write_text
 from hcvae_common.figures import new_figure, save_figure
 
-METHODS = ("cvae", "promp", "dmp")
 FIGURE = Path("docs/figures/baselines_W.png")
 SAMPLES = 20
 
@@ -241,7 +242,7 @@ def simulate_w() -> dict:
     out = {}
     for ax, method in zip(axes, METHODS, strict=True):
         r = simulate(
-            Scenario(char="W", touch="pen-short", touch_method=method),
+            make_plan(Scenario(char="W", touch="pen-short", touch_method=method)),
             progress=False,
             record_html=False,
         )
@@ -287,7 +288,7 @@ def fig17_sweep() -> dict:
                 char="W", touch="grinding-long", height_offset_mm=offset, touch_method=method
             )
             try:
-                s = simulate(scenario, progress=False, record_html=False).summary
+                s = simulate(make_plan(scenario), progress=False, record_html=False).summary
                 failure = None
             except SimulationFailure as e:
                 s, failure = (e.result.summary if e.result is not None else {}), str(e)

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_systems.plan import make_plan
 from hcvae.pipeline import machine_description
 from hcvae_common.atomic import atomic_write_text
 
@@ -40,10 +41,10 @@ def mobility(scenario, log, every: int = 200) -> dict:
     mobility J M^-1 J^T [1/kg]: its normal-tangential and its normal term."""
     from pydrake.multibody.tree import JacobianWrtVariable
 
-    from drake_systems.diagram import cell_of
-    from drake_systems.station import make_control_plant
+    from drake_systems.plan import make_plan
 
-    plant, models = make_control_plant(scenario.resolved_tool, cell_of(scenario))
+    plan = make_plan(scenario)
+    plant, models = plan.control_plant, plan.control_models
     context = plant.CreateDefaultContext()
     n = plant.num_positions()
     rows = np.flatnonzero(log["stroke"] >= 0)[::every]
@@ -83,7 +84,7 @@ def one(
         faults=Faults(friction_factor=friction),
         friction_compensation=compensation,
     )
-    r = simulate(scenario, progress=False, record_html=False)
+    r = simulate(make_plan(scenario), progress=False, record_html=False)
     m, log = r.summary, r.log
     drawing = log["stroke"] >= 0
     error = (log["fz"] - log["fz_cmd"])[drawing]

@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_systems.plan import make_plan
 from hcvae.demonstrator import TOUCH_STYLES, letter_recording, touch_recording
 from hcvae.device_logs import robot_log, tablet_log, wiping_recording
 from hcvae.importers import RobotOptions, TabletOptions, import_files, import_robot
@@ -285,14 +286,14 @@ def real_data_case(tmp: Path) -> dict:
     out = {"train_s": time.perf_counter() - t0}
     scenario = Scenario(char="A", touch="wipe", model_dir=str(models))
     try:
-        simulate(scenario, progress=False, record_html=False)
+        simulate(make_plan(scenario), progress=False, record_html=False)
         out["refused"] = None
     except FitError as e:
         out["refused"] = str(e)
     run_dir = tmp / "wipe_run"
     try:
         r = simulate(
-            scenario,
+            make_plan(scenario),
             out_dir=run_dir,
             progress=False,
             record_html=False,

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_systems.plan import make_plan
 from drake_systems.station import text_half_extent_m
 from hcvae.generate import available_touches, generate_text
 from hcvae.letters import GLYPHS
@@ -76,7 +77,7 @@ def _text_run(job: dict) -> list[dict]:
     scenario = Scenario(
         text=job["text"], size_mm=job["size_mm"], touch=job["touch"], model_dir=job["models"]
     )
-    result = simulate(scenario, progress=False, record_html=False)
+    result = simulate(make_plan(scenario), progress=False, record_html=False)
     s = result.summary
     image = MarkImage.covering(result.marks)  # the image `simulate` read
     boxes = glyph_boxes(np.asarray(s["stroke_points"]), np.asarray(s["glyph_of_line"]))

@@ -27,6 +27,7 @@ from drake_systems import (
     touch_trajectory_source,
     wrist_force_sensor,
 )
+from drake_systems.plan import make_plan
 from drake_systems.scenario import Scenario
 from hcvae_app.run import SimulationFailure, simulate
 from hcvae_app.speed import plant_alone_rtf
@@ -64,14 +65,14 @@ def tracking_and_speed(char: str) -> dict:
     """Tracking and the real-time factor from a plain run; the Python share from a second
     run with the callbacks wrapped in timers (which slow it: its RTF is given apart)."""
     scenario = Scenario(char=char, touch="pen-short", tool="pen")
-    plain = simulate(scenario, progress=False, record_html=False).summary
+    plain = simulate(make_plan(scenario), progress=False, record_html=False).summary
     SPENT.clear()
     OUTERMOST[0] = 0.0
     originals = [(cls, name, getattr(cls, name)) for cls, name in CALLBACKS]
     for cls, name, fn in originals:
         setattr(cls, name, _timed(f"{cls.__name__}.{name}", fn))
     try:
-        r = simulate(scenario, progress=False, record_html=False)
+        r = simulate(make_plan(scenario), progress=False, record_html=False)
     finally:
         for cls, name, fn in originals:
             setattr(cls, name, fn)
@@ -105,7 +106,7 @@ def controller_profile(repeats: int = 3000) -> dict:
     from drake_systems.chain_kinematics import chain_kinematics
     from drake_systems.diagram import build_diagram
 
-    diagram, h = build_diagram(Scenario(char="I", touch="pen-short"))
+    diagram, h = build_diagram(make_plan(Scenario(char="I", touch="pen-short")))
     sim = Simulator(diagram)
     sim.AdvanceTo(1.0)
     ctl = h.controller
@@ -153,7 +154,7 @@ def fig17(touch: str) -> list[dict]:
                 force_control=force_control,
             )
             try:
-                s = simulate(sc, progress=False, record_html=False).summary
+                s = simulate(make_plan(sc), progress=False, record_html=False).summary
             except SimulationFailure as e:  # a run over the safety limit is a result here
                 s = e.result.summary
             rows.append(

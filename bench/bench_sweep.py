@@ -27,6 +27,7 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
+from drake_systems.plan import make_plan
 from hcvae.letters import PAPER_LETTERS as LETTERS  # the figures in docs are for these
 from hcvae.pipeline import machine_description
 from hcvae_app.run import simulate
@@ -44,13 +45,15 @@ def main() -> None:
     grid = Grid.from_mapping({"char": list(LETTERS), "seed": [None, *range(args.latents - 1)]})
     rows = grid.rows()
     cores = os.cpu_count() or 1
-    simulate(scenario_of(rows[0]), progress=False, record_html=False)  # warm up this process
+    simulate(
+        make_plan(scenario_of(rows[0])), progress=False, record_html=False
+    )  # warm up this process
     t0 = time.perf_counter()
     simulated = 0.0
     for row in rows:
-        simulated += simulate(scenario_of(row), progress=False, record_html=False).summary[
-            "simulated_time_s"
-        ]
+        simulated += simulate(
+            make_plan(scenario_of(row)), progress=False, record_html=False
+        ).summary["simulated_time_s"]
     single = time.perf_counter() - t0
     t0 = time.perf_counter()
     with multiprocessing.get_context("spawn").Pool(cores) as pool:

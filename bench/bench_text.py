@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_systems.plan import make_plan
 from hcvae.generate import available_letters, generate_text
 from hcvae.pipeline import machine_description
 from hcvae_app.speed import plant_alone_rtf
@@ -39,7 +40,9 @@ def _glyph_run(char: str) -> dict:
     from drake_systems.scenario import Scenario
     from hcvae_app.run import simulate
 
-    s = simulate(Scenario(char=char, touch="pen-short"), progress=False, record_html=False).summary
+    s = simulate(
+        make_plan(Scenario(char=char, touch="pen-short")), progress=False, record_html=False
+    ).summary
     g = s["glyphs"][0]
     return {
         "char": char,
@@ -73,7 +76,9 @@ def text_run() -> dict:
 
     reference = plant_alone_rtf()
     s = simulate(
-        Scenario(text=TEXT, size_mm=SIZE_MM, touch="pen-short"), progress=False, record_html=False
+        make_plan(Scenario(text=TEXT, size_mm=SIZE_MM, touch="pen-short")),
+        progress=False,
+        record_html=False,
     ).summary
     glyphs = s["glyphs"]
     return {

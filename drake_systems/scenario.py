@@ -8,8 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, replace
 
-from hcvae.baselines import METHODS as TOUCH_METHODS
-from hcvae.tool import TOOLS, check_tool
+from hcvae.tool import TOUCH_METHODS, check_tool
 
 CONTACT_SOLVERS = ("auto", "tamsi", "sap", "similar", "lagged")
 # The commanded height offsets a run accepts [mm]. Within it the tool starts and travels
@@ -19,26 +18,6 @@ CONTACT_SOLVERS = ("auto", "tamsi", "sap", "similar", "lagged")
 HEIGHT_OFFSET_RANGE_MM = (-10.0, 10.0)
 # Table II's nominal inertias of the DOB [kg m^2], for the shipped arm6 (made to match)
 TABLE_II_INERTIA = (1.6, 0.72, 0.32, 0.3, 0.3, 0.04)
-
-
-def tool_of_touch(touch: str, model_dir: str | None = None, method: str = "cvae") -> str:
-    """The tool a touch model was learned with, as its checkpoint records it (older
-    checkpoints: as its name implies, "pen-short" -> "pen").
-
-    Raises:
-        UnknownModelError: no such touch model.
-        ValueError: the checkpoint records no tool and its name implies none.
-    """
-    from hcvae.generate import touch_model
-
-    model = touch_model(touch, model_dir, method)
-    if model.tool is None:
-        raise ValueError(
-            f"touch {touch!r} ({model.path}) records no tool; pass --tool "
-            + "|".join(TOOLS)
-            + " (or retrain it with --tool)"
-        )
-    return model.tool
 
 
 # Surface following (`Scenario.surface_following`), measured on a 2 deg tilt the
@@ -233,80 +212,110 @@ class Faults:
         return "+".join(f"{k}:{v:g}" for k, v in self.active().items()) or "none"
 
 
+def _f(default, help: str, **metadata):
+    """A Scenario field: its default and its help, the one text of it that the CLI, the
+    sweep and docs/SCENARIO.md show (`hcvae_common.typed`)."""
+    if isinstance(default, type):
+        return field(default_factory=default, metadata={"help": help, **metadata})
+    return field(default=default, metadata={"help": help, **metadata})
+
+
 @dataclass(frozen=True)
 class Scenario:
-    """One run of the letter-writing station.
+    """One run of the letter-writing station, as a scenario file holds it.
 
-    Args:
-        char: the letter (a VAE_point model).
-        touch: the touch (a CVAE_traj model), e.g. "pen-short" or "short".
-        tool: "pen" or "grinder"; None takes the tool the touch was learned with (its
-            checkpoint's).
-        height_offset_mm: the plate's real height minus where the commands expect it
-            (Fig. 17's -1, 0, +1, +2 mm are offsets of the commanded height: a positive
-            value commands the tool that much higher above the plate), within
-            `HEIGHT_OFFSET_RANGE_MM`.
-        force_control: use the force reference (Kf of Table II); False gives the paper's
-            "control without force information".
-        contact_solver: Drake's discrete contact approximation: "tamsi", "sap", "similar",
-            "lagged", or "auto" (TAMSI, unless the arm's joint damping needs the SAP
-            solver's implicit treatment: then "lagged"; `diagram.resolved_solver`).
-        seed: None decodes z = 0 at both levels; a seed samples them.
-        gains: the controller gains.
-        safety_force_n: the run stops when the contact force exceeds this.
-        model_dir: a folder of checkpoints searched before the shipped ones (None: the
-            shipped ones only).
-        touch_method: the touch model's kind: "cvae" (CVAE_traj), or a movement-primitive
-            baseline, "promp" or "dmp" (`hcvae.baselines`).
-        dob: compensate the disturbance observer's estimate (False: what the DOB buys).
-        surface_following: for a work piece whose pose the model does not know exactly:
-            the tool lands slowly (`FOLLOWING_APPROACH_S`), the force error is
-            integrated (`FOLLOWING_INTEGRAL_HZ`) and the surface's slope is estimated and
-            followed (`ControllerGains.surface_estimation`); off, the paper's law.
-        friction_compensation: compensate the work piece's friction that the wrist
-            sensor reads (`ControllerGains.friction_feedforward` at 1, when it is 0 in
-            `gains`); off, the paper's law. On a light arm the friction's reversals at
-            each turn of the touch push the tool along the normal (docs/DESIGN.md, "Why
-            the xArm 6 missed").
-        faults: what differs between the simulated cell and the controller's model.
-        text: a text to write instead of `char` (`hcvae.text`): its characters in lines
-            that fit the plate, a space a gap.
-        size_mm: the letter height; None writes a single `char` at its model's own size
-            and a text at 40 mm, or smaller where that does not fit the plate
-            (`hcvae.text.layout`).
-        arm: the arm: "arm6" (shipped), a name of `drake_systems.arm.ARM_NAMES`, or a
-            URDF/SDF path.
-        flange: the arm's link the tool is welded to (None: the chain's last link).
-        base_pose: where the arm's root is welded: x, y, z [m], roll, pitch, yaw [rad].
-        surface: the work piece (`drake_systems.surfaces`): "plate", "tilted:DEG",
-            "cylinder:RADIUS_M" or "mesh:PATH.obj".
-        work_piece: the work piece's centre in the world [m]; None chooses it
-            (`station.make_cell`).
+    Each field's meaning is its ``help`` below; `hcvae-run --help`, the sweep's axes and
+    docs/SCENARIO.md all read it from there. Nothing here reads a file: the models, the
+    tool, the cell and the start pose are resolved once, by `drake_systems.plan.make_plan`.
     """
 
-    char: str = "A"
-    touch: str = "pen-short"
-    tool: str | None = None
-    height_offset_mm: float = 0.0
-    force_control: bool = True
-    contact_solver: str = "auto"
-    seed: int | None = None
-    gains: ControllerGains = field(default_factory=ControllerGains)
-    safety_force_n: float = 60.0
-    model_dir: str | None = None
-    touch_method: str = "cvae"
-    dob: bool = True
-    surface_following: bool = False
-    friction_compensation: bool = True
-    faults: Faults = field(default_factory=Faults)
-    time_step_s: float = 1e-3  # the plant and every system, as in Table II's Ts
-    text: str | None = None
-    size_mm: float | None = None
-    arm: str = "arm6"
-    flange: str | None = None
-    base_pose: tuple[float, ...] = (0.0,) * 6
-    surface: str = "plate"
-    work_piece: tuple[float, ...] | None = None
+    char: str = _f("A", "the letter (a stroke-order model)")
+    touch: str = _f(
+        "pen-short",
+        "the touch (a CVAE_traj model): pen-short, pen-long, grinding-short, grinding-long "
+        "(short and long: the pen's), or one of --models",
+    )
+    tool: str | None = _f(None, "pen or grinder; none: the tool the touch was learned with")
+    height_offset_mm: float = _f(
+        0.0,
+        "the work piece's real height minus where the commands expect it [mm], from "
+        f"{HEIGHT_OFFSET_RANGE_MM[0]:g} to {HEIGHT_OFFSET_RANGE_MM[1]:g} (Fig. 17's offsets; "
+        "positive: the tool is commanded that much higher)",
+    )
+    force_control: bool = _f(
+        True, "use the force reference (Kf of Table II); off: control without force information"
+    )
+    contact_solver: str = _f(
+        "auto",
+        "Drake's discrete contact approximation: tamsi, sap, similar, lagged, or auto (TAMSI, "
+        "unless the arm's joint damping needs SAP's implicit treatment: then lagged)",
+        flag="--solver",
+    )
+    seed: int | None = _f(None, "sample z_point and z_traj with this seed; none: z = 0 at both")
+    gains: ControllerGains = _f(
+        ControllerGains, "the controller's gains (`ControllerGains`)", flag=None
+    )
+    safety_force_n: float = _f(60.0, "the run stops when the contact force exceeds this [N]")
+    model_dir: str | None = _f(
+        None,
+        "a folder of checkpoints searched before the shipped ones",
+        flag="--models",
+        metavar="DIR",
+    )
+    touch_method: str = _f(
+        "cvae", "the touch model's kind: cvae (CVAE_traj), or the baselines promp or dmp"
+    )
+    dob: bool = _f(
+        True,
+        "compensate the disturbance observer's estimate; off: impedance on the nominal "
+        "inertias alone (what the DOB buys)",
+    )
+    surface_following: bool = _f(
+        False,
+        "for a work piece whose pose is not known exactly: land slowly, integrate the force "
+        "error and follow the surface's estimated slope; off: the paper's law",
+    )
+    friction_compensation: bool = _f(
+        True,
+        "compensate the work piece's friction that the wrist sensor reads (through the tip "
+        "Jacobian, in contact); off: the paper's law",
+    )
+    faults: Faults = _f(
+        Faults, "what differs between the simulated cell and the controller's model", flag=None
+    )
+    time_step_s: float = _f(1e-3, "the plant's and every system's period [s] (Table II's Ts)")
+    text: str | None = _f(
+        None,
+        'a text to write instead of --char, e.g. "HELLO WORLD": its characters in lines that '
+        "fit the work piece",
+    )
+    size_mm: float | None = _f(
+        None,
+        "the letter height [mm]; none: a letter at its model's size, a text at 40 mm or "
+        "smaller to fit",
+    )
+    arm: str = _f(
+        "arm6",
+        "the arm: arm6 (shipped), xarm6, panda or iiwa (pybullet_data), or a URDF/SDF path "
+        "of any 6- or 7-DOF arm",
+    )
+    flange: str | None = _f(
+        None, "the arm's link the tool is welded to; none: the last link of its chain"
+    )
+    base_pose: tuple[float, ...] = _f(
+        (0.0,) * 6,
+        "where the arm's root is welded: x, y, z [m], roll, pitch, yaw [rad]",
+        metavar="X,Y,Z,R,P,Y",
+    )
+    surface: str = _f(
+        "plate", "the work piece: plate, tilted:DEG, cylinder:RADIUS_M or mesh:PATH.obj"
+    )
+    work_piece: tuple[float, ...] | None = _f(
+        None,
+        "the work piece's centre in the world [m]; none: arm6's shipped place, or a place "
+        "in the arm's dexterous workspace",
+        metavar="X,Y,Z",
+    )
 
     def __post_init__(self):
         from drake_systems.surfaces import SurfaceSpec
@@ -362,12 +371,6 @@ class Scenario:
         """The run's name: the letter, or the text with spaces as underscores."""
         return "_".join(self.characters.split())
 
-    @property
-    def resolved_tool(self) -> str:
-        if self.tool is not None:
-            return self.tool
-        return tool_of_touch(self.touch, self.model_dir, self.touch_method)
-
     def effective_gains(self) -> ControllerGains:
         gains = self.gains if self.force_control else self.gains.without_force_feedback()
         if not self.dob:
@@ -392,7 +395,6 @@ class Scenario:
 
     def to_dict(self) -> dict:
         d = asdict(self)
-        d["tool"] = self.resolved_tool
         if not math.isfinite(self.faults.torque_limit_nm):  # JSON has no infinity
             d["faults"]["torque_limit_nm"] = None
         d["fault"] = self.faults.label()

@@ -21,15 +21,12 @@ from pydrake.multibody.tree import Frame, ModelInstanceIndex, RigidBody, WeldJoi
 
 from drake_systems.arm import SHIPPED_ARM, ArmDescription, describe_arm, scaled_xml
 from drake_systems.surfaces import Surface, SurfaceSpec, make_surface, surface_half_extent_m
+from hcvae.tool import tool_spec
 
 PACKAGE_XML = Path(__file__).resolve().parents[1] / "models_urdf" / "package.xml"
-TOOL_FILES = {"pen": "tools/pen.urdf", "grinder": "tools/grinder.urdf"}
 
 # Where the shipped arm6's work piece centre sits in the world, in front of the arm.
 p_WPlate = np.array([0.45, 0.0, 0.10])
-# How far below the surface the position command presses in contact, per tool, so that
-# position control alone (no force information) gives about the demonstrated force.
-PRESS_DEPTH_M = {"pen": 3.2e-4, "grinder": 3.3e-4}
 LIFT_M = 0.005  # pen-up height above the surface
 # How close to the work piece's edge a drawing may come [m]: the tool's tip needs the
 # surface under its whole contact patch.
@@ -195,7 +192,7 @@ def _add_model(parser: Parser, xml: str, fmt: str) -> ModelInstanceIndex:
 
 
 def _tool_xml(tool: str, mass: float) -> str:
-    return scaled_xml((PACKAGE_XML.parent / TOOL_FILES[tool]).read_text(), mass=mass)
+    return scaled_xml((PACKAGE_XML.parent / tool_spec(tool).urdf).read_text(), mass=mass)
 
 
 def _add_arm_and_tool(

@@ -98,8 +98,19 @@ class StrokeOrderSource(LeafSystem):
         return self.stroke_points_output.Eval(context).reshape(self.num_strokes, 6)
 
     def _calc_stroke_points(self, context, output):
-        rows = []
-        for i, (m, zi) in enumerate(zip(self.models, self._z_indices, strict=True)):
-            p = m.decode(context.get_numeric_parameter(zi).get_value())
-            rows.append(p if self.placements is None else place(p, self.placements[i]))
-        output.SetFromVector(np.concatenate(rows).reshape(-1))
+        z_points = [context.get_numeric_parameter(i).get_value() for i in self._z_indices]
+        output.SetFromVector(decode_points(self.models, z_points, self.placements).reshape(-1))
+
+
+def decode_points(
+    models: Sequence[StrokeOrderModel],
+    z_points: Sequence[np.ndarray | None],
+    placements: Sequence[Placement] | None = None,
+) -> np.ndarray:
+    """The (M, 6) line points of the characters `models` decode to at `z_points` (None:
+    z = 0), each placed by its placement (None: a single letter at its own size)."""
+    rows = []
+    for i, (m, z) in enumerate(zip(models, z_points, strict=True)):
+        p = m.decode(z)
+        rows.append(p if placements is None else place(p, placements[i]))
+    return np.concatenate(rows)

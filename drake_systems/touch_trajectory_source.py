@@ -99,7 +99,7 @@ class TouchTrajectorySource(LeafSystem):
         self.glyph_of_stroke = glyph_of_stroke
         self.surface = surface
         self._z_contact = float(contact_z_offset_m)
-        self._z_up = max(lift_m + self._z_contact, min_clearance_m)
+        self._min_clearance = float(min_clearance_m)
         self._lift = float(lift_m)
         self._dt = dt
         self._approach_s = float(approach_s)
@@ -159,56 +159,19 @@ class TouchTrajectorySource(LeafSystem):
     def make_samples(self, stroke_points: np.ndarray, seed: int | None) -> CommandSamples:
         """The command trajectory's knots for the stroke points and seed (what
         ``command_samples`` gives)."""
-        points = np.asarray(stroke_points, dtype=float).reshape(self.num_strokes, 6)
-        pieces = sum(stroke_pieces(points, self.touch))
-        z_traj = latents_for_seed(seed, touch=self.touch, num_pieces=pieces).z_traj
-        strokes = hierarchical_decode(
-            points, self.touch, z_traj=z_traj, lines_per_stroke=self.lines_per_stroke
-        )
-        cmd = to_robot_command(
-            strokes,
-            dt=self._dt,
+        return command_samples(
+            stroke_points,
+            seed,
+            touch=self.touch,
+            surface=self.surface,
+            lines_per_stroke=self.lines_per_stroke,
+            glyph_of_stroke=self.glyph_of_stroke,
+            contact_z_offset_m=self._z_contact,
             lift_m=self._lift,
-            glyphs=self.glyph_of_stroke,
+            min_clearance_m=self._min_clearance,
+            dt=self._dt,
             approach_s=self._approach_s,
         )
-        # the command's height runs from 0 (on the surface) to lift_m (up): map it
-        # affinely onto [contact height, tool-up height] above the surface
-        gain = (self._z_up - self._z_contact) / self._lift
-        uv = cmd.position[:, :2]
-        h = self._z_contact + gain * cmd.position[:, 2]
-        uvh_rate = cmd.velocity * [1.0, 1.0, gain]
-        uvh_acc = cmd.acceleration * [1.0, 1.0, gain]
-        position = self.surface.point(uv, h)
-        J = self.surface.tangent_map(uv, h)
-        velocity = np.einsum("kij,kj->ki", J, uvh_rate)
-        # d/dt (J rate) = J rate' + J' rate: the second term is the path's curvature (on a
-        # 0.1 m cylinder, 0.1 m/s of travel asks 0.1 m/s^2 towards the axis, 1 mm of error
-        # on Table II's soft normal axis without it); zero on the plate, whose J is fixed
-        J_rate = np.gradient(J, cmd.t, axis=0) if len(cmd.t) > 1 else np.zeros_like(J)
-        acceleration = np.einsum("kij,kj->ki", J, uvh_acc) + np.einsum(
-            "kij,kj->ki", J_rate, uvh_rate
-        )
-        # the frame (the tool's orientation and the gains' axes) at the path low-passed
-        # at FRAME_CUTOFF_HZ: the touch's own reciprocation (a few mm at 3-6 Hz) would
-        # otherwise swing the wrist back and forth for a surface that barely turns under
-        # it (1.5 mm on a 0.25 m dome: 0.006 rad)
-        frames = self.surface.frames(_low_pass(uv, self._dt, FRAME_CUTOFF_HZ))
-        omega, alpha = _angular_rates(frames, cmd.t)
-        values = np.c_[
-            position,
-            velocity,
-            acceleration,
-            cmd.force,
-            uv,
-            frames[:, :, 0],
-            frames[:, :, 2],
-            omega,
-            alpha,
-            cmd.stroke,
-            cmd.glyph,
-        ]
-        return CommandSamples(cmd.t, values)
 
     def _calc_samples(self, context, value):
         seed = context.get_numeric_parameter(self._seed_index).GetAtIndex(0)
@@ -217,6 +180,68 @@ class TouchTrajectorySource(LeafSystem):
 
     def _calc_command(self, context, output):
         output.SetFromVector(self._samples_cache.Eval(context).at(context.get_time()))
+
+
+def command_samples(
+    stroke_points: np.ndarray,
+    seed: int | None,
+    *,
+    touch: TouchGenerator,
+    surface: Surface,
+    lines_per_stroke: tuple[int, ...],
+    glyph_of_stroke: tuple[int, ...] | None,
+    contact_z_offset_m: float,
+    lift_m: float,
+    min_clearance_m: float,
+    dt: float,
+    approach_s: float = 0.0,
+) -> CommandSamples:
+    """The command trajectory's knots (`TouchTrajectorySource`'s ``command_samples``) for
+    `stroke_points` and the latent `seed`: the strokes decoded with the touch, joined with
+    pen-up travel and mapped onto the surface (heights: `TouchTrajectorySource`)."""
+    points = np.asarray(stroke_points, dtype=float).reshape(-1, 6)
+    pieces = sum(stroke_pieces(points, touch))
+    z_traj = latents_for_seed(seed, touch=touch, num_pieces=pieces).z_traj
+    strokes = hierarchical_decode(points, touch, z_traj=z_traj, lines_per_stroke=lines_per_stroke)
+    cmd = to_robot_command(
+        strokes, dt=dt, lift_m=lift_m, glyphs=glyph_of_stroke, approach_s=approach_s
+    )
+    # the command's height runs from 0 (on the surface) to lift_m (up): map it
+    # affinely onto [contact height, tool-up height] above the surface
+    tool_up_m = max(lift_m + contact_z_offset_m, min_clearance_m)
+    gain = (tool_up_m - contact_z_offset_m) / lift_m
+    uv = cmd.position[:, :2]
+    h = contact_z_offset_m + gain * cmd.position[:, 2]
+    uvh_rate = cmd.velocity * [1.0, 1.0, gain]
+    uvh_acc = cmd.acceleration * [1.0, 1.0, gain]
+    position = surface.point(uv, h)
+    J = surface.tangent_map(uv, h)
+    velocity = np.einsum("kij,kj->ki", J, uvh_rate)
+    # d/dt (J rate) = J rate' + J' rate: the second term is the path's curvature (on a
+    # 0.1 m cylinder, 0.1 m/s of travel asks 0.1 m/s^2 towards the axis, 1 mm of error
+    # on Table II's soft normal axis without it); zero on the plate, whose J is fixed
+    J_rate = np.gradient(J, cmd.t, axis=0) if len(cmd.t) > 1 else np.zeros_like(J)
+    acceleration = np.einsum("kij,kj->ki", J, uvh_acc) + np.einsum("kij,kj->ki", J_rate, uvh_rate)
+    # the frame (the tool's orientation and the gains' axes) at the path low-passed
+    # at FRAME_CUTOFF_HZ: the touch's own reciprocation (a few mm at 3-6 Hz) would
+    # otherwise swing the wrist back and forth for a surface that barely turns under
+    # it (1.5 mm on a 0.25 m dome: 0.006 rad)
+    frames = surface.frames(_low_pass(uv, dt, FRAME_CUTOFF_HZ))
+    omega, alpha = _angular_rates(frames, cmd.t)
+    values = np.c_[
+        position,
+        velocity,
+        acceleration,
+        cmd.force,
+        uv,
+        frames[:, :, 0],
+        frames[:, :, 2],
+        omega,
+        alpha,
+        cmd.stroke,
+        cmd.glyph,
+    ]
+    return CommandSamples(cmd.t, values)
 
 
 def _angular_rates(frames: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -34,10 +34,11 @@ import numpy as np
 import torch
 
 from hcvae.preprocess import TouchDemos, rotate_xy, rotation_augment
+from hcvae.tool import TOUCH_METHODS
 from hcvae.training import duration_fit
 from hcvae_common.atomic import atomic_write_bytes
 
-METHODS = ("cvae", "promp", "dmp")
+METHODS = TOUCH_METHODS
 BASELINE_METHODS = ("promp", "dmp")
 FORMAT_VERSION = 1
 N_WEIGHTS_PER_DIM = 40  # radial basis functions per dimension, for both (docs/BASELINES.md)

@@ -35,7 +35,7 @@ from hcvae.preprocess import (
     resample,
 )
 from hcvae.recording import Recording, load_folder
-from hcvae.tool import FORCE_RANGE_N
+from hcvae.tool import tool_spec
 
 # A touch's longest segment is "a line" when no sample strays further from its chord
 # than this fraction of the chord's length. Any circle strays at least 0.5 (its radius
@@ -287,7 +287,7 @@ def _check_touch(report: ModelReport) -> None:
 
 
 def _check_force(report: ModelReport, usable: list[FileReport], tool: str) -> None:
-    lo, hi = FORCE_RANGE_N[tool]
+    lo, hi = tool_spec(tool).force_range_n
     peak = max((s["force_max_n"] for f in usable for s in f.segments), default=0.0)
     if peak > hi:
         report.warnings.append(

@@ -28,7 +28,7 @@ from scipy.interpolate import CubicSpline
 
 from hcvae.checkpoint import Checkpoint, CheckpointError, load_checkpoint
 from hcvae.preprocess import rotate_xy, swing_amplitude
-from hcvae.tool import tool_from_name
+from hcvae.tool import TOUCH_METHODS, tool_from_name
 
 PRETRAINED_DIR = Path(__file__).parent / "pretrained"
 TOUCH_ALIASES = {"short": "pen-short", "long": "pen-long"}
@@ -327,10 +327,10 @@ def touch_model(
             "promp" or "dmp" (``touch_<name>.<method>.pt``, `hcvae.baselines`); all of
             them are `TouchGenerator`s.
     """
-    from hcvae.baselines import METHODS, load_baseline
+    from hcvae.baselines import load_baseline
 
-    if method not in METHODS:
-        raise ValueError(f"unknown touch method {method!r}; available: {', '.join(METHODS)}")
+    if method not in TOUCH_METHODS:
+        raise ValueError(f"unknown touch method {method!r}; available: {', '.join(TOUCH_METHODS)}")
     name = resolve_touch(touch)
     suffix = "" if method == "cvae" else f".{method}"
     path = _find("touch_", name + suffix, model_dir)

@@ -16,7 +16,7 @@ import numpy as np
 from drake_systems.signals import Command, index
 from drake_systems.station import EDGE_MARGIN_M
 from hcvae.data_report import LINE_DEVIATION_LIMIT
-from hcvae.tool import FORCE_RANGE_N
+from hcvae.tool import tool_spec
 from hcvae_app.marks import distance_to_segment
 
 _U, _V, _FZ, _STROKE = (index(Command, f) for f in ("u", "v", "fz", "stroke"))
@@ -102,7 +102,7 @@ def check_fit(
         )
     fz = command[_FZ]
     peak = float(fz.max()) if fz.size else 0.0
-    hi = FORCE_RANGE_N[tool][1]
+    hi = tool_spec(tool).force_range_n[1]
     if peak > hi:
         reasons.append(f"it commands up to {peak:.1f} N, over the {tool}'s range of {hi:g} N")
     if peak > safety_force_n:

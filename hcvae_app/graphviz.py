@@ -97,11 +97,11 @@ def write_diagram(
         )
 
 
-def station_diagram_picture(scenario, path: str | os.PathLike, *, max_depth: int = 1):
-    """Builds the station diagram for `scenario` (a `drake_systems.Scenario`) and writes
+def station_diagram_picture(plan, path: str | os.PathLike, *, max_depth: int = 1):
+    """Builds the station diagram of `plan` (`drake_systems.plan.make_plan`) and writes
     its picture to `path` (see `write_diagram`)."""
     from drake_systems.diagram import build_diagram
 
     picture_format(path)  # before the diagram is built
-    diagram, _ = build_diagram(scenario)
+    diagram, _ = build_diagram(plan)
     return write_diagram(diagram, path, max_depth=max_depth)

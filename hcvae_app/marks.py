@@ -12,14 +12,9 @@ from scipy.spatial import cKDTree
 
 from drake_systems.signals import Contact, Mark, index, size
 
-MODES = ("ink", "wear")
+MODES = ("ink", "wear")  # `hcvae.tool.ToolSpec.mark_mode`
 _FZ, _CX, _CY, _AREA = (index(Contact, f) for f in ("fz", "cx", "cy", "area"))
 _X, _Y, _RADIUS, _AMOUNT = (index(Mark, f) for f in ("x", "y", "radius", "amount"))
-
-
-def mode_of_tool(tool: str) -> str:
-    """The mark a tool leaves: ink for the pen, wear for the grinder."""
-    return "ink" if tool == "pen" else "wear"
 
 
 @dataclass(frozen=True)

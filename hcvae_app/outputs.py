@@ -1,5 +1,5 @@
-"""The files of a run, each written atomically: log.csv, summary.json, the diagram's
-picture, plate.png, forces.png and replay.html."""
+"""The files of a run, each written atomically: scenario.yaml, log.csv, summary.json,
+the diagram's picture, plate.png, forces.png and replay.html."""
 
 from __future__ import annotations
 
@@ -12,13 +12,16 @@ from hcvae_app.graphviz import write_diagram
 from hcvae_app.pictures import plot_forces, plot_plate
 from hcvae_common.atomic import atomic_write_text
 from hcvae_common.figures import save_figure
+from hcvae_common.typed import dump_yaml
 
 
-def write_outputs(result, *, diagram, meshcat=None, visualizer=None) -> list[str]:
+def write_outputs(result, *, scenario, diagram, meshcat=None, visualizer=None) -> list[str]:
     """Writes the run's files into ``result.out_dir``; returns notes for the user (e.g.
-    that the diagram could only be written as Graphviz source)."""
+    that the diagram could only be written as Graphviz source). ``scenario.yaml`` is the
+    scenario as run: ``hcvae-run --scenario`` of it runs it again."""
     out = result.out_dir
     notes = []
+    atomic_write_text(out / "scenario.yaml", dump_yaml(scenario))
     buf = io.StringIO()
     header = ",".join(result.log.header())
     np.savetxt(buf, result.log.data, delimiter=",", header=header, comments="", fmt="%.6g")

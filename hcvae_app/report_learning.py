@@ -15,7 +15,7 @@ def _loss_panel(ax, history, title):
     loss_panel(ax, history, title, lw=0.7, title_size=9, legend_size=6)
 
 
-def learning_figures(fig_dir, plan) -> dict:
+def learning_figures(fig_dir, figures) -> dict:
     m: dict = {}
     # Figs. 6-7: loss curves from the shipped checkpoints
     point = stroke_order_model("A").checkpoint
@@ -136,7 +136,7 @@ def learning_figures(fig_dir, plan) -> dict:
     gaps = [float(np.linalg.norm(s.xyf[-1, :2] - s.end[:2])) for s in letter.strokes]
     m["combination_A"] = {"max_stroke_end_gap_m": max(gaps)}
     # Sec. V: generalisation over unseen lengths and angles
-    n_len, n_ang = plan.generalisation_grid
+    n_len, n_ang = figures.generalisation_grid
     fig, axes = new_figure(1, 2, figsize=(11, 3.6))
     gen_m = {}
     for ax, name in zip(axes, ("pen-short", "pen-long"), strict=True):

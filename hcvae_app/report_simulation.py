@@ -56,10 +56,10 @@ def _summary_row(r):
     }
 
 
-def _word_figure(fig_dir, plan, r) -> dict:
+def _word_figure(fig_dir, figures, r) -> dict:
     """A text written in one run: its plate, each character read back from the marks."""
     if r is None or not r.ok:
-        return {"text": plan.word, "completed": False}
+        return {"text": figures.word, "completed": False}
     glyphs = r.summary["glyphs"]
     fig, ax = new_figure(1, 1, figsize=(7, 5))
     draw_mark(ax, r.mark, r.mark_extent_m, r.mark_mode)
@@ -72,12 +72,12 @@ def _word_figure(fig_dir, plan, r) -> dict:
             fontsize=8,
             color="C2" if g["legible"] else "C3",
         )
-    ax.set_title(f"'{plan.word}' on the plate; below each character, what its marks read as")
+    ax.set_title(f"'{figures.word}' on the plate; below each character, what its marks read as")
     ax.set_xlabel("x on plate [mm]")
     ax.set_ylabel("y on plate [mm]")
     save_figure(fig, fig_dir / "word.png", dpi=90)
     return {
-        "text": plan.word,
+        "text": figures.word,
         "completed": True,
         "characters": len(glyphs),
         "legible": sum(g["legible"] for g in glyphs),
@@ -89,15 +89,15 @@ def _word_figure(fig_dir, plan, r) -> dict:
     }
 
 
-def simulation_figures(fig_dir, plan, results) -> dict:
+def simulation_figures(fig_dir, figures, results) -> dict:
     m: dict = {"runs": {k: _summary_row(r) for k, r in results.items() if r.ok}}
     # Fig. 11: all letters with one touch: the mark and the commanded path
-    letters = plan.fig11_letters
+    letters = figures.fig11_letters
     cols = min(5, len(letters))
     rows = -(-len(letters) // cols)
     fig, axes = new_figure(2 * rows, cols, figsize=(2.3 * cols, 4.6 * rows), squeeze=False)
     for i, c in enumerate(letters):
-        key = f"{c}|{plan.fig11_touch}"
+        key = f"{c}|{figures.fig11_touch}"
         r = results.get(key)
         a_mark, a_cmd = axes[2 * (i // cols), i % cols], axes[2 * (i // cols) + 1, i % cols]
         if r is None or not r.ok:
@@ -126,12 +126,13 @@ def simulation_figures(fig_dir, plan, results) -> dict:
     fig.tight_layout()
     save_figure(fig, fig_dir / "fig11_letters.png", dpi=90)
     ok11 = [
-        results[f"{c}|{plan.fig11_touch}"]
+        results[f"{c}|{figures.fig11_touch}"]
         for c in letters
-        if results.get(f"{c}|{plan.fig11_touch}", None) and results[f"{c}|{plan.fig11_touch}"].ok
+        if results.get(f"{c}|{figures.fig11_touch}", None)
+        and results[f"{c}|{figures.fig11_touch}"].ok
     ]
     m["fig11"] = {
-        "touch": plan.fig11_touch,
+        "touch": figures.fig11_touch,
         "letters": len(letters),
         "completed": len(ok11),
         "min_contact_fraction": min((r.summary["contact_fraction"] for r in ok11), default=None),
@@ -143,16 +144,16 @@ def simulation_figures(fig_dir, plan, results) -> dict:
             g["char"]: g["read_as"] for r in ok11 for g in r.summary["glyphs"] if not g["legible"]
         },
     }
-    m["word"] = _word_figure(fig_dir, plan, results.get("word"))
+    m["word"] = _word_figure(fig_dir, figures, results.get("word"))
     # Fig. 12: letters x touches
     fig, axes = new_figure(
-        len(plan.fig12_touches),
-        len(plan.fig12_letters),
-        figsize=(2.2 * len(plan.fig12_letters), 2.3 * len(plan.fig12_touches)),
+        len(figures.fig12_touches),
+        len(figures.fig12_letters),
+        figsize=(2.2 * len(figures.fig12_letters), 2.3 * len(figures.fig12_touches)),
         squeeze=False,
     )
-    for i, t in enumerate(plan.fig12_touches):
-        for j, c in enumerate(plan.fig12_letters):
+    for i, t in enumerate(figures.fig12_touches):
+        for j, c in enumerate(figures.fig12_letters):
             key = f"{c}|{t}"
             r = results.get(key)
             if r is None or not r.ok:
@@ -164,14 +165,14 @@ def simulation_figures(fig_dir, plan, results) -> dict:
     m["fig12"] = {
         "completed": sum(
             1
-            for t in plan.fig12_touches
-            for c in plan.fig12_letters
+            for t in figures.fig12_touches
+            for c in figures.fig12_letters
             if results.get(f"{c}|{t}") and results[f"{c}|{t}"].ok
         ),
-        "total": len(plan.fig12_touches) * len(plan.fig12_letters),
+        "total": len(figures.fig12_touches) * len(figures.fig12_letters),
     }
     # Figs. 13-14: W with the pen's and the grinder's touch
-    w = plan.pair_letter
+    w = figures.pair_letter
     fig, axes = new_figure(2, 2, figsize=(11, 6), gridspec_kw={"width_ratios": [1, 2.4]})
     f1314 = {}
     for row, t in enumerate(("pen-short", "grinding-short")):
@@ -196,7 +197,7 @@ def simulation_figures(fig_dir, plan, results) -> dict:
     save_figure(fig, fig_dir / "fig13_14_pen_vs_grinder.png", dpi=90)
     m["fig13_14"] = {"letter": w, **f1314}
     # Fig. 17: with and without force information
-    offs = plan.fig17_offsets
+    offs = figures.fig17_offsets
     fig, axes = new_figure(
         3,
         len(offs),
@@ -248,5 +249,5 @@ def simulation_figures(fig_dir, plan, results) -> dict:
         axes[2, j].set_xlabel("t [s]")
     fig.tight_layout()
     save_figure(fig, fig_dir / "fig17_force_information.png", dpi=90)
-    m["fig17"] = {"letter": w, "touch": plan.fig17_touch, "table": table}
+    m["fig17"] = {"letter": w, "touch": figures.fig17_touch, "table": table}
     return m

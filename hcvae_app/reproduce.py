@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from drake_systems.scenario import tool_of_touch
+from drake_systems.scenario import Scenario
 from hcvae.demonstrator import TOUCHES
 from hcvae.letters import LETTERS
 from hcvae_common.atomic import atomic_write_text
@@ -27,7 +27,7 @@ FIG17_OFFSETS = (-1.0, 0.0, 1.0, 2.0)
 
 
 @dataclass(frozen=True)
-class Plan:
+class FigurePlan:
     """What to draw: `quick` is a subset that finishes in minutes."""
 
     fig11_letters: tuple[str, ...]
@@ -41,8 +41,8 @@ class Plan:
     word: str = "HELLO WORLD"  # a text written in one run (beyond the paper)
 
     @staticmethod
-    def full() -> Plan:
-        return Plan(
+    def full() -> FigurePlan:
+        return FigurePlan(
             LETTERS,
             "pen-short",
             ("A", "E", "K", "W", "Z"),
@@ -54,8 +54,8 @@ class Plan:
         )
 
     @staticmethod
-    def quick() -> Plan:
-        return Plan(
+    def quick() -> FigurePlan:
+        return FigurePlan(
             ("I", "L", "T"),
             "pen-short",
             ("I", "L"),
@@ -68,15 +68,10 @@ class Plan:
         )
 
 
-@dataclass
+@dataclass(frozen=True)
 class Job:
     key: str
-    char: str
-    touch: str
-    tool: str
-    height_offset_mm: float = 0.0
-    force_control: bool = True
-    text: str | None = None
+    scenario: Scenario
 
 
 @dataclass
@@ -97,20 +92,12 @@ def _run_job(job: Job) -> JobResult:
     import torch
 
     torch.set_num_threads(1)
-    from drake_systems.scenario import Scenario
+    from drake_systems.plan import make_plan
     from hcvae_app.run import SimulationFailure, simulate
 
-    sc = Scenario(
-        char=job.char,
-        touch=job.touch,
-        tool=job.tool,
-        height_offset_mm=job.height_offset_mm,
-        force_control=job.force_control,
-        text=job.text,
-    )
     stopped = ""
     try:
-        r = simulate(sc, progress=False, record_html=False)
+        r = simulate(make_plan(job.scenario), progress=False, record_html=False)
     except SimulationFailure as e:  # stopped at the safety limit: what ran is still a result
         if e.result is None:
             return JobResult(job.key, False, error=str(e))
@@ -136,23 +123,26 @@ def _run_job(job: Job) -> JobResult:
     )
 
 
-def plan_jobs(plan: Plan) -> list[Job]:
+def plan_jobs(figures: FigurePlan) -> list[Job]:
+    """The runs the figures need, each once (a letter's run serves every figure it is in)."""
     jobs: dict[str, Job] = {}
-    for c in plan.fig11_letters:
-        jobs[f"{c}|{plan.fig11_touch}"] = Job(
-            f"{c}|{plan.fig11_touch}", c, plan.fig11_touch, tool_of_touch(plan.fig11_touch)
-        )
-    for t in plan.fig12_touches:
-        for c in plan.fig12_letters:
-            jobs.setdefault(f"{c}|{t}", Job(f"{c}|{t}", c, t, tool_of_touch(t)))
-    w = plan.pair_letter
+
+    def add(key: str, **fields) -> None:
+        jobs.setdefault(key, Job(key, Scenario(**fields)))
+
+    for c in figures.fig11_letters:
+        add(f"{c}|{figures.fig11_touch}", char=c, touch=figures.fig11_touch)
+    for t in figures.fig12_touches:
+        for c in figures.fig12_letters:
+            add(f"{c}|{t}", char=c, touch=t)
+    w = figures.pair_letter
     for t in ("pen-short", "grinding-short"):  # Figs. 13-14
-        jobs.setdefault(f"{w}|{t}", Job(f"{w}|{t}", w, t, tool_of_touch(t)))
-    jobs["word"] = Job("word", plan.word[0], "pen-short", "pen", text=plan.word)
+        add(f"{w}|{t}", char=w, touch=t)
+    add("word", char=figures.word[0], touch="pen-short", text=figures.word)
     for fc in (True, False):
-        for h in plan.fig17_offsets:
+        for h in figures.fig17_offsets:
             key = f"fig17|{h:+.0f}|{'force' if fc else 'position'}"
-            jobs[key] = Job(key, w, plan.fig17_touch, "grinder", h, fc)
+            add(key, char=w, touch=figures.fig17_touch, height_offset_mm=h, force_control=fc)
     return list(jobs.values())
 
 
@@ -185,17 +175,17 @@ def reproduce(
     out = Path(out_dir)
     fig_dir = out / "reproduction"
     fig_dir.mkdir(parents=True, exist_ok=True)
-    plan = Plan.quick() if quick else Plan.full()
+    figures = FigurePlan.quick() if quick else FigurePlan.full()
     n_jobs = n_jobs or os.cpu_count() or 1
     metrics: dict = {
         "quick": quick,
         "jobs": n_jobs,
-        "plan": {k: list(v) if isinstance(v, tuple) else v for k, v in plan.__dict__.items()},
+        "plan": {k: list(v) if isinstance(v, tuple) else v for k, v in figures.__dict__.items()},
     }
-    metrics["learning"] = report_learning.learning_figures(fig_dir, plan)
-    jobs = plan_jobs(plan)
+    metrics["learning"] = report_learning.learning_figures(fig_dir, figures)
+    jobs = plan_jobs(figures)
     results = run_jobs(jobs, n_jobs, progress)
-    metrics["simulation"] = report_simulation.simulation_figures(fig_dir, plan, results)
+    metrics["simulation"] = report_simulation.simulation_figures(fig_dir, figures, results)
     metrics["failed_runs"] = {k: r.error for k, r in results.items() if not r.ok}
     metrics["stopped_runs"] = {k: r.error for k, r in results.items() if r.ok and r.error}
     metrics["wall_time_s"] = time.perf_counter() - t0

@@ -13,16 +13,16 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from tqdm import tqdm
 
-from drake_systems.diagram import DiagramHandles, build_diagram, cell_of, text_placements
+from drake_systems.diagram import DiagramHandles, build_diagram
 from drake_systems.force_logger import LogTable
+from drake_systems.plan import Plan
 from drake_systems.reach import check_reach
 from drake_systems.scenario import Scenario
 from drake_systems.signals import Command, Contact, index, span
 from drake_systems.surfaces import MeshSurface, Surface
-from hcvae.generate import text_models, touch_model
 from hcvae_app.fit import check_fit
 from hcvae_app.legibility import glyph_boxes, read_glyph
-from hcvae_app.marks import MarkImage, MarkModel, mode_of_tool
+from hcvae_app.marks import MarkImage, MarkModel
 from hcvae_app.metrics import glyph_warnings, run_metrics, run_warnings
 
 _POSITION = span(Command, "x", "z")
@@ -64,20 +64,8 @@ def check_out_dir(out_dir: str | os.PathLike) -> Path:
     return out
 
 
-def validate(scenario: Scenario) -> None:
-    """Raises the one-line user errors (unknown letter, touch or tool, a text that does
-    not fit, an arm or surface that cannot be used, a work piece out of reach) before
-    any work."""
-    letters = text_models(scenario.characters, scenario.model_dir)
-    if scenario.is_text:
-        text_placements(scenario, letters)  # a text that does not fit is refused here
-    touch_model(scenario.touch, scenario.model_dir, scenario.touch_method)
-    _ = scenario.resolved_tool
-    cell_of(scenario)  # ArmError, SurfaceError, OutOfReachError
-
-
 def simulate(
-    scenario: Scenario,
+    plan: Plan,
     *,
     out_dir: str | os.PathLike | None = None,
     progress: bool = True,
@@ -86,125 +74,122 @@ def simulate(
     fit_check: bool = True,
     duration_s: float | None = None,
 ) -> RunResult:
-    """Builds and runs the station for `scenario`; writes the run's files to `out_dir`
-    (see `hcvae_app.outputs.write_outputs`).
+    """Builds and runs the station of `plan` (`drake_systems.plan.make_plan`); writes the
+    run's files to `out_dir` (see `hcvae_app.outputs.write_outputs`).
 
     Raises:
-        UnknownModelError, ValueError: unknown letter, touch or tool.
         PermissionError: `out_dir` cannot be written (found before simulating).
-        ArmError, SurfaceError: an arm or work piece that cannot be used.
+        SurfaceError: a mesh work piece that is not convex under the drawing.
         OutOfReachError: a command outside the arm's reach (found before simulating).
         FitError: the touch does not fit the letter's strokes, the work piece or the tool
             (`hcvae_app.fit.check_fit`, before simulating; `fit_check=False` skips it).
         SimulationFailure: NaN or a force over the safety limit; the log so far is written.
     """
-    validate(scenario)
     out = check_out_dir(out_dir) if out_dir is not None else None
+    fit = check_plan(plan, fit_check=fit_check, reach_check=reach_check)
     meshcat = None
     if record_html and out is not None:
         from pydrake.geometry import StartMeshcat
 
         meshcat = StartMeshcat()
-    # the station; its default context, the simulator's, starts at its start pose
-    diagram, h = build_diagram(scenario, meshcat=meshcat)
+    # the station; its default context, the simulator's, starts at the plan's start pose
+    diagram, h = build_diagram(plan, meshcat=meshcat)
     simulator = Simulator(diagram)
     root = simulator.get_mutable_context()
-    q0 = h.plant.GetPositions(h.plant.GetMyContextFromRoot(root), h.models.arm)
-    trajectory = h.command_samples(root)
-    end_time = trajectory.end_time if duration_s is None else float(duration_s)
-    stroke_points = h.stroke_points(root)
-    surface = h.cell.surface
-    notes = []
-    fit = None
-    samples = trajectory.at_times(np.arange(0.0, trajectory.end_time, 2e-3)).T
-    if isinstance(surface, MeshSurface):
-        drawing = samples[index(Command, "stroke")] >= 0
-        surface.check_convex_under(samples[_UV][:, drawing].T)  # SurfaceError
-    if fit_check:
-        fit = check_fit(
-            samples,
-            stroke_points,
-            half_extent_m=surface.half_extent_uv,
-            tool=scenario.resolved_tool,
-            safety_force_n=scenario.safety_force_n,
-            touch_name=h.touch.touch.name,
-            touch_length_range_m=h.touch.touch.length_range_m,
-        )
-        notes += fit.notes
-    else:
-        notes.append("the touch's fit to the letter, work piece and tool was not checked")
-    if reach_check:
-        path = trajectory.at_times(np.arange(0.0, trajectory.end_time, 0.05)).T
-        check_reach(
-            h.control_plant,
-            h.control_models.tip_frame,
-            path[_POSITION].T,
-            q_seed=q0,
-            normals_W=path[_NORMAL].T,
-        )
-    # the run
+    end_time = plan.command.end_time if duration_s is None else float(duration_s)
     simulator.Initialize()
     if meshcat is not None:
         h.meshcat_visualizer.StartRecording()
     wall0 = time.perf_counter()
-    failure = _advance(simulator, h, end_time, scenario, progress)
+    failure = _advance(simulator, h, end_time, plan.scenario, progress)
     wall = time.perf_counter() - wall0
-    # the results
+    result = _result(plan, h, root, wall=wall, failure=failure, fit=fit, out=out)
+    if out is not None:
+        from hcvae_app.outputs import write_outputs
+
+        write_outputs(
+            result,
+            scenario=plan.scenario,
+            diagram=diagram,
+            meshcat=meshcat,
+            visualizer=h.meshcat_visualizer,
+        )
+    if failure:
+        where = f"; the log so far is in {out / 'log.csv'}" if out else ""
+        raise SimulationFailure(failure + where, result=result)
+    return result
+
+
+def check_plan(plan: Plan, *, fit_check: bool = True, reach_check: bool = True):
+    """The checks of a plan's command before anything is built: a mesh work piece convex
+    under the drawing, the touch's fit to the letter, work piece and tool, and the whole
+    path within the arm's reach. Returns the fit (`hcvae_app.fit.check_fit`; None where
+    `fit_check` is off).
+
+    Raises:
+        SurfaceError, FitError, OutOfReachError: as `simulate` says.
+    """
+    command, surface = plan.command, plan.cell.surface
+    samples = command.at_times(np.arange(0.0, command.end_time, 2e-3)).T
+    if isinstance(surface, MeshSurface):
+        drawing = samples[index(Command, "stroke")] >= 0
+        surface.check_convex_under(samples[_UV][:, drawing].T)  # SurfaceError
+    fit = None
+    if fit_check:
+        fit = check_fit(
+            samples,
+            plan.stroke_points,
+            half_extent_m=surface.half_extent_uv,
+            tool=plan.tool.name,
+            safety_force_n=plan.scenario.safety_force_n,
+            touch_name=plan.touch.name,
+            touch_length_range_m=plan.touch.length_range_m,
+        )
+    if reach_check:
+        path = command.at_times(np.arange(0.0, command.end_time, 0.05)).T
+        check_reach(
+            plan.control_plant,
+            plan.control_models.tip_frame,
+            path[_POSITION].T,
+            q_seed=plan.q_start,
+            normals_W=path[_NORMAL].T,
+        )
+    return fit
+
+
+def _result(plan: Plan, h: DiagramHandles, root, *, wall, failure, fit, out) -> RunResult:
+    """The run's log, marks and summary, from the simulated context `root`."""
     logs = h.logger.logs(root)
     contacts = h.logger.contacts(logs["state"], logs.pop("contact_forces"), logs["contact"])
     log = h.logger.assemble(logs.pop("t"), **{**logs, "contact": contacts})
-    mode = mode_of_tool(scenario.resolved_tool)
+    mode = plan.tool.mark_mode
     marks = MarkModel(p_WCenter=np.zeros(3), mode=mode).marks_of(
-        surface_contacts(contacts, surface)
+        surface_contacts(contacts, plan.cell.surface)
     )
     image = MarkImage.covering(marks)
     mark_image = image.rasterize(marks, mode)
-    metrics = run_metrics(log, marks, stroke_points, mark_image, image)
+    metrics = run_metrics(log, marks, plan.stroke_points, mark_image, image)
     summary = {
         "simulated_time_s": root.get_time(),
         "wall_time_s": wall,
         "real_time_factor": root.get_time() / wall if wall > 0 else float("inf"),
         **metrics,
-        "safety_force_n": scenario.safety_force_n,
+        "safety_force_n": plan.scenario.safety_force_n,
         "completed": failure is None,
         "failure": failure,
         "warnings": run_warnings(metrics) if failure is None else [],
-        "command_duration_s": trajectory.end_time,
-        "scenario": scenario.to_dict(),
-        "q0": q0.tolist(),
-        "stroke_points": stroke_points.tolist(),
+        "command_duration_s": plan.command.end_time,
+        **plan.summary(),
         "fit": None if fit is None else asdict(fit),
-        "plate_half_extent_m": np.asarray(surface.half_extent_uv).tolist(),
-        "cell": h.cell.summary(),
-        "contact_solver": h.contact_solver,
-        "controller": {
-            "nominal_inertia": list(h.gains.nominal_inertia),
-            "nominal_inertia_from": (
-                "given"
-                if scenario.gains.nominal_inertia is not None
-                else "Table II"
-                if h.cell.arm.is_shipped
-                else "the arm's mass matrix diagonal at the start pose"
-            ),
-            "kp": list(h.gains.kp),
-            "kd": list(h.gains.kd),
-            "kf": list(h.gains.kf),
-            "posture_kp": h.gains.posture_kp if h.cell.arm.num_joints == 7 else None,
-            "posture_kd": h.gains.posture_kd if h.cell.arm.num_joints == 7 else None,
-        },
-        "notes": notes,
-        "touch_model": h.touch.touch.name,
-        "checkpoints": {
-            "stroke_order": h.stroke_order.model.checkpoint.path,
-            "stroke_orders": sorted({m.checkpoint.path for m in h.stroke_order.models}),
-            "touch": h.touch.touch.path,
-        },
-        "glyphs": _glyphs(h, mark_image, image, stroke_points),
+        "notes": fit.notes
+        if fit is not None
+        else ["the touch's fit to the letter, work piece and tool was not checked"],
+        "glyphs": _glyphs(h, mark_image, image, plan.stroke_points),
         "glyph_of_line": h.stroke_order.glyph_of_line.tolist(),
     }
     if failure is None:
         summary["warnings"] += glyph_warnings(summary["glyphs"])
-    result = RunResult(
+    return RunResult(
         summary=summary,
         log=log,
         marks=marks,
@@ -213,14 +198,6 @@ def simulate(
         mark_mode=mode,
         out_dir=out,
     )
-    if out is not None:
-        from hcvae_app.outputs import write_outputs
-
-        write_outputs(result, diagram=diagram, meshcat=meshcat, visualizer=h.meshcat_visualizer)
-    if failure:
-        where = f"; the log so far is in {out / 'log.csv'}" if out else ""
-        raise SimulationFailure(failure + where, result=result)
-    return result
 
 
 def surface_contacts(contacts: np.ndarray, surface: Surface) -> np.ndarray:
@@ -241,11 +218,11 @@ def _glyphs(h: DiagramHandles, mark_image, image: MarkImage, stroke_points) -> l
     """The characters written, in order: the log's ``glyph`` index, the character, where
     it was placed (None for a single letter at its own size), and what its marks read as
     among the demonstrator's glyphs (`hcvae_app.legibility`)."""
-    src = h.stroke_order
-    boxes = glyph_boxes(stroke_points, src.glyph_of_line)
-    placed = src.placements or [None]
+    plan = h.plan
+    boxes = glyph_boxes(stroke_points, h.stroke_order.glyph_of_line)
+    placed = plan.placements or [None]
     out = []
-    for model, p in zip(src.models, placed, strict=True):
+    for model, p in zip(plan.letters, placed, strict=True):
         index = 0 if p is None else p.index
         reading = read_glyph(mark_image, image, boxes[index])
         out.append(
@@ -277,7 +254,7 @@ def _advance(
     with tqdm(
         total=end_time,  # (rounded, it could end below the simulated time: tqdm warned)
         unit="sim s",
-        desc=f"{scenario.label} {h.touch.touch.name}",
+        desc=f"{scenario.label} {h.plan.touch.name}",
         disable=not progress,
         bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]",
     ) as bar:

@@ -18,6 +18,7 @@ crashes is recorded with its reason and the sweep goes on.
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import itertools
 import json
@@ -25,33 +26,22 @@ import math
 import os
 import re
 import time
+import typing
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
+from drake_systems.scenario import Faults, Scenario
 from hcvae_common.atomic import atomic_write_text
+from hcvae_common.typed import dump_yaml, flag_fields, from_data
+from hcvae_common.typed import value_of as typed_value
 
-# The grid's axes, in the order of the results' columns (the fields of `Grid`)
-AXES = (
-    "char",
-    "touch",
-    "tool",
-    "height_offset_mm",
-    "force_control",
-    "dob",
-    "fault",
-    "seed",
-    "touch_method",
-    "arm",
-    "surface",
-    "surface_following",
-    "friction_compensation",
-)
-# the axes whose values are on/off
-ON_OFF_AXES = ("force_control", "dob", "surface_following", "friction_compensation")
+# The grid's axes, in the order of the results' columns: every Scenario field a flag can
+# set, and "fault" (a label of `Faults`: "none", or NAME:VALUE joined by "+")
+AXES = (*(f.name for f in flag_fields(Scenario)), "fault")
 METRICS = (
     "completed",
     "failure",
@@ -67,65 +57,52 @@ METRICS = (
     "wall_time_s",
 )
 HEATMAP_METRICS = ("force_rmse_n", "mark_completeness")
+# The fields a plan resolves from files and the cell: `Grid.check` plans one row for each
+# combination of them (a row whose own latents or offset take the arm out of reach fails
+# when it runs, and is recorded so)
+_PLANNED = ("char", "text", "size_mm", "touch", "touch_method", "model_dir", "tool", "arm")
+_PLANNED += ("flange", "base_pose", "surface", "work_piece")
 
 
-def _on_off(value) -> bool:
-    if isinstance(value, bool):
-        return value
-    text = str(value).strip().lower()
-    if text in ("on", "true", "1", "yes"):
-        return True
-    if text in ("off", "false", "0", "no"):
-        return False
-    raise ValueError(f"expected on or off, got {value!r}")
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Grid:
-    """The values of each axis; the sweep runs every combination.
+    """The values of each axis over a base scenario; the sweep runs every combination.
 
     Args:
-        char: letters. touch: touch models. tool: None for the touch's own tool.
-        height_offset_mm: commanded height offsets. force_control, dob: on/off.
-        fault: faults, one grid value each: "none" or NAME:VALUE (several joined by "+").
-        seed: None for z = 0, or latent seeds. touch_method: cvae, promp, dmp.
-        arm: arms (a name or a URDF/SDF path). surface: work pieces (plate, tilted:DEG,
-            cylinder:RADIUS_M, mesh:PATH.obj), each placed as `hcvae-run` places it.
-        surface_following: on/off (`drake_systems.scenario.Scenario.surface_following`).
-        friction_compensation: on/off (`Scenario.friction_compensation`; off: the
-            paper's law).
+        values: axis (`AXES`) -> its values, in order; an axis not named keeps the base
+            scenario's value.
+        base: the scenario every row starts from (a scenario file's, or the defaults).
     """
 
-    char: tuple[str, ...] = ("A",)
-    touch: tuple[str, ...] = ("pen-short",)
-    tool: tuple[str | None, ...] = (None,)
-    height_offset_mm: tuple[float, ...] = (0.0,)
-    force_control: tuple[bool, ...] = (True,)
-    dob: tuple[bool, ...] = (True,)
-    fault: tuple[str, ...] = ("none",)
-    seed: tuple[int | None, ...] = (None,)
-    touch_method: tuple[str, ...] = ("cvae",)
-    arm: tuple[str, ...] = ("arm6",)
-    surface: tuple[str, ...] = ("plate",)
-    surface_following: tuple[bool, ...] = (False,)
-    friction_compensation: tuple[bool, ...] = (True,)
+    values: dict = field(default_factory=dict)
+    base: Scenario = field(default_factory=Scenario)
 
     @classmethod
-    def from_mapping(cls, data: dict) -> Grid:
-        """A grid from a mapping of axis -> value or list of values (a YAML/JSON file)."""
+    def from_mapping(cls, data: dict, base: Scenario | None = None) -> Grid:
+        """A grid from a mapping of axis -> value or list of values (a YAML/JSON file, or
+        the command line's text), each checked against its field's type."""
         unknown = sorted(set(data) - set(AXES))
         if unknown:
             raise ValueError(f"unknown grid axis {unknown[0]!r}; axes: {', '.join(AXES)}")
+        hints = typing.get_type_hints(Scenario)
         values = {}
-        for axis, raw in data.items():
+        for axis in AXES:  # in the columns' order
+            if axis not in data:
+                continue
+            raw = data[axis]
             items = raw if isinstance(raw, list | tuple) else [raw]
             if not items:
                 raise ValueError(f"grid axis {axis!r} has no values")
-            values[axis] = tuple(_read(axis, v) for v in items)
-        return cls(**values)
+            if axis == "fault":
+                values[axis] = tuple(str(v) for v in items)
+            else:
+                values[axis] = tuple(
+                    typed_value(hints[axis], v, f"grid axis {axis}") for v in items
+                )
+        return cls(values=values, base=base if base is not None else Scenario())
 
     @classmethod
-    def from_file(cls, path: str | os.PathLike) -> Grid:
+    def from_file(cls, path: str | os.PathLike, base: Scenario | None = None) -> Grid:
         """A grid from a YAML or JSON file (YAML is a superset of JSON)."""
         import yaml
 
@@ -137,118 +114,91 @@ class Grid:
             raise ValueError(f"{path}: not YAML or JSON ({str(e).splitlines()[0]})") from None
         if not isinstance(data, dict):
             raise ValueError(f"{path}: a grid file maps axes to values, e.g. char: [A, W]")
-        return cls.from_mapping(data)
+        return cls.from_mapping(data, base)
+
+    def axis(self, name: str) -> tuple:
+        """The values of axis `name`: the grid's, or the base scenario's one."""
+        if name in self.values:
+            return self.values[name]
+        return (self.base.faults.label(),) if name == "fault" else (getattr(self.base, name),)
 
     def size(self) -> int:
-        return math.prod(len(getattr(self, a)) for a in AXES)
+        return math.prod(len(self.axis(a)) for a in AXES)
 
     def rows(self) -> list[dict]:
         """Every combination, as a dict of axis -> value, in a fixed order."""
         return [
             dict(zip(AXES, combo, strict=True))
-            for combo in itertools.product(*(getattr(self, a) for a in AXES))
+            for combo in itertools.product(*(self.axis(a) for a in AXES))
         ]
 
     def varying(self) -> list[str]:
-        return [a for a in AXES if len(getattr(self, a)) > 1]
+        return [a for a in AXES if len(self.axis(a)) > 1]
 
     def check(self) -> None:
-        """Raises ValueError, before anything runs, for a letter, touch or touch method
-        with no model, or any row whose scenario is invalid (an offset out of range, a
-        bad fault or tool, a touch with no known tool)."""
-        from hcvae.generate import stroke_order_model, touch_model
+        """Raises ValueError, before anything runs, for any row whose scenario is
+        invalid (an offset out of range, a bad fault or tool), and for any combination
+        of the models and the cell that cannot be planned (`make_plan`: a letter, touch
+        or touch method with no model, a touch with no known tool, an arm or surface
+        that cannot be used, a work piece out of reach)."""
+        from drake_systems.plan import make_plan
 
-        for c in self.char:
-            stroke_order_model(c)  # raises, naming the letters available
-        for t in self.touch:
-            for m in self.touch_method:
-                touch_model(t, method=m)  # raises, naming the touches available
-        from drake_systems.diagram import cell_of
-
-        tools_checked, cells_checked = set(), set()
+        planned = set()
         for row in self.rows():
-            scenario = scenario_of(row)
-            key = (row["touch"], row["tool"], row["touch_method"])
-            if key not in tools_checked:
-                _ = scenario.resolved_tool
-                tools_checked.add(key)
-            key = (row["arm"], row["surface"], scenario.resolved_tool)
-            if key not in cells_checked:
-                cell_of(scenario)  # an arm or surface that cannot be used, out of reach
-                cells_checked.add(key)
+            scenario = scenario_of(row, self.base)
+            key = tuple(str(row[a]) for a in _PLANNED)
+            if key not in planned:
+                make_plan(scenario)
+                planned.add(key)
 
 
-def _read(axis: str, value):
-    """One grid value of `axis` from a file's or the command line's text."""
-    if axis in ON_OFF_AXES:
-        return _on_off(value)
-    if axis == "height_offset_mm":
-        return float(value)
-    if axis == "seed":
-        return None if value in (None, "none", "None") else int(value)
-    if axis == "tool":
-        return None if value in (None, "auto", "none") else str(value)
-    return str(value)
+def scenario_of(row: dict, base: Scenario | None = None) -> Scenario:
+    """The Scenario of one grid row over `base` (None: the defaults)."""
+    fields = {k: v for k, v in row.items() if k in AXES and k != "fault"}
+    scenario = from_data(Scenario, fields, defaults=base if base is not None else Scenario())
+    if "fault" in row:
+        scenario = replace(scenario, faults=Faults.parse(str(row["fault"]).split("+")))
+    return scenario
 
 
-def scenario_of(row: dict):
-    """The Scenario of one grid row."""
-    from drake_systems.scenario import Faults, Scenario
-
-    return Scenario(
-        char=row["char"],
-        touch=row["touch"],
-        tool=row["tool"],
-        height_offset_mm=row["height_offset_mm"],
-        force_control=row["force_control"],
-        dob=row["dob"],
-        faults=Faults.parse(str(row["fault"]).split("+")),
-        seed=row["seed"],
-        touch_method=row["touch_method"],
-        arm=row.get("arm", "arm6"),
-        surface=row.get("surface", "plate"),
-        surface_following=bool(row.get("surface_following", False)),
-        # a row of a sweep from before the axis existed ran the paper's law
-        friction_compensation=bool(row.get("friction_compensation", False)),
-    )
-
-
-def run_id(row: dict) -> str:
-    """A readable, file-safe name that identifies a grid row."""
-    parts = [
-        row["char"],
-        row["touch"],
-        row["tool"] or "own-tool",
-        f"h{row['height_offset_mm']:+g}mm",
-        "force-on" if row["force_control"] else "force-off",
-        "dob-on" if row["dob"] else "dob-off",
-        row["fault"],
-        f"seed{row['seed']}" if row["seed"] is not None else "z0",
-        row["touch_method"],
-    ]
-    # the cell, where it is not the shipped one (older run names stay as they were)
-    if row.get("arm", "arm6") != "arm6":
-        parts.append(Path(row["arm"]).stem)
-    if row.get("surface", "plate") != "plate":
-        parts.append(
-            Path(row["surface"]).stem if row["surface"].startswith("mesh:") else row["surface"]
-        )
-    if row.get("surface_following", False):
-        parts.append("following")
-    # named where on, so that a run of a sweep from before the axis (the paper's law,
-    # no such part) is not taken for one with it
-    if row.get("friction_compensation", False):
-        parts.append("friction-comp")
-    return re.sub(r"[^A-Za-z0-9.+=_-]", "_", "_".join(parts).replace(":", "="))
+def run_id(row: dict, base: Scenario | None = None) -> str:
+    """A readable, file-safe name that identifies a grid row over `base`: the letter or
+    text and the touch, each axis whose value is not the default, and a hash of the whole
+    scenario (so that rows differing only in what the name shortens stay apart)."""
+    scenario = scenario_of(row, base)
+    defaults = Scenario()
+    parts = [scenario.label, scenario.touch]
+    for axis in AXES:
+        if axis in ("char", "text", "touch", "fault"):
+            continue
+        value = getattr(scenario, axis)
+        if value != getattr(defaults, axis):
+            if isinstance(value, bool):
+                parts.append(f"{axis}={'on' if value else 'off'}")
+            elif isinstance(value, str) and value.startswith("mesh:"):
+                parts.append(f"{axis}=mesh={Path(value[5:]).stem}")
+            elif isinstance(value, str) and os.sep in value:
+                parts.append(f"{axis}={Path(value).stem}")
+            else:
+                parts.append(
+                    f"{axis}={value if not isinstance(value, tuple) else ','.join(map(str, value))}"
+                )
+    if scenario.faults.active():
+        parts.append(scenario.faults.label())
+    digest = hashlib.sha1(dump_yaml(scenario).encode()).hexdigest()[:8]
+    name = re.sub(r"[^A-Za-z0-9.,+=_-]", "_", "_".join(parts).replace(":", "="))
+    return f"{name[:150]}_{digest}"
 
 
-def run_one(row: dict) -> dict:
+def run_one(row: dict, base: Scenario | None = None) -> dict:
     """Runs one grid row; returns its row of results. Never raises: a crash is a result."""
+    from drake_systems.plan import make_plan
     from hcvae_app.run import SimulationFailure, simulate
 
     t0 = time.perf_counter()
     try:
-        summary = simulate(scenario_of(row), progress=False, record_html=False).summary
+        plan = make_plan(scenario_of(row, base))
+        summary = simulate(plan, progress=False, record_html=False).summary
     except SimulationFailure as e:
         summary = {**(e.result.summary if e.result is not None else {}), "failure": str(e)}
         summary["completed"] = False
@@ -259,6 +209,10 @@ def run_one(row: dict) -> dict:
     out["warnings"] = " | ".join(summary.get("warnings", []) or [])
     out["run_wall_s"] = time.perf_counter() - t0
     return out
+
+
+def _run_item(item: tuple[dict, Scenario]) -> dict:
+    return run_one(*item)
 
 
 def map_on_ray(
@@ -327,7 +281,7 @@ def run_sweep(
     runs = out / "runs"
     runs.mkdir(parents=True, exist_ok=True)
     rows = grid.rows()
-    ids = [run_id(r) for r in rows]
+    ids = [run_id(r, grid.base) for r in rows]
     done = {}
     for rid in ids:
         path = runs / f"{rid}.json"
@@ -338,8 +292,9 @@ def run_sweep(
                 pass  # a file from an older, broken write: run it again
     todo = [i for i, rid in enumerate(ids) if rid not in done]
     atomic_write_text(
-        out / "grid.json", json.dumps({a: list(getattr(grid, a)) for a in AXES}, indent=2) + "\n"
+        out / "grid.json", json.dumps({a: list(grid.axis(a)) for a in AXES}, indent=2) + "\n"
     )
+    atomic_write_text(out / "base_scenario.yaml", dump_yaml(grid.base))
 
     def keep(k: int, result: dict) -> None:
         atomic_write_text(runs / f"{ids[todo[k]]}.json", json.dumps(result, indent=2) + "\n")
@@ -347,8 +302,8 @@ def run_sweep(
     t0 = time.perf_counter()
     if todo:
         map_on_ray(
-            run_one,
-            [rows[i] for i in todo],
+            _run_item,
+            [(rows[i], grid.base) for i in todo],
             address=address,
             num_cpus=num_cpus,
             on_result=keep,
@@ -421,14 +376,8 @@ def heatmap(results: list[dict], grid: Grid, metric: str):
 
 
 def _short(axis: str, value) -> str:
-    if axis in ON_OFF_AXES:
-        name = {
-            "force_control": "force",
-            "dob": "dob",
-            "surface_following": "following",
-            "friction_compensation": "friction comp.",
-        }[axis]
-        return f"{name} {'on' if value else 'off'}"
+    if isinstance(value, bool):
+        return f"{axis.replace('_', ' ')} {'on' if value else 'off'}"
     if axis == "height_offset_mm":
         return f"{value:+g} mm"
     return str(value)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from drake_systems.arm import ArmError, describe_arm
+from drake_systems.plan import make_plan
 from drake_systems.signals import Command, index, span
 from drake_systems.surfaces import SurfaceError, SurfaceSpec, make_surface
 
@@ -224,7 +225,7 @@ def test_bad_arms_and_surfaces_exit_2_with_one_line(capsys, tmp_path):
     assert "outside the reach" in _cli_error(capsys, "--work-piece", "3,0,0", *out)
     assert "radius must be positive" in _cli_error(capsys, "--surface", "cylinder:0", *out)
     assert "unknown surface kind" in _cli_error(capsys, "--surface", "cone:1", *out)
-    assert "6 comma-separated numbers" in _cli_error(capsys, "--base-pose", "1,2", *out)
+    assert "base pose needs 6 finite numbers" in _cli_error(capsys, "--base-pose", "1,2", *out)
     assert not (tmp_path / "run").exists()  # refused before anything is written
 
 
@@ -236,7 +237,10 @@ def test_the_log_gives_u_v_and_the_normal_force_on_a_tilted_plate():
     from hcvae_app.run import simulate
 
     r = simulate(
-        Scenario(char="A", surface="tilted:20"), progress=False, record_html=False, duration_s=2.5
+        make_plan(Scenario(char="A", surface="tilted:20")),
+        progress=False,
+        record_html=False,
+        duration_s=2.5,
     )
     log = r.log
     drawing = log["stroke"] >= 0
@@ -265,7 +269,7 @@ def test_each_shipped_arm_writes_a_legible_letter(arm, surface):
     from hcvae_app.run import simulate
 
     s = simulate(
-        Scenario(char="A", arm=arm, surface=surface), progress=False, record_html=False
+        make_plan(Scenario(char="A", arm=arm, surface=surface)), progress=False, record_html=False
     ).summary
     assert s["completed"] and s["glyphs"][0]["read_as"] == "A"
     assert s["force_rmse_n"] < 0.25 and s["position_rmse_xy_m"] < 1e-3
@@ -280,7 +284,7 @@ def test_a_letter_on_a_mesh_dome(tmp_path):
 
     dome = _dome(tmp_path / "dome.obj")
     s = simulate(
-        Scenario(char="A", surface=f"mesh:{dome}"), progress=False, record_html=False
+        make_plan(Scenario(char="A", surface=f"mesh:{dome}")), progress=False, record_html=False
     ).summary
     assert s["completed"] and s["glyphs"][0]["read_as"] == "A"
     assert s["force_rmse_n"] < 0.25 and s["position_rmse_xy_m"] < 1e-3
@@ -312,7 +316,7 @@ def test_friction_compensation_brings_the_light_xarm_to_the_force_target():
 
     runs = {
         on: simulate(
-            Scenario(char="A", arm="xarm6", friction_compensation=on),
+            make_plan(Scenario(char="A", arm="xarm6", friction_compensation=on)),
             progress=False,
             record_html=False,
         ).summary

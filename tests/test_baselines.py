@@ -5,6 +5,7 @@ running code, and swapping the touch model leaves the diagram's ports unchanged.
 import numpy as np
 import pytest
 
+from drake_systems.plan import make_plan
 from hcvae.baselines import (
     BaselineError,
     DMPTouch,
@@ -117,7 +118,7 @@ def test_swapping_the_touch_model_leaves_the_diagram_unchanged():
     from drake_systems.signals import Command, index
 
     built = {
-        m: build_diagram(Scenario(char="W", touch="short", touch_method=m))
+        m: build_diagram(make_plan(Scenario(char="W", touch="short", touch_method=m)))
         for m in ("cvae", "promp", "dmp")
     }
     reference = _ports(built["cvae"][0])

@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from drake_systems.plan import make_plan
+
 ROOT = Path(__file__).resolve().parents[1]
 COMMANDS = {
     "run_diagram": "hcvae-run",
@@ -97,7 +99,7 @@ def test_generate_writes_a_plot(tmp_path):
         ("run_diagram", ["--text", "HI", "--size-mm", "-5"], "the letter size must be positive"),
         ("run_diagram", ["--touch", "soft"], "no touch model 'soft'; available"),
         ("run_diagram", ["--tool", "brush"], "unknown tool 'brush'; available: pen, grinder"),
-        ("run_diagram", ["--height-offset-mm", "nan"], "outside the accepted range [-10, 10] mm"),
+        ("run_diagram", ["--height-offset-mm", "nan"], "--height-offset-mm: expected a number"),
         ("run_diagram", ["--height-offset-mm", "inf"], "outside the accepted range [-10, 10] mm"),
         ("run_diagram", ["--height-offset-mm", "-30"], "height offset -30.0 mm is outside"),
         ("run_diagram", ["--height-offset-mm", "600"], "height offset 600.0 mm is outside"),
@@ -121,7 +123,7 @@ def test_bad_input_is_one_line_and_exit_2(command, args, words, tmp_path, capsys
     "command, args, words",
     [
         ("run_diagram", ["--out", "/proc/forbidden"], "cannot write there"),
-        ("run_diagram", ["--height-offset-mm", "nan", "--out", "/tmp/x"], "outside the accepted"),
+        ("run_diagram", ["--height-offset-mm", "nan", "--out", "/tmp/x"], "expected a number"),
         ("show_diagram", ["--out", "/tmp/d.pdf"], "must be .svg or .png"),
     ],
 )
@@ -180,7 +182,7 @@ def test_run_with_no_layout_program_writes_the_dot_source(tmp_path, monkeypatch)
     monkeypatch.setattr(graphviz, "find_dot", lambda: None)
     out = tmp_path / "run"
     result = simulate(
-        Scenario(char="I", touch="pen-short"), out_dir=out, progress=False, record_html=False,
+        make_plan(Scenario(char="I", touch="pen-short")), out_dir=out, progress=False, record_html=False,
         duration_s=0.5,
     )  # fmt: skip
     assert (out / "diagram.dot").read_text().startswith("digraph")

@@ -7,6 +7,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from drake_systems.diagram import build_diagram, set_start_pose
+from drake_systems.plan import make_plan
 from drake_systems.reach import Q_SEED, solve_tip_ik
 from drake_systems.scenario import TABLE_II_INERTIA, Scenario
 from drake_systems.signals import Command, Contact, index
@@ -34,7 +35,7 @@ def test_arm_inertia_matches_table_two(tool):
 
 
 def test_smoke_contact_is_hydroelastic():
-    diagram, h = build_diagram(Scenario(char="I", touch="pen-short"))
+    diagram, h = build_diagram(make_plan(Scenario(char="I", touch="pen-short")))
     sim = Simulator(diagram)
     context = sim.get_mutable_context()
     # from the first commanded contact, 0.2 s on
@@ -66,7 +67,7 @@ def test_a_context_with_another_z_point_starts_and_commands_its_own_letter():
     StrokeOrderSource carries another z_point draws that letter variant from its own
     start, with nothing decoded outside the systems."""
     scenario = Scenario(char="A", touch="pen-short")
-    diagram, h = build_diagram(scenario)
+    diagram, h = build_diagram(make_plan(scenario))
     default = diagram.CreateDefaultContext()
     other = diagram.CreateDefaultContext()
     z = latents_for_seed(11, letter=stroke_order_model("A")).z_point
@@ -86,10 +87,10 @@ def test_a_context_with_another_z_point_starts_and_commands_its_own_letter():
     ctl = h.controller
     x = ctl.GetMyContextFromRoot(other).get_discrete_state(ctl.filter_state_index).get_value()
     np.testing.assert_array_equal(ctl.filter_block(x, 0), q_other)
-    ctx = h.control_plant.CreateDefaultContext()
-    h.control_plant.SetPositions(ctx, q_other)
-    X_WT = h.control_plant.CalcRelativeTransform(
-        ctx, h.control_plant.world_frame(), h.control_models.tip_frame
+    ctx = h.plan.control_plant.CreateDefaultContext()
+    h.plan.control_plant.SetPositions(ctx, q_other)
+    X_WT = h.plan.control_plant.CalcRelativeTransform(
+        ctx, h.plan.control_plant.world_frame(), h.plan.control_models.tip_frame
     )
     np.testing.assert_allclose(X_WT.translation(), p1[:3], atol=2e-5)
 
@@ -98,7 +99,7 @@ def test_a_context_with_another_z_point_starts_and_commands_its_own_letter():
 def letter_i_run(tmp_path_factory):
     """The whole letter "I", every output written (about 10 s)."""
     out = tmp_path_factory.mktemp("run_I")
-    result = simulate(Scenario(char="I", touch="pen-short"), out_dir=out, progress=False)
+    result = simulate(make_plan(Scenario(char="I", touch="pen-short")), out_dir=out, progress=False)
     return result, out
 
 
@@ -142,7 +143,7 @@ def test_a_deep_negative_offset_meets_the_safety_stop(force_control):
     scenario = Scenario(char="I", touch="pen-short", height_offset_mm=-8.0,
                         force_control=force_control)  # fmt: skip
     with pytest.raises(SimulationFailure, match="over the safety limit 60 N") as stop:
-        simulate(scenario, progress=False, record_html=False)
+        simulate(make_plan(scenario), progress=False, record_html=False)
     log = stop.value.result.log
     assert log["z"][0] > p_WPlate[2] + 1e-3 and log["fz"][0] == 0.0  # started above
     assert stop.value.result.summary["completed"] is False
@@ -152,7 +153,7 @@ def test_a_raised_run_without_force_control_says_it_drew_nothing():
     """+2 mm without force control never touches (Fig. 17): a completed simulation, but
     the summary says that nothing was drawn."""
     r = simulate(
-        Scenario(char="I", touch="pen-short", height_offset_mm=2.0, force_control=False),
+        make_plan(Scenario(char="I", touch="pen-short", height_offset_mm=2.0, force_control=False)),
         progress=False,
         record_html=False,
     )

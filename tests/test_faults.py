@@ -12,6 +12,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from drake_systems.diagram import add_sensor_faults, add_torque_limit, build_diagram
+from drake_systems.plan import make_plan
 from drake_systems.scenario import FAULTS, Faults, Scenario
 from drake_systems.station import add_station_models
 
@@ -118,8 +119,8 @@ def test_model_faults_change_masses_friction_and_tilt():
 def test_the_controller_keeps_the_nominal_model_and_the_dob_switch():
     from drake_systems.impedance_dob_controller import _K_DOB_ON, _K_TOOL_MASS
 
-    _, nominal = build_diagram(Scenario())
-    _, faulty = build_diagram(Scenario(faults=Faults(tool_mass_factor=1.2), dob=False))
+    _, nominal = build_diagram(make_plan(Scenario()))
+    _, faulty = build_diagram(make_plan(Scenario(faults=Faults(tool_mass_factor=1.2), dob=False)))
     k0, k1 = nominal.controller._torque_constants, faulty.controller._torque_constants
     assert k1[_K_TOOL_MASS] == pytest.approx(k0[_K_TOOL_MASS])  # the model's tool mass
     assert faulty.models.tool_mass_kg == pytest.approx(1.2 * nominal.models.tool_mass_kg)
@@ -135,7 +136,9 @@ def test_what_the_dob_buys_in_a_short_run():
 
     errors = {}
     for dob in (True, False):
-        r = simulate(Scenario(dob=dob), progress=False, record_html=False, duration_s=2.5)
+        r = simulate(
+            make_plan(Scenario(dob=dob)), progress=False, record_html=False, duration_s=2.5
+        )
         ex, ey = r.log["x"] - r.log["x_cmd"], r.log["y"] - r.log["y_cmd"]
         errors[dob] = np.sqrt(np.mean(ex**2 + ey**2))
     assert errors[False] > 1.5 * errors[True]

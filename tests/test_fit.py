@@ -9,6 +9,7 @@ import shutil
 import numpy as np
 import pytest
 
+from drake_systems.plan import make_plan
 from drake_systems.signals import Command, Mark, index, size
 from hcvae.device_logs import robot_log, wiping_recording
 from hcvae.generate import PRETRAINED_DIR, generate_letter, stroke_order_model, touch_model
@@ -200,7 +201,7 @@ def test_a_user_touch_with_the_shipped_letters_runs_and_lists_its_checkpoints(da
     models = tmp_path / "models"
     train_models(out_dir=models, data_dir=data, tool="pen", steps=600, progress=False)
     result = simulate(
-        Scenario(char="A", touch="my-touch", model_dir=str(models)),
+        make_plan(Scenario(char="A", touch="my-touch", model_dir=str(models))),
         out_dir=tmp_path / "run",
         record_html=False,
         progress=False,
@@ -230,11 +231,9 @@ def test_a_checkpoint_with_no_tool_and_no_telling_name_is_an_error(tmp_path):
     buf = io.BytesIO()
     torch.save(payload, buf)
     (tmp_path / "touch_mystery.pt").write_bytes(buf.getvalue())
-    with pytest.raises(ValueError, match="records no tool; pass --tool pen|grinder"):
-        _ = Scenario(touch="mystery", model_dir=str(tmp_path)).resolved_tool
-    assert (
-        Scenario(touch="mystery", tool="grinder", model_dir=str(tmp_path)).resolved_tool
-        == "grinder"
-    )
+    with pytest.raises(ValueError, match=r"records no tool; give tool: pen or grinder \(--tool\)"):
+        make_plan(Scenario(touch="mystery", model_dir=str(tmp_path)))
+    plan = make_plan(Scenario(touch="mystery", tool="grinder", model_dir=str(tmp_path)))
+    assert plan.tool.name == "grinder"
     assert touch_model("mystery", tmp_path).tool is None
     assert touch_model("pen-short").tool == "pen"  # the shipped ones record theirs

@@ -123,11 +123,11 @@ def test_every_shipped_touch_draws_a_line_whatever_force_change_it_is_asked(touc
     """A letter's line asks for force changes no touch demonstration has (touchdown to
     writing force); the shipped touches stay within the fit check's limit on them."""
     from hcvae.data_report import LINE_DEVIATION_LIMIT
-    from hcvae.tool import FORCE_RANGE_N
+    from hcvae.tool import tool_spec
 
     tm = touch_model(touch)
     shortest = tm.length_range_m[0]
-    top = FORCE_RANGE_N[tm.tool][1]
+    top = tool_spec(tm.tool).force_range_n[1]
     for length in (0.4 * shortest, shortest, tm.length_range_m[1]):
         for angle in np.deg2rad(np.arange(0, 360, 45)):
             d = np.array([np.cos(angle), np.sin(angle)])

@@ -16,6 +16,7 @@ DIAGRAM_MODULES = {
     "__init__",
     "signals",
     "diagram",
+    "plan",
     "scenario",
     "station",
     "reach",

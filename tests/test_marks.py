@@ -6,7 +6,8 @@ import pytest
 
 from drake_systems.signals import Contact, Mark, index, size
 from drake_systems.station import p_WPlate
-from hcvae_app.marks import MarkImage, MarkModel, completeness, mode_of_tool
+from hcvae.tool import tool_spec
+from hcvae_app.marks import MODES, MarkImage, MarkModel, completeness
 
 
 def _contact(xy, force=1.0, area=4e-7):
@@ -72,6 +73,7 @@ def test_mark_completeness_measures_the_covered_path():
 
 
 def test_the_tool_picks_the_mark_and_unknown_modes_are_refused():
-    assert mode_of_tool("pen") == "ink" and mode_of_tool("grinder") == "wear"
+    assert tool_spec("pen").mark_mode == "ink" and tool_spec("grinder").mark_mode == "wear"
+    assert all(tool_spec(t).mark_mode in MODES for t in ("pen", "grinder"))
     with pytest.raises(ValueError, match="unknown mode 'paint'"):
         MarkModel(p_WCenter=p_WPlate, mode="paint")

@@ -9,7 +9,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_systems.chain_kinematics import SerialChain, chain_kinematics
 from drake_systems.command_samples import CommandSamples
-from drake_systems.diagram import cell_of
+from drake_systems.station import make_cell
 from drake_systems.scenario import Scenario
 from drake_systems.signals import Command, index, size
 from drake_systems.station import make_control_plant
@@ -20,7 +20,7 @@ from drake_systems.station import make_control_plant
 def test_chain_kinematics_is_drakes(arm, tool):
     """Pose, Jacobian, bias acceleration and gravity torque at random states match the
     plant's own calls on the shipped arm and three real ones (6 and 7 joints)."""
-    cell = cell_of(Scenario(char="A", touch="pen-short", arm=arm, tool=tool))
+    cell = make_cell(arm, tool=tool)
     plant, models = make_control_plant(tool, cell)
     chain = SerialChain.of(plant, models.tip_frame)
     context = plant.CreateDefaultContext()
@@ -89,7 +89,7 @@ def test_logged_kinematics_and_contact_force_are_drakes(arm):
     from drake_systems.force_logger import ForceLogger
     from drake_systems.surfaces import make_surface
 
-    cell = cell_of(Scenario(char="A", touch="pen-short", arm=arm))
+    cell = make_cell(arm)
     plant, models = make_control_plant("pen", cell)
     logger = ForceLogger(
         sinks={},

@@ -9,6 +9,7 @@ import pytest
 
 from drake_systems.command_samples import CommandSamples
 from drake_systems.impedance_dob_controller import ImpedanceDobController
+from drake_systems.plan import make_plan
 from drake_systems.reach import solve_tip_ik
 from drake_systems.scenario import (
     FOLLOWING_APPROACH_S,
@@ -191,9 +192,9 @@ def test_a_tilt_the_controller_does_not_know_of_is_followed():
     from hcvae_app.run import simulate
 
     base = Scenario(char="A", touch="pen-short", faults=Faults.parse(["tilt:2"]))
-    paper = simulate(base, progress=False, record_html=False).summary
+    paper = simulate(make_plan(base), progress=False, record_html=False).summary
     following = simulate(
-        replace(base, surface_following=True), progress=False, record_html=False
+        make_plan(replace(base, surface_following=True)), progress=False, record_html=False
     ).summary
     assert following["force_rmse_n"] <= 0.2 < paper["force_rmse_n"]
     assert following["max_force_n"] < paper["max_force_n"]

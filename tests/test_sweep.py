@@ -28,10 +28,11 @@ def test_a_grid_from_flags_or_a_file_and_its_rows(tmp_path):
     path = tmp_path / "g.yaml"
     path.write_text("char: [A, W]\nforce_control: [on, off]\nseed: [none, 3]\n")
     g = Grid.from_file(path)
-    assert g.char == ("A", "W") and g.force_control == (True, False) and g.seed == (None, 3)
+    assert g.axis("char") == ("A", "W") and g.axis("force_control") == (True, False)
+    assert g.axis("seed") == (None, 3) and g.axis("dob") == (True,)  # the base's
     (tmp_path / "g.json").write_text(json.dumps({"dob": ["off"], "touch": "grinding-long"}))
     g = Grid.from_file(tmp_path / "g.json")
-    assert g.dob == (False,) and g.touch == ("grinding-long",)
+    assert g.axis("dob") == (False,) and g.axis("touch") == ("grinding-long",)
 
 
 @pytest.mark.parametrize(
@@ -100,12 +101,28 @@ def test_a_sweep_on_ray_resumes_and_writes_the_table(tmp_path):
     assert by[("I", 0.0)]["force_rmse_n"] < 0.2
 
 
-def test_friction_compensation_is_an_axis_and_an_older_row_ran_without_it():
+def test_every_scenario_field_is_an_axis_with_its_default_from_the_base():
+    """The axes are the Scenario's fields (one place): a grid names only what varies, the
+    rest comes from the base scenario, and a row's scenario is that base with the row's
+    values; run names differ wherever the scenarios do."""
+    from dataclasses import replace
+
+    from drake_systems.scenario import Scenario
+    from hcvae_app.sweep import AXES
+    from hcvae_common.typed import flag_fields
+
+    assert set(AXES) == {f.name for f in flag_fields(Scenario)} | {"fault"}
     grid = Grid.from_mapping({"friction_compensation": ["on", "off"]})
     on, off = grid.rows()
     assert scenario_of(on).friction_compensation and not scenario_of(off).friction_compensation
-    assert run_id(on) == run_id(off) + "_friction-comp"
-    assert Grid().friction_compensation == (True,)
-    # a row of a sweep from before the axis existed (no such column): the paper's law
-    older = {k: v for k, v in off.items() if k != "friction_compensation"}
-    assert not scenario_of(older).friction_compensation and run_id(older) == run_id(off)
+    assert Grid().axis("friction_compensation") == (Scenario().friction_compensation,)
+    assert "friction_compensation=off" in run_id(off) and run_id(on) != run_id(off)
+    base = replace(Scenario(), safety_force_n=30.0, surface="tilted:10")
+    g = Grid.from_mapping({"seed": ["none", "2"], "base_pose": [[0, 0, 0.1, 0, 0, 0]]}, base)
+    rows = g.rows()
+    assert [r["seed"] for r in rows] == [None, 2] and rows[0]["surface"] == "tilted:10"
+    s = scenario_of(rows[1], base)
+    assert s.seed == 2 and s.safety_force_n == 30.0 and s.base_pose == (0, 0, 0.1, 0, 0, 0)
+    # the base's gains are not an axis but name the run: another base, another run
+    other = replace(base, gains=replace(base.gains, kf=(0, 0, 0.3, 0, 0, 0)))
+    assert run_id(rows[1], base) != run_id(rows[1], other)

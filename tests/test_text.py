@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from drake_systems.plan import make_plan
 from hcvae.demonstrator import letter_recording
 from hcvae.generate import (
     generate_letter,
@@ -315,7 +316,7 @@ def test_a_text_station_lays_out_every_character_with_its_own_latent():
     from drake_systems.scenario import Scenario
     from drake_systems.signals import Command, index
 
-    diagram, h = build_diagram(Scenario(text="OK 1", size_mm=20, seed=4))
+    diagram, h = build_diagram(make_plan(Scenario(text="OK 1", size_mm=20, seed=4)))
     root = diagram.CreateDefaultContext()
     src = h.stroke_order
     assert [p.char for p in src.placements] == ["O", "K", "1"]
@@ -352,7 +353,9 @@ def test_a_word_is_written_and_read_back_from_the_marks(tmp_path):
     from hcvae_app.run import simulate
 
     r = simulate(
-        Scenario(text="HI 2U", size_mm=25, touch="pen-short"), out_dir=tmp_path, record_html=False
+        make_plan(Scenario(text="HI 2U", size_mm=25, touch="pen-short")),
+        out_dir=tmp_path,
+        record_html=False,
     )
     s = r.summary
     assert s["completed"]

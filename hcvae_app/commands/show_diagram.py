@@ -10,17 +10,15 @@ import argparse
 import sys
 from pathlib import Path
 
-from drake_systems.scenario import Scenario
 from hcvae_app.graphviz import station_diagram_picture
+from hcvae_app.scenario_cli import add_scenario_arguments, scenario_from_args
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--char", default="A")
-    parser.add_argument("--touch", default="short")
-    parser.add_argument("--tool", default=None)
+    add_scenario_arguments(parser)
     parser.add_argument("--depth", type=int, default=1, help="GetGraphvizString max_depth")
     parser.add_argument("--out", type=Path, default=Path("runs/diagram.svg"), help=".svg or .png")
     args = parser.parse_args(argv)
@@ -28,11 +26,10 @@ def main(argv: list[str] | None = None) -> int:
     from hcvae_common.cli import run_cli
 
     def run():
-        picture = station_diagram_picture(
-            Scenario(char=args.char, touch=args.touch, tool=args.tool),
-            args.out,
-            max_depth=args.depth,
-        )
+        from drake_systems.plan import make_plan
+
+        plan = make_plan(scenario_from_args(args))
+        picture = station_diagram_picture(plan, args.out, max_depth=args.depth)
         print(picture.note or f"wrote {picture.path}")
 
     return run_cli(run)

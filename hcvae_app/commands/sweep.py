@@ -1,66 +1,74 @@
 """Run a grid of scenarios on Ray: every combination of the values given, one table of
 results (DIR/results.csv), heat maps of force RMSE and mark completeness.
 
-Each axis takes a comma-separated list; --fault is repeatable, one grid value each
-("none" for no fault; several faults in one value joined by "+"). A grid can also come
-from a YAML or JSON file (--grid), which the flags given override. A sweep started again
-with the same --out skips the runs already finished.
+Every scenario field is an axis (the flags below, the same as hcvae-run's); each takes a
+comma-separated list, and --fault, --surface and --text are repeatable, one grid value
+each ("none" for no fault; several faults in one value joined by "+"). A grid can also
+come from a YAML or JSON file (--grid), which the flags given override; the axes not
+named keep the base scenario's value (--scenario). A sweep started again with the same
+--out skips the runs already finished.
 
 Examples:
     hcvae-sweep --char A,W --touch pen-short --height-offset-mm=-1,0,1,2 --force-control on,off --out runs/sweep
     hcvae-sweep --char A,W --fault none --fault sensor-noise:0.05 --fault tilt:2 --dob on,off --out runs/faults
     hcvae-sweep --grid study.yaml --out runs/study --address ray://head:10001
+    hcvae-sweep --scenario base.yaml --seed none,0,1 --out runs/seeds
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import fields
 from pathlib import Path
 
 from hcvae_common.cli import run_cli
 
-
-def _list(text: str) -> list[str]:
-    return [v.strip() for v in text.split(",") if v.strip()]
+# The axes whose values may hold commas: one value per flag, the flag repeated
+_ONE_VALUE_PER_FLAG = ("text", "surface", "model_dir", "fault", "base_pose", "work_piece")
 
 
 def main(argv: list[str] | None = None) -> int:
+    from drake_systems.scenario import Scenario
+    from hcvae_common.typed import flag_names
+
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--grid", type=Path, default=None, help="a YAML or JSON grid file")
-    parser.add_argument("--char", default=None, help="letters, e.g. A,W")
-    parser.add_argument("--touch", default=None, help="touch models, e.g. pen-short,grinding-long")
-    parser.add_argument("--tool", default=None, help="pen, grinder, or auto (the touch's own)")
     parser.add_argument(
-        "--height-offset-mm", default=None, help="e.g. =-1,0,1,2 (with =: the list starts with -)"
-    )
-    parser.add_argument("--force-control", default=None, help="on, off or on,off")
-    parser.add_argument("--dob", default=None, help="on, off or on,off")
-    parser.add_argument(
-        "--surface-following",
+        "--scenario",
+        type=Path,
         default=None,
-        help="on, off or on,off: land slowly, integrate the force error and follow the "
-        "estimated surface slope (for a work piece whose pose is not known exactly)",
+        metavar="FILE.yaml",
+        help="the base scenario every row starts from (default: the defaults)",
     )
     parser.add_argument(
-        "--friction-compensation",
-        default=None,
-        help="on, off or on,off: cancel the friction the wrist sensor reads (default on; "
-        "off: the paper's law)",
+        "--scenario-text", default=None, metavar="YAML", help="base scenario fields in YAML"
     )
-    parser.add_argument(
-        "--fault", action="append", default=None, metavar="NAME:VALUE", help="repeatable"
+    axes = parser.add_argument_group(
+        "axes",
+        "each a comma-separated list of values (on/off for a switch; none for no "
+        "value); the flags marked repeatable take one value each",
     )
-    parser.add_argument("--seeds", default=None, help="latent seeds, e.g. 0,1,2 (none: z = 0)")
-    parser.add_argument("--touch-method", default=None, help="cvae, promp, dmp")
-    parser.add_argument("--arm", default=None, help="arms, e.g. arm6,iiwa (or URDF/SDF paths)")
-    parser.add_argument(
-        "--surface",
+    names = flag_names(Scenario)
+    for field in fields(Scenario):
+        if field.name not in names:
+            continue
+        one = field.name in _ONE_VALUE_PER_FLAG
+        axes.add_argument(
+            names[field.name],
+            dest=field.name,
+            action="append",
+            default=None,
+            help=("repeatable; " if one else "") + field.metadata.get("help", ""),
+        )
+    axes.add_argument(
+        "--fault",
         action="append",
         default=None,
-        help="a work piece, repeatable: plate, tilted:DEG, cylinder:RADIUS_M, mesh:PATH.obj",
+        metavar="NAME:VALUE",
+        help="repeatable, one grid value each: none, or NAME:VALUE (several joined by +)",
     )
     parser.add_argument("--out", type=Path, required=True, help="the sweep's folder")
     parser.add_argument("--address", default=None, help="join this Ray cluster (default: local)")
@@ -70,34 +78,30 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run(args: argparse.Namespace) -> None:
+    from drake_systems.scenario import Scenario
     from hcvae_app.sweep import AXES, Grid, run_sweep
+    from hcvae_common.typed import load_yaml_file, load_yaml_text
 
+    base = Scenario()
+    if args.scenario is not None:
+        base = load_yaml_file(Scenario, args.scenario, defaults=base)
+    if args.scenario_text is not None:
+        base = load_yaml_text(Scenario, args.scenario_text, defaults=base)
     data = {}
     if args.grid is not None:
-        grid = Grid.from_file(args.grid)
-        data = {a: list(getattr(grid, a)) for a in AXES}
-    for axis, value in (
-        ("char", args.char),
-        ("touch", args.touch),
-        ("tool", args.tool),
-        ("height_offset_mm", args.height_offset_mm),
-        ("force_control", args.force_control),
-        ("dob", args.dob),
-        ("surface_following", args.surface_following),
-        ("friction_compensation", args.friction_compensation),
-        ("seed", args.seeds),
-        ("touch_method", args.touch_method),
-        ("arm", args.arm),
-    ):
-        if value is not None:
-            data[axis] = _list(value)
-    if args.fault is not None:
-        data["fault"] = args.fault
-    if args.surface is not None:
-        data["surface"] = args.surface
+        grid = Grid.from_file(args.grid, base)
+        data = {a: list(v) for a, v in grid.values.items()}
+    for axis in AXES:
+        given = getattr(args, axis, None)
+        if given is None:
+            continue
+        if axis in _ONE_VALUE_PER_FLAG:
+            data[axis] = given
+        else:
+            data[axis] = [v.strip() for text in given for v in text.split(",") if v.strip()]
     if args.cpus is not None and args.cpus < 1:
         raise ValueError("--cpus must be at least 1")
-    grid = Grid.from_mapping(data)
+    grid = Grid.from_mapping(data, base)
     result = run_sweep(grid, args.out, address=args.address, num_cpus=args.cpus)
     failed = [r for r in result.rows if not r.get("completed")]
     print(
