@@ -41,7 +41,6 @@ def surfaces(folder: Path) -> list[str]:
 
 
 def one(arm: str, surface: str) -> dict:
-    from drake_systems.plan import make_plan
     from drake_systems.scenario import Scenario
     from hcvae_app.run import simulate
     from hcvae_app.speed import plant_alone_rtf

@@ -9,10 +9,8 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_systems.chain_kinematics import SerialChain, chain_kinematics
 from drake_systems.command_samples import CommandSamples
-from drake_systems.station import make_cell
-from drake_systems.scenario import Scenario
 from drake_systems.signals import Command, index, size
-from drake_systems.station import make_control_plant
+from drake_systems.station import make_cell, make_control_plant
 
 
 @pytest.mark.parametrize("arm", ["arm6", "xarm6", "panda", "iiwa"])
