@@ -170,31 +170,6 @@ def describe_arm(name_or_path: str = SHIPPED_ARM, flange: str | None = None) -> 
     )
 
 
-def scaled_xml(xml: str, *, mass: float = 1.0, friction: float = 1.0) -> str:
-    """`xml` (URDF or SDF) with its masses and inertias times `mass` and its friction
-    coefficients times `friction` (a fault: the real cell against its model)."""
-    if mass == 1.0 and friction == 1.0:
-        return xml
-    ET.register_namespace("drake", DRAKE_NS)
-    root = ET.fromstring(xml)
-    for element in root.iter("mass"):
-        if element.get("value") is not None:  # URDF
-            element.set("value", repr(float(element.get("value")) * mass))
-        elif element.text:  # SDF
-            element.text = repr(float(element.text) * mass)
-    for element in root.iter("inertia"):
-        for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
-            if element.get(key) is not None:
-                element.set(key, repr(float(element.get(key)) * mass))
-            child = element.find(key)
-            if child is not None and child.text:
-                child.text = repr(float(child.text) * mass)
-    for tag in ("mu_dynamic", "mu_static"):
-        for element in root.iter(f"{{{DRAKE_NS}}}{tag}"):
-            element.set("value", repr(float(element.get("value")) * friction))
-    return ET.tostring(root, encoding="unicode")
-
-
 def _find_mesh(uri: str, base: Path) -> Path | None:
     """The mesh file of `uri` in a file at `base`, or None where there is none."""
     if uri.startswith("package://"):

@@ -5,24 +5,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.common import RandomDistribution
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import (
-    Adder,
-    ConstantVectorSource,
-    DiscreteTimeDelay,
-    Gain,
-    RandomSource,
-    Saturation,
-)
 
 from drake_systems.contact_force_reader import ContactForceReader
+from drake_systems.faults import add_faults
 from drake_systems.force_logger import ForceLogger
 from drake_systems.impedance_dob_controller import ImpedanceDobController
-from drake_systems.plan import Plan, start_posture
-from drake_systems.scenario import Faults
+from drake_systems.plan import Plan
+from drake_systems.reach import start_posture
 from drake_systems.station import StationModels, add_station_models
 from drake_systems.stroke_order_source import StrokeOrderSource
 from drake_systems.touch_trajectory_source import TouchTrajectorySource
@@ -67,7 +59,7 @@ def start_pose(handles: DiagramHandles, root_context: Context) -> np.ndarray:
     """
     first = handles.command_samples(root_context).at(0.0)
     p = handles.plan
-    return start_posture(p.control_plant, p.control_models, p.cell, first)
+    return start_posture(p.control_plant, p.control_models.tip_frame, p.cell.q_seed, first)
 
 
 def set_start_pose(handles: DiagramHandles, root_context: Context) -> np.ndarray:
@@ -78,56 +70,6 @@ def set_start_pose(handles: DiagramHandles, root_context: Context) -> np.ndarray
     handles.plant.SetPositions(plant_context, handles.models.arm, q0)
     handles.plant.SetVelocities(plant_context, handles.models.arm, np.zeros(len(q0)))
     return q0
-
-
-def add_sensor_faults(builder: DiagramBuilder, wrench_port, faults: Faults, dt: float):
-    """The wrist sensor's signal as the controller receives it under `faults`: white
-    noise on each force axis, a bias along the tool axis, a delay of whole time steps;
-    Drake's RandomSource, Gain, ConstantVectorSource, Adder and DiscreteTimeDelay. Returns
-    the output port to read (the sensor's own where there is no sensor fault)."""
-    port = wrench_port
-    terms = []
-    if faults.sensor_noise_n > 0:
-        noise = builder.AddNamedSystem(
-            "sensor_noise",
-            RandomSource(RandomDistribution.kGaussian, num_outputs=6, sampling_interval_sec=dt),
-        )
-        scale = builder.AddNamedSystem(
-            "sensor_noise_rms", Gain(np.r_[np.zeros(3), np.full(3, faults.sensor_noise_n)])
-        )
-        builder.Connect(noise.get_output_port(0), scale.get_input_port())
-        terms.append(scale.get_output_port())
-    if faults.sensor_bias_n != 0:
-        # the wrench is (torque, force) in the sensor frame, whose z is the tool axis
-        bias = builder.AddNamedSystem(
-            "sensor_bias", ConstantVectorSource(np.r_[np.zeros(5), faults.sensor_bias_n])
-        )
-        terms.append(bias.get_output_port())
-    if terms:
-        adder = builder.AddNamedSystem("sensor_faults", Adder(1 + len(terms), 6))
-        for i, term in enumerate([port, *terms]):
-            builder.Connect(term, adder.get_input_port(i))
-        port = adder.get_output_port()
-    steps = int(round(faults.sensor_delay_ms * 1e-3 / dt))
-    if steps > 0:
-        delay = builder.AddNamedSystem("sensor_delay", DiscreteTimeDelay(dt, steps, 6))
-        builder.Connect(port, delay.get_input_port())
-        port = delay.get_output_port()
-    return port
-
-
-def add_torque_limit(builder: DiagramBuilder, torque_port, faults: Faults):
-    """The motors' torque under `faults`: a Saturation at the torque limit, which the
-    controller does not know of (its DOB sees the torque it commanded)."""
-    if not np.isfinite(faults.torque_limit_nm):
-        return torque_port
-    n = torque_port.size()
-    limit = builder.AddNamedSystem(
-        "torque_limit",
-        Saturation(np.full(n, -faults.torque_limit_nm), np.full(n, faults.torque_limit_nm)),
-    )
-    builder.Connect(torque_port, limit.get_input_port())
-    return limit.get_output_port()
 
 
 def build_diagram(plan: Plan, *, meshcat: Meshcat | None = None) -> tuple[Diagram, DiagramHandles]:
@@ -147,9 +89,7 @@ def build_diagram(plan: Plan, *, meshcat: Meshcat | None = None) -> tuple[Diagra
     )
     touch = builder.AddNamedSystem(
         "touch",
-        TouchTrajectorySource(
-            num_strokes=stroke_order.num_strokes, seed=s.seed, **plan.command_args()
-        ),
+        TouchTrajectorySource(num_strokes=stroke_order.num_strokes, seed=s.seed, **plan.touch_args),
     )
     builder.Connect(stroke_order.stroke_points_output, touch.stroke_points_input)
     # the plant: discrete at Ts, hydroelastic contact only
@@ -162,12 +102,11 @@ def build_diagram(plan: Plan, *, meshcat: Meshcat | None = None) -> tuple[Diagra
     # the models: arm, wrist sensor weld, tool, work piece
     models = add_station_models(plant, plan.tool.name, s.faults, cell)
     plant.Finalize()
-    # the wrist force sensor (and its faults) and the controller
+    # the wrist force sensor and the controller
     sensor = builder.AddNamedSystem(
         "wrist_force_sensor", WristForceSensor(sensor_joint_index=models.sensor_joint.index())
     )
     builder.Connect(plant.get_reaction_forces_output_port(), sensor.reaction_forces_input)
-    wrench = add_sensor_faults(builder, sensor.wrench_output, s.faults, s.time_step_s)
     control = plan.control_models
     controller = builder.AddNamedSystem(
         "impedance_dob_controller",
@@ -180,10 +119,17 @@ def build_diagram(plan: Plan, *, meshcat: Meshcat | None = None) -> tuple[Diagra
             period=s.time_step_s,
         ),
     )
+    # the real cell's faults between them: the sensor's signal and the motors' torque
+    wrench, torque = add_faults(
+        builder,
+        wrench_port=sensor.wrench_output,
+        torque_port=controller.torque_output,
+        faults=s.faults,
+        dt=s.time_step_s,
+    )
     builder.Connect(plant.get_state_output_port(models.arm), controller.state_input)
     builder.Connect(wrench, controller.wrench_input)
     builder.Connect(touch.command_samples_output, controller.command_input)
-    torque = add_torque_limit(builder, controller.torque_output, s.faults)
     builder.Connect(torque, plant.get_actuation_input_port(models.arm))
     # the ground-truth contact and the log (the mark is computed from it after the run,
     # hcvae_app.marks.MarkModel)

@@ -10,24 +10,22 @@ once, then assemble).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_systems.command_samples import CommandSamples
-from drake_systems.impedance_dob_controller import joint_damping
-from drake_systems.reach import OutOfReachError, solve_tip_ik
-from drake_systems.scenario import TABLE_II_INERTIA, ControllerGains, Scenario
-from drake_systems.signals import Command, span
+from drake_systems.dynamics import resolved_gains, resolved_solver
+from drake_systems.reach import start_posture
+from drake_systems.scenario import ControllerGains, Scenario
 from drake_systems.station import (
     LIFT_M,
     MIN_CLEARANCE_M,
+    TEXT_MARGIN_M,
     Cell,
     StationModels,
     make_cell,
-    make_control_plant,
-    text_half_extent_m,
 )
 from drake_systems.stroke_order_source import decode_points
 from drake_systems.touch_trajectory_source import command_samples
@@ -42,9 +40,6 @@ from hcvae.generate import (
 from hcvae.text import Placement
 from hcvae.tool import ToolSpec, tool_spec
 
-_POSITION = span(Command, "x", "z")
-_NORMAL = span(Command, "nx", "nz")
-
 
 @dataclass(frozen=True, eq=False)
 class Plan:
@@ -58,10 +53,10 @@ class Plan:
         placements: each character's place on the work piece; None for a single letter
             at its model's own size.
         z_points: each character's latent z_point (None: z = 0).
-        cell: the arm, its base pose and the work piece placed.
-        control_plant: the nominal arm and tool alone, finalized: the controller's and
-            the logger's kinematics, and the start posture's IK.
-        control_models: the handles into `control_plant`.
+        cell: the arm, its base pose and the work piece placed, and the nominal arm and
+            tool alone (`Cell.control_plant`) for the controller's kinematics.
+        touch_args: the touch level's keyword arguments (`TouchTrajectorySource`,
+            `command_samples`) but the stroke points and the seed.
         stroke_points: (M, 6) the line points the letters decode to at `z_points`.
         command: the command trajectory those points and the seed decode to.
         q_start: the arm's start posture: the tip at the first command, the tool along
@@ -79,8 +74,7 @@ class Plan:
     placements: tuple[Placement, ...] | None
     z_points: tuple[np.ndarray | None, ...]
     cell: Cell
-    control_plant: MultibodyPlant
-    control_models: StationModels
+    touch_args: dict
     stroke_points: np.ndarray
     command: CommandSamples
     q_start: np.ndarray
@@ -93,12 +87,14 @@ class Plan:
         """The diagram's name."""
         return f"hcvae_station_{self.scenario.label}_{self.touch.name}_{self.tool.name}"
 
-    def command_args(self) -> dict:
-        """The keyword arguments of the touch level (`TouchTrajectorySource`,
-        `command_samples`) but the stroke points and the seed."""
-        return _command_args(
-            self.scenario, self.tool, self.touch, self.cell, self.letters, self.placements
-        )
+    @property
+    def control_plant(self) -> MultibodyPlant:
+        """The nominal arm and tool alone (`Cell.control_plant`)."""
+        return self.cell.control_plant
+
+    @property
+    def control_models(self) -> StationModels:
+        return self.cell.control_models
 
     def summary(self) -> dict:
         """What a run's summary.json records of the plan."""
@@ -129,41 +125,6 @@ class Plan:
         }
 
 
-def _command_args(s: Scenario, tool: ToolSpec, touch, cell: Cell, letters, placements) -> dict:
-    # the commanded height in contact, along the normal: the offset less the press depth
-    contact = s.height_offset_mm * 1e-3 - tool.press_depth_m
-    # for each pen-down stroke, the index of the character it belongs to
-    indices = [p.index for p in placements] if placements else [0]
-    return dict(
-        touch=touch,
-        surface=cell.surface,
-        lines_per_stroke=tuple(k for m in letters for k in m.lines_per_stroke),
-        glyph_of_stroke=tuple(
-            i for m, i in zip(letters, indices, strict=True) for _ in m.lines_per_stroke
-        ),
-        contact_z_offset_m=contact,
-        lift_m=LIFT_M,
-        min_clearance_m=MIN_CLEARANCE_M,
-        dt=s.time_step_s,
-        approach_s=s.approach_s,
-    )
-
-
-def tool_of_touch(touch: TouchGenerator) -> str:
-    """The tool a touch model was learned with, as its checkpoint records it (older
-    checkpoints: as its name implies, "pen-short" -> "pen").
-
-    Raises:
-        ValueError: the checkpoint records no tool and its name implies none.
-    """
-    if touch.tool is None:
-        raise ValueError(
-            f"touch {touch.name!r} ({touch.path}) records no tool; give tool: pen or grinder "
-            "(--tool), or retrain it with --tool"
-        )
-    return touch.tool
-
-
 def make_plan(scenario: Scenario) -> Plan:
     """Resolves `scenario` once: models, tool, cell, text, latents, command, start
     posture, gains and solver.
@@ -176,26 +137,25 @@ def make_plan(scenario: Scenario) -> Plan:
         OutOfReachError: the work piece or the first command is out of the arm's reach.
     """
     s = scenario
-    # the models: the letters (or the text's characters) and the touch
+    # the models: the letters (or the text's characters) and the touch; the tool, the
+    # scenario's or the one the touch was learned with (its checkpoint's)
     models = text_models(s.characters, s.model_dir)
     touch = touch_model(s.touch, s.model_dir, s.touch_method)
-    tool = tool_spec(s.tool if s.tool is not None else tool_of_touch(touch))
+    if s.tool is None and touch.tool is None:
+        raise ValueError(
+            f"touch {touch.name!r} ({touch.path}) records no tool; give tool: pen or grinder "
+            "(--tool), or retrain it with --tool"
+        )
+    tool = tool_spec(s.tool if s.tool is not None else touch.tool)
     # the cell: the arm, its base and the work piece placed in its reach
-    cell = make_cell(
-        s.arm,
-        s.flange,
-        tuple(s.base_pose),
-        s.surface,
-        None if s.work_piece is None else tuple(s.work_piece),
-        tool.name,
-    )
-    # the text laid out, and each character's latent
+    work_piece = None if s.work_piece is None else tuple(s.work_piece)
+    cell = make_cell(s.arm, s.flange, tuple(s.base_pose), s.surface, work_piece, tool.name)
+    # the text laid out on the work piece, and each character's latent
     if s.is_text:
         size = None if s.size_mm is None else s.size_mm * 1e-3
-        half = text_half_extent_m(s.surface)
+        half = np.asarray(cell.surface.half_extent_uv) - TEXT_MARGIN_M
         placements = tuple(place_text(s.characters, models, size_m=size, half_extent_m=half))
-        letters = tuple(models[p.char] for p in placements)
-        indices = [p.index for p in placements]
+        letters, indices = tuple(models[p.char] for p in placements), [p.index for p in placements]
     else:
         placements, letters, indices = None, tuple(models.values()), [0]
     z_points = tuple(
@@ -203,13 +163,39 @@ def make_plan(scenario: Scenario) -> Plan:
         for m, i in zip(letters, indices, strict=True)
     )
     stroke_points = decode_points(letters, z_points, placements)
+    # the touch level's arguments: the commanded height in contact is the offset less the
+    # tool's press depth; each pen-down stroke belongs to its character
+    contact = s.height_offset_mm * 1e-3 - tool.press_depth_m
+    touch_args = dict(
+        touch=touch,
+        surface=cell.surface,
+        lines_per_stroke=tuple(k for m in letters for k in m.lines_per_stroke),
+        glyph_of_stroke=tuple(
+            i for m, i in zip(letters, indices, strict=True) for _ in m.lines_per_stroke
+        ),
+        contact_z_offset_m=contact,
+        lift_m=LIFT_M,
+        min_clearance_m=MIN_CLEARANCE_M,
+        dt=s.time_step_s,
+        approach_s=s.approach_s,
+    )
     # the command, and the start posture at its first point
-    args = _command_args(s, tool, touch, cell, letters, placements)
-    command = command_samples(stroke_points, s.seed, **args)
-    control_plant, control_models = make_control_plant(tool.name, cell)
-    q_start = start_posture(control_plant, control_models, cell, command.at(0.0))
+    command = command_samples(stroke_points, s.seed, **touch_args)
+    tip = cell.control_models.tip_frame
+    q_start = start_posture(cell.control_plant, tip, cell.q_seed, command.at(0.0))
     # the controller's gains and the plant's contact solver, at the start posture
-    gains, inertia_from = resolved_gains(s, cell, control_plant, q_start)
+    gains, inertia_from = resolved_gains(
+        s.effective_gains(),
+        shipped_arm=cell.arm.is_shipped,
+        control_plant=cell.control_plant,
+        q0=q_start,
+    )
+    solver = resolved_solver(
+        s.contact_solver,
+        control_plant=cell.control_plant,
+        q0=q_start,
+        time_step_s=s.time_step_s,
+    )
     return Plan(
         scenario=s,
         tool=tool,
@@ -218,67 +204,11 @@ def make_plan(scenario: Scenario) -> Plan:
         placements=placements,
         z_points=z_points,
         cell=cell,
-        control_plant=control_plant,
-        control_models=control_models,
+        touch_args=touch_args,
         stroke_points=stroke_points,
         command=command,
         q_start=q_start,
         gains=gains,
         nominal_inertia_from=inertia_from,
-        contact_solver=resolved_solver(s, control_plant, q_start),
+        contact_solver=solver,
     )
-
-
-def start_posture(control_plant, control_models, cell: Cell, first_command) -> np.ndarray:
-    """The joint positions with the tip at `first_command`, the tool along the surface
-    normal there.
-
-    Raises:
-        OutOfReachError: the command is outside the arm's reach.
-    """
-    p_WTip, normal = first_command[_POSITION], first_command[_NORMAL]
-    q0 = solve_tip_ik(control_plant, control_models.tip_frame, p_WTip, cell.q_seed, axis_W=-normal)
-    if q0 is None:
-        raise OutOfReachError(
-            f"the first command point ({p_WTip[0]:.3f}, {p_WTip[1]:.3f}, {p_WTip[2]:.3f}) m is "
-            f"outside the reach of {cell.arm.name} with the tool along the surface normal"
-        )
-    return q0
-
-
-def _mass_matrix_diagonal(control_plant, q) -> np.ndarray:
-    context = control_plant.CreateDefaultContext()
-    control_plant.SetPositions(context, q)
-    return np.diag(control_plant.CalcMassMatrix(context))
-
-
-def resolved_gains(
-    scenario: Scenario, cell: Cell, control_plant, q0
-) -> tuple[ControllerGains, str]:
-    """The scenario's effective gains with the DOB's nominal inertia resolved, and where
-    it came from: as given; else Table II on the shipped arm6, and on any other arm the
-    diagonal of its own joint-space mass matrix (the tool included) at the start pose."""
-    gains = scenario.effective_gains()
-    if gains.nominal_inertia is not None:
-        return gains, "given"
-    if cell.arm.is_shipped:
-        return replace(gains, nominal_inertia=TABLE_II_INERTIA), "Table II"
-    inertia = _mass_matrix_diagonal(control_plant, q0)
-    return (
-        replace(gains, nominal_inertia=tuple(float(v) for v in inertia)),
-        "the arm's mass matrix diagonal at the start pose",
-    )
-
-
-def resolved_solver(scenario: Scenario, control_plant, q0) -> str:
-    """The scenario's contact solver; "auto" takes TAMSI, unless a joint's damping d is
-    too strong for its inertia for TAMSI's explicit damping at the time step (d dt >
-    M_jj / 2: the xArm 6's wrist, 1 N m s on 1e-4 kg m^2, grows 10x a step), where it
-    takes "lagged": Drake's SAP solver, which treats damping implicitly, with the same
-    Hunt-Crossley dissipation as TAMSI ("sap" itself models dissipation otherwise and
-    gave 4x the force error on the shipped letter, docs/DESIGN.md)."""
-    if scenario.contact_solver != "auto":
-        return scenario.contact_solver
-    inertia = _mass_matrix_diagonal(control_plant, q0)
-    damping = joint_damping(control_plant)
-    return "lagged" if np.any(damping * scenario.time_step_s > inertia / 2) else "tamsi"

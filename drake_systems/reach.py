@@ -9,6 +9,8 @@ from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.solvers import Solve
 
+from drake_systems.signals import Command, span
+
 # arm6's drawing posture, the seed of its solves: elbow up, tool pointing down
 Q_SEED = np.array([0.0, 0.67, 1.77, 0.0, 0.70, 0.0])
 DOWN = np.array([0.0, 0.0, -1.0])
@@ -116,8 +118,6 @@ def find_work_piece(
     Raises:
         OutOfReachError: no candidate was reachable.
     """
-    from drake_systems.station import posture_seeds
-
     context = plant.CreateDefaultContext()
     base, length = X_WB.translation(), length_m
     forward = X_WB.rotation().matrix()[:, 0].copy()
@@ -156,3 +156,77 @@ def find_work_piece(
             "found no place in front of the arm that it reaches with the tool down"
         )
     return best[1], best[2]
+
+
+def posture_seeds(plant) -> list[np.ndarray]:
+    """IK seeds spread over the joint ranges: their middle, and a few fixed draws."""
+    lo, hi = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
+    rng = np.random.default_rng(0)
+    return [(lo + hi) / 2, *(rng.uniform(lo, hi) for _ in range(8))]
+
+
+def place_work_piece(
+    plant,
+    models,
+    description,
+    X_WB: RigidTransform,
+    surface: str,
+    *,
+    given: np.ndarray | None,
+    shipped: np.ndarray | None,
+    lift_m: float,
+):
+    """The work piece `surface` placed for the arm: at `given` where given, else at
+    `shipped` (arm6's own place) where there is one, else where `find_work_piece`
+    chooses; checked to be reached at its centre, `lift_m` above it, with the tool along
+    its normal. Returns (the placed surface, the arm's IK seed over it, how the centre
+    was chosen: "given", "shipped" or "searched").
+
+    Raises:
+        SurfaceError: a surface that cannot be used.
+        OutOfReachError: the centre is out of reach, or the search found no place.
+    """
+    from drake_systems.surfaces import make_surface
+
+    q_seed = Q_SEED if description.is_shipped else None
+    if given is not None:
+        centre, placement = given, "given"
+    elif shipped is not None:
+        centre, placement = shipped, "shipped"
+    else:
+        joints = [plant.GetJointByName(j, models.arm) for j in description.joints]
+        length = arm_length(plant, models.tip_frame, joints, X_WB)
+        centre, q_seed = find_work_piece(plant, models.tip_frame, X_WB, length)
+        placement = "searched"
+    placed = make_surface(surface, centre)
+    normal = placed.frames(np.zeros((1, 2)))[0, :, 2]
+    for seed in [s for s in (q_seed, *posture_seeds(plant)) if s is not None]:
+        q = solve_tip_ik(plant, models.tip_frame, centre + lift_m * normal, seed, axis_W=-normal)
+        if q is not None:
+            break
+    else:
+        raise OutOfReachError(
+            f"the work piece's centre ({centre[0]:.3f}, {centre[1]:.3f}, {centre[2]:.3f}) m is "
+            f"outside the reach of {description.name} with the tool along the surface normal"
+        )
+    # the seed kept: arm6's own (its runs start as they always have), else this posture
+    return placed, (Q_SEED if description.is_shipped else q), placement
+
+
+def start_posture(plant, tip_frame, q_seed, first_command) -> np.ndarray:
+    """The joint positions with the tip at `first_command` (`signals.Command`), the tool
+    along the surface normal there.
+
+    Raises:
+        OutOfReachError: the command is outside the arm's reach.
+    """
+    p_WTip = np.asarray(first_command)[span(Command, "x", "z")]
+    normal = np.asarray(first_command)[span(Command, "nx", "nz")]
+    q0 = solve_tip_ik(plant, tip_frame, p_WTip, q_seed, axis_W=-normal)
+    if q0 is None:
+        raise OutOfReachError(
+            f"the first command point ({p_WTip[0]:.3f}, {p_WTip[1]:.3f}, {p_WTip[2]:.3f}) m is "
+            "outside the arm's reach with the tool along the surface normal"
+        )
+    return q0

@@ -37,7 +37,7 @@ class ControllerGains:
         kf: force gains [m/(N s^2)]; only z (the surface normal) is used.
         nominal_inertia: the DOB's nominal joint inertias I [kg m^2], one per joint; None
             takes the arm's own: Table II for the shipped arm6, the diagonal of any other
-            arm's joint-space mass matrix at the start pose (`diagram.resolved_gains`).
+            arm's joint-space mass matrix at the start pose (`dynamics.resolved_gains`).
         velocity_filter_hz: g, the cut-off of the pseudo-derivative velocity filter.
         dob_cutoff_hz: cut-off of the disturbance observer's low-pass filter (Table II
             gives none; the plate's stiff contact needs one faster than g, docs/DESIGN.md).

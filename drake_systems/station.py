@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,8 +20,8 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, ModelInstanceIndex, RigidBody, WeldJoint
 
-from drake_systems.arm import SHIPPED_ARM, ArmDescription, describe_arm, scaled_xml
-from drake_systems.surfaces import Surface, SurfaceSpec, make_surface, surface_half_extent_m
+from drake_systems.arm import DRAKE_NS, SHIPPED_ARM, ArmDescription, describe_arm
+from drake_systems.surfaces import Surface, surface_half_extent_m
 from hcvae.tool import tool_spec
 
 PACKAGE_XML = Path(__file__).resolve().parents[1] / "models_urdf" / "package.xml"
@@ -44,13 +45,17 @@ class Cell:
     seed of every solve).
 
     `placement` says how the work piece's centre was chosen: "shipped" (arm6's, at
-    `p_WPlate`), "given" (``--work-piece``) or "searched" (`reach.find_work_piece`)."""
+    `p_WPlate`), "given" (``--work-piece``) or "searched" (`reach.find_work_piece`).
+    `control_plant` is the arm and the tool alone, as the controller's kinematics, the
+    logger and the start posture's IK know them (the real cell's faults aside)."""
 
     arm: ArmDescription
     X_WB: RigidTransform
     surface: Surface
     q_seed: np.ndarray
     placement: str
+    control_plant: MultibodyPlant  # the nominal arm and tool alone, finalized
+    control_models: StationModels  # its handles
 
     def summary(self) -> dict:
         return {
@@ -90,51 +95,31 @@ def make_cell(
         OutOfReachError: the given work piece is out of the arm's reach, or the search
             found no place for it.
     """
-    from drake_systems.reach import (
-        Q_SEED,
-        OutOfReachError,
-        arm_length,
-        find_work_piece,
-        solve_tip_ik,
-    )
+    from drake_systems.reach import place_work_piece
 
     description = describe_arm(arm, flange)
-    spec = SurfaceSpec.parse(surface)
     X_WB = base_transform(base_pose)
     plant, models = _control_plant(tool, description, X_WB)
-    q_seed = Q_SEED if description.is_shipped else None
-    if work_piece is not None:
-        centre, placement = np.asarray(work_piece, dtype=float), "given"
-    elif description.is_shipped and X_WB.IsExactlyIdentity():
-        centre, placement = p_WPlate, "shipped"
-    else:
-        joints = [plant.GetJointByName(j, models.arm) for j in description.joints]
-        length = arm_length(plant, models.tip_frame, joints, X_WB)
-        centre, q_seed = find_work_piece(plant, models.tip_frame, X_WB, length)
-        placement = "searched"
-    placed = make_surface(spec, centre)
-    normal = placed.frames(np.zeros((1, 2)))[0, :, 2]
-    seeds = [s for s in (q_seed, *posture_seeds(plant)) if s is not None]
-    for seed in seeds:
-        q = solve_tip_ik(plant, models.tip_frame, centre + LIFT_M * normal, seed, axis_W=-normal)
-        if q is not None:
-            break
-    else:
-        raise OutOfReachError(
-            f"the work piece's centre ({centre[0]:.3f}, {centre[1]:.3f}, {centre[2]:.3f}) m is "
-            f"outside the reach of {description.name} with the tool along the surface normal"
-        )
-    # the seed kept: arm6's own (its runs start as they always have), else this posture
-    q_seed = Q_SEED if description.is_shipped else q
-    return Cell(arm=description, X_WB=X_WB, surface=placed, q_seed=q_seed, placement=placement)
-
-
-def posture_seeds(plant) -> list[np.ndarray]:
-    """IK seeds spread over the joint ranges: their middle, and a few fixed draws."""
-    lo, hi = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
-    lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
-    rng = np.random.default_rng(0)
-    return [(lo + hi) / 2, *(rng.uniform(lo, hi) for _ in range(8))]
+    shipped = p_WPlate if description.is_shipped and X_WB.IsExactlyIdentity() else None
+    placed, q_seed, placement = place_work_piece(
+        plant,
+        models,
+        description,
+        X_WB,
+        surface,
+        given=None if work_piece is None else np.asarray(work_piece, dtype=float),
+        shipped=shipped,
+        lift_m=LIFT_M,
+    )
+    return Cell(
+        arm=description,
+        X_WB=X_WB,
+        surface=placed,
+        q_seed=q_seed,
+        placement=placement,
+        control_plant=plant,
+        control_models=models,
+    )
 
 
 def shipped_cell() -> Cell:
@@ -154,6 +139,31 @@ class StationModels:
     tool_body: RigidBody
     tool_mass_kg: float
     flange_frame: Frame
+
+
+def scaled_xml(xml: str, *, mass: float = 1.0, friction: float = 1.0) -> str:
+    """`xml` (URDF or SDF) with its masses and inertias times `mass` and its friction
+    coefficients times `friction` (a fault: the real cell against its model)."""
+    if mass == 1.0 and friction == 1.0:
+        return xml
+    ET.register_namespace("drake", DRAKE_NS)
+    root = ET.fromstring(xml)
+    for element in root.iter("mass"):
+        if element.get("value") is not None:  # URDF
+            element.set("value", repr(float(element.get("value")) * mass))
+        elif element.text:  # SDF
+            element.text = repr(float(element.text) * mass)
+    for element in root.iter("inertia"):
+        for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+            if element.get(key) is not None:
+                element.set(key, repr(float(element.get(key)) * mass))
+            child = element.find(key)
+            if child is not None and child.text:
+                child.text = repr(float(child.text) * mass)
+    for tag in ("mu_dynamic", "mu_static"):
+        for element in root.iter(f"{{{DRAKE_NS}}}{tag}"):
+            element.set("value", repr(float(element.get("value")) * friction))
+    return ET.tostring(root, encoding="unicode")
 
 
 def make_parser(plant: MultibodyPlant) -> Parser:

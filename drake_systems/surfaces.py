@@ -42,6 +42,8 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import CoulombFriction
 
+from drake_systems.signals import Contact, index
+
 SURFACE_KINDS = ("plate", "tilted", "cylinder", "mesh")
 PLATE_SIZE_M = (0.2, 0.2, 0.01)  # the plate (and a cylinder's length along its axis)
 PRESSURE_GRADIENT_PA_PER_M = 2e9  # the plate's: E = 1e7 Pa over its 5 mm half thickness
@@ -391,3 +393,17 @@ def make_surface(spec: str | SurfaceSpec, centre_W=(0.0, 0.0, 0.0)) -> Surface:
 def surface_half_extent_m(spec: str | SurfaceSpec) -> np.ndarray:
     """|u|, |v| [m] a drawing may reach on the surface of `spec`, wherever it is placed."""
     return np.asarray(make_surface(spec).half_extent_uv)
+
+
+def surface_contacts(contacts: np.ndarray, surface: Surface) -> np.ndarray:
+    """Contact samples (K, `signals.Contact`) with the patch centre in the surface's
+    coordinates (cx, cy = u, v; cz = the height h) and the force's z along the surface
+    normal there, what the marks are made of (on the plate, x and y about its centre)."""
+    out = np.array(contacts, dtype=float, copy=True)
+    touching = out[:, index(Contact, "area")] > 0
+    if touching.any():
+        centre = out[touching, index(Contact, "cx") : index(Contact, "cz") + 1]
+        force = out[touching, index(Contact, "fx") : index(Contact, "fz") + 1]
+        out[touching, index(Contact, "fz")] = surface.normal_force(force, centre)
+        out[touching, index(Contact, "cx") : index(Contact, "cz") + 1] = surface.coordinates(centre)
+    return out

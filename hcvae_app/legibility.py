@@ -202,3 +202,29 @@ def glyph_boxes(stroke_points: np.ndarray, glyph_of_line: np.ndarray) -> dict[in
         xy = pts[glyph_of_line == g].reshape(-1, 2, 3)[..., :2].reshape(-1, 2)
         out[int(g)] = (xy[:, 0].min(), xy[:, 0].max(), xy[:, 1].min(), xy[:, 1].max())
     return out
+
+
+def read_glyphs(plan, glyph_of_line, mark_image, image: MarkImage) -> list[dict]:
+    """The characters written, in order: the log's ``glyph`` index, the character, where
+    it was placed (None for a single letter at its own size), and what its marks read as
+    among the demonstrator's glyphs (`hcvae_app.legibility`)."""
+    boxes = glyph_boxes(plan.stroke_points, glyph_of_line)
+    placed = plan.placements or [None]
+    out = []
+    for model, p in zip(plan.letters, placed, strict=True):
+        index = 0 if p is None else p.index
+        reading = read_glyph(mark_image, image, boxes[index])
+        out.append(
+            {
+                "index": index,
+                "char": model.name,
+                "centre_m": None if p is None else p.offset.tolist(),
+                "scale": 1.0 if p is None else p.scale,
+                "read_as": None if reading is None else reading.char,
+                "chamfer_mm": None if reading is None else reading.distance_m * 1e3,
+                "runner_up": None if reading is None else reading.runner_up,
+                "runner_up_mm": None if reading is None else reading.runner_up_m * 1e3,
+                "legible": reading is not None and reading.legible_as(model.name),
+            }
+        )
+    return out

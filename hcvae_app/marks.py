@@ -194,3 +194,12 @@ def distance_to_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarr
     u = d / length
     s = np.clip((p - a) @ u, 0.0, length)
     return np.linalg.norm(p - (a + s[:, None] * u), axis=1)
+
+
+def make_marks(contacts_uv: np.ndarray, mode: str):
+    """The marks of a run's contact samples in the surface's coordinates
+    (`surfaces.surface_contacts`): (the marks (K, `signals.Mark`), the image that
+    covers them, and its raster of ink or wear)."""
+    marks = MarkModel(p_WCenter=np.zeros(3), mode=mode).marks_of(contacts_uv)
+    image = MarkImage.covering(marks)
+    return marks, image, image.rasterize(marks, mode)

@@ -21,19 +21,21 @@ def write_outputs(result, *, scenario, diagram, meshcat=None, visualizer=None) -
     scenario as run: ``hcvae-run --scenario`` of it runs it again."""
     out = result.out_dir
     notes = []
-    atomic_write_text(out / "scenario.yaml", dump_yaml(scenario))
-    buf = io.StringIO()
-    header = ",".join(result.log.header())
-    np.savetxt(buf, result.log.data, delimiter=",", header=header, comments="", fmt="%.6g")
-    atomic_write_text(out / "log.csv", buf.getvalue())
+    scenario_text = dump_yaml(scenario)
     picture = write_diagram(diagram, out / "diagram.svg", max_depth=1)
     if picture.note:
         notes.append(picture.note)
     result.summary["diagram"] = picture.path.name
     result.summary["notes"] = result.summary.get("notes", []) + notes
+    buf = io.StringIO()
+    header = ",".join(result.log.header())
+    np.savetxt(buf, result.log.data, delimiter=",", header=header, comments="", fmt="%.6g")
+    atomic_write_text(out / "scenario.yaml", scenario_text)
+    atomic_write_text(out / "log.csv", buf.getvalue())
     atomic_write_text(out / "summary.json", json.dumps(result.summary, indent=2) + "\n")
-    save_figure(plot_plate(result), out / "plate.png")
-    save_figure(plot_forces(result), out / "forces.png")
+    plate, forces = plot_plate(result), plot_forces(result)
+    save_figure(plate, out / "plate.png")
+    save_figure(forces, out / "forces.png")
     if meshcat is not None and visualizer is not None:
         visualizer.StopRecording()
         visualizer.PublishRecording()

@@ -18,11 +18,11 @@ from drake_systems.force_logger import LogTable
 from drake_systems.plan import Plan
 from drake_systems.reach import check_reach
 from drake_systems.scenario import Scenario
-from drake_systems.signals import Command, Contact, index, span
-from drake_systems.surfaces import MeshSurface, Surface
+from drake_systems.signals import Command, index, span
+from drake_systems.surfaces import MeshSurface, surface_contacts
 from hcvae_app.fit import check_fit
-from hcvae_app.legibility import glyph_boxes, read_glyph
-from hcvae_app.marks import MarkImage, MarkModel
+from hcvae_app.legibility import read_glyphs
+from hcvae_app.marks import make_marks
 from hcvae_app.metrics import glyph_warnings, run_metrics, run_warnings
 
 _POSITION = span(Command, "x", "z")
@@ -163,11 +163,7 @@ def _result(plan: Plan, h: DiagramHandles, root, *, wall, failure, fit, out) -> 
     contacts = h.logger.contacts(logs["state"], logs.pop("contact_forces"), logs["contact"])
     log = h.logger.assemble(logs.pop("t"), **{**logs, "contact": contacts})
     mode = plan.tool.mark_mode
-    marks = MarkModel(p_WCenter=np.zeros(3), mode=mode).marks_of(
-        surface_contacts(contacts, plan.cell.surface)
-    )
-    image = MarkImage.covering(marks)
-    mark_image = image.rasterize(marks, mode)
+    marks, image, mark_image = make_marks(surface_contacts(contacts, plan.cell.surface), mode)
     metrics = run_metrics(log, marks, plan.stroke_points, mark_image, image)
     summary = {
         "simulated_time_s": root.get_time(),
@@ -184,7 +180,7 @@ def _result(plan: Plan, h: DiagramHandles, root, *, wall, failure, fit, out) -> 
         "notes": fit.notes
         if fit is not None
         else ["the touch's fit to the letter, work piece and tool was not checked"],
-        "glyphs": _glyphs(h, mark_image, image, plan.stroke_points),
+        "glyphs": read_glyphs(plan, h.stroke_order.glyph_of_line, mark_image, image),
         "glyph_of_line": h.stroke_order.glyph_of_line.tolist(),
     }
     if failure is None:
@@ -198,47 +194,6 @@ def _result(plan: Plan, h: DiagramHandles, root, *, wall, failure, fit, out) -> 
         mark_mode=mode,
         out_dir=out,
     )
-
-
-def surface_contacts(contacts: np.ndarray, surface: Surface) -> np.ndarray:
-    """Contact samples (K, `signals.Contact`) with the patch centre in the surface's
-    coordinates (cx, cy = u, v; cz = the height h) and the force's z along the surface
-    normal there, what the marks are made of (on the plate, x and y about its centre)."""
-    out = np.array(contacts, dtype=float, copy=True)
-    touching = out[:, index(Contact, "area")] > 0
-    if touching.any():
-        centre = out[touching, index(Contact, "cx") : index(Contact, "cz") + 1]
-        force = out[touching, index(Contact, "fx") : index(Contact, "fz") + 1]
-        out[touching, index(Contact, "fz")] = surface.normal_force(force, centre)
-        out[touching, index(Contact, "cx") : index(Contact, "cz") + 1] = surface.coordinates(centre)
-    return out
-
-
-def _glyphs(h: DiagramHandles, mark_image, image: MarkImage, stroke_points) -> list[dict]:
-    """The characters written, in order: the log's ``glyph`` index, the character, where
-    it was placed (None for a single letter at its own size), and what its marks read as
-    among the demonstrator's glyphs (`hcvae_app.legibility`)."""
-    plan = h.plan
-    boxes = glyph_boxes(stroke_points, h.stroke_order.glyph_of_line)
-    placed = plan.placements or [None]
-    out = []
-    for model, p in zip(plan.letters, placed, strict=True):
-        index = 0 if p is None else p.index
-        reading = read_glyph(mark_image, image, boxes[index])
-        out.append(
-            {
-                "index": index,
-                "char": model.name,
-                "centre_m": None if p is None else p.offset.tolist(),
-                "scale": 1.0 if p is None else p.scale,
-                "read_as": None if reading is None else reading.char,
-                "chamfer_mm": None if reading is None else reading.distance_m * 1e3,
-                "runner_up": None if reading is None else reading.runner_up,
-                "runner_up_mm": None if reading is None else reading.runner_up_m * 1e3,
-                "legible": reading is not None and reading.legible_as(model.name),
-            }
-        )
-    return out
 
 
 def _advance(

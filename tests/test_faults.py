@@ -11,7 +11,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from drake_systems.diagram import add_sensor_faults, add_torque_limit, build_diagram
+from drake_systems.diagram import build_diagram
+from drake_systems.faults import add_sensor_faults, add_torque_limit
 from drake_systems.plan import make_plan
 from drake_systems.scenario import FAULTS, Faults, Scenario
 from drake_systems.station import add_station_models

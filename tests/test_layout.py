@@ -17,6 +17,8 @@ DIAGRAM_MODULES = {
     "signals",
     "diagram",
     "plan",
+    "dynamics",
+    "faults",
     "scenario",
     "station",
     "reach",
