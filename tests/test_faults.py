@@ -118,14 +118,14 @@ def test_model_faults_change_masses_friction_and_tilt():
 
 
 def test_the_controller_keeps_the_nominal_model_and_the_dob_switch():
-    from drake_systems.impedance_dob_controller import _K_DOB_ON, _K_TOOL_MASS
+    from drake_systems.controller_steps import GAINS
 
     _, nominal = build_diagram(make_plan(Scenario()))
     _, faulty = build_diagram(make_plan(Scenario(faults=Faults(tool_mass_factor=1.2), dob=False)))
     k0, k1 = nominal.controller._torque_constants, faulty.controller._torque_constants
-    assert k1[_K_TOOL_MASS] == pytest.approx(k0[_K_TOOL_MASS])  # the model's tool mass
+    assert k1[GAINS.tool_mass] == pytest.approx(k0[GAINS.tool_mass])  # the model's tool mass
     assert faulty.models.tool_mass_kg == pytest.approx(1.2 * nominal.models.tool_mass_kg)
-    assert k0[_K_DOB_ON] == 1.0 and k1[_K_DOB_ON] == 0.0
+    assert k0[GAINS.dob_on] == 1.0 and k1[GAINS.dob_on] == 0.0
     assert Scenario(dob=False).to_dict()["gains"]["disturbance_observer"] is True  # the gains given
     assert Scenario(dob=False).effective_gains().disturbance_observer is False
 

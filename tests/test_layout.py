@@ -19,6 +19,7 @@ DIAGRAM_MODULES = {
     "plan",
     "dynamics",
     "faults",
+    "controller_steps",
     "scenario",
     "station",
     "reach",

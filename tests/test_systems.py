@@ -11,16 +11,8 @@ from pydrake.systems.analysis import Simulator
 
 from drake_systems.command_samples import CommandSamples
 from drake_systems.force_logger import ForceLogger
-from drake_systems.impedance_dob_controller import (
-    _FRICTION,
-    _STATE_BLOCKS,
-    DOB_W,
-    POSTURE,
-    Q_PREV,
-    V_DOB,
-    V_HAT,
-    ImpedanceDobController,
-)
+from drake_systems.controller_steps import DOB_W, POSTURE, Q_PREV, STATE, V_DOB, V_HAT
+from drake_systems.impedance_dob_controller import ImpedanceDobController
 from drake_systems.reach import Q_SEED, solve_tip_ik
 from drake_systems.scenario import TABLE_II_INERTIA, ControllerGains
 from drake_systems.signals import Command, Contact, index, size, span
@@ -160,7 +152,7 @@ def test_controller_update_is_the_documented_law(arm):
     tare = (0.3 * samples, float(samples))
     x = dut.filter_state(q_prev, v_hat, v_dob, w, R_FT, tare, p_cmd=p_cmd_prev, p_tip=p_tip_prev)
     x = dut.with_task_velocities(x, v_cmd_prev, v_tip_prev)
-    friction = _STATE_BLOCKS * n + _FRICTION  # the sensed friction's low-pass state
+    friction = STATE.friction  # the sensed friction's low-pass state
     f_prev = rng.normal(0, 0.1, 3)
     x[friction : friction + 3] = f_prev
     context.SetDiscreteState(dut.filter_state_index, x)
@@ -303,7 +295,7 @@ def test_a_seven_dof_arm_holds_its_posture_while_pressed(posture_kp):
     sim.Initialize()
     x = dut.GetMyContextFromRoot(root).get_discrete_state(dut.filter_state_index).get_value()
     x = x.copy()
-    x[POSTURE * 7 : (POSTURE + 1) * 7] = q0
+    dut.filter_block(x, POSTURE)[:] = q0
     dut.GetMyMutableContextFromRoot(root).SetDiscreteState(dut.filter_state_index, x)
     sim.AdvanceTo(2.0)
     q = plant.GetPositions(plant.GetMyContextFromRoot(root), models.arm)
