@@ -10,8 +10,8 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 
 from drake_systems.command_samples import CommandSamples
-from drake_systems.force_logger import ForceLogger
 from drake_systems.controller_steps import DOB_W, POSTURE, Q_PREV, STATE, V_DOB, V_HAT
+from drake_systems.force_logger import ForceLogger
 from drake_systems.impedance_dob_controller import ImpedanceDobController
 from drake_systems.reach import Q_SEED, solve_tip_ik
 from drake_systems.scenario import TABLE_II_INERTIA, ControllerGains
