@@ -32,7 +32,7 @@ import numpy as np
 
 from drake_systems.chain_kinematics import chain_kinematics
 from drake_systems.command_samples import command_at
-from drake_systems.signals import Command, index
+from drake_systems.signals import Command, Wrench, index
 
 
 def _layout(name: str, fields: tuple[tuple[str, int], ...]):
@@ -107,6 +107,7 @@ GAINS = _layout(
 _CMD_P, _CMD_V, _CMD_A = index(Command, "x"), index(Command, "vx"), index(Command, "ax")
 _CMD_FZ, _CMD_T, _CMD_N = index(Command, "fz"), index(Command, "tx"), index(Command, "nx")
 _CMD_W, _CMD_AL = index(Command, "wx"), index(Command, "alx")
+_WRENCH_F = index(Wrench, "fx")  # the sensor's force, after its torque
 
 
 @numba.njit(cache=True)
@@ -193,7 +194,7 @@ def sensed_force(x, wrench, R_WT, nrm, k):
                 r = 0.0
                 for m in range(3):
                     r += R_WT[i, m] * R_TS[m, j]
-                f_W[i] -= r * wrench[3 + j]
+                f_W[i] -= r * wrench[_WRENCH_F + j]
         f_n = f_W[0] * nrm[0] + f_W[1] * nrm[1] + f_W[2] * nrm[2]
         if tare_count < k[GAINS.tare_n]:
             tare_sum += f_n

@@ -17,6 +17,7 @@ from pydrake.systems.primitives import (
 )
 
 from drake_systems.scenario import Faults
+from drake_systems.signals import Wrench, size
 
 
 def add_faults(builder: DiagramBuilder, *, wrench_port, torque_port, faults: Faults, dt: float):
@@ -40,16 +41,16 @@ def add_sensor_faults(builder: DiagramBuilder, wrench_port, faults: Faults, dt: 
             "sensor_noise",
             RandomSource(RandomDistribution.kGaussian, num_outputs=6, sampling_interval_sec=dt),
         )
-        scale = builder.AddNamedSystem(
-            "sensor_noise_rms", Gain(np.r_[np.zeros(3), np.full(3, faults.sensor_noise_n)])
-        )
+        rms = Wrench(np.zeros(size(Wrench)))
+        rms.fx = rms.fy = rms.fz = faults.sensor_noise_n
+        scale = builder.AddNamedSystem("sensor_noise_rms", Gain(rms[:]))
         builder.Connect(noise.get_output_port(0), scale.get_input_port())
         terms.append(scale.get_output_port())
     if faults.sensor_bias_n != 0:
-        # the wrench is (torque, force) in the sensor frame, whose z is the tool axis
-        bias = builder.AddNamedSystem(
-            "sensor_bias", ConstantVectorSource(np.r_[np.zeros(5), faults.sensor_bias_n])
-        )
+        # the wrench is in the sensor frame, whose z is the tool axis
+        offset = Wrench(np.zeros(size(Wrench)))
+        offset.fz = faults.sensor_bias_n
+        bias = builder.AddNamedSystem("sensor_bias", ConstantVectorSource(offset[:]))
         terms.append(bias.get_output_port())
     if terms:
         adder = builder.AddNamedSystem("sensor_faults", Adder(1 + len(terms), 6))

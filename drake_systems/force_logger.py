@@ -36,7 +36,7 @@ from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink, ZeroOrderHold
 
 from drake_systems.chain_kinematics import SerialChain
-from drake_systems.signals import Command, Contact, index
+from drake_systems.signals import Command, Contact, Wrench, index, span
 from drake_systems.surfaces import Surface
 from drake_systems.wrist_force_sensor import contact_force_W
 
@@ -236,8 +236,7 @@ class ForceLogger:
         X_WT, _ = self.chain.tip_kinematics(state[:, :nq])
         tip = X_WT[:, :, 3]
         R_WS = X_WT[:, :, :3] @ R_TS
-        force = slice(3, 6)  # a SpatialForce's coefficients are (torque, force)
-        f_sensor = contact_force_W(R_WS, wrench[:, force], self.tool_mass_kg)
+        f_sensor = contact_force_W(R_WS, wrench[:, span(Wrench, "fx", "fz")], self.tool_mass_kg)
         # forces in the commanded surface frame; the contact's normal force at its patch
         t_cmd = command[:, index(Command, "tx") : index(Command, "tz") + 1]
         n_cmd = command[:, index(Command, "nx") : index(Command, "nz") + 1]

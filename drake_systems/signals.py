@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from pydrake.common.containers import namedview
 
+from hcvae.strokes import STROKE_POINT_FIELDS
+
 # The tip command that TouchTrajectorySource emits and the controller follows: position,
 # velocity and acceleration of the tip in the world frame [m, m/s, m/s^2], the force
 # reference along the surface normal [N] (pressing positive), the point's surface
@@ -24,6 +26,15 @@ Command = namedview(
     + ("tx", "ty", "tz", "nx", "ny", "nz", "wx", "wy", "wz", "alx", "aly", "alz")
     + ("stroke", "glyph"),
 )
+
+# A letter's line, one row of its stroke points (StrokeOrderSource's output): its start
+# and end on the work piece [m] and the normal force there [N] (`hcvae.strokes`)
+StrokePoint = namedview("StrokePoint", STROKE_POINT_FIELDS)
+
+# The wrench the wrist sensor measures (WristForceSensor's output): what the flange applies
+# to the tool, at and in the sensor frame, torque then force, as a SpatialForce's
+# coefficients [N m, N]
+Wrench = namedview("Wrench", ("tx", "ty", "tz", "fx", "fy", "fz"))
 
 # The tool's contact with the work piece that ContactForceReader sums from the plant's
 # contact results: the force on the tool in the world frame [N], the area-weighted patch

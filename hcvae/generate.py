@@ -28,6 +28,7 @@ from scipy.interpolate import CubicSpline
 
 from hcvae.checkpoint import Checkpoint, CheckpointError, load_checkpoint
 from hcvae.preprocess import rotate_xy, swing_amplitude
+from hcvae.strokes import END_XY, START_XY
 from hcvae.tool import TOUCH_METHODS, tool_from_name
 
 PRETRAINED_DIR = Path(__file__).parent / "pretrained"
@@ -465,7 +466,7 @@ def stroke_pieces(points: np.ndarray, touch: TouchGenerator) -> list[int]:
     """How many touches end to end draw each stroke of (M, 6) points: a stroke longer
     than the touch's longest demonstration is split into equal pieces that are not."""
     hi = touch.length_range_m[1]
-    lengths = np.linalg.norm(points[:, 3:5] - points[:, 0:2], axis=1)
+    lengths = np.linalg.norm(points[:, END_XY] - points[:, START_XY], axis=1)
     return [max(1, math.ceil(float(length) / (hi * 1.02))) for length in lengths]
 
 

@@ -23,6 +23,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# The columns of a letter's (M, 6) stroke points, VAE_point's output: each line's start
+# and end on the work piece [m] and the normal force there [N] (`drake_systems.signals`
+# names them as the `StrokePoint` view)
+STROKE_POINT_FIELDS = ("x_s", "y_s", "fz_s", "x_e", "y_e", "fz_e")
+START_XY = slice(STROKE_POINT_FIELDS.index("x_s"), STROKE_POINT_FIELDS.index("y_s") + 1)
+END_XY = slice(STROKE_POINT_FIELDS.index("x_e"), STROKE_POINT_FIELDS.index("y_e") + 1)
+
 CORNER_DEG = 45.0  # a turn sharper than this within CORNER_WINDOW is a corner
 CORNER_WINDOW = 0.06  # of the letter's height, each side of the corner (2.4 mm at 40 mm)
 TOLERANCE = 0.025  # chord deviation allowed, of the letter's height (1 mm at 40 mm)

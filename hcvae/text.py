@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hcvae.strokes import END_XY, START_XY
+
 # proportions of the letter height
 LETTER_GAP = 0.3  # between two characters of a word
 SPACE = 0.6  # a space, in place of a letter gap
@@ -165,6 +167,6 @@ def box_of(points: np.ndarray) -> tuple[float, float]:
 def place(points: np.ndarray, placement: Placement) -> np.ndarray:
     """(M, 6) stroke points of a character moved to its placement (forces unchanged)."""
     out = np.array(points, dtype=float)
-    for cols in ((0, 1), (3, 4)):
+    for cols in (START_XY, END_XY):
         out[:, cols] = placement.scale * out[:, cols] + placement.offset
     return out

@@ -13,11 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_systems.signals import Command, index
+from drake_systems.signals import Command, StrokePoint, index, span
 from drake_systems.station import EDGE_MARGIN_M
 from hcvae.data_report import LINE_DEVIATION_LIMIT
 from hcvae.tool import tool_spec
 from hcvae_app.marks import distance_to_segment
+
+_START, _END = span(StrokePoint, "x_s", "y_s"), span(StrokePoint, "x_e", "y_e")
 
 _U, _V, _FZ, _STROKE = (index(Command, f) for f in ("u", "v", "fz", "stroke"))
 
@@ -82,7 +84,7 @@ def check_fit(
     floor = float(np.clip(touch_length_range_m[0], 1e-3, STRAY_FLOOR_CAP_M))
     for k, p in enumerate(stroke_points):
         on = stroke == k
-        a, b = p[:2], p[3:5]
+        a, b = p[_START], p[_END]
         length = float(np.linalg.norm(b - a))
         stray = float(distance_to_segment(xy[on], a, b).max()) if on.any() else 0.0
         strays.append(stray / max(length, floor))
@@ -107,7 +109,7 @@ def check_fit(
         reasons.append(f"it commands up to {peak:.1f} N, over the {tool}'s range of {hi:g} N")
     if peak > safety_force_n:
         reasons.append(f"it commands {peak:.1f} N, over the safety limit of {safety_force_n:g} N")
-    lengths = np.linalg.norm(stroke_points[:, 3:5] - stroke_points[:, :2], axis=1)
+    lengths = np.linalg.norm(stroke_points[:, _END] - stroke_points[:, _START], axis=1)
     lo = touch_length_range_m[0]
     too_short = [k + 1 for k, length in enumerate(lengths) if length < 0.5 * lo]
     if too_short:

@@ -10,8 +10,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from drake_systems.signals import Contact, Mark, index, size
+from drake_systems.signals import Contact, Mark, StrokePoint, index, size, span
 
+_START, _END = span(StrokePoint, "x_s", "y_s"), span(StrokePoint, "x_e", "y_e")
 MODES = ("ink", "wear")  # `hcvae.tool.ToolSpec.mark_mode`
 _FZ, _CX, _CY, _AREA = (index(Contact, f) for f in ("fz", "cx", "cy", "area"))
 _X, _Y, _RADIUS, _AMOUNT = (index(Mark, f) for f in ("x", "y", "radius", "amount"))
@@ -181,7 +182,7 @@ def precision(
         return None
     coords = spec.centres_m
     p = np.c_[coords[cols], coords[rows]]
-    nearest = np.min([distance_to_segment(p, s[:2], s[3:5]) for s in stroke_points], axis=0)
+    nearest = np.min([distance_to_segment(p, s[_START], s[_END]) for s in stroke_points], axis=0)
     return float(np.mean(nearest <= band_m))
 
 

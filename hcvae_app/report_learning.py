@@ -8,6 +8,7 @@ import numpy as np
 from hcvae.demonstrator import TOUCHES
 from hcvae.generate import generate_letter, stroke_order_model, touch_model
 from hcvae.plots import loss_panel
+from hcvae.strokes import END_XY, START_XY
 from hcvae_common.figures import new_figure, save_figure
 
 
@@ -70,12 +71,12 @@ def learning_figures(fig_dir, figures) -> dict:
         )
         ax[1].annotate(
             "",
-            out[k, 3:5] * 1e3,
-            out[k, 0:2] * 1e3,
+            out[k, END_XY] * 1e3,
+            out[k, START_XY] * 1e3,
             arrowprops=dict(arrowstyle="->", color=f"C{k}"),
         )
-        ax[1].plot(*(out[k, 0:2] * 1e3), "o", color=f"C{k}")
-        ax[1].text(*(out[k, 0:2] * 1e3 + 1), str(k + 1), color=f"C{k}")
+        ax[1].plot(*(out[k, START_XY] * 1e3), "o", color=f"C{k}")
+        ax[1].text(*(out[k, START_XY] * 1e3 + 1), str(k + 1), color=f"C{k}")
     ax[0].set_title("input: stroke points of 10 demonstrations")
     ax[1].set_title("output: VAE_point decoder, z = 0 (arrows in stroke order)")
     ax[0].legend(fontsize=6, ncol=3)
@@ -85,7 +86,8 @@ def learning_figures(fig_dir, figures) -> dict:
     ax[0].set_ylabel("y [mm]")
     save_figure(fig, fig_dir / "fig08_vae_point_io.png")
     err = np.linalg.norm((out - demos.mean(0)).reshape(-1, 2, 3)[..., :2], axis=-1)
-    order_ok = bool(np.all(np.linalg.norm(out[:, :2] - demos.mean(0)[:, :2], axis=1) < 5e-3))
+    start = out[:, START_XY] - demos.mean(0)[:, START_XY]
+    order_ok = bool(np.all(np.linalg.norm(start, axis=1) < 5e-3))
     m["vae_point_A"] = {
         "max_endpoint_error_m": float(err.max()),
         "stroke_order_reproduced": order_ok,
