@@ -13,7 +13,7 @@ trained on) and each method:
 - cycles kept: the share of those 120 decoded strokes whose back-and-forth cycles are
   within +-1 of the demonstrations' median;
 - swing: the back-and-forth swing drawn for each third of the demonstrations (by
-  length) against theirs, as a ratio (`hcvae.generate.swing_by_length`);
+  length) against theirs, as a ratio (`hcvae.adapters.swing_by_length`);
 - diversity: the spread (across the line, and force) of 20 seeded samples of one label,
   against the spread of the demonstrations, both in the line's own frame; beside it, what
   the same ratio is for the demonstrations nearest the median length against all;
@@ -45,12 +45,13 @@ import numpy as np
 import torch
 
 from drake_systems.plan import make_plan
+from hcvae.adapters import TouchModel, swing_by_length
 from hcvae.baselines import DMPTouch, ProMPTouch
 from hcvae.demonstrator import TOUCHES, write_dataset
-from hcvae.generate import PRETRAINED_DIR, TouchModel, swing_by_length, touch_model
 from hcvae.pipeline import machine_description
 from hcvae.preprocess import count_cycles, rotate_xy, rotation_augment, touch_demos
 from hcvae.recording import load_folder
+from hcvae.registry import PRETRAINED_DIR, touch_model
 from hcvae.tool import TOUCH_METHODS as METHODS
 from hcvae.training import TOUCH_SCHEDULES, Schedule, touch_errors, train_touch
 from hcvae_common.atomic import atomic_write_text

@@ -11,7 +11,7 @@ Measures, on the shipped checkpoints and the seeded demonstrator that trained th
   demonstrations decoded from the training encodings' mean;
 - touch character: back-and-forth cycles of generated strokes against the demonstrations,
   and the swing drawn for each third of the demonstrations (by length) against theirs
-  (`hcvae.generate.swing_by_length`);
+  (`hcvae.adapters.swing_by_length`);
 - what z carries (the held-out error with z at the training mean, from the checkpoint),
   and the force error no touch latent can remove: the demonstrator's random-walk drift;
 - decoding time of a whole letter;
@@ -31,17 +31,13 @@ from pathlib import Path
 
 import numpy as np
 
+from hcvae.adapters import swing_by_length
 from hcvae.demonstrator import TOUCH_STYLES, TOUCHES, drifting_force, touch_draws, write_dataset
-from hcvae.generate import (
-    PRETRAINED_DIR,
-    generate_letter,
-    stroke_order_model,
-    swing_by_length,
-    touch_model,
-)
+from hcvae.generate import generate_letter
 from hcvae.letters import LETTERS
 from hcvae.preprocess import count_cycles, letter_points, swing_amplitude, touch_demos
 from hcvae.recording import load_folder
+from hcvae.registry import PRETRAINED_DIR, stroke_order_model, touch_model
 from hcvae.training import POSITION_SCALE_M, demonstration_errors
 from hcvae_common.atomic import atomic_write_text
 

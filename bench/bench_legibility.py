@@ -27,9 +27,10 @@ import numpy as np
 
 from drake_systems.plan import make_plan
 from drake_systems.station import text_half_extent_m
-from hcvae.generate import available_touches, generate_text
+from hcvae.generate import generate_text
 from hcvae.letters import GLYPHS
 from hcvae.pipeline import machine_description
+from hcvae.registry import available_touches
 from hcvae_app.legibility import LEGIBLE_RATIO, Reading
 from hcvae_common.atomic import atomic_write_text
 

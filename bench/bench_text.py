@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from drake_systems.plan import make_plan
-from hcvae.generate import available_letters, generate_text
+from hcvae.generate import generate_text
 from hcvae.pipeline import machine_description
+from hcvae.registry import available_letters
 from hcvae_app.speed import plant_alone_rtf
 from hcvae_common.atomic import atomic_write_text
 
@@ -110,9 +111,9 @@ def real_handwriting() -> dict:
     import tempfile
 
     from hcvae.device_logs import LASA_LETTERS, import_lasa_letters
-    from hcvae.generate import stroke_order_model
     from hcvae.pipeline import train_models
     from hcvae.recording import CHANNEL, load_folder
+    from hcvae.registry import stroke_order_model
     from hcvae.strokes import at_fractions
 
     dense = lambda p: at_fractions(p, np.linspace(0, 1, 400))  # noqa: E731

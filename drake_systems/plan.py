@@ -29,14 +29,9 @@ from drake_systems.station import (
 )
 from drake_systems.stroke_order_source import decode_points
 from drake_systems.touch_trajectory_source import command_samples
-from hcvae.generate import (
-    StrokeOrderModel,
-    TouchGenerator,
-    latents_for_seed,
-    place_text,
-    text_models,
-    touch_model,
-)
+from hcvae.adapters import StrokeOrderModel, TouchGenerator
+from hcvae.generate import latents_for_seed, place_text
+from hcvae.registry import text_models, touch_model
 from hcvae.text import Placement
 from hcvae.tool import ToolSpec, tool_spec
 

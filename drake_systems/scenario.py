@@ -390,7 +390,7 @@ class Scenario:
     @property
     def approach_s(self) -> float:
         """How long the tool takes over its last millimetre onto the surface (0: it
-        lowers in one motion, `hcvae.generate.to_robot_command`)."""
+        lowers in one motion, `hcvae.robot_command.to_robot_command`)."""
         return FOLLOWING_APPROACH_S if self.surface_following else 0.0
 
     def to_dict(self) -> dict:

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from hcvae.generate import StrokeOrderModel
+from hcvae.adapters import StrokeOrderModel
 from hcvae.text import Placement, place
 
 

@@ -17,13 +17,9 @@ from pydrake.trajectories import PiecewisePolynomial
 from drake_systems.command_samples import CommandSamples
 from drake_systems.signals import Command, size
 from drake_systems.surfaces import Surface
-from hcvae.generate import (
-    TouchGenerator,
-    hierarchical_decode,
-    latents_for_seed,
-    stroke_pieces,
-    to_robot_command,
-)
+from hcvae.adapters import TouchGenerator
+from hcvae.generate import hierarchical_decode, latents_for_seed, stroke_pieces
+from hcvae.robot_command import to_robot_command
 
 FRAME_CUTOFF_HZ = 2.0
 
@@ -85,7 +81,7 @@ class TouchTrajectorySource(LeafSystem):
         """`lines_per_stroke` and `glyph_of_stroke` are the StrokeOrderSource's: which
         lines make each pen-down stroke (None: one each) and which character each
         stroke belongs to (None: all the one letter's). `approach_s` > 0 lands the tool
-        slowly over its last millimetre (`hcvae.generate.to_robot_command`)."""
+        slowly over its last millimetre (`hcvae.robot_command.to_robot_command`)."""
         super().__init__()
         if not 0 < min_clearance_m <= lift_m:
             raise ValueError("min_clearance_m must be in (0, lift_m]")

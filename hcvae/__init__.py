@@ -15,21 +15,16 @@ _EXPORTS = {
     "RecordingError": "hcvae.recording",
     "load_recording": "hcvae.recording",
     "save_recording": "hcvae.recording",
-    **{
-        name: "hcvae.generate"
-        for name in (
-            "UnknownModelError",
-            "available_letters",
-            "available_touches",
-            "generate_letter",
-            "hierarchical_decode",
-            "latents_for_seed",
-            "stroke_order_model",
-            "stroke_pieces",
-            "to_robot_command",
-            "touch_model",
-        )
-    },
+    "UnknownModelError": "hcvae.registry",
+    "available_letters": "hcvae.registry",
+    "available_touches": "hcvae.registry",
+    "stroke_order_model": "hcvae.registry",
+    "touch_model": "hcvae.registry",
+    "generate_letter": "hcvae.generate",
+    "hierarchical_decode": "hcvae.generate",
+    "latents_for_seed": "hcvae.generate",
+    "stroke_pieces": "hcvae.generate",
+    "to_robot_command": "hcvae.robot_command",
 }
 __all__ = sorted(_EXPORTS)
 

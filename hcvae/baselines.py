@@ -3,7 +3,7 @@ what a researcher would reach for before a CVAE (issue: baselines).
 
 Both learn the same thing as CVAE_traj, from the same offset trajectories (eq. 4: x, y,
 fz from the stroke's start, resampled to N samples), and plug into the hierarchy and the
-station through the same interface as `hcvae.generate.TouchModel` (`TouchGenerator`):
+station through the same interface as `hcvae.adapters.TouchModel` (`TouchGenerator`):
 `decode(end_offsets, z)`, `sample_latent`, `duration`, `length_range_m`, `seq_len`,
 `name`, `tool`, `path`.
 

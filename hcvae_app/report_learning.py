@@ -6,8 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 from hcvae.demonstrator import TOUCHES
-from hcvae.generate import generate_letter, stroke_order_model, touch_model
+from hcvae.generate import generate_letter
 from hcvae.plots import loss_panel
+from hcvae.registry import stroke_order_model, touch_model
 from hcvae.strokes import END_XY, START_XY
 from hcvae_common.figures import new_figure, save_figure
 

@@ -171,7 +171,7 @@ def test_the_command_carries_the_surface_frame_and_coordinates():
     """On a cylinder the touch is drawn in (u, v): each command sample is the surface's
     point at its (u, v) and height, with the surface's frame there."""
     from drake_systems.touch_trajectory_source import TouchTrajectorySource
-    from hcvae.generate import stroke_order_model, touch_model
+    from hcvae.registry import stroke_order_model, touch_model
 
     cyl = make_surface("cylinder:0.08", CENTRE)
     dut = TouchTrajectorySource(

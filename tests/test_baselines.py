@@ -13,17 +13,10 @@ from hcvae.baselines import (
     baseline_filename,
     load_baseline,
 )
-from hcvae.generate import (
-    UnknownModelError,
-    generate_letter,
-    hierarchical_decode,
-    latents_for_seed,
-    stroke_order_model,
-    stroke_pieces,
-    touch_model,
-)
+from hcvae.generate import generate_letter, hierarchical_decode, latents_for_seed, stroke_pieces
 from hcvae.preprocess import touch_demos
 from hcvae.recording import load_folder
+from hcvae.registry import UnknownModelError, stroke_order_model, touch_model
 
 
 @pytest.fixture(scope="module")

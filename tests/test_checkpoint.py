@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 import torch
 
+from hcvae.adapters import TouchModel
 from hcvae.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from hcvae.generate import PRETRAINED_DIR, TouchModel
 from hcvae.models import StrokeOrderVAE, StrokeOrderVAEConfig, TouchCVAE, TouchCVAEConfig
+from hcvae.registry import PRETRAINED_DIR
 
 META = dict(
     normalization={"mean": [0.0] * 6, "scale": [1.0] * 6},

@@ -200,7 +200,8 @@ def test_seeded_run_commands_what_generate_letter_generates(tmp_path):
     """`hcvae-run --seed N` draws the letter that generate_letter(seed=N) generates: the
     same stroke points (summary.json) and the same 1 ms command (log.csv)."""
     from drake_systems.station import p_WPlate
-    from hcvae.generate import generate_letter, to_robot_command
+    from hcvae.generate import generate_letter
+    from hcvae.robot_command import to_robot_command
 
     out = tmp_path / "seeded"
     r = _run("run_diagram", "--char", "I", "--touch", "short", "--seed", "3", "--no-html",

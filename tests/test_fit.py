@@ -12,7 +12,8 @@ import pytest
 from drake_systems.plan import make_plan
 from drake_systems.signals import Command, Mark, index, size
 from hcvae.device_logs import robot_log, wiping_recording
-from hcvae.generate import PRETRAINED_DIR, generate_letter, stroke_order_model, touch_model
+from hcvae.generate import generate_letter
+from hcvae.registry import PRETRAINED_DIR, stroke_order_model, touch_model
 from hcvae_app.fit import FitError, check_fit
 from hcvae_app.marks import MARK_BAND_M, MarkImage, precision
 from hcvae_app.metrics import run_warnings
@@ -75,8 +76,8 @@ def test_force_past_the_tool_or_safety_and_a_drawing_off_the_plate_are_refused()
 def test_every_shipped_letter_and_touch_fits():
     """The shipped touches on the shipped letters pass the check (z = 0 and a seed)."""
     from hcvae.demonstrator import TOUCHES
-    from hcvae.generate import to_robot_command
     from hcvae.letters import LETTERS
+    from hcvae.robot_command import to_robot_command
 
     for touch in TOUCHES:
         tool = "pen" if touch.startswith("pen") else "grinder"

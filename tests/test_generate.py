@@ -4,17 +4,17 @@ import numpy as np
 import pytest
 
 from hcvae.demonstrator import TOUCH_STYLES, TOUCHES
-from hcvae.generate import (
+from hcvae.generate import generate_letter
+from hcvae.letters import LETTERS, glyph_strokes
+from hcvae.preprocess import count_cycles
+from hcvae.registry import (
     UnknownModelError,
     available_letters,
     available_touches,
-    generate_letter,
     stroke_order_model,
-    to_robot_command,
     touch_model,
 )
-from hcvae.letters import LETTERS, glyph_strokes
-from hcvae.preprocess import count_cycles
+from hcvae.robot_command import to_robot_command
 
 
 def test_every_letter_and_touch_is_shipped():
@@ -25,7 +25,7 @@ def test_every_letter_and_touch_is_shipped():
 
 
 def test_the_shipped_models_stay_under_40_mb():
-    from hcvae.generate import PRETRAINED_DIR
+    from hcvae.registry import PRETRAINED_DIR
 
     total = sum(p.stat().st_size for p in PRETRAINED_DIR.rglob("*") if p.is_file())
     assert total < 40e6
@@ -37,8 +37,8 @@ def test_shipped_touches_follow_the_shipped_recipe():
     fails here), and
     records what retraining it bit for bit needs."""
     from hcvae.checkpoint import load_checkpoint
-    from hcvae.generate import PRETRAINED_DIR
     from hcvae.pipeline import job_recipe, job_touch_config, model_schedule, touch_model_config
+    from hcvae.registry import PRETRAINED_DIR
     from hcvae.training import schedule_dict
 
     for touch in TOUCHES:
@@ -81,7 +81,7 @@ def test_a_force_change_beyond_the_demonstrations_is_a_ramp_not_extrapolated():
     # inside the range, as without it (checkpoints written before it decode every label)
     import dataclasses
 
-    from hcvae.generate import TouchModel
+    from hcvae.adapters import TouchModel
 
     inside = np.array([[0.01, 0.004, 0.5 * hi]])
     norm = {k: v for k, v in tm.checkpoint.normalization.items() if k != "force_change_range_n"}
@@ -192,7 +192,7 @@ def test_the_touch_draws_its_demonstrations_swing_at_every_length(touch, shipped
     """From the shortest third of the demonstrations to the longest, the stroke drawn at z
     = the mean swings as wide as they do (a small letter's strokes are drawn as the
     shortest demonstration scaled down, so the short end sets its marks' width)."""
-    from hcvae.generate import swing_by_length
+    from hcvae.adapters import swing_by_length
 
     parts = swing_by_length(touch_model(touch), shipped_demos[touch].trajectories)
     assert [p["demonstrations"] for p in parts] == [10, 10, 10]
@@ -211,7 +211,7 @@ def _wavy(ends: np.ndarray, amplitude: float) -> np.ndarray:
 
 
 def test_swing_by_length_compares_each_length_third_with_the_demonstrations():
-    from hcvae.generate import swing_by_length
+    from hcvae.adapters import swing_by_length
 
     angles = np.linspace(0, 6, 9)
     lengths = np.linspace(0.01, 0.03, 9)

@@ -43,8 +43,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
 
-    from hcvae.generate import generate_letter, generate_text, to_robot_command
+    from hcvae.generate import generate_letter, generate_text
     from hcvae.plots import plot_letter
+    from hcvae.robot_command import to_robot_command
     from hcvae_common.cli import run_cli
     from hcvae_common.figures import save_figure
 
