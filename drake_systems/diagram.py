@@ -132,28 +132,9 @@ def build_diagram(plan: Plan, *, meshcat: Meshcat | None = None) -> tuple[Diagra
     builder.Connect(touch.command_samples_output, controller.command_input)
     builder.Connect(torque, plant.get_actuation_input_port(models.arm))
     # the ground-truth contact and the log (the mark is computed from it after the run,
-    # hcvae_app.marks.MarkModel)
-    tool_ids = scene_graph.model_inspector().GetGeometries(
-        plant.GetBodyFrameIdOrThrow(models.tool_body.index()), Role.kProximity
-    )
-    reader = builder.AddNamedSystem(
-        "contact_force_reader", ContactForceReader(tool_geometry_ids=tool_ids)
-    )
-    builder.Connect(plant.get_contact_results_output_port(), reader.contact_results_input)
-    logger = ForceLogger.AddToBuilder(
-        builder=builder,
-        state_port=plant.get_state_output_port(models.arm),
-        wrench_port=wrench,
-        contact_forces_port=plant.get_generalized_contact_forces_output_port(models.arm),
-        contact_port=reader.contact_output,
-        command_samples_port=touch.command_samples_output,
-        torque_port=torque,
-        control_plant=plan.control_plant,
-        tip_frame=control.tip_frame,
-        sensor_frame=control.sensor_frame,
-        tool_mass_kg=control.tool_mass_kg,
-        surface=cell.surface,
-        publish_period=s.time_step_s,
+    # hcvae_app.marks)
+    reader, logger = _add_contact_and_log(
+        builder, plan, plant, scene_graph, models, wrench=wrench, torque=torque, touch=touch
     )
     # visualization
     visualizer = None
@@ -182,3 +163,32 @@ def build_diagram(plan: Plan, *, meshcat: Meshcat | None = None) -> tuple[Diagra
         meshcat_visualizer=visualizer,
     )
     return diagram, handles
+
+
+def _add_contact_and_log(builder, plan: Plan, plant, scene_graph, models, *, wrench, torque, touch):
+    """The tool's ground-truth contact (`ContactForceReader`) and the run's log
+    (`ForceLogger`) of the station's signals; returns both."""
+    control = plan.control_models
+    tool_ids = scene_graph.model_inspector().GetGeometries(
+        plant.GetBodyFrameIdOrThrow(models.tool_body.index()), Role.kProximity
+    )
+    reader = builder.AddNamedSystem(
+        "contact_force_reader", ContactForceReader(tool_geometry_ids=tool_ids)
+    )
+    builder.Connect(plant.get_contact_results_output_port(), reader.contact_results_input)
+    logger = ForceLogger.AddToBuilder(
+        builder=builder,
+        state_port=plant.get_state_output_port(models.arm),
+        wrench_port=wrench,
+        contact_forces_port=plant.get_generalized_contact_forces_output_port(models.arm),
+        contact_port=reader.contact_output,
+        command_samples_port=touch.command_samples_output,
+        torque_port=torque,
+        control_plant=plan.control_plant,
+        tip_frame=control.tip_frame,
+        sensor_frame=control.sensor_frame,
+        tool_mass_kg=control.tool_mass_kg,
+        surface=plan.cell.surface,
+        publish_period=plan.scenario.time_step_s,
+    )
+    return reader, logger

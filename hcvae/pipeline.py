@@ -480,6 +480,64 @@ def train_models(
 
     Returns the summary (also written as ``training_summary.json``).
     """
+    _check_training_args(
+        schedule, workers, threads, method, steps, tool, touch_schedule, touch_config
+    )
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if not os.access(out_dir, os.W_OK):
+        raise PermissionError(f"{out_dir}: not writable")
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="hcvae-demos-") as tmp:
+        shipped_recipe = data_dir is None and schedule == "fast"
+        if data_dir is None:
+            data_dir = write_dataset(tmp, seed=seed)
+            label = f"synthetic demonstrator, seed {seed}"
+        else:
+            label = str(Path(data_dir).resolve())
+        common = dict(
+            out_dir=out_dir,
+            schedule=schedule,
+            seed=seed,
+            data_label=label,
+            half=half,
+            steps=steps,
+            method=method,
+        )
+        jobs, data_warnings = _training_jobs(
+            data_dir, models, tool, on_warning, common, shipped_recipe, touch_schedule, touch_config
+        )
+        if on_warning is not None and method == "cvae" and any(j["group"] == "touch" for j in jobs):
+            _warn_without_bf16(schedule, touch_schedule, on_warning)
+        workers = default_workers(len(jobs)) if workers is None else min(workers, len(jobs))
+        results, threads = _run_jobs(jobs, workers, threads, progress)
+    return _write_training_summary(
+        out_dir,
+        results,
+        data=label,
+        schedule=schedule,
+        seed=seed,
+        workers=workers,
+        threads=threads,
+        wall_time_s=time.perf_counter() - t0,
+        data_warnings=data_warnings,
+    )
+
+
+def _warn_without_bf16(schedule: str, touch_schedule: dict | None, on_warning) -> None:
+    """Warns where the touches' schedule asks for bf16 and this CPU's torch has none."""
+    touch_sched = dataclasses.replace(TOUCH_SCHEDULES[schedule], **(touch_schedule or {}))
+    if touch_sched.bf16 and precision(touch_sched) == "fp32":  # the one rule, hcvae.training's
+        on_warning(
+            "this CPU's torch has no bf16 LSTM (oneDNN needs AVX-512): the touches train "
+            "in fp32, several times slower; each checkpoint records its precision"
+        )
+
+
+def _check_training_args(
+    schedule, workers, threads, method, steps, tool, touch_schedule, touch_config
+) -> None:
+    """`train_models`' arguments checked, before any work."""
     unknown = set(touch_schedule or {}) - {f.name for f in dataclasses.fields(Schedule)}
     if unknown:
         raise ValueError(f"unknown schedule field(s): {', '.join(sorted(unknown))}")
@@ -499,99 +557,82 @@ def train_models(
         raise ValueError(f"steps must be at least 1, got {steps}")
     if tool is not None:
         check_tool(tool)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    if not os.access(out_dir, os.W_OK):
-        raise PermissionError(f"{out_dir}: not writable")
-    t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="hcvae-demos-") as tmp:
-        shipped_recipe = data_dir is None and schedule == "fast"
-        if data_dir is None:
-            data_dir = write_dataset(tmp, seed=seed)
-            label = f"synthetic demonstrator, seed {seed}"
-        else:
-            label = str(Path(data_dir).resolve())
-        found = discover(data_dir)
-        jobs, data_warnings = [], {}
-        for group, name in select(found, models):
-            folder = found[group][name]
-            recordings = load_folder(folder)  # read (and so checked) before any model trains
-            job_tool = touch_tool(name, folder, tool) if group == "touch" else None
-            report = inspect_model(group, name, recordings, job_tool)
-            if report.errors:
-                raise RecordingError(f"{folder}: {report.errors[0]}")
-            for w in report.warnings:
-                if on_warning is not None:
-                    on_warning(f"{group}/{name}: {w}")
-            data_warnings[name] = report.warnings
-            usable = set(report.usable)
-            jobs.append(
-                dict(
-                    group=group,
-                    name=name,
-                    recordings=[r for r in recordings if r.source in usable],
-                    out_dir=out_dir,
-                    schedule=schedule,
-                    seed=seed,
-                    data_label=label,
-                    half=half,
-                    steps=steps,
-                    recipe=job_recipe(name, shipped_recipe, touch_schedule),
-                    touch_config=job_touch_config(shipped_recipe, touch_config),
-                    tool=job_tool,
-                    data_summary=report.summary(),
-                    method=method,
-                )
+
+
+def _training_jobs(
+    data_dir, models, tool, on_warning, common, shipped_recipe, touch_schedule, touch_config
+):
+    """One job per selected model, its recordings read and reported on (the report's
+    errors stop everything, before any model trains); and each model's data warnings."""
+    found = discover(data_dir)
+    jobs, data_warnings = [], {}
+    for group, name in select(found, models):
+        folder = found[group][name]
+        recordings = load_folder(folder)  # read (and so checked) before any model trains
+        job_tool = touch_tool(name, folder, tool) if group == "touch" else None
+        report = inspect_model(group, name, recordings, job_tool)
+        if report.errors:
+            raise RecordingError(f"{folder}: {report.errors[0]}")
+        for w in report.warnings:
+            if on_warning is not None:
+                on_warning(f"{group}/{name}: {w}")
+        data_warnings[name] = report.warnings
+        usable = set(report.usable)
+        jobs.append(
+            dict(
+                group=group,
+                name=name,
+                recordings=[r for r in recordings if r.source in usable],
+                recipe=job_recipe(name, shipped_recipe, touch_schedule),
+                touch_config=job_touch_config(shipped_recipe, touch_config),
+                tool=job_tool,
+                data_summary=report.summary(),
+                **common,
             )
-        touch_sched = dataclasses.replace(TOUCH_SCHEDULES[schedule], **(touch_schedule or {}))
-        if (
-            method == "cvae"
-            and any(j["group"] == "touch" for j in jobs)
-            and touch_sched.bf16
-            and precision(touch_sched) == "fp32"  # the one rule, hcvae.training's
-            and on_warning is not None
-        ):
-            on_warning(
-                "this CPU's torch has no bf16 LSTM (oneDNN needs AVX-512): the touches train "
-                "in fp32, several times slower; each checkpoint records its precision"
-            )
-        workers = default_workers(len(jobs)) if workers is None else min(workers, len(jobs))
-        if workers == 1:
-            previous_threads = torch.get_num_threads()
-            if threads is not None:
-                torch.set_num_threads(threads)
-            threads = torch.get_num_threads()
-            try:
-                results = []
-                for i, job in enumerate(jobs):
-                    if progress:
-                        kind = "letter" if job["group"] == "letters" else "touch"
-                        print(f"[{i + 1}/{len(jobs)}] {kind} {job['name']}", flush=True)
-                    results.append(_train_seeded({**job, "progress": progress}))
-            finally:
-                torch.set_num_threads(previous_threads)
-        else:
-            threads = threads or max(1, (os.cpu_count() or 1) // workers)
-            results = _train_in_workers(jobs, workers, threads, progress)
-    # the summary describes every model in out_dir: entries of models not retrained now stay
+        )
+    return jobs, data_warnings
+
+
+def _run_jobs(jobs: list[dict], workers: int, threads: int | None, progress: bool):
+    """The jobs trained, one after another in this process (one worker) or in worker
+    processes; returns their results and the threads each process used."""
+    if workers > 1:
+        threads = threads or max(1, (os.cpu_count() or 1) // workers)
+        return _train_in_workers(jobs, workers, threads, progress), threads
+    previous_threads = torch.get_num_threads()
+    if threads is not None:
+        torch.set_num_threads(threads)
+    threads = torch.get_num_threads()
+    try:
+        results = []
+        for i, job in enumerate(jobs):
+            if progress:
+                kind = "letter" if job["group"] == "letters" else "touch"
+                print(f"[{i + 1}/{len(jobs)}] {kind} {job['name']}", flush=True)
+            results.append(_train_seeded({**job, "progress": progress}))
+    finally:
+        torch.set_num_threads(previous_threads)
+    return results, threads
+
+
+def _write_training_summary(out_dir: Path, results: list, *, wall_time_s, **fields) -> dict:
+    """``training_summary.json``: it describes every model in out_dir, so the entries of
+    models not retrained now stay."""
     path = out_dir / "training_summary.json"
     previous = json.loads(path.read_text()).get("models", []) if path.exists() else []
     trained = {(m["name"], m["kind"]) for m in results}
     models_all = [m for m in previous if (m["name"], m["kind"]) not in trained] + results
+    data_warnings = fields.pop("data_warnings")
     summary = {
-        "data": label,
-        "schedule": schedule,
-        "seed": seed,
-        "workers": workers,
-        "threads": threads,
-        "this_run_wall_time_s": time.perf_counter() - t0,
+        **fields,
+        "this_run_wall_time_s": wall_time_s,
         "this_run_models": sorted(name for name, _ in trained),
         # the sum of the models' own times: with several workers, more than the wall time
         "total_wall_time_s": float(sum(m["wall_time_s"] for m in models_all)),
         "models": models_all,
         "data_warnings": data_warnings,
     }
-    atomic_write_text(out_dir / "training_summary.json", json.dumps(summary, indent=2) + "\n")
+    atomic_write_text(path, json.dumps(summary, indent=2) + "\n")
     return summary
 
 

@@ -95,83 +95,100 @@ def to_robot_command(
     glyphs = [0] * len(strokes) if glyphs is None else list(glyphs)
     if len(glyphs) != len(strokes):
         raise ValueError(f"{len(glyphs)} glyph indices for {len(strokes)} strokes")
-    ps, vs, as_, fs, ks, gs = [], [], [], [], [], []
-    glyph_now = -1  # hovering before the first character
-
-    def push(p, v, a, f, k):
-        ps.append(p)
-        vs.append(v)
-        as_.append(a)
-        fs.append(f)
-        ks.append(np.broadcast_to(k, len(p)))
-        gs.append(np.full(len(p), glyph_now))
-
+    out = _Segments()  # glyph -1: hovering before the first character
     first = np.r_[strokes[0].xyf[0, :2], lift_m]
     n0 = max(1, int(round(settle_s / dt)))
-    push(np.tile(first, (n0, 1)), np.zeros((n0, 3)), np.zeros((n0, 3)), np.zeros(n0), -1)
+    out.push(np.tile(first, (n0, 1)), np.zeros((n0, 3)), np.zeros((n0, 3)), np.zeros(n0), -1)
     here = first
     for k, s in enumerate(strokes):
         start = np.r_[s.xyf[0, :2], lift_m]
         dist = float(np.linalg.norm(start[:2] - here[:2]))
         if k and glyphs[k] != glyphs[k - 1]:
-            glyph_now = -1  # travelling from one character to the next
+            out.glyph = -1  # travelling from one character to the next
         if dist > 1e-6:
             p, v, a = _quintic(here, start, max(0.2, 1.5 * dist / travel_speed), dt)
-            push(p, v, a, np.zeros(len(p)), -1)
-        glyph_now = glyphs[k]
-        line = s.line
+            out.push(p, v, a, np.zeros(len(p)), -1)
+        out.glyph = glyphs[k]
         on_surface = np.r_[s.xyf[0, :2], 0.0]
         samples = join_force(s.xyf[: len(s.xyf) // s.pieces], first=False, last=True)
         shaped = np.concatenate((samples, s.xyf[len(samples) :]))
         f_press = max(float(shaped[0, 2]), 0.0)
-        if approach_s > 0:
-            # down to approach_m above the surface, then slowly onto it, the force
-            # reference ramping along the approach
-            above = np.r_[s.xyf[0, :2], min(approach_m, lift_m / 2)]
-            p, v, a = _quintic(start, above, lower_s, dt)
-            push(p, v, a, np.zeros(len(p)), -1)
-            p, v, a = _quintic(above, on_surface, approach_s, dt)
-            ramp = np.arange(1, len(p) + 1) / len(p)
-        else:
-            p, v, a = _quintic(start, on_surface, lower_s, dt)
-            ramp = np.clip(2 * np.arange(1, len(p) + 1) / len(p) - 1, 0, 1)  # second half
-        push(p, v, a, ramp * f_press, -1)
+        above = np.r_[s.xyf[0, :2], min(approach_m, lift_m / 2)] if approach_s > 0 else None
+        _land(out, start, above, on_surface, f_press, lower_s, approach_s, dt)
         n_press = int(round(press_s / dt))
         if n_press:
             still = np.zeros((n_press, 3))
-            push(
-                np.tile(on_surface, (n_press, 1)), still, still, np.full(n_press, f_press), line[0]
+            out.push(
+                np.tile(on_surface, (n_press, 1)),
+                still,
+                still,
+                np.full(n_press, f_press),
+                s.line[0],
             )
-        # the stroke: a clamped cubic spline through the decoder's samples
-        spline = CubicSpline(s.t, shaped, bc_type="clamped")
-        n = max(1, int(round(s.t[-1] / dt)))
-        tt = np.arange(1, n + 1) * (s.t[-1] / n)
-        xyf, dxyf, ddxyf = spline(tt), spline(tt, 1), spline(tt, 2)
-        zeros = np.zeros((n, 1))
-        # each sample draws the line of the decoder's sample nearest in time
-        nearest = np.minimum(np.searchsorted(s.t, tt), len(s.t) - 1)
-        push(
-            np.c_[xyf[:, :2], zeros],
-            np.c_[dxyf[:, :2], zeros],
-            np.c_[ddxyf[:, :2], zeros],
-            np.maximum(xyf[:, 2], 0.0),
-            line[nearest],
-        )
-        end = np.r_[xyf[-1, :2], 0.0]
-        up = np.r_[xyf[-1, :2], lift_m]
+        end_xyf = _draw(out, s, shaped, dt)
+        end, up = np.r_[end_xyf[:2], 0.0], np.r_[end_xyf[:2], lift_m]
         p, v, a = _quintic(end, up, lower_s, dt)
         ramp = np.clip(1 - 2 * np.arange(1, len(p) + 1) / len(p), 0, 1)  # first half
-        push(p, v, a, ramp * max(xyf[-1, 2], 0.0), -1)
+        out.push(p, v, a, ramp * max(end_xyf[2], 0.0), -1)
         here = up
-    position = np.concatenate(ps)
-    t = np.arange(len(position)) * dt
-    return RobotCommand(
-        t=t,
-        position=position,
-        velocity=np.concatenate(vs),
-        acceleration=np.concatenate(as_),
-        force=np.concatenate(fs),
-        stroke=np.concatenate(ks).astype(int),
-        dt=dt,
-        glyph=np.concatenate(gs).astype(int),
+    return out.command(dt)
+
+
+class _Segments:
+    """A command's pieces in order, each with its line index and character (`glyph`,
+    the character being drawn now; -1 between characters)."""
+
+    def __init__(self):
+        self.parts: list[tuple] = []
+        self.glyph = -1
+
+    def push(self, p, v, a, f, line) -> None:
+        self.parts.append((p, v, a, f, np.broadcast_to(line, len(p)), np.full(len(p), self.glyph)))
+
+    def command(self, dt: float) -> RobotCommand:
+        p, v, a, f, line, glyph = (np.concatenate(c) for c in zip(*self.parts, strict=True))
+        return RobotCommand(
+            t=np.arange(len(p)) * dt,
+            position=p,
+            velocity=v,
+            acceleration=a,
+            force=f,
+            stroke=line.astype(int),
+            dt=dt,
+            glyph=glyph.astype(int),
+        )
+
+
+def _land(out: _Segments, start, above, on_surface, f_press, lower_s, approach_s, dt) -> None:
+    """The tool lowered from `start` onto the surface, the force reference ramping to
+    `f_press` over the second half; with `above` (approach_s > 0): down to it in
+    `lower_s`, then slowly onto the surface in `approach_s`, the force ramping along."""
+    if above is not None:
+        p, v, a = _quintic(start, above, lower_s, dt)
+        out.push(p, v, a, np.zeros(len(p)), -1)
+        p, v, a = _quintic(above, on_surface, approach_s, dt)
+        ramp = np.arange(1, len(p) + 1) / len(p)
+    else:
+        p, v, a = _quintic(start, on_surface, lower_s, dt)
+        ramp = np.clip(2 * np.arange(1, len(p) + 1) / len(p) - 1, 0, 1)  # second half
+    out.push(p, v, a, ramp * f_press, -1)
+
+
+def _draw(out: _Segments, s: Stroke, shaped: np.ndarray, dt: float) -> np.ndarray:
+    """The stroke at `dt`: a clamped cubic spline through the decoder's samples (`shaped`,
+    its pen-down ramp replaced by the press), each sample drawing the line of the
+    decoder's sample nearest in time; returns its last (x, y, fz)."""
+    spline = CubicSpline(s.t, shaped, bc_type="clamped")
+    n = max(1, int(round(s.t[-1] / dt)))
+    tt = np.arange(1, n + 1) * (s.t[-1] / n)
+    xyf, dxyf, ddxyf = spline(tt), spline(tt, 1), spline(tt, 2)
+    zeros = np.zeros((n, 1))
+    nearest = np.minimum(np.searchsorted(s.t, tt), len(s.t) - 1)
+    out.push(
+        np.c_[xyf[:, :2], zeros],
+        np.c_[dxyf[:, :2], zeros],
+        np.c_[ddxyf[:, :2], zeros],
+        np.maximum(xyf[:, 2], 0.0),
+        s.line[nearest],
     )
+    return xyf[-1]

@@ -552,6 +552,11 @@ def train_touch(
         train_mode=train_mode,
     )
     history.update(eval_errors)
+    return _touch_result(model, demos, x_train, x_held, scale, history, best_step, schedule, t0)
+
+
+def _touch_result(model, demos, x_train, x_held, scale, history, best_step, schedule, t0):
+    """A trained CVAE_traj's `TrainResult`: its figures, normalisation and latents."""
     # the kept weights carry the training set's latent statistics: `evaluate` set them
     # before the candidate was scored and copied
     with torch.no_grad():
@@ -568,7 +573,7 @@ def train_touch(
         "heldout_rotations_z_mean": touch_errors(model, x_held, scale, z=centre),
         "best_step": best_step,
         "active_units": used,
-        "latent_dim": config.latent_dim,
+        "latent_dim": model.config.latent_dim,
         "final_loss": history["loss"][-1],
         "precision": precision(schedule),
     }

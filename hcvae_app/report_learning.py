@@ -18,8 +18,18 @@ def _loss_panel(ax, history, title):
 
 
 def learning_figures(fig_dir, figures) -> dict:
-    m: dict = {}
-    # Figs. 6-7: loss curves from the shipped checkpoints
+    """The learning side's figures, written to `fig_dir`, and their metrics."""
+    return {
+        "loss": _loss_figures(fig_dir, figures),
+        "vae_point_A": _vae_point_figure(fig_dir, figures),
+        "cvae_traj_io": _cvae_traj_figure(fig_dir, figures),
+        "combination_A": _combination_figure(fig_dir, figures),
+        "generalisation": _generalisation_figure(fig_dir, figures),
+    }
+
+
+def _loss_figures(fig_dir, figures) -> dict:
+    """Figs. 6-7: loss curves from the shipped checkpoints."""
     point = stroke_order_model("A").checkpoint
     fig, ax = new_figure(1, 1, figsize=(5, 3))
     _loss_panel(ax, point.history, "VAE_point 'A' (Fig. 6)")
@@ -38,12 +48,15 @@ def learning_figures(fig_dir, figures) -> dict:
             "train_wall_time_s": tm.checkpoint.provenance.get("wall_time_s"),
         }
     save_figure(fig, fig_dir / "fig07_loss_cvae_traj.png")
-    m["loss"] = {
+    return {
         "vae_point_A_final_loss": point.history["loss"][-1],
         "vae_point_A_first_loss": point.history["loss"][0],
         "touch": touches,
     }
-    # Fig. 8: VAE_point input (demonstrations) and output, in stroke order
+
+
+def _vae_point_figure(fig_dir, figures) -> dict:
+    """Fig. 8: VAE_point's input (demonstrations) and output, in stroke order."""
     from hcvae.demonstrator import letter_recording
     from hcvae.preprocess import stroke_points
     from hcvae.recording import Recording
@@ -89,13 +102,17 @@ def learning_figures(fig_dir, figures) -> dict:
     err = np.linalg.norm((out - demos.mean(0)).reshape(-1, 2, 3)[..., :2], axis=-1)
     start = out[:, START_XY] - demos.mean(0)[:, START_XY]
     order_ok = bool(np.all(np.linalg.norm(start, axis=1) < 5e-3))
-    m["vae_point_A"] = {
+    return {
         "max_endpoint_error_m": float(err.max()),
         "stroke_order_reproduced": order_ok,
     }
-    # Fig. 9: CVAE_traj input and output, long and short
+
+
+def _cvae_traj_figure(fig_dir, figures) -> dict:
+    """Fig. 9: CVAE_traj's input and output, long and short."""
     from hcvae.demonstrator import TOUCH_STYLES, touch_recording
     from hcvae.preprocess import offset_to_start, resample, touch_segment
+    from hcvae.recording import Recording
 
     fig, ax = new_figure(2, 2, figsize=(9, 6))
     io = {}
@@ -124,8 +141,11 @@ def learning_figures(fig_dir, figures) -> dict:
             ),
         }
     save_figure(fig, fig_dir / "fig09_cvae_traj_io.png")
-    m["cvae_traj_io"] = io
-    # Fig. 10: the combination for "A"
+    return io
+
+
+def _combination_figure(fig_dir, figures) -> dict:
+    """Fig. 10: the combination for "A"."""
     letter = generate_letter("A", "pen-short")
     fig, ax = new_figure(figsize=(4.5, 5))
     for s in letter.strokes:
@@ -137,8 +157,11 @@ def learning_figures(fig_dir, figures) -> dict:
     ax.set_title("'A': CVAE_traj strokes on VAE_point's points (Fig. 10)", fontsize=9)
     save_figure(fig, fig_dir / "fig10_combination_A.png")
     gaps = [float(np.linalg.norm(s.xyf[-1, :2] - s.end[:2])) for s in letter.strokes]
-    m["combination_A"] = {"max_stroke_end_gap_m": max(gaps)}
-    # Sec. V: generalisation over unseen lengths and angles
+    return {"max_stroke_end_gap_m": max(gaps)}
+
+
+def _generalisation_figure(fig_dir, figures) -> dict:
+    """Sec. V: generalisation over unseen lengths and angles."""
     n_len, n_ang = figures.generalisation_grid
     fig, axes = new_figure(1, 2, figsize=(11, 3.6))
     gen_m = {}
@@ -173,5 +196,4 @@ def learning_figures(fig_dir, figures) -> dict:
             "within_1mm": float(np.mean(err < 1e-3)),
         }
     save_figure(fig, fig_dir / "generalisation_heatmap.png")
-    m["generalisation"] = gen_m
-    return m
+    return gen_m

@@ -19,6 +19,7 @@ def _pct(v):
 
 
 def render_markdown(m: dict) -> str:
+    """REPRODUCTION.md from the report's metrics."""
     L = m["learning"]
     S = m["simulation"]
     lines = [
@@ -38,28 +39,40 @@ def render_markdown(m: dict) -> str:
             "",
         ]
 
-    def section(title, img, caption, paper, ours, verdict):
-        lines.extend(
-            [
-                f"## {title}",
-                "",
-                f"![{title}](reproduction/{img})",
-                "",
-                f"*{caption}*",
-                "",
-                f"- **Paper:** {paper}",
-                f"- **Measured:** {ours}",
-                f"- **Verdict:** {verdict}",
-                "",
-            ]
-        )
+    _learning_sections(lines, L)
+    _simulation_sections(lines, S)
+    _pair_and_fig17_sections(lines, S)
+    _generalisation_section(lines, L)
+    return "\n".join(lines) + "\n"
 
+
+def _section(lines: list, title, img, caption, paper, ours, verdict) -> None:
+    """Appends one figure's section: the picture, the paper's claim, ours, the verdict."""
+    lines.extend(
+        [
+            f"## {title}",
+            "",
+            f"![{title}](reproduction/{img})",
+            "",
+            f"*{caption}*",
+            "",
+            f"- **Paper:** {paper}",
+            f"- **Measured:** {ours}",
+            f"- **Verdict:** {verdict}",
+            "",
+        ]
+    )
+
+
+def _learning_sections(lines: list, L: dict) -> None:
+    """Figs. 6-10."""
     lo = L["loss"]
     touch_rmse = ", ".join(
         f"{k} {_mm(v['heldout_position_rmse_m'])} / {_n(v['heldout_force_rmse_n'])}"
         for k, v in lo["touch"].items()
     )
-    section(
+    _section(
+        lines,
         "Loss curves (Figs. 6-7)",
         "fig06_loss_vae_point.png",
         "VAE_point training loss for 'A'; CVAE_traj curves are in fig07_loss_cvae_traj.png.",
@@ -70,7 +83,8 @@ def render_markdown(m: dict) -> str:
     )
     lines += ["![CVAE_traj losses](reproduction/fig07_loss_cvae_traj.png)", ""]
     va = L["vae_point_A"]
-    section(
+    _section(
+        lines,
         "VAE_point input and output (Fig. 8)",
         "fig08_vae_point_io.png",
         "Left: start/end points of ten demonstrations of 'A'. Right: the decoder's points at z = 0, in stroke order.",
@@ -82,7 +96,8 @@ def render_markdown(m: dict) -> str:
         else "differs: see the figure.",
     )
     io = L["cvae_traj_io"]
-    section(
+    _section(
+        lines,
         "CVAE_traj input and output (Fig. 9)",
         "fig09_cvae_traj_io.png",
         "Demonstrated long and short touches (left) and the decoder's output at their end points (right).",
@@ -95,7 +110,8 @@ def render_markdown(m: dict) -> str:
         if all(v["position_rmse_m"] < 1.5e-3 for v in io.values())
         else "partly: the output is visibly smoother than the input; see the figure.",
     )
-    section(
+    _section(
+        lines,
         "The combination for 'A' (Fig. 10)",
         "fig10_combination_A.png",
         "The hierarchical output: CVAE_traj strokes (colour) on VAE_point's points (black).",
@@ -105,8 +121,13 @@ def render_markdown(m: dict) -> str:
         if L["combination_A"]["max_stroke_end_gap_m"] < 2e-3
         else "differs: the strokes miss their end points.",
     )
+
+
+def _simulation_sections(lines: list, S: dict) -> None:
+    """Fig. 11, the text in one run, Fig. 12."""
     f11 = S["fig11"]
-    section(
+    _section(
+        lines,
         "All letters, drawn in simulation (Fig. 11)",
         "fig11_letters.png",
         f"Each letter written with {f11['touch']} on the simulated arm: the plate's mark and the commanded path.",
@@ -124,7 +145,8 @@ def render_markdown(m: dict) -> str:
         else "differs: see the failed, illegible or incomplete marks.",
     )
     w = S["word"]
-    section(
+    _section(
+        lines,
         "A text in one run (beyond the paper)",
         "word.png",
         f"'{w['text']}' written by `hcvae-run --text`: laid out in lines on the plate, the pen up between characters.",
@@ -141,7 +163,8 @@ def render_markdown(m: dict) -> str:
         else ("all legible." if w["legible"] == w["characters"] else "some illegible."),
     )
     f12 = S["fig12"]
-    section(
+    _section(
+        lines,
         "Letters x touches (Fig. 12)",
         "fig12_letters_x_touches.png",
         "Letters in columns, touch models in rows; grinding touches are drawn with the grinding tool (removed depth).",
@@ -149,6 +172,10 @@ def render_markdown(m: dict) -> str:
         f"{f12['completed']} of {f12['total']} combinations completed in simulation.",
         "agrees." if f12["completed"] == f12["total"] else "partly: some runs failed.",
     )
+
+
+def _pair_and_fig17_sections(lines: list, S: dict) -> None:
+    """Figs. 13-14 and Fig. 17."""
     f1314 = {k: v for k, v in S["fig13_14"].items() if k != "letter"}
     w = S["fig13_14"]["letter"]
     ours = "; ".join(
@@ -159,7 +186,8 @@ def render_markdown(m: dict) -> str:
         len(f1314) == 2
         and f1314["grinding-short"]["mean_force_cmd_n"] > 2 * f1314["pen-short"]["mean_force_cmd_n"]
     )
-    section(
+    _section(
+        lines,
         "Pen versus grinding tool (Figs. 13-14)",
         "fig13_14_pen_vs_grinder.png",
         f"'{w}' with the pen's touch and with the grinding tool's: marks, generated and measured force.",
@@ -221,7 +249,8 @@ def render_markdown(m: dict) -> str:
             if harder
             else "and -1 mm does not press much harder (differs)"
         )
-    section(
+    _section(
+        lines,
         "With and without force information (Fig. 17)",
         "fig17_force_information.png",
         f"'{S['fig17']['letter']}' with the grinding tool ({S['fig17']['touch']}), commanded height offsets; top: with "
@@ -234,8 +263,13 @@ def render_markdown(m: dict) -> str:
         "; ".join(verdict) + ".",
     )
     lines += table + [""]
+
+
+def _generalisation_section(lines: list, L: dict) -> None:
+    """Sec. V's generalisation map."""
     g = L["generalisation"]
-    section(
+    _section(
+        lines,
         "Generalisation to unseen lengths and angles (Sec. V)",
         "generalisation_heatmap.png",
         "End-point error of CVAE_traj for labels at lengths and angles never demonstrated.",
@@ -248,4 +282,3 @@ def render_markdown(m: dict) -> str:
         if all(v["within_1mm"] > 0.95 for v in g.values())
         else "partly: some labels miss by more than 1 mm.",
     )
-    return "\n".join(lines) + "\n"

@@ -90,8 +90,20 @@ def _word_figure(fig_dir, figures, r) -> dict:
 
 
 def simulation_figures(fig_dir, figures, results) -> dict:
-    m: dict = {"runs": {k: _summary_row(r) for k, r in results.items() if r.ok}}
-    # Fig. 11: all letters with one touch: the mark and the commanded path
+    """The simulation side's figures from the runs' `results`, written to `fig_dir`, and
+    their metrics."""
+    return {
+        "runs": {k: _summary_row(r) for k, r in results.items() if r.ok},
+        "fig11": _fig11(fig_dir, figures, results),
+        "word": _word_figure(fig_dir, figures, results.get("word")),
+        "fig12": _fig12(fig_dir, figures, results),
+        "fig13_14": _fig13_14(fig_dir, figures, results),
+        "fig17": _fig17(fig_dir, figures, results),
+    }
+
+
+def _fig11(fig_dir, figures, results) -> dict:
+    """Fig. 11: every letter with one touch: the mark and the commanded path."""
     letters = figures.fig11_letters
     cols = min(5, len(letters))
     rows = -(-len(letters) // cols)
@@ -131,7 +143,7 @@ def simulation_figures(fig_dir, figures, results) -> dict:
         if results.get(f"{c}|{figures.fig11_touch}", None)
         and results[f"{c}|{figures.fig11_touch}"].ok
     ]
-    m["fig11"] = {
+    return {
         "touch": figures.fig11_touch,
         "letters": len(letters),
         "completed": len(ok11),
@@ -144,8 +156,10 @@ def simulation_figures(fig_dir, figures, results) -> dict:
             g["char"]: g["read_as"] for r in ok11 for g in r.summary["glyphs"] if not g["legible"]
         },
     }
-    m["word"] = _word_figure(fig_dir, figures, results.get("word"))
-    # Fig. 12: letters x touches
+
+
+def _fig12(fig_dir, figures, results) -> dict:
+    """Fig. 12: letters x touches."""
     fig, axes = new_figure(
         len(figures.fig12_touches),
         len(figures.fig12_letters),
@@ -162,7 +176,7 @@ def simulation_figures(fig_dir, figures, results) -> dict:
                 _mark(axes[i, j], r, f"'{c}' / {t}")
     fig.tight_layout()
     save_figure(fig, fig_dir / "fig12_letters_x_touches.png", dpi=90)
-    m["fig12"] = {
+    return {
         "completed": sum(
             1
             for t in figures.fig12_touches
@@ -171,7 +185,10 @@ def simulation_figures(fig_dir, figures, results) -> dict:
         ),
         "total": len(figures.fig12_touches) * len(figures.fig12_letters),
     }
-    # Figs. 13-14: W with the pen's and the grinder's touch
+
+
+def _fig13_14(fig_dir, figures, results) -> dict:
+    """Figs. 13-14: the pair letter with the pen's and the grinder's touch."""
     w = figures.pair_letter
     fig, axes = new_figure(2, 2, figsize=(11, 6), gridspec_kw={"width_ratios": [1, 2.4]})
     f1314 = {}
@@ -195,8 +212,12 @@ def simulation_figures(fig_dir, figures, results) -> dict:
     axes[1, 1].set_xlabel("t [s]")
     fig.tight_layout()
     save_figure(fig, fig_dir / "fig13_14_pen_vs_grinder.png", dpi=90)
-    m["fig13_14"] = {"letter": w, **f1314}
-    # Fig. 17: with and without force information
+    return {"letter": w, **f1314}
+
+
+def _fig17(fig_dir, figures, results) -> dict:
+    """Fig. 17: with and without force information, at the height offsets."""
+    w = figures.pair_letter
     offs = figures.fig17_offsets
     fig, axes = new_figure(
         3,
@@ -249,5 +270,4 @@ def simulation_figures(fig_dir, figures, results) -> dict:
         axes[2, j].set_xlabel("t [s]")
     fig.tight_layout()
     save_figure(fig, fig_dir / "fig17_force_information.png", dpi=90)
-    m["fig17"] = {"letter": w, "touch": figures.fig17_touch, "table": table}
-    return m
+    return {"letter": w, "touch": figures.fig17_touch, "table": table}
