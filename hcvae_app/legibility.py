@@ -108,16 +108,21 @@ def centreline(points: np.ndarray, radius_m: float) -> np.ndarray:
     if len(points) < MIN_NEIGHBOURS:
         return points.copy()
     tree = cKDTree(points)
-    k = int(tree.query_ball_point(points, radius_m, return_length=True).max())
-    # in blocks of points, so that a wide grinder's mark (thousands of marks, hundreds
-    # of neighbours each) stays within tens of MB
-    block = max(1, MAX_NEIGHBOUR_ROWS // k)
-    return np.concatenate(
-        [
-            _onto_local_quadratic(points, points[i : i + block], tree, k, radius_m)
-            for i in range(0, len(points), block)
-        ]
-    )
+    counts = tree.query_ball_point(points, radius_m, return_length=True)
+    # in blocks of points with about as many neighbours each (sorted by their count), so
+    # that each block's arrays are padded to its own largest count, not the mark's, and
+    # a wide grinder's mark (thousands of marks, hundreds of neighbours each) stays
+    # within tens of MB
+    order = np.argsort(counts, kind="stable")
+    out = np.empty_like(points)
+    i = 0
+    while i < len(order):
+        k = int(counts[order[min(i + 511, len(order) - 1)]])
+        block = order[i : i + max(1, min(512, MAX_NEIGHBOUR_ROWS // max(k, 1)))]
+        k = int(counts[block].max())
+        out[block] = _onto_local_quadratic(points, points[block], tree, k, radius_m)
+        i += len(block)
+    return out
 
 
 def _onto_local_quadratic(points, query, tree, k, radius_m) -> np.ndarray:
@@ -179,17 +184,28 @@ def read_glyph(
         marks = centreline(marks, centreline_radius * (y1 - y0))
     centre = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
     marks_tree = cKDTree(marks)
+    shifts = np.array([(dx, dy) for dx in SHIFTS_M for dy in SHIFTS_M])
+    refs = {c: _reference(c, y1 - y0) + centre for c in candidates}
+    # the references' half of each score, to the marks (a few hundred queries a glyph),
+    # at each shift; the marks' half (thousands of queries) only where it can still
+    # change the nearest two: a glyph whose references' half alone exceeds the
+    # runner-up's whole score cannot be either (exact: the same two as scoring all)
+    to_marks = {
+        c: np.array([marks_tree.query(ref + shift)[0].mean() for shift in shifts])
+        for c, ref in refs.items()
+    }
+    bound = {c: float(v.min()) for c, v in to_marks.items()}
     scores = {}
-    for c in candidates:
-        ref = _reference(c, y1 - y0) + centre
-        ref_tree = cKDTree(ref)
-        best = np.inf
-        for shift in np.array([(dx, dy) for dx in SHIFTS_M for dy in SHIFTS_M]):
-            to_marks = marks_tree.query(ref + shift)[0].mean()
-            to_ref = ref_tree.query(marks - shift)[0].mean()  # the same pairs, shifted back
-            best = min(best, float(to_marks + to_ref))
-        scores[c] = best
-    ranked = sorted(scores, key=scores.get)
+    for c in sorted(candidates, key=bound.get):
+        known = sorted(scores.values())
+        if len(known) >= 2 and bound[c] > known[1]:
+            break
+        ref_tree = cKDTree(refs[c])
+        scores[c] = min(
+            float(to_marks[c][i] + ref_tree.query(marks - shift)[0].mean())
+            for i, shift in enumerate(shifts)  # the same pairs, shifted back
+        )
+    ranked = sorted(scores, key=lambda c: (scores[c], candidates.index(c)))
     second = ranked[1] if len(ranked) > 1 else ranked[0]
     return Reading(ranked[0], scores[ranked[0]], second, scores[second])
 

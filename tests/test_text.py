@@ -407,3 +407,37 @@ def test_a_letter_from_real_tablet_handwriting_looks_like_the_writers(tmp_path):
         ours = _chamfer(_dense(via), mean)
         straight = _chamfer(_dense(np.array([mean[0], mean[-1]])), mean)
         assert ours < 1.5e-3 and ours < 0.2 * straight, (char, ours, straight)
+
+
+@pytest.mark.parametrize("char", ["H", "B", "8", "M", "O"])
+def test_the_reader_skips_only_glyphs_that_cannot_be_nearest(char):
+    """The reader scores a glyph's marks' half only where the references' half leaves it
+    a chance: its nearest two, and their distances, are those of scoring every glyph."""
+    from scipy.spatial import cKDTree
+
+    from hcvae_app.legibility import SHIFTS_M
+
+    spec = MarkImage(size_m=0.06, pixels=200)
+    box = _box(char, 0.025)
+    image = _image_of(_swinging_marks(char, 0.025, 1.5e-3), spec)
+    reading = read_glyph(image, spec, box, centreline_radius=0.0)
+    rows, cols = np.nonzero(image > 0)
+    marks = np.c_[spec.centres_m[cols], spec.centres_m[rows]]
+    centre = np.array([(box[0] + box[1]) / 2, (box[2] + box[3]) / 2])
+    inside = (
+        np.abs(marks - centre) <= [(box[1] - box[0]) / 2 + 4e-3, (box[3] - box[2]) / 2 + 4e-3]
+    ).all(1)
+    marks = marks[inside]
+    every = {}
+    for c in GLYPHS:  # every glyph scored, as by hand
+        ref = _reference(c, box[3] - box[2]) + centre
+        every[c] = min(
+            cKDTree(marks).query(ref + [dx, dy])[0].mean()
+            + cKDTree(ref).query(marks - [dx, dy])[0].mean()
+            for dx in SHIFTS_M
+            for dy in SHIFTS_M
+        )
+    first, second = sorted(every, key=every.get)[:2]
+    assert (reading.char, reading.runner_up) == (first, second)
+    assert reading.distance_m == pytest.approx(every[first], rel=1e-12)
+    assert reading.runner_up_m == pytest.approx(every[second], rel=1e-12)
