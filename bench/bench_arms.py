@@ -1,4 +1,4 @@
-"""Real arms and real work pieces (issue 10): 'A' with pen-short at 0 mm offset on each
+"""Real arms and real work pieces: 'A' with pen-short at 0 mm offset on each
 arm and each surface.
 
 For each (arm, surface): the force RMSE along the normal (target <= 0.1 N), the tip's

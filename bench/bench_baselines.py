@@ -1,6 +1,6 @@
 """CVAE_traj against what users would pick instead: a conditional ProMP and a DMP with
-goal generalisation (dfki-ric's movement_primitives), on the touch task (issue:
-baselines). Every number comes from this one run.
+goal generalisation (dfki-ric's movement_primitives), on the touch task. Every
+number comes from this one run.
 
 For each touch (the demonstrator's four, on the seeded data the shipped models were
 trained on) and each method:

@@ -1,12 +1,12 @@
-"""What the work piece's friction costs each arm (issue 10: why the xArm 6 missed the
-force target) and what the friction compensation buys: 'A' with pen-short at 0 mm
+"""What the work piece's friction costs each arm (why the light xArm 6 loses force
+accuracy) and what the friction compensation buys: 'A' with pen-short at 0 mm
 offset on the plate, on each arm, with the plate's friction as it is and times 0.01
 (`--fault friction:0.01`), each with the friction compensation off (the paper's law) and
 on (`Scenario.friction_compensation`), and optionally under other DOB cut-offs; with
 `--grinder`, also 'W' with grinding-long (3-4 N, where the compensation costs force).
 
 For each run: the force RMSE along the normal and the uv RMSE over the strokes (the
-targets of issue 10: 0.1 N, 0.5 mm), and the correlation of the force error with the
+targets: 0.1 N, 0.5 mm), and the correlation of the force error with the
 command's velocity along u. For each arm: its task-space mobility J M^-1 J^T at the
 tip, averaged over the run's drawing poses: the normal-tangential term (how much a
 sideways force at the tip accelerates it along the normal, per kg) and the normal one.

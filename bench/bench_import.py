@@ -1,4 +1,4 @@
-"""Real demonstrations in (issue: import): the importers' accuracy and speed, the data
+"""Real demonstrations in: the importers' accuracy and speed, the data
 report on real handwriting, and the real-data case refused or drawn.
 
 - robot import of a plane tilted 20 deg with 1 mm tip noise and a jittered 10 ms clock:

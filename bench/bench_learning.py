@@ -1,4 +1,4 @@
-"""Quality and speed of the shipped learned models (issue: learning side).
+"""Quality and speed of the shipped learned models.
 
 Measures, on the shipped checkpoints and the seeded demonstrator that trained them:
 - stroke order: each letter's z = 0 stroke endpoints against the demonstrations' mean;

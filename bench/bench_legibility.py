@@ -7,8 +7,8 @@ characters a text, and every character's marks are read among the 36 glyphs twic
 drawn (`centreline_radius=0`), as the reader did before the centre-line. For each size
 and touch the result gives, per reader, the glyphs read wrongly or without the margin
 (illegible) and the worst ratio of a glyph's distance to its runner-up's among the glyphs
-read as themselves (legible: at most `LEGIBLE_RATIO`). These are the figures of
-docs/DESIGN.md, "The marks are read by their centre-line".
+read as themselves (legible: at most `LEGIBLE_RATIO`). docs/BENCHMARKS.md has
+the current figures.
 
 Usage: .venv/bin/python bench/bench_legibility.py [--cases 25:pen-short,20:pen-long,...]
        [--chunk 18] [--models DIR] [--out bench/results/legibility.json]

@@ -1,4 +1,4 @@
-"""What does a retrain reproduce bit for bit? (issue 15: be honest about reproducibility)
+"""What does a retrain reproduce bit for bit?
 
 - **Threads** (always): one touch's shipped network (`hcvae.pipeline.SHIPPED_TOUCH_CONFIG`)
   and schedule, trained for `--steps` on the demonstrator's seed-0 data at each of

@@ -1,5 +1,5 @@
 """Training under several seeds and thread counts: do the shipped recipe's targets hold
-in the worst case, not just in the shipped run? (issue: robust training)
+in the worst case, not just in the shipped run?
 
 For each seed and each thread count, `train_models` retrains the shipped models as
 `hcvae-train --seed S` would (the seeded demonstrator writes the data with the seed, and
@@ -11,7 +11,7 @@ deviation and worst case, against the targets:
 
 A cell of the matrix is one model under one seed and thread count on one CPU model. Every
 cell records the schedule it was trained with, so with `--resume` a run adds the missing
-cells to `--out` (a matrix of hours can be filled over several sessions, or on several
+cells to `--out` (a matrix of hours can be filled over several runs, or on several
 machines) and refuses to mix cells of another recipe. A worst case is reported as met only
 when every cell of the matrix is there: seeds 0, 1, 2 × 1 and 2 threads, and any other
 seeds and thread counts asked for. Cells of every CPU count towards it, and towards the
@@ -53,7 +53,7 @@ from hcvae.pipeline import (
 from hcvae.training import QUALITY_TARGETS, schedule_dict, target_figures
 from hcvae_common.atomic import atomic_write_text
 
-# the matrix the targets are judged on (issue 15), whatever one run of the bench trains
+# the matrix the targets are judged on, whatever one run of the bench trains
 MATRIX_SEEDS, MATRIX_THREADS = (0, 1, 2), (1, 2)
 # the built-in demonstrator's models, by group (as `hcvae.pipeline.discover` finds them)
 DEMONSTRATOR_MODELS = {"letters": dict.fromkeys(LETTERS), "touch": dict.fromkeys(TOUCH_STYLES)}

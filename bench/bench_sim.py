@@ -1,4 +1,4 @@
-"""Quality and speed of the simulated station (issue: Drake side).
+"""Quality and speed of the simulated station.
 
 - tracking: the pen, force control on, height offset 0: force RMSE while drawing, tip
   position RMSE in x and y, maximum force against the safety limit;

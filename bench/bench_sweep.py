@@ -1,5 +1,4 @@
-"""Sweep throughput on Ray against the single-run speed, measured in the same run
-(issue: sweeps).
+"""Sweep throughput on Ray against the single-run speed, measured in the same run.
 
 - single: N scenarios run one after another in this process (one worker, warm);
 - pool: the same N on a plain process pool of one fresh (spawned) process per core, no

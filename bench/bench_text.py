@@ -1,4 +1,4 @@
-"""Any text (issue: every capital and digit, words): legibility, speed and decoding time.
+"""Any text (every capital and digit, words): legibility, speed and decoding time.
 
 - legibility: every shipped glyph written alone with pen-short on the simulated arm, and
   read back from its marks among all the glyphs without being told which it is

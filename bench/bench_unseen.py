@@ -1,5 +1,5 @@
 """How well does a touch generalise to demonstrations it never saw? K-fold cross-validation
-of CVAE_traj on a folder of touch demonstrations (issue: robust training).
+of CVAE_traj on a folder of touch demonstrations.
 
 The held-out figure a training reports is its demonstrations rotated between the training
 directions; the encoder is rotation-invariant, so that figure equals the training set's

@@ -3,7 +3,7 @@ the bias acceleration J' v and the gravity torque in one call.
 
 Drake computes all four (and the tests compare against it), but through five Python
 calls a step that cost ~50 us of a ~400 us step on a 2-core AMD EPYC, more than the
-arithmetic itself (docs/DESIGN.md, "Step cost"). The chain is read once from the
+arithmetic itself (docs/DESIGN.md, "The controller"). The chain is read once from the
 control plant: its revolute joints in order, the constant transforms between them
 (everything else in the plant is welded: `drake_systems.arm` holds every other joint),
 and the mass and centre of mass of the rigid segment after each joint.
@@ -123,8 +123,7 @@ class SerialChain:
 # arrays go through BLAS calls and temporaries that cost more than the arithmetic.
 # Arrays are filled element by element, not by slice assignment (`A[:, :3] = B`): numba
 # compiles a shape check with a formatted error message for each such assignment, which
-# took most of a cold compile of `chain_kinematics` (13 s against 5 s, and 12 against 6 us
-# a call; docs/DESIGN.md, "The kernels' first compile").
+# took most of a cold compile of `chain_kinematics`, and slowed each call.
 
 
 @numba.njit(cache=True, inline="always")

@@ -17,10 +17,9 @@ class CommandSamples:
     held after the end and the first before the start, the stroke and glyph indices taken
     from the nearer knot (`command_at`); as `PiecewisePolynomial.FirstOrderHold` of the
     same knots evaluates, but in a compiled lookup of a few microseconds where Drake's
-    `value` evaluates each of the command's 26 rows as a Polynomial (development
-    measurements on a 2-core AMD EPYC: 90 us a step through pydrake, and the station ran
-    slower with a C++ TrajectorySource of the same trajectory than with our lookup in
-    Python)."""
+    `value` evaluates each of the command's 26 rows as a Polynomial, tens of
+    microseconds a step through pydrake (and a C++ TrajectorySource of the same
+    trajectory made the station slower than this lookup in Python)."""
 
     def __init__(self, times: np.ndarray, values: np.ndarray):
         self.times = np.ascontiguousarray(times, dtype=float)  # (K,)

@@ -3,7 +3,7 @@ by name, and one update split into its steps (`ImpedanceDobController` calls
 `control_step` every period).
 
 An update written with numpy on 6-vectors makes some forty calls that each cost more
-than their arithmetic (docs/DESIGN.md, "Step cost"), so every step here is a numba
+than their arithmetic (docs/DESIGN.md, "The controller"), so every step here is a numba
 kernel written element by element (a slice assignment would compile a shape check with a
 formatted message, seconds of each cold compile). The layouts are named tuples of
 offsets, which numba reads as constants.

@@ -20,7 +20,7 @@ arm, tau_c = J^T W (a C++ output, no Python per step), and recovered after the r
 force of the wrench W on the tool (`contact_forces_W`). The contact patch's centre and
 area, which only the marks need, are read by ContactForceReader every
 `CONTACT_PATCH_PERIOD_S`: that reader cost more than the controller every 1 ms (a
-hydroelastic ContactResults through Python; docs/DESIGN.md, "Step cost"), and between
+hydroelastic ContactResults through Python; docs/DESIGN.md, "The controller"), and between
 two of its samples the tool slides well under the pen's patch radius.
 """
 

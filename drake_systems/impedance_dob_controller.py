@@ -266,7 +266,7 @@ class ImpedanceDobController(LeafSystem):
 
     def _update(self, context, discrete_state):
         # the arithmetic, the kinematics and the command's lookup included, is one
-        # compiled kernel; only the ports are Python calls (docs/DESIGN.md, "Step cost")
+        # compiled kernel; only the ports are Python calls (docs/DESIGN.md, "The controller")
         command = self.command_input.Eval(context)
         x_next, tau = control_step(
             context.get_discrete_state(self._filter_index).get_value(),

@@ -202,7 +202,14 @@ def _add_model(parser: Parser, xml: str, fmt: str) -> ModelInstanceIndex:
 
 
 def _tool_xml(tool: str, mass: float) -> str:
-    return scaled_xml((PACKAGE_XML.parent / tool_spec(tool).urdf).read_text(), mass=mass)
+    return scaled_xml(_tool_source(tool), mass=mass)
+
+
+@functools.cache
+def _tool_source(tool: str) -> str:
+    """The tool's model file, read once (a plan's cell reads it; a diagram built later
+    from the plan reads no file)."""
+    return (PACKAGE_XML.parent / tool_spec(tool).urdf).read_text()
 
 
 def _add_arm_and_tool(

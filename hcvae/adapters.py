@@ -146,9 +146,8 @@ class TouchModel:
         demonstrations that end at the force they start with. The network is given dfz
         clipped to the demonstrations' range (`force_change_range_n`), and the rest is
         added as a ramp along the piece, as the chord residual adds the label: out of
-        range the network's response is not learned, and it bent the pen's lines 4-6 mm
-        across on a force change of 0.7 N (docs/DESIGN.md, "Force changes no touch was
-        shown").
+        range the network's response is not learned, and it bent the pen's lines by
+        millimetres (docs/DESIGN.md, "Models").
         """
         end_offsets = np.atleast_2d(np.asarray(end_offsets, dtype=float))
         b = len(end_offsets)
@@ -174,8 +173,8 @@ class TouchModel:
           that length in its own direction, and the decoded motion is scaled down to the
           line's length: the touch is drawn as its shortest demonstration made smaller.
           Below that length the network's swing is an extrapolation that differs from one
-          retrain to the next, and a small letter's legibility followed it (the figures:
-          docs/DESIGN.md, "Lines shorter than any demonstration").
+          retrain to the next, and a small letter's legibility followed it
+          (docs/DESIGN.md, "Models").
         """
         shown = np.array(end_offsets, dtype=float)
         shown[:, 2] = np.clip(shown[:, 2], *self.force_change_range_n)

@@ -1,5 +1,5 @@
 """Movement-primitive baselines of the touch model, from dfki-ric's `movement_primitives`:
-what a researcher would reach for before a CVAE (issue: baselines).
+what a researcher would reach for before a CVAE.
 
 Both learn the same thing as CVAE_traj, from the same offset trajectories (eq. 4: x, y,
 fz from the stroke's start, resampled to N samples), and plug into the hierarchy and the

@@ -160,7 +160,7 @@ def wiping_recording(
 ) -> np.ndarray:
     """A kinesthetic wiping demonstration in the recording format (T, 13): approach,
     circles `diameter_m` across pressed with a force drifting within `force_n`, retreat.
-    What the issue's real wiping data looks like: not a line drawn with a touch."""
+    What real kinesthetic wiping data looks like: not a line drawn with a touch."""
     n_air, n = int(1.0 / period_s), int(duration_s / period_s)
     phase = 2 * np.pi * loops * np.linspace(0, 1, n)
     r = diameter_m / 2

@@ -78,16 +78,12 @@ class TouchCVAEConfig:
         the KL of eq. (3) cannot reach 0 and the posterior cannot collapse.
     encoder_frames_per_step: samples that one step of the encoder's LSTM reads, side by
         side: Tacotron's reduction factor (Wang et al. 2017), on the encoder only. 1 is
-        Table I, one step a sample. At r the encoder runs N / r steps of the same 2 x 256
-        LSTM, a training step 1.5x faster at r = 10 (the decoder, which
-        writes the touch, keeps one step a sample: at 2 or more samples a step it missed
-        the position target; docs/DESIGN.md, "Fewer LSTM steps"). N must be a multiple
-        of it. The shipped recipe trains with 10 (`hcvae.pipeline.SHIPPED_TOUCH_CONFIG`).
+        Table I, one step a sample. At r the encoder runs N / r steps of the same LSTM
+        (the decoder, which writes the touch, keeps one step a sample: at 2 or more
+        samples a step it missed the position target). N must be a multiple of it. The shipped recipe trains with 10 (`hcvae.pipeline.SHIPPED_TOUCH_CONFIG`).
     decoder_layers: the decoder's LSTM layers; None gives `layers` (Table I: 2 each
-        way). The encoder keeps `layers`. The decoder's second layer is most of a training
-        step once the encoder reads ten samples a step; one layer trained 2.3x faster
-        but missed two targets on the first seed (docs/DESIGN.md, "One decoder layer,
-        or half the batch").
+        way). The encoder keeps `layers`. One decoder layer trains faster but missed the
+        targets.
     decoder_chord_frame: the decoder writes the stroke in its own frame, as the encoder
         reads it: it is shown the label's invariants (chord length and end force) instead
         of the label, writes the deviation along and across the chord and the force, and
@@ -98,7 +94,7 @@ class TouchCVAEConfig:
         layers' input width (the label's 3 numbers become 2). With 24 time features it
         fits about twice as well as Table I's decoder at the same steps, and at 128 LSTM
         units still better than Table I's at 256: the shipped recipe's network
-        (docs/DESIGN.md, "The decoder in the stroke's frame", "The shipped network").
+        (docs/DESIGN.md, "Models").
     """
 
     seq_len: int = 100  # N

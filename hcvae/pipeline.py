@@ -156,20 +156,18 @@ SHIPPED_RECIPE: dict[str, dict] = {
     "pen-long": {"steps": 2000, "lr": 2e-3},
 }
 
-# The shipped recipe's CVAE_traj network (since 2026-12-21, fourteenth session): Table I's
-# two layers each way and 3 latent dimensions, with
+# The shipped recipe's CVAE_traj network: Table I's two layers each way and 3 latent
+# dimensions, with
 # - the encoder's LSTM reading ten samples a step (`encoder_frames_per_step`);
 # - the decoder writing the stroke in its own frame (`decoder_chord_frame`: equivariant to
 #   the stroke's direction by construction, which the paper's rotation augmentation teaches
 #   from data), with 24 time features;
-# - 128 LSTM units instead of Table I's 256: a training step 4.4x faster than with 256 on
-#   this recipe, which is what brings the shipped set under its training-time target.
-# Table I's decoder lost the position target at 128 units; in its own frame the decoder
-# at 128 does better than Table I's at 256 in force in all 24 cells of the matrix and in
-# position in 22 (bench/results/robustness_chord128.json against robustness_encoder10.json;
-# docs/DESIGN.md, "The shipped network"). On a user's own
-# recordings the network stays Table I's unless `touch_config` asks otherwise: the change
-# was measured on this demonstrator only.
+# - 128 LSTM units instead of Table I's 256, what brings the shipped set under its
+#   training-time target (bench/bench_train_step.py).
+# It meets every quality target in the worst case over seeds, threads and CPUs
+# (bench/bench_robustness.py; docs/DESIGN.md, "Models"). On a user's own recordings the
+# network stays Table I's unless `touch_config` asks otherwise: the change was measured on
+# this demonstrator only.
 SHIPPED_TOUCH_CONFIG: dict = {
     "encoder_frames_per_step": 10,
     "decoder_chord_frame": True,
@@ -190,9 +188,7 @@ def cpu_model() -> str:
     """The CPU's model name, with its x86 family and model numbers where /proc/cpuinfo has
     them, else the platform's processor. Bit-identical training is promised only for the
     same CPU, seed and threads, and a bare name such as "AMD EPYC" is shared by CPU
-    generations (family 23, first-generation Zen, and family 25, Zen 3), so a result can
-    be traced to the machine it came from. (Those two, both AVX2 in fp32, did give
-    identical figures: docs/BENCHMARKS.md, "Two CPU generations, one instruction set".)"""
+    generations, so a result can be traced to the machine it came from."""
     fields: dict[str, str] = {}
     try:
         with open("/proc/cpuinfo") as f:

@@ -39,7 +39,7 @@ POSITION_SCALE_M = 0.01  # touch positions are learned in units of 10 mm
 FORCE_SCALE_FLOOR = 0.5
 
 
-# The learned models' quality targets (issues 8 and 15): touch reconstruction RMSE in
+# The learned models' quality targets: touch reconstruction RMSE in
 # position and force, and a letter's worst stroke endpoint at z = 0; the benches judge
 # their figures against these.
 QUALITY_TARGETS = {"position_m": 5e-4, "force_n": 0.05, "endpoint_m": 2e-3}

@@ -42,8 +42,8 @@ CELL_PAD_M = 0.004
 # shifts of the reference tried, to absorb where the decoded letter sits in its box [m]
 SHIFTS_M = (-0.0015, 0.0, 0.0015)
 # the marks around each mark that its centre-line is fitted through: this fraction of the
-# cell's height (docs/DESIGN.md, "The marks are read by their centre-line", gives the
-# sizes tried)
+# cell's height (chosen on one text's marks: a smaller radius leaves a touch's swing in, a
+# larger one cuts the bowls of 'B' and 'D')
 CENTRELINE_RADIUS = 0.1
 MIN_NEIGHBOURS = 6  # fewer than this within the radius: too few for the quadratic's fit
 MAX_NEIGHBOUR_ROWS = 200_000  # (point, neighbour) pairs fitted at once

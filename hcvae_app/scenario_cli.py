@@ -14,7 +14,7 @@ import argparse
 from dataclasses import fields, replace
 from pathlib import Path
 
-from drake_systems.scenario import FAULTS, Faults, Scenario
+from drake_systems.scenario import FAULTS, ControllerGains, Faults, Scenario
 from hcvae_common.typed import (
     add_flags,
     flag_names,
@@ -78,7 +78,8 @@ def scenario_from_args(args: argparse.Namespace, base: Scenario | None = None) -
 
 
 def scenario_fields_reference() -> str:
-    """The scenario's fields as a Markdown table (docs/SCENARIO.md's body)."""
+    """docs/SCENARIO.md: the scenario's fields, their flags, defaults and meanings, made
+    from `Scenario` itself (tests/test_cli.py checks the file is current)."""
     from hcvae_common.typed import flag_of, to_data
 
     defaults = Scenario()
@@ -90,4 +91,35 @@ def scenario_fields_reference() -> str:
         if isinstance(getattr(defaults, f.name), bool) and f.metadata.get("flag", "") is not None:
             flag = f"`--no-{f.name.replace('_', '-')}`" if value else f"`{flag_of(f)}`"
         rows.append(f"| `{f.name}` | {flag} | {shown} | {f.metadata.get('help', '')} |")
-    return "\n".join(rows) + "\n"
+    nested = []
+    for name, cls in (("gains", ControllerGains), ("faults", Faults)):
+        value = to_data(getattr(defaults, name))
+        items = ", ".join(f"`{k}: {v}`" for k, v in value.items())
+        nested.append(f"- `{name}` (`{cls.__name__}`, its docstring says what each is): {items}")
+    return "\n".join([_HEADER, *rows, "", _NESTED, *nested, ""])
+
+
+_HEADER = """# Scenario reference
+
+One run of the station, as `hcvae-run --scenario FILE.yaml` reads it and every run writes
+it (`scenario.yaml`). Each field is also a flag of `hcvae-run` and `hcvae-show-diagram`
+and an axis of `hcvae-sweep`. This page is made from `drake_systems.scenario.Scenario`
+(`python -m hcvae_app.scenario_cli > docs/SCENARIO.md`).
+
+```yaml
+char: W
+touch: grinding-short
+height_offset_mm: 1.0
+arm: iiwa
+surface: tilted:10
+gains: {kf: [0, 0, 0.3, 0, 0, 0]}
+faults: {sensor_noise_n: 0.05}
+```
+"""
+_NESTED = """The nested configs are set in a file or with `--scenario-text` (the faults also with
+`--fault NAME:VALUE`), their defaults:
+"""
+
+
+if __name__ == "__main__":
+    print(scenario_fields_reference(), end="")

@@ -309,7 +309,7 @@ def test_an_sdf_arm_loads_as_its_urdf_does():
 @pytest.mark.slow
 def test_friction_compensation_brings_the_light_xarm_to_the_force_target():
     """The xArm 6's light wrist turns the plate's friction reversals into normal force
-    error (docs/DESIGN.md, "Why the xArm 6 missed"): 0.112 N with the paper's law, under
+    error (docs/DESIGN.md, "The controller"): 0.112 N with the paper's law, under
     the 0.1 N target with the sensed friction compensated (0.083 N measured)."""
     from drake_systems.scenario import Scenario
     from hcvae_app.run import simulate

@@ -142,7 +142,7 @@ def test_models_dir_is_searched_before_the_shipped_models(tmp_path):
 
 @pytest.mark.slow
 def test_the_wiping_case_end_to_end_is_refused_before_simulating(tmp_path, capsys):
-    """The issue's real-data case: wiping circles 150 mm across at 5-30 N, taught on a
+    """A real-data case: wiping circles 150 mm across at 5-30 N, taught on a
     robot, imported, trained as a pen touch: drawing the shipped 'A' with it exits 2 with
     the mismatch named, and simulates nothing."""
     from hcvae_app.commands.import_recordings import main as import_main

@@ -357,7 +357,7 @@ def test_real_handwriting_lasa_through_the_tablet_importer(tmp_path):
 
 
 def test_wiping_circles_through_the_robot_importer(tmp_path):
-    """The issue's real-data case, as the wiping generator writes it: circles 150 mm
+    """A real-data case, as the wiping generator writes it: circles 150 mm
     across at 5-30 N import, and the report flags them as no line and too hard a pen."""
     from hcvae.data_report import inspect_model
 

@@ -1,5 +1,5 @@
-"""System level: what the 1 ms step computes its own way for speed (docs/DESIGN.md, "Step
-cost") is what Drake computes: the controller's compiled chain kinematics, the touch
+"""System level: what the 1 ms step computes its own way for speed (docs/DESIGN.md, "The
+controller") is what Drake computes: the controller's compiled chain kinematics, the touch
 source's command lookup, and the contact force logged as generalized forces."""
 
 import numpy as np

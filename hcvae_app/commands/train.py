@@ -120,9 +120,9 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="changes to CVAE_traj's network as JSON (TouchCVAEConfig fields), on top of "
         "the default: Table I's with --data, the shipped network without (the decoder in "
-        "the stroke's frame, 128 LSTM units: a touch trains about 4x faster). 'shipped' asks "
-        "for the shipped network on your data, 'table-1' for Table I's on the demonstrator "
-        "(docs/DESIGN.md, 'The shipped network')",
+        "the stroke's frame, 128 LSTM units: a touch trains several times faster, "
+        "bench/bench_train_step.py). 'shipped' asks for the shipped network on your data, "
+        "'table-1' for Table I's on the demonstrator (docs/DESIGN.md, 'Models')",
     )
     args = parser.parse_args(argv)
 
