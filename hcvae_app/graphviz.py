@@ -93,7 +93,7 @@ def write_diagram(
         dot_path = path.with_suffix(".dot")
         atomic_write_text(dot_path, source)
         return DiagramPicture(
-            dot_path, f"{why}: wrote the diagram's source to {dot_path} instead of {path.name}"
+            dot_path, f"{why}: wrote the diagram's source to {dot_path.name} instead of {path.name}"
         )
 
 

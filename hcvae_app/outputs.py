@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import json
+from pathlib import Path
 
 import numpy as np
 
@@ -15,11 +16,12 @@ from hcvae_common.figures import save_figure
 from hcvae_common.typed import dump_yaml
 
 
-def write_outputs(result, *, scenario, diagram, meshcat=None, visualizer=None) -> list[str]:
-    """Writes the run's files into ``result.out_dir``; returns notes for the user (e.g.
-    that the diagram could only be written as Graphviz source). ``scenario.yaml`` is the
-    scenario as run: ``hcvae-run --scenario`` of it runs it again."""
-    out = result.out_dir
+def write_outputs(result, *, folder, scenario, diagram, meshcat=None, visualizer=None) -> list[str]:
+    """Writes the run's files into `folder` (`hcvae_app.run.simulate` gives a staged one
+    that then becomes ``result.out_dir``); returns notes for the user (e.g. that the
+    diagram could only be written as Graphviz source). ``scenario.yaml`` is the scenario
+    as run: ``hcvae-run --scenario`` of it runs it again."""
+    out = Path(folder)
     notes = []
     scenario_text = dump_yaml(scenario)
     picture = write_diagram(diagram, out / "diagram.svg", max_depth=1)

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import os
-import tempfile
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -24,6 +23,7 @@ from hcvae_app.fit import check_fit
 from hcvae_app.legibility import read_glyphs
 from hcvae_app.marks import make_marks
 from hcvae_app.metrics import glyph_warnings, run_metrics, run_warnings
+from hcvae_common.atomic import check_writable_dir, staged_folder
 
 _POSITION = span(Command, "x", "z")
 _NORMAL = span(Command, "nx", "nz")
@@ -52,18 +52,6 @@ class RunResult:
     out_dir: Path | None
 
 
-def check_out_dir(out_dir: str | os.PathLike) -> Path:
-    """Creates `out_dir` and proves it writable, before any simulation time is spent."""
-    out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=out, prefix=".write-test-"):
-            pass
-    except OSError as e:
-        raise PermissionError(f"--out {out}: cannot write there ({e.strerror or e})") from None
-    return out
-
-
 def simulate(
     plan: Plan,
     *,
@@ -75,7 +63,10 @@ def simulate(
     duration_s: float | None = None,
 ) -> RunResult:
     """Builds and runs the station of `plan` (`drake_systems.plan.make_plan`); writes the
-    run's files to `out_dir` (see `hcvae_app.outputs.write_outputs`).
+    run's files to `out_dir` (see `hcvae_app.outputs.write_outputs`) as one unit: into a
+    new folder that replaces the earlier `out_dir` whole when every file is written, so
+    that an interrupted or failed write leaves the earlier folder as it was, and a run
+    refused before simulating creates nothing.
 
     Raises:
         PermissionError: `out_dir` cannot be written (found before simulating).
@@ -85,7 +76,7 @@ def simulate(
             (`hcvae_app.fit.check_fit`, before simulating; `fit_check=False` skips it).
         SimulationFailure: NaN or a force over the safety limit; the log so far is written.
     """
-    out = check_out_dir(out_dir) if out_dir is not None else None
+    out = check_writable_dir(out_dir) if out_dir is not None else None
     fit = check_plan(plan, fit_check=fit_check, reach_check=reach_check)
     meshcat = None
     if record_html and out is not None:
@@ -107,13 +98,16 @@ def simulate(
     if out is not None:
         from hcvae_app.outputs import write_outputs
 
-        write_outputs(
-            result,
-            scenario=plan.scenario,
-            diagram=diagram,
-            meshcat=meshcat,
-            visualizer=h.meshcat_visualizer,
-        )
+        # every file into a new folder, which then replaces the earlier one whole
+        with staged_folder(out) as stage:
+            write_outputs(
+                result,
+                folder=stage,
+                scenario=plan.scenario,
+                diagram=diagram,
+                meshcat=meshcat,
+                visualizer=h.meshcat_visualizer,
+            )
     if failure:
         where = f"; the log so far is in {out / 'log.csv'}" if out else ""
         raise SimulationFailure(failure + where, result=result)
