@@ -10,11 +10,13 @@ Without a data folder, the seeded synthetic demonstrator writes one first.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import multiprocessing
 import os
 import platform
+import shutil
 import tempfile
 import threading
 import time
@@ -41,6 +43,7 @@ from hcvae.training import (
     POINT_SCHEDULES,
     TOUCH_SCHEDULES,
     Schedule,
+    missed_targets,
     precision,
     schedule_dict,
     train_stroke_order,
@@ -250,6 +253,7 @@ def train_one(
             "wall_time_s": model.fit_time_s,
             "tool": tool,
             "method": method,
+            "files": [baseline_filename(name, method)],
         }
     if group == "letters":
         sched = model_schedule(group, schedule, steps)
@@ -304,6 +308,7 @@ def train_one(
     )
     save_figure(plot_loss_curves(result.history, title), out_dir / "curves" / f"loss_{fname}.png")
     out = {"name": name, "kind": kind, "wall_time_s": result.wall_time_s, **result.metrics}
+    out["files"] = [f"{fname}.pt", f"curves/loss_{fname}.png"]
     return out if tool is None else {**out, "tool": tool}
 
 
@@ -443,8 +448,15 @@ def train_models(
     method: str = "cvae",
     touch_schedule: dict | None = None,
     touch_config: dict | None = None,
+    force: bool = False,
 ) -> dict:
     """Trains the selected models and writes them, their loss curves and a summary to out_dir.
+
+    Nothing in out_dir changes until the whole training has ended: the models are trained
+    into a staging folder and moved in together at the end, with the summary, so that an
+    interrupted training leaves out_dir as it was. A model that misses its quality target
+    (`hcvae.training.missed_targets`) does not replace one already in out_dir unless
+    `force` is given; the summary's ``kept`` says which were kept and why.
 
     Without `data_dir` the seeded demonstrator writes the recordings, and with the fast
     schedule the models are trained by the shipped recipe (`SHIPPED_RECIPE`, and
@@ -484,7 +496,8 @@ def train_models(
     if not os.access(out_dir, os.W_OK):
         raise PermissionError(f"{out_dir}: not writable")
     t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="hcvae-demos-") as tmp:
+    stage = Path(tempfile.mkdtemp(prefix=".training-", suffix=".partial", dir=out_dir))
+    with _removed_after(stage), tempfile.TemporaryDirectory(prefix="hcvae-demos-") as tmp:
         shipped_recipe = data_dir is None and schedule == "fast"
         if data_dir is None:
             data_dir = write_dataset(tmp, seed=seed)
@@ -492,7 +505,7 @@ def train_models(
         else:
             label = str(Path(data_dir).resolve())
         common = dict(
-            out_dir=out_dir,
+            out_dir=stage,
             schedule=schedule,
             seed=seed,
             data_label=label,
@@ -507,9 +520,12 @@ def train_models(
             _warn_without_bf16(schedule, touch_schedule, on_warning)
         workers = default_workers(len(jobs)) if workers is None else min(workers, len(jobs))
         results, threads = _run_jobs(jobs, workers, threads, progress)
+        kept = _install_models(stage, out_dir, results, force)
+    installed = [r for r in results if r["name"] not in {k["name"] for k in kept}]
     return _write_training_summary(
         out_dir,
-        results,
+        installed,
+        kept=kept,
         data=label,
         schedule=schedule,
         seed=seed,
@@ -518,6 +534,31 @@ def train_models(
         wall_time_s=time.perf_counter() - t0,
         data_warnings=data_warnings,
     )
+
+
+@contextlib.contextmanager
+def _removed_after(folder: Path):
+    try:
+        yield folder
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _install_models(stage: Path, out_dir: Path, results: list[dict], force: bool) -> list:
+    """The trained models' files moved from `stage` into `out_dir`, each by an atomic
+    rename; a model that missed a quality target is not moved over one already there
+    unless `force`. Returns the models kept out, with their missed figures."""
+    kept = []
+    for r in results:
+        missed = missed_targets(r)
+        there = [f for f in r["files"] if (out_dir / f).exists()]
+        if missed and there and not force:
+            kept.append({"name": r["name"], "kind": r["kind"], "missed": missed, "files": there})
+            continue
+        for f in r["files"]:
+            (out_dir / f).parent.mkdir(parents=True, exist_ok=True)
+            os.replace(stage / f, out_dir / f)
+    return kept
 
 
 def _warn_without_bf16(schedule: str, touch_schedule: dict | None, on_warning) -> None:
@@ -619,6 +660,7 @@ def _write_training_summary(out_dir: Path, results: list, *, wall_time_s, **fiel
     trained = {(m["name"], m["kind"]) for m in results}
     models_all = [m for m in previous if (m["name"], m["kind"]) not in trained] + results
     data_warnings = fields.pop("data_warnings")
+    kept = fields.pop("kept")
     summary = {
         **fields,
         "this_run_wall_time_s": wall_time_s,
@@ -627,6 +669,9 @@ def _write_training_summary(out_dir: Path, results: list, *, wall_time_s, **fiel
         "total_wall_time_s": float(sum(m["wall_time_s"] for m in models_all)),
         "models": models_all,
         "data_warnings": data_warnings,
+        # trained now but not installed: each missed a target, and an earlier model of
+        # that name stayed (`train_models`' force replaces it)
+        "kept": kept,
     }
     atomic_write_text(path, json.dumps(summary, indent=2) + "\n")
     return summary

@@ -474,3 +474,56 @@ def test_hcvae_train_prints_each_models_figures_and_the_misses(dataset, tmp_path
     assert f"endpoint {endpoint * 1e3:.3f} mm" in out.out
     warned = [line for line in out.err.splitlines() if "over the target" in line]
     assert any(line.startswith("warning: pen-short: held-out position") for line in warned)
+
+
+def _snapshot(folder):
+    return {
+        str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()
+    }
+
+
+def test_training_replaces_nothing_until_it_ends_and_keeps_a_good_model(
+    dataset, tmp_path, monkeypatch
+):
+    """Models go into --out only when the whole training ends; one that misses its target
+    does not replace the model already there unless forced; an interrupted training
+    leaves the folder byte for byte as it was."""
+    import hcvae.pipeline as pipeline
+
+    out = tmp_path / "models"
+    train_models(out_dir=out, data_dir=dataset, models=["I"], steps=300, progress=False)
+    good = _snapshot(out)
+    assert {"point_I.pt", "curves/loss_point_I.png", "training_summary.json"} <= set(good)
+    assert not list(out.glob(".training-*"))
+    # a model that misses its target (here a target no model meets): the good one is kept
+    import hcvae.training as training
+
+    monkeypatch.setitem(training.QUALITY_TARGETS, "endpoint_m", 1e-9)
+    summary = train_models(out_dir=out, data_dir=dataset, models=["I"], steps=2, progress=False)
+    assert [k["name"] for k in summary["kept"]] == ["I"]
+    assert "endpoint_m" in summary["kept"][0]["missed"]
+    assert (out / "point_I.pt").read_bytes() == good["point_I.pt"]
+    assert summary["this_run_models"] == [] and summary["models"][0]["wall_time_s"] > 0
+    # forced, it replaces it
+    summary = train_models(
+        out_dir=out, data_dir=dataset, models=["I"], steps=2, progress=False, force=True
+    )
+    assert summary["kept"] == [] and (out / "point_I.pt").read_bytes() != good["point_I.pt"]
+    forced = _snapshot(out)
+    # interrupted while training the second model: nothing of the first is in --out
+    real = pipeline.train_one
+    calls = []
+
+    def interrupted(**job):
+        calls.append(job["name"])
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(**job)
+
+    monkeypatch.setattr(pipeline, "train_one", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        train_models(
+            out_dir=out, data_dir=dataset, models=["A", "I"], steps=300, workers=1, progress=False
+        )
+    assert calls == ["A", "I"] and _snapshot(out) == forced
+    assert not list(out.glob(".training-*"))

@@ -124,6 +124,12 @@ def main(argv: list[str] | None = None) -> int:
         "bench/bench_train_step.py). 'shipped' asks for the shipped network on your data, "
         "'table-1' for Table I's on the demonstrator (docs/DESIGN.md, 'Models')",
     )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="let a model that misses its quality target replace one already in --out "
+        "(default: the earlier model is kept, and a warning says so)",
+    )
     args = parser.parse_args(argv)
 
     def run():
@@ -145,6 +151,7 @@ def main(argv: list[str] | None = None) -> int:
             method=args.method,
             touch_config=touch_config,
             on_warning=lambda w: print(f"warning: {w}", file=sys.stderr, flush=True),
+            force=args.force,
         )
         for m in summary["models"]:
             latent = (
@@ -162,6 +169,16 @@ def main(argv: list[str] | None = None) -> int:
             f"({summary['workers']} worker(s) x {summary['threads']} thread(s)) -> {args.out}"
         )
         report_targets([m for m in summary["models"] if m["name"] in summary["this_run_models"]])
+        for k in summary["kept"]:
+            missed = ", ".join(
+                f"{_TARGET_NAMES[key]} {_shown(key, v)}" for key, v in k["missed"].items()
+            )
+            print(
+                f"warning: {k['name']}: not saved, it missed its target ({missed}); the "
+                f"earlier {k['name']} in {args.out} is kept (--force replaces it)",
+                file=sys.stderr,
+                flush=True,
+            )
 
     return run_cli(run)
 
