@@ -23,6 +23,7 @@ import pickle
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from hcvae.models import StrokeOrderVAE, StrokeOrderVAEConfig, TouchCVAE, TouchCVAEConfig
@@ -114,6 +115,7 @@ def save_checkpoint(
             "history": history,
         }
     )
+    _check_fields(str(path), kind, model.config, payload)  # nor what would be refused
     buf = io.BytesIO()
     torch.save(payload, buf)
     buf.seek(0)
@@ -163,6 +165,7 @@ def load_checkpoint(path: str | os.PathLike) -> Checkpoint:
     except (TypeError, ValueError, RuntimeError, AttributeError) as e:
         msg = str(e).strip().splitlines()[0]
         raise CheckpointError(f"{path}: weights do not match the stored config ({msg})") from None
+    _check_fields(path, payload["kind"], config, payload)
     model.eval()
     return Checkpoint(
         model=model,
@@ -175,3 +178,69 @@ def load_checkpoint(path: str | os.PathLike) -> Checkpoint:
         path=path,
         tool=payload.get("tool"),
     )
+
+
+def _check_fields(path: str, kind: str, config, payload: dict) -> None:
+    """Every tensor, and every normalisation and latent vector, of the shape and the
+    finiteness its config implies: a checkpoint edited or written by other code is one
+    line naming the file and the field, not a run that draws the wrong force.
+
+    Raises:
+        CheckpointError: naming the file and the field.
+    """
+    for key, tensor in payload["state_dict"].items():
+        if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
+            raise CheckpointError(f"{path}: state_dict.{key} holds NaN or infinite weights")
+    norm, latent = payload["normalization"], payload["latent"]
+    if not isinstance(norm, dict) or not isinstance(latent, dict):
+        raise CheckpointError(f"{path}: normalization and latent must be mappings")
+    dim = config.latent_dim
+    _vector(path, latent, "latent", "mean", dim)
+    cov = _vector(path, latent, "latent", "cov", (dim, dim))
+    if not np.allclose(cov, cov.T, atol=1e-9) or np.linalg.eigvalsh(cov).min() < -1e-9:
+        raise CheckpointError(f"{path}: latent.cov is not a covariance (symmetric, PSD)")
+    if kind == "stroke_order":
+        _vector(path, norm, "normalization", "mean", config.point_dim)
+        _vector(path, norm, "normalization", "scale", config.point_dim, positive=True)
+        lines = norm.get("lines_per_stroke", [1] * config.num_strokes)
+        if (
+            not isinstance(lines, list)
+            or not all(isinstance(k, int) and k > 0 for k in lines)
+            or sum(lines) != config.num_strokes
+        ):
+            raise CheckpointError(
+                f"{path}: normalization.lines_per_stroke {lines} does not make the config's "
+                f"{config.num_strokes} lines"
+            )
+    elif kind == "touch":
+        _vector(path, norm, "normalization", "scale", config.channels, positive=True)
+        _vector(path, norm, "normalization", "duration_fit", 2)
+        lo, hi = _vector(path, norm, "normalization", "length_range_m", 2)
+        if not 0 <= lo <= hi:
+            raise CheckpointError(
+                f"{path}: normalization.length_range_m [{lo}, {hi}] is not a range"
+            )
+        if "force_change_range_n" in norm:
+            lo, hi = _vector(path, norm, "normalization", "force_change_range_n", 2, finite=False)
+            if not lo <= hi:
+                raise CheckpointError(f"{path}: normalization.force_change_range_n is not a range")
+
+
+def _vector(path, group: dict, group_name: str, key: str, shape, *, positive=False, finite=True):
+    where = f"{group_name}.{key}"
+    if key not in group:
+        raise CheckpointError(f"{path}: {where} is missing")
+    try:
+        value = np.asarray(group[key], dtype=float)
+    except (TypeError, ValueError):
+        raise CheckpointError(f"{path}: {where} is not a list of numbers") from None
+    shape = (shape,) if isinstance(shape, int) else tuple(shape)
+    if value.shape != shape:
+        raise CheckpointError(
+            f"{path}: {where} has shape {list(value.shape)}, its config needs {list(shape)}"
+        )
+    if (finite and not np.isfinite(value).all()) or np.isnan(value).any():
+        raise CheckpointError(f"{path}: {where} holds NaN or infinite values")
+    if positive and not (value > 0).all():
+        raise CheckpointError(f"{path}: {where} must be positive")
+    return value

@@ -9,6 +9,11 @@ from hcvae.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from hcvae.models import StrokeOrderVAE, StrokeOrderVAEConfig, TouchCVAE, TouchCVAEConfig
 from hcvae.registry import PRETRAINED_DIR
 
+TOUCH_NORM = {
+    "scale": [0.01, 0.01, 0.5],
+    "duration_fit": [0.1, 5.0],
+    "length_range_m": [0.01, 0.03],
+}
 META = dict(
     normalization={"mean": [0.0] * 6, "scale": [1.0] * 6},
     latent={"mean": [0.0] * 6, "cov": np.eye(6).tolist()},
@@ -136,7 +141,9 @@ def test_touch_round_trip_keeps_the_latent_norm_statistics(tmp_path):
     x = torch.randn(8, 100, 3)
     dut(x, x[:, -1])  # moves the latent BatchNorm's running statistics off their defaults
     dut.eval()
-    meta = dict(META, latent={"mean": [0.0] * 3, "cov": np.eye(3).tolist()})
+    meta = dict(
+        META, latent={"mean": [0.0] * 3, "cov": np.eye(3).tolist()}, normalization=TOUCH_NORM
+    )
     save_checkpoint(tmp_path / "t.pt", model=dut, kind="touch", name="pen-short", **meta)
     ck = load_checkpoint(tmp_path / "t.pt")
     for (k, a), (_, b) in zip(dut.state_dict().items(), ck.model.state_dict().items(), strict=True):
@@ -144,3 +151,75 @@ def test_touch_round_trip_keeps_the_latent_norm_statistics(tmp_path):
     assert ck.model.latent_norm.num_batches_tracked.dtype == torch.int64
     with torch.no_grad():
         torch.testing.assert_close(ck.model(x, x[:, -1])[0], dut(x, x[:, -1])[0])
+
+
+@pytest.mark.parametrize(
+    "kind, edit, words",
+    [
+        (
+            "touch",
+            lambda p: p["normalization"].update(scale=[0.01]),
+            "normalization.scale has shape [1], its config needs [3]",
+        ),
+        ("touch", lambda p: p["latent"].update(mean=[float("nan")] * 3), "latent.mean holds NaN"),
+        (
+            "touch",
+            lambda p: p["latent"].update(cov=[[1.0, 0.0], [0.0, 1.0]]),
+            "latent.cov has shape [2, 2]",
+        ),
+        (
+            "touch",
+            lambda p: p["normalization"].update(length_range_m=[0.03, 0.01]),
+            "length_range_m",
+        ),
+        (
+            "touch",
+            lambda p: p["normalization"].pop("duration_fit"),
+            "normalization.duration_fit is missing",
+        ),
+        (
+            "point",
+            lambda p: p["normalization"].update(scale=[0.0] * 6),
+            "normalization.scale must be positive",
+        ),
+        (
+            "point",
+            lambda p: p["normalization"].update(lines_per_stroke=[1]),
+            "lines_per_stroke [1] does not make",
+        ),
+        (
+            "point",
+            lambda p: p["state_dict"][next(iter(p["state_dict"]))].fill_(float("inf")),
+            "holds NaN or infinite weights",
+        ),
+    ],
+)
+def test_a_checkpoint_is_checked_against_its_config(tmp_path, kind, edit, words):
+    """A checkpoint whose normalisation, latent statistics or weights do not fit its
+    config is refused in one line naming the file and the field (not drawn with the wrong
+    force)."""
+    from hcvae.registry import PRETRAINED_DIR
+
+    name = "touch_pen-short.pt" if kind == "touch" else "point_A.pt"
+    payload = torch.load(PRETRAINED_DIR / name, weights_only=True)
+    edit(payload)
+    path = tmp_path / name
+    torch.save(payload, path)
+    with pytest.raises(CheckpointError) as e:
+        load_checkpoint(path)
+    message = str(e.value)
+    assert message.startswith(f"{path}: ") and words in message and "\n" not in message
+
+
+def test_a_broken_touch_checkpoint_stops_a_run_in_one_line(tmp_path, capsys):
+    from hcvae.registry import PRETRAINED_DIR
+    from hcvae_app.commands.run_diagram import main
+
+    payload = torch.load(PRETRAINED_DIR / "touch_pen-short.pt", weights_only=True)
+    payload["normalization"]["scale"] = payload["normalization"]["scale"][:1]
+    torch.save(payload, tmp_path / "touch_pen-short.pt")
+    out = tmp_path / "run"
+    assert main(["--char", "I", "--models", str(tmp_path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "normalization.scale has shape [1]" in err[0], err
+    assert not out.exists()
