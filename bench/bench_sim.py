@@ -19,6 +19,7 @@ import json
 import sys
 import time
 from collections import defaultdict
+from datetime import UTC, datetime
 from pathlib import Path
 
 from drake_systems import (
@@ -29,6 +30,7 @@ from drake_systems import (
 )
 from drake_systems.plan import make_plan
 from drake_systems.scenario import Scenario
+from hcvae.pipeline import machine_description
 from hcvae_app.run import SimulationFailure, simulate
 from hcvae_app.speed import plant_alone_rtf
 from hcvae_common.atomic import atomic_write_text
@@ -187,9 +189,18 @@ def main() -> int:
     parser.add_argument("--skip-fig17", action="store_true")
     parser.add_argument("--fig17-touch", default="grinding-long")
     args = parser.parse_args()
-    result = {"plant_alone_rtf_before": plant_alone_rtf()}
+    result = {
+        "date": datetime.now(UTC).isoformat(timespec="seconds"),
+        "machine": machine_description(),
+        "command": "bench/bench_sim.py" + (" --skip-fig17" if args.skip_fig17 else ""),
+        "plant_alone_rtf_before": plant_alone_rtf(),
+    }
     result["tracking"] = [tracking_and_speed(c) for c in ("A", "W")]
     result["plant_alone_rtf_after"] = plant_alone_rtf()
+    # the diagram against the plant alone, the mean of the two references of this run
+    reference = (result["plant_alone_rtf_before"] + result["plant_alone_rtf_after"]) / 2
+    for t in result["tracking"]:
+        t["rtf_ratio_to_plant_alone"] = t["real_time_factor"] / reference
     print(
         f"plant alone in contact (the machine's reference): RTF {result['plant_alone_rtf_before']:.2f} "
         f"before, {result['plant_alone_rtf_after']:.2f} after"
@@ -198,6 +209,7 @@ def main() -> int:
         print(
             f"{t['char']}: force RMSE {t['force_rmse_n']:.3f} N, position RMSE x {t['position_rmse_x_m'] * 1e3:.3f} mm "
             f"y {t['position_rmse_y_m'] * 1e3:.3f} mm, max force {t['max_force_n']:.2f} N, RTF {t['real_time_factor']:.2f}, "
+            f"({t['rtf_ratio_to_plant_alone']:.2f} of the plant alone), "
             f"Python share {t['python_share']:.0%}",
             flush=True,
         )

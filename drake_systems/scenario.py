@@ -16,6 +16,9 @@ CONTACT_SOLVERS = ("auto", "tamsi", "sap", "similar", "lagged")
 # leave no mark, and a deep negative one presses into the plate until the force control
 # holds it or the safety stop ends the run.
 HEIGHT_OFFSET_RANGE_MM = (-10.0, 10.0)
+# The most characters a text may have: at the smallest letter size (8 mm) the shipped
+# plate holds fewer; a longer text is refused at once, before its layout is tried
+MAX_TEXT_CHARACTERS = 400
 # Table II's nominal inertias of the DOB [kg m^2], for the shipped arm6 (made to match)
 TABLE_II_INERTIA = (1.6, 0.72, 0.32, 0.3, 0.3, 0.04)
 
@@ -212,6 +215,11 @@ class Faults:
         return "+".join(f"{k}:{v:g}" for k, v in self.active().items()) or "none"
 
 
+def _shown(text: str, limit: int = 40) -> str:
+    """`text` as a message shows a user's input: quoted, cut to `limit` characters."""
+    return repr(text if len(text) <= limit else text[:limit] + "...")
+
+
 def _f(default, help: str, **metadata):
     """A Scenario field: its default and its help, the one text of it that the CLI, the
     sweep and docs/SCENARIO.md show (`hcvae_common.typed`)."""
@@ -318,43 +326,73 @@ class Scenario:
     )
 
     def __post_init__(self):
-        from drake_systems.surfaces import SurfaceSpec
+        """Every field checked; a bad one raises ValueError("<field>: why"), which the
+        CLI shows with the field's flag and a scenario file with the file's name."""
+        from drake_systems.surfaces import SurfaceError, SurfaceSpec
 
-        SurfaceSpec.parse(self.surface)  # raises SurfaceError, a ValueError
+        def fail(field_name: str, why: str):
+            raise ValueError(f"{field_name}: {why}")
+
+        if len(self.char.strip()) != 1 or self.char.strip() != self.char:
+            fail("char", f"{_shown(self.char)} is not one character (several: use text)")
+        try:
+            SurfaceSpec.parse(self.surface)
+        except SurfaceError as e:
+            fail("surface", str(e))
         if len(self.base_pose) != 6 or not all(math.isfinite(v) for v in self.base_pose):
-            raise ValueError(
-                f"the base pose needs 6 finite numbers (x, y, z, roll, pitch, yaw), got {self.base_pose}"
+            fail(
+                "base_pose",
+                f"the base pose needs 6 finite numbers (x, y, z, roll, pitch, yaw), got "
+                f"{self.base_pose}",
             )
         if self.work_piece is not None and (
             len(self.work_piece) != 3 or not all(math.isfinite(v) for v in self.work_piece)
         ):
-            raise ValueError(
-                f"the work piece's centre needs 3 finite numbers, got {self.work_piece}"
+            fail(
+                "work_piece",
+                f"the work piece's centre needs 3 finite numbers, got {self.work_piece}",
             )
         if self.tool is not None:
-            check_tool(self.tool)
+            try:
+                check_tool(self.tool)
+            except ValueError as e:
+                fail("tool", str(e))
         if self.touch_method not in TOUCH_METHODS:
-            raise ValueError(
-                f"unknown touch method {self.touch_method!r}; available: {', '.join(TOUCH_METHODS)}"
+            fail(
+                "touch_method",
+                f"unknown touch method {_shown(self.touch_method)}; available: "
+                + ", ".join(TOUCH_METHODS),
             )
         if self.contact_solver not in CONTACT_SOLVERS:
-            raise ValueError(
-                f"unknown contact solver {self.contact_solver!r}; available: {', '.join(CONTACT_SOLVERS)}"
+            fail(
+                "contact_solver",
+                f"unknown contact solver {_shown(self.contact_solver)}; available: "
+                + ", ".join(CONTACT_SOLVERS),
             )
         lo, hi = HEIGHT_OFFSET_RANGE_MM
         if not (math.isfinite(self.height_offset_mm) and lo <= self.height_offset_mm <= hi):
-            raise ValueError(
+            fail(
+                "height_offset_mm",
                 f"height offset {self.height_offset_mm} mm is outside the accepted range "
-                f"[{lo:g}, {hi:g}] mm"
+                f"[{lo:g}, {hi:g}] mm",
             )
+        if self.seed is not None and not 0 <= self.seed < 2**63:
+            fail("seed", f"{self.seed} is not a seed (a whole number from 0)")
         if not (math.isfinite(self.safety_force_n) and self.safety_force_n > 0):
-            raise ValueError("safety_force_n must be positive")
-        if not (math.isfinite(self.time_step_s) and self.time_step_s > 0):
-            raise ValueError("time_step_s must be positive")
-        if self.text is not None and not self.text.strip():
-            raise ValueError("the text is empty")
+            fail("safety_force_n", f"must be a positive force [N], got {self.safety_force_n}")
+        if not (math.isfinite(self.time_step_s) and 1e-5 <= self.time_step_s <= 0.01):
+            fail("time_step_s", f"must be from 1e-5 to 0.01 s, got {self.time_step_s}")
+        if self.text is not None:
+            if not self.text.strip():
+                fail("text", "the text is empty")
+            if len(self.text) > MAX_TEXT_CHARACTERS:
+                fail(
+                    "text",
+                    f"{len(self.text)} characters, more than any work piece holds (at most "
+                    f"{MAX_TEXT_CHARACTERS}): {_shown(self.text)}",
+                )
         if self.size_mm is not None and not (math.isfinite(self.size_mm) and self.size_mm > 0):
-            raise ValueError(f"the letter size must be positive, got {self.size_mm} mm")
+            fail("size_mm", f"the letter size must be positive, got {self.size_mm} mm")
 
     @property
     def is_text(self) -> bool:

@@ -74,32 +74,32 @@ class SurfaceSpec:
         kind, sep, text = spec.strip().partition(":")
         if kind not in SURFACE_KINDS:
             raise SurfaceError(
-                f"--surface {spec}: unknown surface kind {kind!r}; expected plate, "
+                f"{spec!r}: unknown surface kind {kind!r}; expected plate, "
                 "tilted:DEG, cylinder:RADIUS_M or mesh:PATH.obj"
             )
         if kind == "plate":
             if sep:
-                raise SurfaceError(f"--surface {spec}: plate takes no value")
+                raise SurfaceError(f"{spec!r}: plate takes no value")
             return cls("plate")
         if not text:
-            raise SurfaceError(f"--surface {spec}: {kind} needs a value after ':'")
+            raise SurfaceError(f"{spec!r}: {kind} needs a value after ':'")
         if kind == "mesh":
             path = Path(text).expanduser()
             if path.suffix.lower() != ".obj":
-                raise SurfaceError(f"--surface {spec}: a mesh work piece is an .obj file")
+                raise SurfaceError(f"{spec!r}: a mesh work piece is an .obj file")
             if not path.is_file():
-                raise SurfaceError(f"--surface {spec}: no such file {path}")
+                raise SurfaceError(f"{spec!r}: no such file {path}")
             return cls("mesh", str(path))
         try:
             value = float(text)
         except ValueError:
-            raise SurfaceError(f"--surface {spec}: {text!r} is not a number") from None
+            raise SurfaceError(f"{spec!r}: {text!r} is not a number") from None
         if kind == "tilted" and not (math.isfinite(value) and abs(value) <= MAX_TILT_DEG):
             raise SurfaceError(
-                f"--surface {spec}: the tilt must be within +-{MAX_TILT_DEG:g} degrees"
+                f"{spec!r}: the tilt must be within +-{MAX_TILT_DEG:g} degrees"
             )
         if kind == "cylinder" and not (math.isfinite(value) and value > 0):
-            raise SurfaceError(f"--surface {spec}: the radius must be positive, got {text}")
+            raise SurfaceError(f"{spec!r}: the radius must be positive, got {text}")
         return cls(kind, value)
 
     @property
@@ -312,6 +312,14 @@ def _load_mesh(path: Path):
         raise SurfaceError(f"--surface mesh:{path}: cannot read it ({e})") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise SurfaceError(f"--surface mesh:{path}: no triangles in it")
+    # Drake's compliant contact fills the mesh's convex hull: a work piece must enclose a
+    # volume (a single triangle or a flat sheet has none, and no hull to press into)
+    extent = mesh.bounds[1] - mesh.bounds[0]
+    if len(mesh.vertices) < 4 or extent.min() <= 1e-6 * max(extent.max(), 1e-12):
+        raise SurfaceError(
+            f"--surface mesh:{path}: the mesh is flat ({len(mesh.faces)} triangles, "
+            f"{extent.min() * 1e3:.3g} mm thick): a work piece must enclose a volume"
+        )
     centre = mesh.bounds.mean(axis=0)
     top = _HeightField(mesh, RigidTransform([-centre[0], -centre[1], 0.0]))
     p, R = top.at(np.zeros((1, 2)), str(path))

@@ -49,7 +49,7 @@ from hcvae.training import (
     train_stroke_order,
     train_touch,
 )
-from hcvae_common.atomic import atomic_write_text
+from hcvae_common.atomic import atomic_write_text, check_writable_dir
 from hcvae_common.figures import save_figure
 
 
@@ -491,13 +491,9 @@ def train_models(
     _check_training_args(
         schedule, workers, threads, method, steps, tool, touch_schedule, touch_config
     )
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    if not os.access(out_dir, os.W_OK):
-        raise PermissionError(f"{out_dir}: not writable")
+    out_dir = check_writable_dir(out_dir)  # nothing is made before the data is read
     t0 = time.perf_counter()
-    stage = Path(tempfile.mkdtemp(prefix=".training-", suffix=".partial", dir=out_dir))
-    with _removed_after(stage), tempfile.TemporaryDirectory(prefix="hcvae-demos-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="hcvae-demos-") as tmp, contextlib.ExitStack() as stack:
         shipped_recipe = data_dir is None and schedule == "fast"
         if data_dir is None:
             data_dir = write_dataset(tmp, seed=seed)
@@ -505,7 +501,6 @@ def train_models(
         else:
             label = str(Path(data_dir).resolve())
         common = dict(
-            out_dir=stage,
             schedule=schedule,
             seed=seed,
             data_label=label,
@@ -516,6 +511,12 @@ def train_models(
         jobs, data_warnings = _training_jobs(
             data_dir, models, tool, on_warning, common, shipped_recipe, touch_schedule, touch_config
         )
+        # the models train into a staging folder in out_dir, moved in at the end
+        out_dir.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=".training-", suffix=".partial", dir=out_dir))
+        stack.enter_context(_removed_after(stage))
+        for job in jobs:
+            job["out_dir"] = stage
         if on_warning is not None and method == "cvae" and any(j["group"] == "touch" for j in jobs):
             _warn_without_bf16(schedule, touch_schedule, on_warning)
         workers = default_workers(len(jobs)) if workers is None else min(workers, len(jobs))

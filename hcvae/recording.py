@@ -99,6 +99,10 @@ def load_recording(path: str | os.PathLike) -> Recording:
             text = f.read()
     except OSError as e:
         raise RecordingError(f"{path}: cannot read: {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        raise RecordingError(
+            f"{path}: not a text CSV file (byte {e.start} is not UTF-8 text)"
+        ) from None
     reader = csv.reader(io.StringIO(text))
     header = next(reader, None)
     if header is None or not any(h.strip() for h in header):

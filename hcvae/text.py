@@ -43,14 +43,22 @@ class Placement:
     offset: np.ndarray
 
 
-def _lines(text: str) -> list[list[tuple[int, str]]]:
-    """The text's words as (index, char) runs, in order."""
+def _shown(text: str, limit: int = 40) -> str:
+    """A user's text as a message quotes it: cut to `limit` characters."""
+    return repr(text if len(text) <= limit else text[:limit] + "...")
+
+
+def _lines(text: str) -> list[list[tuple[int, str]] | None]:
+    """The text's words as (index, char) runs, in order; None where a newline starts a
+    new line."""
     words, word = [], []
     for i, c in enumerate(text):
         if c.isspace():
             if word:
                 words.append(word)
             word = []
+            if c == "\n":
+                words.append(None)
         else:
             word.append((i, c))
     if word:
@@ -86,7 +94,7 @@ def layout(
         fits = largest_size(text, boxes, half_extent_m)
         if fits < MIN_SIZE_M:
             raise TextError(
-                f"the text {text!r} fits the work piece only in letters up to "
+                f"the text {_shown(text)} fits the work piece only in letters up to "
                 f"{np.floor(fits * 1e4) / 10:g} mm high, under the {MIN_SIZE_M * 1e3:g} mm "
                 "a touch can write"
             )
@@ -95,7 +103,7 @@ def layout(
     if placements is None:
         fits = largest_size(text, boxes, half_extent_m)
         raise TextError(
-            f"the text {text!r} does not fit the work piece at {size_m * 1e3:g} mm letter "
+            f"the text {_shown(text)} does not fit the work piece at {size_m * 1e3:g} mm letter "
             f"height; it fits at up to {np.floor(fits * 1e4) / 10:g} mm (--size-mm)"
         )
     return placements
@@ -131,7 +139,14 @@ def _try_layout(text, boxes, size_m, half, whole_words: bool = False) -> list[Pl
         return sum(width[c] for _, c, _ in row) + joins
 
     rows: list[list[tuple[int, str, bool]]] = [[]]
-    for word in _lines(text):
+    words = _lines(text)
+    while words and words[-1] is None:  # newlines after the last word add no line
+        words.pop()
+    for k, word in enumerate(words):
+        if word is None:  # a newline: the next word starts a line (two: a blank line)
+            if any(w is not None for w in words[:k]):  # none before the first word
+                rows.append([])
+            continue
         items = [(i, c, k == 0) for k, (i, c) in enumerate(word)]
         if rows[-1] and row_width(rows[-1] + items) > 2 * half[0]:
             rows.append([])  # the word starts the next line

@@ -18,6 +18,7 @@ crashes is recorded with its reason and the sweep goes on.
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import io
 import itertools
@@ -36,12 +37,13 @@ from tqdm import tqdm
 
 from drake_systems.scenario import Faults, Scenario
 from hcvae_common.atomic import atomic_write_text
-from hcvae_common.typed import dump_yaml, flag_fields, from_data
+from hcvae_common.typed import dump_yaml, flag_fields, flag_names, from_data
 from hcvae_common.typed import value_of as typed_value
 
 # The grid's axes, in the order of the results' columns: every Scenario field a flag can
 # set, and "fault" (a label of `Faults`: "none", or NAME:VALUE joined by "+")
 AXES = (*(f.name for f in flag_fields(Scenario)), "fault")
+_FLAGS = flag_names(Scenario)  # an axis's flag, what a refusal names
 METRICS = (
     "completed",
     "failure",
@@ -57,6 +59,8 @@ METRICS = (
     "wall_time_s",
 )
 HEATMAP_METRICS = ("force_rmse_n", "mark_completeness")
+TABLE_PERIOD_S = 2.0  # results.csv is rewritten as runs finish, at most this often
+MAX_RUNS = 10_000  # a grid over this many runs is refused unless asked for
 # The fields a plan resolves from files and the cell: `Grid.check` plans one row for each
 # combination of them (a row whose own latents or offset take the arm out of reach fails
 # when it runs, and is recorded so)
@@ -96,9 +100,8 @@ class Grid:
             if axis == "fault":
                 values[axis] = tuple(str(v) for v in items)
             else:
-                values[axis] = tuple(
-                    typed_value(hints[axis], v, f"grid axis {axis}") for v in items
-                )
+                where = f"{_FLAGS[axis]} (grid axis {axis})"
+                values[axis] = tuple(typed_value(hints[axis], v, where) for v in items)
         return cls(values=values, base=base if base is not None else Scenario())
 
     @classmethod
@@ -135,27 +138,34 @@ class Grid:
     def varying(self) -> list[str]:
         return [a for a in AXES if len(self.axis(a)) > 1]
 
-    def check(self) -> None:
-        """Raises ValueError, before anything runs, for any row whose scenario is
-        invalid (an offset out of range, a bad fault or tool), and for any combination
+    def check(self, max_runs: int | None = None) -> None:
+        """Raises ValueError, before anything runs: for a grid of more than `max_runs`
+        rows, for any axis value the scenario refuses (an offset out of range, a bad
+        fault or tool; each value checked once, not each row), and for any combination
         of the models and the cell that cannot be planned (`make_plan`: a letter, touch
         or touch method with no model, a touch with no known tool, an arm or surface
         that cannot be used, a work piece out of reach)."""
         from drake_systems.plan import make_plan
 
-        planned = set()
-        for row in self.rows():
-            scenario = scenario_of(row, self.base)
-            key = tuple(str(row[a]) for a in _PLANNED)
-            if key not in planned:
-                make_plan(scenario)
-                planned.add(key)
+        if max_runs is not None and self.size() > max_runs:
+            raise ValueError(
+                f"the grid has {self.size():,} runs, over --max-runs {max_runs:,} "
+                "(give a larger --max-runs to run it)"
+            )
+        for axis in AXES:
+            for value in self.axis(axis):
+                scenario_of({axis: value}, self.base)
+        planned = [a for a in _PLANNED if a in AXES]
+        for combo in itertools.product(*(self.axis(a) for a in planned)):
+            make_plan(scenario_of(dict(zip(planned, combo, strict=True)), self.base))
 
 
 def scenario_of(row: dict, base: Scenario | None = None) -> Scenario:
     """The Scenario of one grid row over `base` (None: the defaults)."""
     fields = {k: v for k, v in row.items() if k in AXES and k != "fault"}
-    scenario = from_data(Scenario, fields, defaults=base if base is not None else Scenario())
+    scenario = from_data(
+        Scenario, fields, defaults=base if base is not None else Scenario(), names=_FLAGS
+    )
     if "fault" in row:
         scenario = replace(scenario, faults=Faults.parse(str(row["fault"]).split("+")))
     return scenario
@@ -164,30 +174,49 @@ def scenario_of(row: dict, base: Scenario | None = None) -> Scenario:
 def run_id(row: dict, base: Scenario | None = None) -> str:
     """A readable, file-safe name that identifies a grid row over `base`: the letter or
     text and the touch, each axis whose value is not the default, and a hash of the whole
-    scenario (so that rows differing only in what the name shortens stay apart)."""
-    scenario = scenario_of(row, base)
-    defaults = Scenario()
-    parts = [scenario.label, scenario.touch]
+    row and base (so that rows differing only in what the name shortens stay apart).
+    Made from the row's values alone, without building its scenario: a grid's names are
+    listed before anything runs."""
+    base = base if base is not None else Scenario()
+    parts = [_label(row.get("text") or row["char"]), str(row["touch"])]
     for axis in AXES:
-        if axis in ("char", "text", "touch", "fault"):
+        if axis in ("char", "text", "touch") or row[axis] == _DEFAULT_ROW[axis]:
             continue
-        value = getattr(scenario, axis)
-        if value != getattr(defaults, axis):
-            if isinstance(value, bool):
-                parts.append(f"{axis}={'on' if value else 'off'}")
-            elif isinstance(value, str) and value.startswith("mesh:"):
-                parts.append(f"{axis}=mesh={Path(value[5:]).stem}")
-            elif isinstance(value, str) and os.sep in value:
-                parts.append(f"{axis}={Path(value).stem}")
-            else:
-                parts.append(
-                    f"{axis}={value if not isinstance(value, tuple) else ','.join(map(str, value))}"
-                )
-    if scenario.faults.active():
-        parts.append(scenario.faults.label())
-    digest = hashlib.sha1(dump_yaml(scenario).encode()).hexdigest()[:8]
+        value = row[axis]
+        if isinstance(value, bool):
+            parts.append(f"{axis}={'on' if value else 'off'}")
+        elif isinstance(value, str) and value.startswith("mesh:"):
+            parts.append(f"{axis}=mesh={Path(value[5:]).stem}")
+        elif isinstance(value, str) and os.sep in value:
+            parts.append(f"{axis}={Path(value).stem}")
+        elif isinstance(value, tuple):
+            parts.append(f"{axis}={','.join(map(str, value))}")
+        elif axis == "fault":
+            parts.append(str(value))
+        else:
+            parts.append(f"{axis}={value}")
+    digest = hashlib.sha1(
+        (json.dumps(row, sort_keys=True, default=str) + _base_text(base)).encode()
+    ).hexdigest()[:8]
     name = re.sub(r"[^A-Za-z0-9.,+=_-]", "_", "_".join(parts).replace(":", "="))
     return f"{name[:150]}_{digest}"
+
+
+def _label(text: str) -> str:
+    return "_".join(str(text).split())[:40]
+
+
+@functools.lru_cache(maxsize=8)
+def _base_text(base: Scenario) -> str:
+    """The base scenario's YAML but its faults (a row's own), made once per base: it
+    names every run of its grid."""
+    return dump_yaml(replace(base, faults=Faults()))
+
+
+_DEFAULT_ROW = {
+    **{f.name: getattr(Scenario(), f.name) for f in flag_fields(Scenario)},
+    "fault": "none",
+}
 
 
 def run_one(row: dict, base: Scenario | None = None) -> dict:
@@ -209,6 +238,24 @@ def run_one(row: dict, base: Scenario | None = None) -> dict:
     out["warnings"] = " | ".join(summary.get("warnings", []) or [])
     out["run_wall_s"] = time.perf_counter() - t0
     return out
+
+
+def check_ray_address(address: str, timeout_s: float = 5.0) -> None:
+    """Raises ValueError within `timeout_s` where nothing listens at `address`
+    (``host:port`` or ``ray://host:port``): Ray's own connect retries for minutes."""
+    import socket
+
+    target = address.removeprefix("ray://")
+    host, sep, port = target.rpartition(":")
+    if not sep or not port.isdigit():
+        raise ValueError(f"--address {address}: expected HOST:PORT or ray://HOST:PORT")
+    try:
+        with socket.create_connection((host or "127.0.0.1", int(port)), timeout=timeout_s):
+            pass
+    except OSError as e:
+        raise ValueError(
+            f"--address {address}: no Ray cluster answers there ({e.strerror or e})"
+        ) from None
 
 
 def _run_item(item: tuple[dict, Scenario]) -> dict:
@@ -273,10 +320,18 @@ def run_sweep(
     address: str | None = None,
     num_cpus: int | None = None,
     progress: bool = True,
+    max_runs: int | None = None,
 ) -> SweepResult:
-    """Runs every row of `grid` not already in ``out_dir/runs/``; writes results.csv and
-    the heat maps (module docstring)."""
-    grid.check()
+    """Runs every row of `grid` not already in ``out_dir/runs/``; writes results.csv (as
+    runs finish, a whole table each time) and the heat maps (module docstring).
+
+    Raises:
+        ValueError: a grid over `max_runs`, a bad grid (`Grid.check`), or an `address`
+            where no Ray cluster answers (found within seconds, before anything runs).
+    """
+    grid.check(max_runs)
+    if address:
+        check_ray_address(address)
     out = Path(out_dir)
     runs = out / "runs"
     runs.mkdir(parents=True, exist_ok=True)
@@ -296,8 +351,16 @@ def run_sweep(
     )
     atomic_write_text(out / "base_scenario.yaml", dump_yaml(grid.base))
 
+    table = {rid: done[rid] for rid in ids if rid in done}
+    last_write = [0.0]
+
     def keep(k: int, result: dict) -> None:
-        atomic_write_text(runs / f"{ids[todo[k]]}.json", json.dumps(result, indent=2) + "\n")
+        rid = ids[todo[k]]
+        atomic_write_text(runs / f"{rid}.json", json.dumps(result, indent=2) + "\n")
+        table[rid] = result
+        if time.perf_counter() - last_write[0] > TABLE_PERIOD_S:  # a whole table each time
+            write_table((table[r] for r in ids if r in table), out / "results.csv")
+            last_write[0] = time.perf_counter()
 
     t0 = time.perf_counter()
     if todo:

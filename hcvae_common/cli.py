@@ -3,6 +3,7 @@ code 2, never a traceback."""
 
 from __future__ import annotations
 
+import argparse
 import logging
 import sys
 from collections.abc import Callable
@@ -20,6 +21,21 @@ USER_ERRORS: tuple[type[BaseException], ...] = (
 
 class UsageError(Exception):
     """A user's mistake found by a tool."""
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse's parser whose errors (an unknown flag, a value of the wrong type) are one
+    line and exit 2, as every other refusal of the tools is; the usage is --help's."""
+
+    def error(self, message: str):
+        self.exit(2, f"error: {message} (see {self.prog} --help)\n")
+
+    def _get_values(self, action, arg_strings):
+        # argparse drops a value of "--" (its end-of-options marker) and hands the
+        # option an empty list, whatever its type: a value is asked for instead
+        if action.option_strings and action.nargs is None and arg_strings == ["--"]:
+            self.error(f"argument {'/'.join(action.option_strings)}: expected a value, got '--'")
+        return super()._get_values(action, arg_strings)
 
 
 class _DropMessage(logging.Filter):

@@ -139,6 +139,11 @@ def from_data(cls, data, *, defaults=None, where: str = "", names: dict | None =
     except ConfigError:
         raise
     except (TypeError, ValueError) as e:
+        # a config's own check says "<field>: why": shown with the field's flag, or its
+        # place in a file
+        head, sep, why = str(e).partition(": ")
+        if sep and head in field_names:
+            raise ConfigError(f"{(names or {}).get(head, prefix + head)}: {why}") from None
         raise ConfigError(f"{where + ': ' if where else ''}{e}") from None
 
 

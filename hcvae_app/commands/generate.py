@@ -12,9 +12,11 @@ import argparse
 import sys
 from pathlib import Path
 
+from hcvae_common.cli import ArgumentParser
+
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--char", default="A")

@@ -25,7 +25,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from hcvae_common.cli import UsageError, run_cli
+from hcvae_common.cli import ArgumentParser, UsageError, run_cli
 
 
 def _columns(text: str) -> tuple[tuple[str, str], ...]:
@@ -49,11 +49,11 @@ def _normal(text: str) -> tuple[float, float, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     sub = parser.add_subparsers(dest="source", required=True, metavar="{tablet,robot}")
-    common = argparse.ArgumentParser(add_help=False)
+    common = ArgumentParser(add_help=False)
     common.add_argument("inputs", nargs="+", help="CSV files, or folders of them")
     common.add_argument("--out", type=Path, required=True, help="folder for the recordings")
     common.add_argument("--tool", default=None, help="pen or grinder: the tool demonstrated with")

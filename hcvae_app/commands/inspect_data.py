@@ -19,11 +19,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from hcvae_common.cli import UsageError, run_cli
+from hcvae_common.cli import ArgumentParser, UsageError, run_cli
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("data", type=Path, help="a data folder, or one model's folder in it")

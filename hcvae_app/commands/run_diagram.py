@@ -25,11 +25,11 @@ import sys
 from pathlib import Path
 
 from hcvae_app.scenario_cli import add_scenario_arguments, scenario_from_args
-from hcvae_common.cli import run_cli
+from hcvae_common.cli import ArgumentParser, run_cli
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     add_scenario_arguments(parser)

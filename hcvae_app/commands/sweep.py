@@ -22,7 +22,7 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
-from hcvae_common.cli import run_cli
+from hcvae_common.cli import ArgumentParser, run_cli
 
 # The axes whose values may hold commas: one value per flag, the flag repeated
 _ONE_VALUE_PER_FLAG = ("text", "surface", "model_dir", "fault", "base_pose", "work_piece")
@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     from drake_systems.scenario import Scenario
     from hcvae_common.typed import flag_names
 
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--grid", type=Path, default=None, help="a YAML or JSON grid file")
@@ -73,14 +73,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, required=True, help="the sweep's folder")
     parser.add_argument("--address", default=None, help="join this Ray cluster (default: local)")
     parser.add_argument("--cpus", type=int, default=None, help="local Ray workers (default: cores)")
+    parser.add_argument(
+        "--max-runs",
+        type=int,
+        default=None,
+        help="refuse a grid of more runs than this (default: 10000)",
+    )
     args = parser.parse_args(argv)
     return run_cli(lambda: run(args))
 
 
 def run(args: argparse.Namespace) -> None:
     from drake_systems.scenario import Scenario
-    from hcvae_app.sweep import AXES, Grid, run_sweep
-    from hcvae_common.typed import load_yaml_file, load_yaml_text
+    from hcvae_app.sweep import AXES, MAX_RUNS, Grid, run_sweep
+    from hcvae_common.typed import flag_names, load_yaml_file, load_yaml_text
 
     base = Scenario()
     if args.scenario is not None:
@@ -91,18 +97,30 @@ def run(args: argparse.Namespace) -> None:
     if args.grid is not None:
         grid = Grid.from_file(args.grid, base)
         data = {a: list(v) for a, v in grid.values.items()}
+    flags = {**flag_names(Scenario), "fault": "--fault"}
     for axis in AXES:
         given = getattr(args, axis, None)
         if given is None:
             continue
+        if not all(isinstance(t, str) and t.strip() for t in given):  # e.g. --seed=--
+            raise ValueError(f"{flags[axis]}: give a value")
         if axis in _ONE_VALUE_PER_FLAG:
             data[axis] = given
         else:
             data[axis] = [v.strip() for text in given for v in text.split(",") if v.strip()]
-    if args.cpus is not None and args.cpus < 1:
-        raise ValueError("--cpus must be at least 1")
+    if args.cpus is not None and not 1 <= args.cpus <= 1024:
+        raise ValueError(f"--cpus: expected 1 to 1024 workers, got {args.cpus}")
+    max_runs = MAX_RUNS if args.max_runs is None else args.max_runs
+    if max_runs < 1:
+        raise ValueError(f"--max-runs: expected at least 1, got {max_runs}")
     grid = Grid.from_mapping(data, base)
-    result = run_sweep(grid, args.out, address=args.address, num_cpus=args.cpus)
+    varying = grid.varying()
+    print(
+        f"the grid: {grid.size():,} runs"
+        + (f" over {', '.join(f'{a} ({len(grid.axis(a))})' for a in varying)}" if varying else ""),
+        flush=True,
+    )
+    result = run_sweep(grid, args.out, address=args.address, num_cpus=args.cpus, max_runs=max_runs)
     failed = [r for r in result.rows if not r.get("completed")]
     print(
         f"{len(result.rows)} runs ({result.ran} run now, {result.skipped} already done) in "

@@ -29,7 +29,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from hcvae_common.cli import run_cli
+from hcvae_common.cli import ArgumentParser, run_cli
 
 _TARGET_NAMES = {
     "position_m": "held-out position",
@@ -72,7 +72,7 @@ def report_targets(models: list[dict]) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument(
