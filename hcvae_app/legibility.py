@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -46,7 +47,6 @@ SHIFTS_M = (-0.0015, 0.0, 0.0015)
 # larger one cuts the bowls of 'B' and 'D')
 CENTRELINE_RADIUS = 0.1
 MIN_NEIGHBOURS = 6  # fewer than this within the radius: too few for the quadratic's fit
-MAX_NEIGHBOUR_ROWS = 200_000  # (point, neighbour) pairs fitted at once
 # legible: the glyph written is read, and its distance is at most this fraction of the
 # runner-up's
 LEGIBLE_RATIO = 0.85
@@ -102,53 +102,72 @@ def centreline(points: np.ndarray, radius_m: float) -> np.ndarray:
     move it further than `radius_m`, stays where it is.
     Written here because no library at hand has it: scipy has none, and a skeleton
     (scikit-image) thins a filled shape, while a swinging pen's mark is a thin zig-zag
-    whose skeleton is the zig-zag itself.
+    whose skeleton is the zig-zag itself. The neighbours come from scipy's k-d tree, the
+    fit per point is one compiled loop (`_onto_local_quadratics`): written with numpy the
+    padded (point, neighbour) arrays cost most of a run's legibility reading.
     """
     points = np.asarray(points, dtype=float)
     if len(points) < MIN_NEIGHBOURS:
         return points.copy()
     tree = cKDTree(points)
-    counts = tree.query_ball_point(points, radius_m, return_length=True)
-    # in blocks of points with about as many neighbours each (sorted by their count), so
-    # that each block's arrays are padded to its own largest count, not the mark's, and
-    # a wide grinder's mark (thousands of marks, hundreds of neighbours each) stays
-    # within tens of MB
-    order = np.argsort(counts, kind="stable")
-    out = np.empty_like(points)
-    i = 0
-    while i < len(order):
-        k = int(counts[order[min(i + 511, len(order) - 1)]])
-        block = order[i : i + max(1, min(512, MAX_NEIGHBOUR_ROWS // max(k, 1)))]
-        k = int(counts[block].max())
-        out[block] = _onto_local_quadratic(points, points[block], tree, k, radius_m)
-        i += len(block)
+    pairs = tree.sparse_distance_matrix(tree, radius_m, output_type="ndarray")
+    pairs = pairs[pairs["v"] < radius_m]  # within the radius (the point itself included)
+    order = np.argsort(pairs["i"], kind="stable")
+    neighbours = np.ascontiguousarray(pairs["j"][order], dtype=np.int64)
+    start = np.searchsorted(pairs["i"][order], np.arange(len(points) + 1))
+    return _onto_local_quadratics(points, start.astype(np.int64), neighbours, radius_m)
+
+
+@numba.njit(cache=True)
+def _onto_local_quadratics(points, start, neighbours, radius_m):
+    """`centreline`'s fit for every point: its neighbours are
+    ``neighbours[start[i]:start[i + 1]]``; coordinates about the point in units of the
+    radius, the frame of their principal direction, the quadratic across it by least
+    squares, the point moved onto it (kept where it has too few neighbours or would move
+    further than the radius)."""
+    out = points.copy()
+    for i in range(points.shape[0]):
+        a, b = start[i], start[i + 1]
+        count = b - a
+        if count < MIN_NEIGHBOURS:
+            continue
+        qx = (points[neighbours[a:b], 0] - points[i, 0]) / radius_m
+        qy = (points[neighbours[a:b], 1] - points[i, 1]) / radius_m
+        cx, cy = qx.mean(), qy.mean()
+        dx, dy = qx - cx, qy - cy
+        sxx, sxy, syy = np.sum(dx * dx), np.sum(dx * dy), np.sum(dy * dy)
+        # the principal direction of the 2 x 2 scatter (its larger eigenvalue's vector)
+        half = 0.5 * (sxx - syy)
+        big = 0.5 * (sxx + syy) + np.sqrt(half * half + sxy * sxy)
+        if sxy != 0.0:
+            ux, uy = big - syy, sxy
+        elif sxx >= syy:
+            ux, uy = 1.0, 0.0
+        else:
+            ux, uy = 0.0, 1.0
+        norm = np.sqrt(ux * ux + uy * uy)
+        ux, uy = ux / norm, uy / norm
+        t = dx * ux + dy * uy  # along
+        y = -dx * uy + dy * ux  # across
+        normal = np.zeros((3, 3))
+        rhs = np.zeros(3)
+        for k in range(count):
+            basis = (1.0, t[k], t[k] * t[k])
+            for r in range(3):
+                rhs[r] += basis[r] * y[k]
+                for c in range(3):
+                    normal[r, c] += basis[r] * basis[c]
+        for r in range(3):
+            normal[r, r] += 1e-9
+        coef = np.linalg.solve(normal, rhs)
+        t0 = -(cx * ux + cy * uy)  # the point itself is at q = 0
+        y0 = coef[0] + coef[1] * t0 + coef[2] * t0 * t0
+        sx = radius_m * (cx + t0 * ux - y0 * uy)
+        sy = radius_m * (cy + t0 * uy + y0 * ux)
+        if sx * sx + sy * sy <= radius_m * radius_m:  # strokes are not moved
+            out[i, 0] = points[i, 0] + sx
+            out[i, 1] = points[i, 1] + sy
     return out
-
-
-def _onto_local_quadratic(points, query, tree, k, radius_m) -> np.ndarray:
-    """`centreline` for the points `query` (a block of `points`, whose tree is `tree`,
-    with at most `k` neighbours within `radius_m`)."""
-    dist, idx = tree.query(query, k=k, distance_upper_bound=radius_m)
-    dist, idx = dist.reshape(len(query), k), idx.reshape(len(query), k)
-    w = np.isfinite(dist).astype(float)  # (Q, k): which of the k are neighbours
-    count = w.sum(axis=1)
-    q = (points[np.where(w > 0, idx, 0)] - query[:, None]) / radius_m  # about the point
-    centre = (q * w[..., None]).sum(axis=1) / count[:, None]
-    d = (q - centre[:, None]) * w[..., None]
-    _, vectors = np.linalg.eigh(np.einsum("pki,pkj->pij", d, d))
-    along, across = vectors[..., 1], vectors[..., 0]  # the larger eigenvalue's last
-    t = np.einsum("pki,pi->pk", q - centre[:, None], along)
-    y = np.einsum("pki,pi->pk", q - centre[:, None], across)
-    basis = np.stack([np.ones_like(t), t, t * t], axis=-1) * w[..., None]
-    normal = np.einsum("pki,pkj->pij", basis, basis) + 1e-9 * np.eye(3)
-    coef = np.linalg.solve(normal, np.einsum("pki,pk->pi", basis, y)[..., None])[..., 0]
-    t0 = -np.einsum("pi,pi->p", centre, along)  # the point itself is at q = 0
-    y0 = coef[:, 0] + coef[:, 1] * t0 + coef[:, 2] * t0 * t0
-    step = radius_m * (centre + t0[:, None] * along + y0[:, None] * across)
-    # no point moves further than the radius, so that strokes are not moved: a missing
-    # one stays missing, an extra one stays where it was drawn
-    keep = (count < MIN_NEIGHBOURS) | (np.linalg.norm(step, axis=1) > radius_m)
-    return np.where(keep[:, None], query, query + step)
 
 
 def read_glyph(

@@ -227,13 +227,45 @@ def test_the_centre_line_of_a_zigzag_is_its_line_and_a_curve_keeps_its_bend():
     assert np.array_equal(centreline(few, 2.5e-3), few)
 
 
-def test_the_centre_line_is_the_same_fitted_in_blocks(monkeypatch):
-    from hcvae_app import legibility
+def _centreline_by_numpy(points, radius_m):
+    """The moving-least-squares centre-line written with numpy on padded neighbour
+    arrays: the reference `centreline`'s compiled loop is held to."""
+    from scipy.spatial import cKDTree
 
-    marks = _swinging_marks("B", 0.025, 2e-3)
-    whole = centreline(marks, 2.5e-3)
-    monkeypatch.setattr(legibility, "MAX_NEIGHBOUR_ROWS", 1000)  # blocks of a few points
-    assert np.allclose(centreline(marks, 2.5e-3), whole, rtol=0, atol=1e-12)
+    from hcvae_app.legibility import MIN_NEIGHBOURS
+
+    tree = cKDTree(points)
+    k = int(tree.query_ball_point(points, radius_m, return_length=True).max())
+    dist, idx = tree.query(points, k=k, distance_upper_bound=radius_m)
+    w = np.isfinite(dist).astype(float)
+    count = w.sum(axis=1)
+    q = (points[np.where(w > 0, idx, 0)] - points[:, None]) / radius_m
+    centre = (q * w[..., None]).sum(axis=1) / count[:, None]
+    d = (q - centre[:, None]) * w[..., None]
+    _, vectors = np.linalg.eigh(np.einsum("pki,pkj->pij", d, d))
+    along, across = vectors[..., 1], vectors[..., 0]
+    t = np.einsum("pki,pi->pk", q - centre[:, None], along)
+    y = np.einsum("pki,pi->pk", q - centre[:, None], across)
+    basis = np.stack([np.ones_like(t), t, t * t], axis=-1) * w[..., None]
+    normal = np.einsum("pki,pkj->pij", basis, basis) + 1e-9 * np.eye(3)
+    coef = np.linalg.solve(normal, np.einsum("pki,pk->pi", basis, y)[..., None])[..., 0]
+    t0 = -np.einsum("pi,pi->p", centre, along)
+    y0 = coef[:, 0] + coef[:, 1] * t0 + coef[:, 2] * t0 * t0
+    step = radius_m * (centre + t0[:, None] * along + y0[:, None] * across)
+    keep = (count < MIN_NEIGHBOURS) | (np.linalg.norm(step, axis=1) > radius_m)
+    return np.where(keep[:, None], points, points + step)
+
+
+@pytest.mark.parametrize("char", ["B", "8", "W"])
+def test_the_centre_line_is_the_moving_least_squares_fit(char):
+    """The compiled fit moves each mark where the numpy reference does, to 1e-12 m, but
+    for a handful of a glyph's thousands that sit at the edge of a decision (a neighbour
+    at the radius, a move of about the radius), which differ by under 0.1 mm."""
+    marks = _swinging_marks(char, 0.025, 2e-3)
+    ours, reference = centreline(marks, 2.5e-3), _centreline_by_numpy(marks, 2.5e-3)
+    off = np.linalg.norm(ours - reference, axis=1)
+    assert np.sum(off > 1e-12) <= 0.005 * len(marks), np.sum(off > 1e-12)
+    assert off.max() < 1e-4
 
 
 @pytest.mark.parametrize("char", ["H", "B", "8", "M"])
