@@ -142,15 +142,36 @@ def read_columns(
     return data, np.asarray(numbers)
 
 
-def _check_time(path: str, t: np.ndarray, numbers: np.ndarray, column: str) -> float:
-    """Checks that time increases; returns the median period [s]."""
+def _clean_clock(path: str, t: np.ndarray, raw: np.ndarray, numbers: np.ndarray, column: str):
+    """A device's clock as real ones run: samples that share a timestamp (a millisecond
+    clock repeats itself) merged into their mean; a clock that runs backwards (a restart)
+    refused at its row, never reordered. Returns (t, raw, numbers, the median period [s],
+    what was repaired). Mixed periods and dropped samples are the resampling's
+    (`_resample`)."""
     dt = np.diff(t)
-    bad = np.flatnonzero(dt <= 0)
-    if bad.size:
-        k = int(bad[0]) + 1
+    back = np.flatnonzero(dt < 0)
+    if back.size:
+        k = int(back[0]) + 1
         raise _fail(
-            path, f"time does not increase ({t[k - 1]:g} then {t[k]:g})", numbers[k], column
+            path,
+            f"time does not increase ({t[k - 1]:g} then {t[k]:g}): the clock restarts or runs "
+            "backwards here; split the file at this row",
+            numbers[k],
+            column,
         )
+    repaired = {}
+    same = np.flatnonzero(dt == 0)
+    if same.size:
+        first = np.r_[0, np.flatnonzero(dt > 0) + 1]  # the first row of each distinct time
+        groups = np.cumsum(np.r_[1, dt > 0]) - 1
+        counts = np.bincount(groups)
+        raw = np.stack([np.bincount(groups, weights=c) / counts for c in raw.T], axis=1)
+        t, numbers = t[first], np.asarray(numbers)[first]
+        repaired["repeated_timestamps_merged"] = int(same.size)
+    if len(t) < 2:
+        raise _fail(path, "fewer than two distinct times", column=column)
+    t_unique = t
+    dt = np.diff(t_unique)
     period = float(np.median(dt))
     lo, hi = PERIOD_RANGE_S
     if not lo <= period <= hi:
@@ -159,7 +180,24 @@ def _check_time(path: str, t: np.ndarray, numbers: np.ndarray, column: str) -> f
             f"median sample period {period:g} s is implausible (expected {lo:g} to {hi:g} s): "
             "is the time unit right (--time-unit)?",
         )
-    return period
+    fast, slow = np.percentile(dt, [10, 90])
+    if slow > 1.5 * fast:
+        repaired["mixed_periods_s"] = [float(fast), float(slow)]
+    return t_unique, raw, numbers, period, repaired
+
+
+def _clock_notes(repaired: dict) -> list[str]:
+    """The data report's lines of what `_clean_clock` repaired."""
+    notes = []
+    if "repeated_timestamps_merged" in repaired:
+        notes.append(
+            f"{repaired['repeated_timestamps_merged']} samples shared a timestamp with the one "
+            "before (a coarse clock) and were merged into their mean"
+        )
+    if "mixed_periods_s" in repaired:
+        fast, slow = (p * 1e3 for p in repaired["mixed_periods_s"])
+        notes.append(f"the clock mixes steps of about {fast:.3g} and {slow:.3g} ms: resampled")
+    return notes
 
 
 def _resample(t: np.ndarray, values: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
@@ -169,7 +207,9 @@ def _resample(t: np.ndarray, values: np.ndarray, period: float) -> tuple[np.ndar
     grid = t[0] + np.arange(n) * period
     out = np.stack([np.interp(grid, t, values[:, c]) for c in range(values.shape[1])], axis=1)
     dt = np.diff(t)
-    gaps = np.flatnonzero(dt > GAP_PERIODS * np.median(dt))
+    # a gap is a pause longer than a few of the slower periods: a clock that mixes 1 and
+    # 5 ms steps drops no samples at its 5 ms ones
+    gaps = np.flatnonzero(dt > GAP_PERIODS * np.percentile(dt, 90))
     in_gap = np.zeros(n, dtype=bool)
     for g in gaps:
         in_gap |= (grid > t[g]) & (grid < t[g + 1])
@@ -238,7 +278,7 @@ def import_tablet(path: str | os.PathLike, options: TabletOptions = TabletOption
     raw, numbers = read_columns(path, TABLET_COLUMNS, dict(options.columns))
     t = raw[:, 0] * TIME_UNITS[options.time_unit]
     names = dict(options.columns)
-    period_in = _check_time(path, t, numbers, names.get("t", "t"))
+    t, raw, numbers, period_in, repaired = _clean_clock(path, t, raw, numbers, names.get("t", "t"))
     p = raw[:, 3]
     negative = np.flatnonzero(p < 0)
     if negative.size:
@@ -293,7 +333,8 @@ def import_tablet(path: str | os.PathLike, options: TabletOptions = TabletOption
         "pen_down_fraction": float(np.mean(fz > 0)),
         "newtons_per_unit": scale,
         "extent_mm": ((hi - lo) * 1e3).tolist(),
-        "notes": notes,
+        "clock": repaired,
+        "notes": notes + _clock_notes(repaired),
     }
     return Imported(source=path, data=data, report=report)
 
@@ -474,6 +515,7 @@ class RobotSamples:
     contact: np.ndarray
     free: np.ndarray
     threshold: float
+    clock: dict = field(default_factory=dict)  # what `_clean_clock` repaired
 
 
 def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions()) -> RobotSamples:
@@ -485,7 +527,7 @@ def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions
     raw, numbers = read_columns(path, ROBOT_COLUMNS)
     col = {c: i for i, c in enumerate(ROBOT_COLUMNS)}
     t = raw[:, col["t"]]
-    period = _check_time(path, t, numbers, "t")
+    t, raw, numbers, period, repaired = _clean_clock(path, t, raw, numbers, "t")
     q = raw[:, [col["qw"], col["qx"], col["qy"], col["qz"]]]
     norms = np.linalg.norm(q, axis=1)
     bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_TOLERANCE)
@@ -521,6 +563,7 @@ def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions
         contact=contact,
         free=magnitude < 0.5 * threshold,
         threshold=threshold,
+        clock=repaired,
     )
 
 
@@ -604,7 +647,8 @@ def robot_recording(
             "max": float(np.max(fz)),
         },
         "surface": fit.to_dict(),
-        "notes": notes,
+        "clock": samples.clock,
+        "notes": notes + _clock_notes(samples.clock),
     }
     return Imported(source=samples.source, data=data, report=report)
 

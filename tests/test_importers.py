@@ -234,10 +234,8 @@ def _bad_inputs():
         text = _robot_text(letter)
         return _edit(text, 40, "qw", "0.2")
 
-    def robot_repeated_time(letter):
-        text = _robot_text(letter)
-        t = text.strip().splitlines()[10].split(",")[0]
-        return _edit(text, 12, "t", t)
+    def robot_restarted_clock(letter):
+        return _edit(_robot_text(letter), 12, "t", "0")
 
     return [
         ("tablet", lambda L: _drop_column(_tablet_text(L), "p"), ["missing column(s) p", "row 1"]),
@@ -268,7 +266,7 @@ def _bad_inputs():
             lambda L: _edit(_robot_text(L), 25, "fz", "inf"),
             ["row 25", "column 'fz'", "inf"],
         ),
-        ("robot", robot_repeated_time, ["row 12", "column 't'", "does not increase"]),
+        ("robot", robot_restarted_clock, ["row 12", "column 't'", "clock restarts"]),
         ("robot", robot_no_contact, ["no contact"]),
         ("robot", robot_bad_quaternion, ["row 40", "column 'qw'", "not 1"]),
     ]
@@ -372,3 +370,56 @@ def test_wiping_circles_through_the_robot_importer(tmp_path):
     report = inspect_model("touch", "wipe", [load_recording(p) for p in summary.files], tool="pen")
     assert any("not a line" in w for w in report.warnings)
     assert any("exceed the pen's range" in w for w in report.warnings)
+
+
+def test_a_millisecond_clock_that_repeats_itself_is_merged_and_reported(tmp_path, letter):
+    """A tablet exports a coarse clock: rows that repeat the timestamp before them (here
+    the same sample twice, every fifth row) are merged into their mean; the recording is
+    the one without the repeats, and the report counts them."""
+    text = tablet_log(letter, np.random.default_rng(5), flip_y=False)
+    head, *rows = text.strip().splitlines()
+    doubled = [r for k, r in enumerate(rows) for _ in range(2 if k % 5 == 0 else 1)]
+    clean, repeated = tmp_path / "clean.csv", tmp_path / "repeated.csv"
+    clean.write_text("\n".join([head, *rows]) + "\n")
+    repeated.write_text("\n".join([head, *doubled]) + "\n")
+    a = import_tablet(clean, TabletOptions(units_per_mm=100))
+    b = import_tablet(repeated, TabletOptions(units_per_mm=100))
+    np.testing.assert_array_equal(a.data, b.data)
+    assert b.report["clock"]["repeated_timestamps_merged"] == len(doubled) - len(rows)
+    assert any("shared a timestamp" in n for n in b.report["notes"])
+    assert "clock" in a.report and not a.report["clock"]
+
+
+def test_mixed_periods_are_resampled_without_false_gaps(tmp_path, letter):
+    """A logger that switches between 5 ms and 1 ms steps: the 1 ms stretch is resampled
+    onto the file's grid, the 5 ms steps are not taken for pauses (no pen-up inside a
+    stroke), and the report names both periods."""
+    text = tablet_log(letter, np.random.default_rng(6), flip_y=False)
+    head, *rows = text.strip().splitlines()
+    cells = np.array([[float(c) for c in r.split(",")] for r in rows])
+    fine_t = np.arange(cells[0, 0], cells[len(cells) // 2, 0], 1.0)  # 1 ms for the first half
+    fine = np.stack([np.interp(fine_t, cells[:, 0], cells[:, c]) for c in range(4)], axis=1)
+    fine[:, 3] = np.interp(fine_t, cells[:, 0], cells[:, 3]) * (
+        np.interp(fine_t, cells[:, 0], (cells[:, 3] > 0).astype(float)) == 1
+    )
+    mixed = np.vstack([fine, cells[cells[:, 0] >= fine_t[-1] + 1.0]])
+    path = tmp_path / "mixed.csv"
+    path.write_text(
+        "\n".join([head, *(f"{t:.3f},{x:.0f},{y:.0f},{p:.0f}" for t, x, y, p in mixed)]) + "\n"
+    )
+    got = import_tablet(path, TabletOptions(units_per_mm=100))
+    fast, slow = got.report["clock"]["mixed_periods_s"]
+    assert fast == pytest.approx(1e-3, rel=0.05) and slow > 4e-3
+    assert len(stroke_points(Recording(got.data))) == len(stroke_points(Recording(letter)))
+
+
+def test_a_restarted_clock_is_refused_at_its_row(tmp_path, letter):
+    text = tablet_log(letter, np.random.default_rng(7), flip_y=False)
+    head, *rows = text.strip().splitlines()
+    restarted = rows[:40] + [f"{k * 5:.1f}," + r.split(",", 1)[1] for k, r in enumerate(rows[40:])]
+    path = tmp_path / "restart.csv"
+    path.write_text("\n".join([head, *restarted]) + "\n")
+    with pytest.raises(
+        RecordingError, match=r"row 42, column 't': time does not increase .* clock restarts"
+    ):
+        import_tablet(path, TabletOptions(units_per_mm=100))
