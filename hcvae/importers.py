@@ -700,6 +700,7 @@ class ImportSummary:
     out_dir: Path
     files: list[Path] = field(default_factory=list)
     reports: dict = field(default_factory=dict)
+    refused: dict = field(default_factory=dict)  # file name -> the one line why
 
 
 def import_files(
@@ -710,13 +711,19 @@ def import_files(
     *,
     tool: str | None = None,
     shared_surface: bool = False,
+    strict: bool = False,
 ) -> ImportSummary:
     """Imports every input file of `source` ("tablet" or "robot") into `out_dir`.
 
-    Every file is read and checked first; only then is anything written, each recording
-    atomically (`save_recording`), and then `IMPORT_RECORD`, which keeps the tool (for
-    a touch's checkpoint, see `hcvae.pipeline.touch_tool`) and each file's report. A bad
-    input therefore leaves `out_dir` as it was.
+    Every file is read and checked first, and gets its own verdict: a file that cannot be
+    imported is named with its reason in ``refused`` and written nowhere, the others are
+    imported (`strict`: the first bad file refuses the whole import). Only then is
+    anything written, each recording atomically (`save_recording`), and then
+    `IMPORT_RECORD`, which keeps the tool (for a touch's checkpoint, see
+    `hcvae.pipeline.touch_tool`) and each file's report.
+
+    Raises:
+        RecordingError: a bad file where `strict`, or where no file could be imported.
     """
     if source not in SOURCES:
         raise ValueError(f"unknown source {source!r}; available: {', '.join(SOURCES)}")
@@ -727,17 +734,32 @@ def import_files(
     if options is None:
         options = TabletOptions() if source == "tablet" else RobotOptions()
     files = input_files(inputs)
+    refused: dict[str, str] = {}
+
+    def each(function, items):
+        done = []
+        for item in items:
+            try:
+                done.append(function(item))
+            except RecordingError as e:
+                if strict:
+                    raise
+                refused[Path(getattr(item, "source", item)).name] = str(e)
+        return done
+
     if source == "tablet":
-        imported = [import_tablet(f, options) for f in files]
+        imported = each(lambda f: import_tablet(f, options), files)
     else:
-        samples = [read_robot_log(f, options) for f in files]
-        if shared_surface:
+        samples = each(lambda f: read_robot_log(f, options), files)
+        if shared_surface and samples:
             fit = fit_robot_surface(samples, options)
             imported = [robot_recording(s, fit, options) for s in samples]
         else:
-            imported = [
-                robot_recording(s, fit_robot_surface([s], options), options) for s in samples
-            ]
+            imported = each(
+                lambda s: robot_recording(s, fit_robot_surface([s], options), options), samples
+            )
+    if not imported:
+        raise RecordingError(next(iter(refused.values())))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
@@ -755,4 +777,4 @@ def import_files(
         "files": {**previous.get("files", {}), **reports},
     }
     atomic_write_text(out / IMPORT_RECORD, json.dumps(record, indent=2) + "\n")
-    return ImportSummary(out_dir=out, files=written, reports=reports)
+    return ImportSummary(out_dir=out, files=written, reports=reports, refused=refused)

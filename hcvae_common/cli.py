@@ -58,10 +58,11 @@ def quiet_known_warnings() -> None:
 
 
 def run_cli(body: Callable[[], object], extra_errors: tuple[type[BaseException], ...] = ()) -> int:
-    """Runs body(); user errors print one line on stderr and return 2."""
+    """Runs body(); user errors print one line on stderr and return 2. A body that returns
+    an exit status (one that reported its own refusals) has it returned."""
     quiet_known_warnings()
     try:
-        body()
+        code = body()
     except (UsageError, *USER_ERRORS, *extra_errors) as e:
         message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         print(f"error: {message}", file=sys.stderr)
@@ -69,4 +70,4 @@ def run_cli(body: Callable[[], object], extra_errors: tuple[type[BaseException],
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    return 0
+    return code if isinstance(code, int) else 0

@@ -279,7 +279,7 @@ def test_every_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, letter,
     good.write_text(_tablet_text(letter) if source == "tablet" else _robot_text(letter))
     bad.write_text(make(letter))
     out = tmp_path / "out"
-    args = [source, str(good), str(bad), "--out", str(out)]
+    args = [source, str(good), str(bad), "--out", str(out), "--strict"]
     if source == "tablet":
         args += ["--units-per-mm", "100"]
     if case == 0:  # one case as a user runs it, the others in this process
@@ -297,7 +297,13 @@ def test_every_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, letter,
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in err, err
     assert str(bad) in lines[0] and all(w in lines[0] for w in words), lines[0]
-    assert not out.exists()  # the good file was not written either
+    assert not out.exists()  # --strict: the good file was not written either
+    # without --strict each file has its own verdict: the good one is imported, the bad
+    # one named, and the exit status says that one was refused
+    code = main(args[:-3] + args[-2:] if source == "tablet" else args[:-1])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and str(bad) in err[0], err
+    assert sorted(p.name for p in out.glob("*.csv")) == ["good.csv"]
 
 
 def test_wrong_units_and_wrong_force_sign_are_named(tmp_path, letter):

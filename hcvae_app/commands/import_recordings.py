@@ -58,6 +58,12 @@ def main(argv: list[str] | None = None) -> int:
     common.add_argument("--out", type=Path, required=True, help="folder for the recordings")
     common.add_argument("--tool", default=None, help="pen or grinder: the tool demonstrated with")
     common.add_argument(
+        "--strict",
+        action="store_true",
+        help="refuse the whole import on the first bad file (default: import the good files "
+        "and name each bad one, exit 2)",
+    )
+    common.add_argument(
         "--period-ms", type=float, default=None, help="written period (default: the median)"
     )
     tablet = sub.add_parser("tablet", parents=[common], help="a pen tablet's CSV")
@@ -95,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     return run_cli(lambda: run(args))
 
 
-def run(args: argparse.Namespace) -> None:
+def run(args: argparse.Namespace) -> int:
     from hcvae.importers import RobotOptions, TabletOptions, import_files
 
     if args.source == "tablet":
@@ -117,7 +123,13 @@ def run(args: argparse.Namespace) -> None:
         )
         shared = args.shared_surface
     summary = import_files(
-        args.source, args.inputs, args.out, options, tool=args.tool, shared_surface=shared
+        args.source,
+        args.inputs,
+        args.out,
+        options,
+        tool=args.tool,
+        shared_surface=shared,
+        strict=args.strict,
     )
     for name, report in summary.reports.items():
         line = f"{name}: {report['samples']} samples at {report['period_s'] * 1e3:.2f} ms"
@@ -138,6 +150,11 @@ def run(args: argparse.Namespace) -> None:
         for note in report["notes"]:
             print(f"  note: {note}")
     print(f"wrote {len(summary.files)} recording(s) -> {summary.out_dir}")
+    if summary.refused:
+        for message in summary.refused.values():
+            print(f"error: {message}", file=sys.stderr)
+        return 2  # the good files are written; the refused ones named above
+    return 0
 
 
 if __name__ == "__main__":
