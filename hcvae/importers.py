@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
+from hcvae.bags import is_bag, read_bag
 from hcvae.preprocess import CONTACT_THRESHOLD_N, MIN_STROKE_S
 from hcvae.recording import COLUMNS, RecordingError, save_recording
 from hcvae_common.atomic import atomic_write_text
@@ -353,12 +354,17 @@ class RobotOptions:
         surface_normal: the surface's normal in the base frame, pointing out of the
             surface towards the tool; None fits it (`fit_surface`).
         period_ms: the written period; None takes the file's median period.
+        pose_topic, wrench_topic: a ROS bag's topics of the tool pose
+            (geometry_msgs/PoseStamped, in the base frame) and the wrist wrench
+            (geometry_msgs/WrenchStamped; its frame as `wrench_frame` says) (`hcvae.bags`).
     """
 
     wrench_frame: str = "base"
     force_on: str = "tool"
     surface_normal: tuple[float, float, float] | None = None
     period_ms: float | None = None
+    pose_topic: str | None = None
+    wrench_topic: str | None = None
 
     def __post_init__(self):
         if self.wrench_frame not in ("base", "tool"):
@@ -524,7 +530,14 @@ def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions
     `MIN_STROKE_S` or longer (a robot presses with several N, and its sensor's noise
     is larger than a pen's)."""
     path = str(path)
-    raw, numbers = read_columns(path, ROBOT_COLUMNS)
+    if is_bag(path):
+        if not (options.pose_topic and options.wrench_topic):
+            raise RecordingError(f"{path}: a bag needs --pose-topic and --wrench-topic")
+        _, raw, numbers = read_bag(
+            path, pose_topic=options.pose_topic, wrench_topic=options.wrench_topic
+        )
+    else:
+        raw, numbers = read_columns(path, ROBOT_COLUMNS)
     col = {c: i for i, c in enumerate(ROBOT_COLUMNS)}
     t = raw[:, col["t"]]
     t, raw, numbers, period, repaired = _clean_clock(path, t, raw, numbers, "t")
@@ -675,11 +688,14 @@ def read_import_record(folder: str | os.PathLike) -> dict:
 
 
 def input_files(inputs: Sequence[str | os.PathLike]) -> list[Path]:
-    """The CSV files named, a folder standing for its ``*.csv``."""
+    """The files named: a CSV, a ROS bag (a ROS 2 bag's folder, a ``.bag`` or ``.mcap``),
+    a folder standing for its ``*.csv``."""
     files: list[Path] = []
     for item in inputs:
         p = Path(item)
-        if p.is_dir():
+        if is_bag(p):
+            files.append(p)
+        elif p.is_dir():
             found = sorted(p.glob("*.csv"))
             if not found:
                 raise RecordingError(f"{p}: no .csv files in this folder")

@@ -97,6 +97,16 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="all files were recorded on one work piece: fit one surface to them all",
     )
+    robot.add_argument(
+        "--pose-topic",
+        default=None,
+        help="a ROS bag's tool pose topic (geometry_msgs/PoseStamped, base frame)",
+    )
+    robot.add_argument(
+        "--wrench-topic",
+        default=None,
+        help="a ROS bag's wrist wrench topic (geometry_msgs/WrenchStamped)",
+    )
     args = parser.parse_args(argv)
     return run_cli(lambda: run(args))
 
@@ -119,6 +129,8 @@ def run(args: argparse.Namespace) -> int:
             wrench_frame=args.wrench_frame,
             force_on=args.force_on,
             surface_normal=_normal(args.surface_normal) if args.surface_normal else None,
+            pose_topic=args.pose_topic,
+            wrench_topic=args.wrench_topic,
             period_ms=args.period_ms,
         )
         shared = args.shared_surface

@@ -1,0 +1,123 @@
+"""Robot demonstrations from ROS bags, read without ROS: ROS 2 bags (sqlite3 or MCAP) and
+ROS 1 bags through the pure-Python `rosbags` library.
+
+A bag's tool pose (``geometry_msgs/PoseStamped``) and wrist wrench
+(``geometry_msgs/WrenchStamped``) come on their own topics at their own rates. They are
+synchronised on their header stamps: the pose is interpolated at each wrench stamp
+inside the pose stream (positions linearly, orientations by slerp), so that the faster
+sensor keeps every sample. The result is the robot log's columns (`ROBOT_COLUMNS`),
+which the robot importer then treats as it treats a CSV log.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from hcvae.recording import RecordingError
+
+POSE_TYPES = ("geometry_msgs/msg/PoseStamped",)
+WRENCH_TYPES = ("geometry_msgs/msg/WrenchStamped",)
+
+
+def is_bag(path: str | os.PathLike) -> bool:
+    """A ROS 2 bag folder (its ``metadata.yaml``), or a ROS 1 ``.bag`` / an ``.mcap``."""
+    p = Path(path)
+    return (p.is_dir() and (p / "metadata.yaml").is_file()) or p.suffix in (".bag", ".mcap")
+
+
+def read_bag(path: str | os.PathLike, *, pose_topic: str, wrench_topic: str):
+    """The robot log of a bag: (t [s], (T, 14) rows of `ROBOT_COLUMNS`, the wrench
+    messages' indices) at the wrench's stamps within the pose stream.
+
+    Raises:
+        RecordingError: an unreadable bag, a topic missing or of another type, a stream
+            too short, naming the bag and the topic.
+    """
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    path = Path(path)
+    try:
+        reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+        reader.open()
+    except Exception as e:  # rosbags raises its own kinds for each format's faults
+        raise RecordingError(f"{path}: not a readable bag ({type(e).__name__}: {e})") from None
+    try:
+        poses = _stream(reader, path, pose_topic, POSE_TYPES, _pose_row)
+        wrenches = _stream(reader, path, wrench_topic, WRENCH_TYPES, _wrench_row)
+    finally:
+        reader.close()
+    return synchronised(path, poses, wrenches, pose_topic=pose_topic, wrench_topic=wrench_topic)
+
+
+def _stream(reader, path: Path, topic: str, types: tuple[str, ...], row) -> np.ndarray:
+    """(K, 1 + n) rows of (header stamp [s], the message's numbers) of `topic`."""
+    connections = [c for c in reader.connections if c.topic == topic]
+    if not connections:
+        topics = ", ".join(sorted({c.topic for c in reader.connections})) or "none"
+        raise RecordingError(f"{path}: no topic {topic}; the bag has {topics}")
+    if connections[0].msgtype not in types:
+        raise RecordingError(
+            f"{path}: topic {topic} is {connections[0].msgtype}, expected {' or '.join(types)}"
+        )
+    rows = []
+    for connection, _, raw in reader.messages(connections=connections):
+        msg = reader.deserialize(raw, connection.msgtype)
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        rows.append((stamp, *row(msg)))
+    if len(rows) < 2:
+        raise RecordingError(f"{path}: topic {topic} has {len(rows)} message(s), too few")
+    return np.asarray(rows, dtype=float)
+
+
+def _pose_row(msg) -> tuple[float, ...]:
+    p, q = msg.pose.position, msg.pose.orientation
+    return (p.x, p.y, p.z, q.w, q.x, q.y, q.z)
+
+
+def _wrench_row(msg) -> tuple[float, ...]:
+    f, m = msg.wrench.force, msg.wrench.torque
+    return (f.x, f.y, f.z, m.x, m.y, m.z)
+
+
+def synchronised(path, poses: np.ndarray, wrenches: np.ndarray, *, pose_topic, wrench_topic):
+    """The pose stream (stamp, x, y, z, qw, qx, qy, qz) at the wrench stream's stamps
+    (stamp, fx, fy, fz, tx, ty, tz) inside it: (t, (T, 14) log rows, the wrench
+    messages' indices)."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    for name, stream in ((pose_topic, poses), (wrench_topic, wrenches)):
+        back = np.flatnonzero(np.diff(stream[:, 0]) < 0)
+        if back.size:
+            k = int(back[0]) + 1
+            raise RecordingError(
+                f"{path}: topic {name}, message {k}: the header stamp runs backwards "
+                f"({stream[k - 1, 0]:.6f} then {stream[k, 0]:.6f} s)"
+            )
+    t_pose = poses[:, 0]
+    inside = (wrenches[:, 0] >= t_pose[0]) & (wrenches[:, 0] <= t_pose[-1])
+    if inside.sum() < 2:
+        raise RecordingError(
+            f"{path}: the {wrench_topic} stamps do not overlap the {pose_topic} stamps "
+            f"({wrenches[0, 0]:.3f}-{wrenches[-1, 0]:.3f} against {t_pose[0]:.3f}-{t_pose[-1]:.3f} s)"
+        )
+    t = wrenches[inside, 0]
+    position = np.stack([np.interp(t, t_pose, poses[:, c]) for c in (1, 2, 3)], axis=1)
+    # slerp wants distinct key times: a repeated pose stamp keeps its first message
+    keys = np.r_[True, np.diff(t_pose) > 0]
+    q = poses[keys][:, 4:8]
+    norms = np.linalg.norm(q, axis=1)
+    if np.any(np.abs(norms - 1.0) > 1e-2):
+        k = int(np.argmax(np.abs(norms - 1.0) > 1e-2))
+        raise RecordingError(
+            f"{path}: topic {pose_topic}, message {k}: the orientation has norm {norms[k]:.4g}, "
+            "not 1"
+        )
+    rotations = Rotation.from_quat(q[:, [1, 2, 3, 0]] / norms[:, None])  # scalar last
+    xyzw = Slerp(t_pose[keys], rotations)(t).as_quat()
+    wxyz = xyzw[:, [3, 0, 1, 2]]
+    rows = np.c_[t, position, wxyz, wrenches[inside, 1:7]]
+    return t, rows, np.flatnonzero(inside) + 1

@@ -1,0 +1,140 @@
+"""Robot demonstrations from ROS bags written by `rosbags`' own writers (ROS 2 sqlite3 and
+MCAP, ROS 1): the same recording as the CSV path on the same data, streams at their own
+rates, and one line for each broken bag."""
+
+import numpy as np
+import pytest
+
+from hcvae.demonstrator import TOUCH_STYLES, touch_recording
+from hcvae.device_logs import robot_log
+from hcvae.importers import ROBOT_COLUMNS, RobotOptions, import_files
+from hcvae.recording import RecordingError
+from hcvae_app.commands.import_recordings import main
+
+POSE, WRENCH = "/tool_pose", "/wrist_wrench"
+
+
+@pytest.fixture(scope="module")
+def log_rows():
+    """A robot's log of a touch (the demonstrator's, drawn on a tilted plate), its
+    stamps made what a bag's header holds (whole nanoseconds)."""
+    rec = touch_recording(TOUCH_STYLES["grinding-short"], 0.0, np.random.default_rng(4))
+    text, _ = robot_log(rec, np.random.default_rng(5), tilt_deg=10.0, wrench_frame="base")
+    rows = np.loadtxt(text.splitlines()[1:], delimiter=",")
+    ns = np.round(rows[:, 0] * 1e9).astype(np.int64)
+    rows[:, 0] = ns // 10**9 + 1e-9 * (ns % 10**9)  # as the reader adds sec and nanosec
+    return rows, ns
+
+
+def _write_csv(path, rows):
+    lines = [",".join(ROBOT_COLUMNS)] + [",".join(repr(float(v)) for v in r) for r in rows]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _messages(store, rows, ns):
+    T = store.types
+    Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
+    Pose, Point, Quat = (
+        T["geometry_msgs/msg/Pose"],
+        T["geometry_msgs/msg/Point"],
+        T["geometry_msgs/msg/Quaternion"],
+    )
+    Wrench, Vector3 = T["geometry_msgs/msg/Wrench"], T["geometry_msgs/msg/Vector3"]
+    header_fields = Header.__dataclass_fields__
+
+    def header(k):
+        stamp = Time(sec=int(ns[k] // 10**9), nanosec=int(ns[k] % 10**9))
+        extra = {"seq": k} if "seq" in header_fields else {}
+        return Header(stamp=stamp, frame_id="base", **extra)
+
+    for k, r in enumerate(rows):
+        _, x, y, z, qw, qx, qy, qz, fx, fy, fz, tx, ty, tz = r
+        pose = T["geometry_msgs/msg/PoseStamped"](
+            header=header(k),
+            pose=Pose(position=Point(x=x, y=y, z=z), orientation=Quat(x=qx, y=qy, z=qz, w=qw)),
+        )
+        wrench = T["geometry_msgs/msg/WrenchStamped"](
+            header=header(k),
+            wrench=Wrench(force=Vector3(x=fx, y=fy, z=fz), torque=Vector3(x=tx, y=ty, z=tz)),
+        )
+        yield int(ns[k]), pose, wrench
+
+
+def _write_bag(path, rows, ns, kind="sqlite3", pose_every=1):
+    from rosbags.typesys import Stores, get_typestore
+
+    if kind == "ros1":
+        from rosbags.rosbag1 import Writer
+
+        store = get_typestore(Stores.ROS1_NOETIC)
+        writer, serialize = Writer(path), store.serialize_ros1
+    else:
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        store = get_typestore(Stores.ROS2_HUMBLE)
+        plugin = StoragePlugin.MCAP if kind == "mcap" else StoragePlugin.SQLITE3
+        writer, serialize = Writer(path, version=8, storage_plugin=plugin), store.serialize_cdr
+    with writer:
+        pc = writer.add_connection(POSE, "geometry_msgs/msg/PoseStamped", typestore=store)
+        wc = writer.add_connection(WRENCH, "geometry_msgs/msg/WrenchStamped", typestore=store)
+        for k, (t, pose, wrench) in enumerate(_messages(store, rows, ns)):
+            if k % pose_every == 0:
+                writer.write(pc, t, serialize(pose, "geometry_msgs/msg/PoseStamped"))
+            writer.write(wc, t, serialize(wrench, "geometry_msgs/msg/WrenchStamped"))
+    return path
+
+
+OPTIONS = RobotOptions(wrench_frame="base", pose_topic=POSE, wrench_topic=WRENCH)
+
+
+@pytest.mark.parametrize(
+    "kind, name", [("sqlite3", "bag2"), ("mcap", "bag2mcap"), ("ros1", "teach.bag")]
+)
+def test_a_bag_gives_the_recording_its_csv_gives(tmp_path, log_rows, kind, name):
+    rows, ns = log_rows
+    _write_csv(tmp_path / "teach.csv", rows)
+    bag = _write_bag(tmp_path / name, rows, ns, kind)
+    from_csv = import_files("robot", [tmp_path / "teach.csv"], tmp_path / "a", OPTIONS)
+    from_bag = import_files("robot", [bag], tmp_path / "b", OPTIONS)
+    (a,), (b,) = from_csv.files, from_bag.files
+    np.testing.assert_allclose(
+        np.loadtxt(b, delimiter=",", skiprows=1),
+        np.loadtxt(a, delimiter=",", skiprows=1),
+        rtol=0,
+        atol=1e-9,
+    )
+
+
+def test_streams_at_their_own_rates_are_synchronised_on_their_stamps(tmp_path, log_rows):
+    """Poses at half the wrench's rate: the pose is interpolated at each wrench
+    stamp, so the recording follows the same path within the interpolation's error."""
+    rows, ns = log_rows
+    _write_csv(tmp_path / "teach.csv", rows)
+    bag = _write_bag(tmp_path / "slow_pose", rows, ns, pose_every=2)
+    a = import_files("robot", [tmp_path / "teach.csv"], tmp_path / "a", OPTIONS)
+    b = import_files("robot", [bag], tmp_path / "b", OPTIONS)
+    x, y = (np.loadtxt(s.files[0], delimiter=",", skiprows=1) for s in (a, b))
+    n = min(len(x), len(y))
+    assert abs(len(x) - len(y)) <= 3  # the pose stream may end a message earlier
+    assert np.abs(x[:n, 1:4] - y[:n, 1:4]).max() < 5e-4  # within the interpolation's error
+
+
+def test_a_bag_with_a_missing_or_wrong_topic_is_one_line(tmp_path, log_rows, capsys):
+    rows, ns = log_rows
+    bag = _write_bag(tmp_path / "bag", rows, ns)
+    with pytest.raises(
+        RecordingError, match=r"no topic /pose; the bag has /tool_pose, /wrist_wrench"
+    ):
+        import_files(
+            "robot", [bag], tmp_path / "o", RobotOptions(pose_topic="/pose", wrench_topic=WRENCH)
+        )
+    with pytest.raises(
+        RecordingError, match="topic /wrist_wrench is geometry_msgs/msg/WrenchStamped, expected"
+    ):
+        import_files(
+            "robot", [bag], tmp_path / "o", RobotOptions(pose_topic=WRENCH, wrench_topic=WRENCH)
+        )
+    code = main(["robot", str(bag), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "a bag needs --pose-topic and --wrench-topic" in err[0]
+    assert not (tmp_path / "o").exists()
