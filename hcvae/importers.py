@@ -37,6 +37,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from hcvae.bags import is_bag, read_bag
+from hcvae.ink import is_ink, read_ink
 from hcvae.preprocess import CONTACT_THRESHOLD_N, MIN_STROKE_S
 from hcvae.recording import COLUMNS, RecordingError, save_recording
 from hcvae_common.atomic import atomic_write_text
@@ -276,8 +277,14 @@ class TabletOptions:
 def import_tablet(path: str | os.PathLike, options: TabletOptions = TabletOptions()) -> Imported:
     """One tablet log to one recording (see the module's docstring for the frame)."""
     path = str(path)
-    raw, numbers = read_columns(path, TABLET_COLUMNS, dict(options.columns))
-    t = raw[:, 0] * TIME_UNITS[options.time_unit]
+    seconds, units_per_mm = TIME_UNITS[options.time_unit], options.units_per_mm
+    if is_ink(path):  # InkML or SVC: its own units where it states them
+        raw, numbers, stated = read_ink(path)
+        seconds = stated.get("seconds_per_unit", seconds)
+        units_per_mm = stated.get("units_per_mm", units_per_mm)
+    else:
+        raw, numbers = read_columns(path, TABLET_COLUMNS, dict(options.columns))
+    t = raw[:, 0] * seconds
     names = dict(options.columns)
     t, raw, numbers, period_in, repaired = _clean_clock(path, t, raw, numbers, names.get("t", "t"))
     p = raw[:, 3]
@@ -289,7 +296,7 @@ def import_tablet(path: str | os.PathLike, options: TabletOptions = TabletOption
     down = p > 0
     if not down.any():
         raise _fail(path, "no contact: the pressure is 0 (pen up) in every sample")
-    xy = raw[:, 1:3] * (1e-3 / options.units_per_mm)
+    xy = raw[:, 1:3] * (1e-3 / units_per_mm)
     if options.flip_y:
         xy[:, 1] = -xy[:, 1]
     lo, hi = xy[down].min(axis=0), xy[down].max(axis=0)
@@ -297,7 +304,7 @@ def import_tablet(path: str | os.PathLike, options: TabletOptions = TabletOption
     if not SPAN_RANGE_M[0] <= span <= SPAN_RANGE_M[1]:
         raise _fail(
             path,
-            f"the pen-down motion spans {span * 1e3:.4g} mm at {options.units_per_mm:g} units "
+            f"the pen-down motion spans {span * 1e3:.4g} mm at {units_per_mm:g} units "
             "per mm, which is no handwriting: pass the device's --units-per-mm",
         )
     xy -= (lo + hi) / 2
@@ -688,17 +695,17 @@ def read_import_record(folder: str | os.PathLike) -> dict:
 
 
 def input_files(inputs: Sequence[str | os.PathLike]) -> list[Path]:
-    """The files named: a CSV, a ROS bag (a ROS 2 bag's folder, a ``.bag`` or ``.mcap``),
-    a folder standing for its ``*.csv``."""
+    """The files named: a CSV, an ink file (InkML, SVC), a ROS bag (a ROS 2 bag's folder,
+    a ``.bag`` or ``.mcap``), a folder standing for its CSV and ink files."""
     files: list[Path] = []
     for item in inputs:
         p = Path(item)
         if is_bag(p):
             files.append(p)
         elif p.is_dir():
-            found = sorted(p.glob("*.csv"))
+            found = sorted(f for s in ("*.csv", "*.inkml", "*.svc") for f in p.glob(s))
             if not found:
-                raise RecordingError(f"{p}: no .csv files in this folder")
+                raise RecordingError(f"{p}: no .csv, .inkml or .svc files in this folder")
             files += found
         elif p.is_file():
             files.append(p)
