@@ -46,15 +46,18 @@ def read_bag(path: str | os.PathLike, *, pose_topic: str, wrench_topic: str):
     except Exception as e:  # rosbags raises its own kinds for each format's faults
         raise RecordingError(f"{path}: not a readable bag ({type(e).__name__}: {e})") from None
     try:
-        poses = _stream(reader, path, pose_topic, POSE_TYPES, _pose_row)
-        wrenches = _stream(reader, path, wrench_topic, WRENCH_TYPES, _wrench_row)
+        # the bytes' order of the numbers, against the rows': a pose's quaternion is
+        # stored x, y, z, w, the row has w first
+        poses = _stream(reader, path, pose_topic, POSE_TYPES, _pose_row, (0, 1, 2, 6, 3, 4, 5))
+        wrenches = _stream(reader, path, wrench_topic, WRENCH_TYPES, _wrench_row, tuple(range(6)))
     finally:
         reader.close()
     return synchronised(path, poses, wrenches, pose_topic=pose_topic, wrench_topic=wrench_topic)
 
 
-def _stream(reader, path: Path, topic: str, types: tuple[str, ...], row) -> np.ndarray:
-    """(K, 1 + n) rows of (header stamp [s], the message's numbers) of `topic`."""
+def _stream(reader, path: Path, topic: str, types: tuple[str, ...], row, order) -> np.ndarray:
+    """(K, 1 + n) rows of (header stamp [s], the message's n numbers as `row` gives them)
+    of `topic`; `order` says where each of them is among the message's float64s."""
     connections = [c for c in reader.connections if c.topic == topic]
     if not connections:
         topics = ", ".join(sorted({c.topic for c in reader.connections})) or "none"
@@ -64,13 +67,55 @@ def _stream(reader, path: Path, topic: str, types: tuple[str, ...], row) -> np.n
             f"{path}: topic {topic} is {connections[0].msgtype}, expected {' or '.join(types)}"
         )
     rows = []
+    fast = None  # the message's numbers read straight from its bytes, once checked
     for connection, _, raw in reader.messages(connections=connections):
-        msg = reader.deserialize(raw, connection.msgtype)
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        rows.append((stamp, *row(msg)))
+        if fast is None:
+            msg = reader.deserialize(raw, connection.msgtype)
+            exact = (msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, *row(msg))
+            fast = _unpacker(raw, connection, order) or False
+            if fast and fast(raw) != exact:
+                fast = False  # another layout than the plain one: deserialize each
+            rows.append(exact)
+        elif fast:
+            rows.append(fast(raw))
+        else:
+            msg = reader.deserialize(raw, connection.msgtype)
+            rows.append((msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, *row(msg)))
     if len(rows) < 2:
         raise RecordingError(f"{path}: topic {topic} has {len(rows)} message(s), too few")
     return np.asarray(rows, dtype=float)
+
+
+def _unpacker(raw: bytes, connection, order: tuple[int, ...]):
+    """A reader of a stamped message's header stamp and its float64s (in `order`) straight
+    from its bytes (ROS 2's little-endian CDR, or ROS 1's serialization), for a message
+    laid out as `raw` is: deserializing each message in Python is most of a long bag's
+    import (a few microseconds against tens). None where the layout is not the plain one.
+    """
+    import struct
+
+    ext = getattr(connection, "ext", None)
+    cdr = getattr(ext, "serialization_format", None) == "cdr"
+    if cdr:
+        if raw[:2] != b"\x00\x01":  # CDR little-endian encapsulation
+            return None
+        sec_at, length_at, body = 4, 12, 4
+    else:  # ROS 1: seq, secs, nsecs, the frame id
+        sec_at, length_at, body = 4, 12, 0
+    (length,) = struct.unpack_from("<I", raw, length_at)
+    start = length_at + 4 + length
+    if cdr:
+        start = body + (-(start - body) % 8) + (start - body)  # doubles align to 8 in CDR
+    layout = struct.Struct(f"<{len(order)}d")
+    if start + layout.size != len(raw):
+        return None
+
+    def unpack(data: bytes) -> tuple[float, ...]:
+        sec, nanosec = struct.unpack_from("<iI", data, sec_at)
+        values = layout.unpack_from(data, start)
+        return (sec + 1e-9 * nanosec, *(values[i] for i in order))
+
+    return unpack
 
 
 def _pose_row(msg) -> tuple[float, ...]:

@@ -206,7 +206,7 @@ def _resample(t: np.ndarray, values: np.ndarray, period: float) -> tuple[np.ndar
     """Linear interpolation of (T, C) `values` at times `t` onto a grid of `period` from
     t[0]. Returns (grid, values on it, mask of grid points inside clock gaps)."""
     n = int(math.floor((t[-1] - t[0]) / period * (1 + 1e-9))) + 1
-    grid = t[0] + np.arange(n) * period
+    grid = np.minimum(t[0] + np.arange(n) * period, t[-1])  # (rounding: never past the end)
     out = np.stack([np.interp(grid, t, values[:, c]) for c in range(values.shape[1])], axis=1)
     dt = np.diff(t)
     # a gap is a pause longer than a few of the slower periods: a clock that mixes 1 and

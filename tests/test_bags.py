@@ -138,3 +138,27 @@ def test_a_bag_with_a_missing_or_wrong_topic_is_one_line(tmp_path, log_rows, cap
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "a bag needs --pose-topic and --wrench-topic" in err[0]
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("kind", ["sqlite3", "ros1"])
+def test_the_bytes_fast_path_reads_what_deserializing_reads(tmp_path, log_rows, kind, monkeypatch):
+    """A plain stamped message's numbers are read straight from its bytes (checked
+    against rosbags' deserializer on the first message); the same rows as deserializing
+    every message."""
+    import hcvae.bags as bags
+
+    rows, ns = log_rows
+    bag = _write_bag(tmp_path / ("b.bag" if kind == "ros1" else "b"), rows, ns, kind)
+    from rosbags.highlevel import AnyReader
+
+    calls = []
+    real, deserialize = bags._unpacker, AnyReader.deserialize
+    monkeypatch.setattr(AnyReader, "deserialize", lambda *a: calls.append(1) or deserialize(*a))
+    fast = bags.read_bag(bag, pose_topic=POSE, wrench_topic=WRENCH)
+    assert len(calls) == 2  # the first message of each topic, to check the layout
+    monkeypatch.setattr(bags, "_unpacker", lambda *a: None)
+    slow = bags.read_bag(bag, pose_topic=POSE, wrench_topic=WRENCH)
+    np.testing.assert_array_equal(fast[1], slow[1])
+    # a message of another length than the plain layout's gets no fast path
+    connection = type("C", (), {"ext": type("E", (), {"serialization_format": "cdr"})()})()
+    assert real(b"\x00\x01\x00\x00" + bytes(20), connection, tuple(range(6))) is None
