@@ -103,3 +103,70 @@ def glyph_warnings(glyphs: list[dict]) -> list[str]:
         f"written ({read}): the letters may be too small for the touch's swing; a larger "
         "size (--size-mm) writes them clearer"
     ]
+
+
+# The force's tracking at the touch's own frequency: the band searched for the command's
+# oscillation [Hz], the band-pass around it (a factor either side), the lags searched [s]
+TRACKING_BAND_HZ = (0.5, 30.0)
+TRACKING_HALF_WIDTH = 2**0.5
+TRACKING_MAX_LAG_S = 0.1
+
+
+def force_tracking(log: LogTable) -> dict | None:
+    """How the measured normal force follows its reference's oscillation, the touch's
+    own: the command's frequency (the peak of its spectrum over the strokes, each
+    stroke's mean taken out), both forces band-passed around it (zero-phase, one
+    Butterworth octave), the gain (the measured oscillation's RMS over the commanded
+    one's) and the correlation at the lag that maximises it. None where the strokes are
+    too short for the command's frequency.
+
+    The force RMSE says how far the force is from its reference; this says whether the
+    touch's learned force oscillation reaches the work piece, and how late."""
+    from scipy.signal import butter, sosfiltfilt
+
+    t, stroke, fz, fz_cmd = (np.asarray(log[c]) for c in ("t", "stroke", "fz", "fz_cmd"))
+    if len(t) < 3:
+        return None
+    dt = float(np.median(np.diff(t)))
+    edges = np.flatnonzero(np.diff(np.r_[-1, stroke, -1]))
+    runs = [(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True) if stroke[a] >= 0]
+    runs = [(a, b) for a, b in runs if b - a > int(1.0 / (TRACKING_BAND_HZ[0] * dt))]
+    if not runs:
+        return None
+    # the command's frequency: the peak of the strokes' mean power spectrum
+    n = max(b - a for a, b in runs)
+    freqs = np.fft.rfftfreq(n, dt)
+    power = sum(np.abs(np.fft.rfft(fz_cmd[a:b] - fz_cmd[a:b].mean(), n)) ** 2 for a, b in runs)
+    band = (freqs >= TRACKING_BAND_HZ[0]) & (freqs <= TRACKING_BAND_HZ[1])
+    if not band.any() or power[band].max() <= 0:
+        return None
+    f0 = float(freqs[band][np.argmax(power[band])])
+    nyquist = 0.5 / dt
+    low, high = f0 / TRACKING_HALF_WIDTH, min(f0 * TRACKING_HALF_WIDTH, 0.95 * nyquist)
+    sos = butter(2, [low / nyquist, high / nyquist], btype="band", output="sos")
+    pad = 3 * (2 * len(sos) + 1)
+    cmd, meas = [], []
+    for a, b in runs:
+        if b - a > pad:
+            cmd.append(sosfiltfilt(sos, fz_cmd[a:b]))
+            meas.append(sosfiltfilt(sos, fz[a:b]))
+    if not cmd:
+        return None
+    c_all, m_all = np.concatenate(cmd), np.concatenate(meas)
+    rms_cmd = float(np.sqrt(np.mean(c_all**2)))
+    if rms_cmd <= 0:
+        return None
+    best_corr, best_lag = -np.inf, 0
+    for lag in range(int(TRACKING_MAX_LAG_S / dt) + 1):  # the measured force behind
+        x = np.concatenate([c[: len(c) - lag] for c in cmd])
+        y = np.concatenate([m[lag:] for m in meas])
+        corr = float(np.corrcoef(x, y)[0, 1]) if x.std() > 0 and y.std() > 0 else 0.0
+        if corr > best_corr:
+            best_corr, best_lag = corr, lag
+    return {
+        "frequency_hz": f0,
+        "gain": float(np.sqrt(np.mean(m_all**2))) / rms_cmd,
+        "correlation": best_corr,
+        "lag_s": best_lag * dt,
+        "commanded_oscillation_rms_n": rms_cmd,
+    }

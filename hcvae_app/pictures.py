@@ -84,7 +84,15 @@ def plot_forces(result, ax=None):
     ax.legend(fontsize=7, loc="lower right")
     s = result.summary
     if "force_rmse_n" in s:
-        ax.set_title(
+        title = (
             f"force RMSE {s['force_rmse_n']:.3f} N, contact fraction {s['contact_fraction']:.2f}"
         )
+        ft = s.get("force_tracking")
+        if ft:
+            title += (
+                f"; the touch's {ft['frequency_hz']:.1f} Hz oscillation reaches the work piece "
+                f"at {ft['gain']:.2f} of its size, {ft['lag_s'] * 1e3:.0f} ms late "
+                f"(correlation {ft['correlation']:.2f})"
+            )
+        ax.set_title(title, fontsize=9)
     return fig if fig is not None else ax

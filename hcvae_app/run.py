@@ -22,7 +22,7 @@ from drake_systems.surfaces import MeshSurface, surface_contacts
 from hcvae_app.fit import check_fit
 from hcvae_app.legibility import read_glyphs
 from hcvae_app.marks import make_marks
-from hcvae_app.metrics import glyph_warnings, run_metrics, run_warnings
+from hcvae_app.metrics import force_tracking, glyph_warnings, run_metrics, run_warnings
 from hcvae_common.atomic import check_writable_dir, staged_folder
 
 _POSITION = span(Command, "x", "z")
@@ -164,6 +164,8 @@ def _result(plan: Plan, h: DiagramHandles, root, *, wall, failure, fit, out) -> 
         "wall_time_s": wall,
         "real_time_factor": root.get_time() / wall if wall > 0 else float("inf"),
         **metrics,
+        # the touch's force oscillation as the work piece receives it
+        "force_tracking": force_tracking(log),
         "safety_force_n": plan.scenario.safety_force_n,
         "completed": failure is None,
         "failure": failure,

@@ -77,3 +77,22 @@ def test_the_tool_picks_the_mark_and_unknown_modes_are_refused():
     assert all(tool_spec(t).mark_mode in MODES for t in ("pen", "grinder"))
     with pytest.raises(ValueError, match="unknown mode 'paint'"):
         MarkModel(p_WCenter=p_WPlate, mode="paint")
+
+
+def test_force_tracking_recovers_the_gain_and_the_lag_of_an_oscillation():
+    """A measured force that is the reference's 6 Hz oscillation at 0.4 of its size and
+    20 ms late, with noise: the frequency, gain, lag and a high correlation come back; a
+    log without strokes long enough gives none."""
+    from hcvae_app.metrics import force_tracking
+
+    rng = np.random.default_rng(0)
+    t = np.arange(0.0, 6.0, 1e-3)
+    stroke = np.where((t > 0.5) & (t < 2.5), 0, np.where((t > 3.0) & (t < 5.5), 1, -1))
+    ref = 1.0 + 0.1 * np.sin(2 * np.pi * 6.0 * t)
+    measured = 1.0 + 0.04 * np.sin(2 * np.pi * 6.0 * (t - 0.02)) + rng.normal(0, 0.005, len(t))
+    ft = force_tracking({"t": t, "stroke": stroke, "fz": measured, "fz_cmd": ref})
+    assert ft["frequency_hz"] == pytest.approx(6.0, abs=0.3)
+    assert ft["gain"] == pytest.approx(0.4, rel=0.1)
+    assert ft["lag_s"] == pytest.approx(0.02, abs=0.003) and ft["correlation"] > 0.9
+    short = np.where((t > 0.5) & (t < 0.7), 0, -1)
+    assert force_tracking({"t": t, "stroke": short, "fz": measured, "fz_cmd": ref}) is None
