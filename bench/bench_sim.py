@@ -84,6 +84,7 @@ def tracking_and_speed(char: str) -> dict:
     return {
         "char": char,
         "force_rmse_n": s["force_rmse_n"],
+        "force_tracking": s["force_tracking"],
         "position_rmse_x_m": s["position_rmse_x_m"],
         "position_rmse_y_m": s["position_rmse_y_m"],
         "max_force_n": s["max_force_n"],

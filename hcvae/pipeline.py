@@ -49,7 +49,7 @@ from hcvae.training import (
     train_stroke_order,
     train_touch,
 )
-from hcvae_common.atomic import atomic_write_text, check_writable_dir
+from hcvae_common.atomic import atomic_write_text, check_writable_dir, staged_folder
 from hcvae_common.figures import save_figure
 
 
@@ -521,20 +521,25 @@ def train_models(
             _warn_without_bf16(schedule, touch_schedule, on_warning)
         workers = default_workers(len(jobs)) if workers is None else min(workers, len(jobs))
         results, threads = _run_jobs(jobs, workers, threads, progress)
-        kept = _install_models(stage, out_dir, results, force)
-    installed = [r for r in results if r["name"] not in {k["name"] for k in kept}]
-    return _write_training_summary(
-        out_dir,
-        installed,
-        kept=kept,
-        data=label,
-        schedule=schedule,
-        seed=seed,
-        workers=workers,
-        threads=threads,
-        wall_time_s=time.perf_counter() - t0,
-        data_warnings=data_warnings,
-    )
+        # out_dir as it will be, its files linked into a new folder with the new models
+        # and the summary, which then replaces it whole (`staged_folder`)
+        with staged_folder(out_dir) as new:
+            _link_tree(out_dir, new, skip=stage.name)
+            kept = _install_models(stage, new, results, force)
+            installed = [r for r in results if r["name"] not in {k["name"] for k in kept}]
+            return _write_training_summary(
+                out_dir,
+                new,
+                installed,
+                kept=kept,
+                data=label,
+                schedule=schedule,
+                seed=seed,
+                workers=workers,
+                threads=threads,
+                wall_time_s=time.perf_counter() - t0,
+                data_warnings=data_warnings,
+            )
 
 
 @contextlib.contextmanager
@@ -545,10 +550,25 @@ def _removed_after(folder: Path):
         shutil.rmtree(folder, ignore_errors=True)
 
 
+def _link_tree(source: Path, target: Path, *, skip: str) -> None:
+    """`source`'s files in `target` (an empty folder), hard-linked where the file system
+    lets them be (else copied), `skip` left out."""
+    for path in source.rglob("*"):
+        relative = path.relative_to(source)
+        if relative.parts[0] == skip or not path.is_file():
+            continue
+        (target / relative).parent.mkdir(parents=True, exist_ok=True)
+        try:
+            os.link(path, target / relative)
+        except OSError:
+            shutil.copy2(path, target / relative)
+
+
 def _install_models(stage: Path, out_dir: Path, results: list[dict], force: bool) -> list:
-    """The trained models' files moved from `stage` into `out_dir`, each by an atomic
-    rename; a model that missed a quality target is not moved over one already there
-    unless `force`. Returns the models kept out, with their missed figures."""
+    """The trained models' files moved from `stage` into `out_dir` (the staged copy of
+    the models' folder); a model that missed a quality target is not moved over one
+    already there unless `force`. Returns the models kept out, with their missed
+    figures."""
     kept = []
     for r in results:
         missed = missed_targets(r)
@@ -653,9 +673,11 @@ def _run_jobs(jobs: list[dict], workers: int, threads: int | None, progress: boo
     return results, threads
 
 
-def _write_training_summary(out_dir: Path, results: list, *, wall_time_s, **fields) -> dict:
-    """``training_summary.json``: it describes every model in out_dir, so the entries of
-    models not retrained now stay."""
+def _write_training_summary(
+    out_dir: Path, folder: Path, results: list, *, wall_time_s, **fields
+) -> dict:
+    """``training_summary.json`` in `folder` (out_dir as it will be): it describes every
+    model in out_dir, so the entries of models not retrained now stay."""
     path = out_dir / "training_summary.json"
     previous = json.loads(path.read_text()).get("models", []) if path.exists() else []
     trained = {(m["name"], m["kind"]) for m in results}
@@ -674,7 +696,7 @@ def _write_training_summary(out_dir: Path, results: list, *, wall_time_s, **fiel
         # that name stayed (`train_models`' force replaces it)
         "kept": kept,
     }
-    atomic_write_text(path, json.dumps(summary, indent=2) + "\n")
+    atomic_write_text(folder / "training_summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from drake_systems.signals import StrokePoint
 from hcvae_common.figures import new_figure
 
 
@@ -27,10 +28,11 @@ def plot_plate(result, ax=None, title: str | None = None):
         fig, ax = new_figure(figsize=(5, 5))
     im = draw_mark(ax, result.mark_image, result.mark_extent_m, result.mark_mode)
     s = result.summary
-    for k, p in enumerate(np.asarray(s.get("stroke_points", []))):
+    for k, row in enumerate(np.asarray(s.get("stroke_points", []))):
+        p = StrokePoint(row)
         ax.plot(
-            [p[0] * 1e3, p[3] * 1e3],
-            [p[1] * 1e3, p[4] * 1e3],
+            [p.x_s * 1e3, p.x_e * 1e3],
+            [p.y_s * 1e3, p.y_e * 1e3],
             "--",
             color="0.4",
             lw=0.6,

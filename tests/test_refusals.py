@@ -161,9 +161,16 @@ _NUMERIC_RUN_FLAGS = [
     "--safety-force-n",
     "--time-step-s",
     "--size-mm",
+    "--base-pose",
+    "--work-piece",
 ]
 _BAD_NUMBERS = st.one_of(
-    st.sampled_from(["nan", "inf", "-inf", "", "x", "1e999", "-1e999", "0x10", "1,2", "--"]),
+    st.sampled_from(
+        ["nan", "inf", "-inf", "", "x", "1e999", "-1e999", "0x10", "1,2", "--", "0,0,nan"]
+    ),
+    st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=1, max_size=7).map(
+        lambda v: ",".join(map(repr, v))
+    ),
     st.floats(allow_nan=True, allow_infinity=True).map(repr),
     st.integers(min_value=-(10**30), max_value=10**30).map(str),
 )
@@ -209,15 +216,25 @@ def test_any_value_of_a_numeric_run_flag_is_refused_in_one_line_or_runs(
         )
     except _Reached:
         capsys.readouterr()
-        number = float(value)  # an accepted value is a number the field allows
-        assert math.isfinite(number), (flag, value)
+        # an accepted value is numbers the field allows (a pose: several)
+        assert all(math.isfinite(float(v)) for v in value.split(",")), (flag, value)
         return
     line = _one_line(capsys, code)
-    assert flag in line, line
+    # the flag named, or what the value leads to (an arm that cannot reach, a text that
+    # does not fit): both one clear line
+    assert flag in line or "reach" in line or "fit" in line, line
     assert not out.exists()
 
 
-_NUMERIC_SWEEP_FLAGS = ["--height-offset-mm", "--seed", "--safety-force-n", "--cpus", "--max-runs"]
+_NUMERIC_SWEEP_FLAGS = [
+    "--height-offset-mm",
+    "--seed",
+    "--safety-force-n",
+    "--time-step-s",
+    "--size-mm",
+    "--cpus",
+    "--max-runs",
+]
 
 
 @settings(

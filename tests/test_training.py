@@ -527,3 +527,45 @@ def test_training_replaces_nothing_until_it_ends_and_keeps_a_good_model(
         )
     assert calls == ["A", "I"] and _snapshot(out) == forced
     assert not list(out.glob(".training-*"))
+
+
+def test_training_cut_at_any_of_its_writes_leaves_the_folder_as_it_was(
+    dataset, tmp_path, monkeypatch
+):
+    """The models' folder is made anew beside the old one (its files linked, the new
+    models and the summary written in) and swapped in whole: cut at each link, move and
+    write, the folder is byte for byte the old one."""
+    import os
+
+    out = tmp_path / "models"
+    train_models(out_dir=out, data_dir=dataset, models=["A", "I"], steps=2, progress=False)
+    before = _snapshot(out)
+    calls = []
+    real_link, real_replace = os.link, os.replace
+
+    def cut(real):
+        def call(*args, **kwargs):
+            if len(calls) >= limit:
+                raise KeyboardInterrupt
+            calls.append(real)
+            return real(*args, **kwargs)
+
+        return call
+
+    monkeypatch.setattr(os, "link", cut(real_link))
+    monkeypatch.setattr(os, "replace", cut(real_replace))
+    total = None
+    for limit in range(40):
+        calls.clear()
+        try:
+            train_models(
+                out_dir=out, data_dir=dataset, models=["I"], steps=3, progress=False, force=True
+            )
+        except KeyboardInterrupt:
+            assert _snapshot(out) == before, limit
+            assert sorted(p.name for p in tmp_path.iterdir()) == ["models"]
+            continue
+        total = limit
+        break
+    assert total is not None and total >= 4  # links, the model's two files, the summary
+    assert _snapshot(out)["point_I.pt"] != before["point_I.pt"]
