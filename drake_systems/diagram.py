@@ -5,9 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource
 
 from drake_systems.contact_force_reader import ContactForceReader
 from drake_systems.faults import add_faults
@@ -72,9 +74,16 @@ def set_start_pose(handles: DiagramHandles, root_context: Context) -> np.ndarray
     return q0
 
 
-def build_diagram(plan: Plan, *, meshcat: Meshcat | None = None) -> tuple[Diagram, DiagramHandles]:
+def build_diagram(
+    plan: Plan, *, meshcat: Meshcat | None = None, fixed_command: bool = False
+) -> tuple[Diagram, DiagramHandles]:
     """Builds the station of `plan`; returns (diagram, DiagramHandles). It only connects
     systems: everything they are made of was resolved in the plan (`make_plan`).
+
+    The controller and the log take the command the touch decodes from the Context's
+    stroke points and latents; with `fixed_command`, `plan.command` as it stands instead
+    (a test signal or a recorded command put in the plan: `bench_force_tracking`'s
+    sinusoidal force), from a constant source.
 
     The default context starts the arm at the plan's start posture, that of the default
     latents; a context that carries other latents is put at its own with
@@ -129,12 +138,17 @@ def build_diagram(plan: Plan, *, meshcat: Meshcat | None = None) -> tuple[Diagra
     )
     builder.Connect(plant.get_state_output_port(models.arm), controller.state_input)
     builder.Connect(wrench, controller.wrench_input)
-    builder.Connect(touch.command_samples_output, controller.command_input)
+    command = touch.command_samples_output
+    if fixed_command:
+        command = builder.AddNamedSystem(
+            "fixed_command", ConstantValueSource(AbstractValue.Make(plan.command))
+        ).get_output_port()
+    builder.Connect(command, controller.command_input)
     builder.Connect(torque, plant.get_actuation_input_port(models.arm))
     # the ground-truth contact and the log (the mark is computed from it after the run,
     # hcvae_app.marks)
     reader, logger = _add_contact_and_log(
-        builder, plan, plant, scene_graph, models, wrench=wrench, torque=torque, touch=touch
+        builder, plan, plant, scene_graph, models, wrench=wrench, torque=torque, command=command
     )
     # visualization
     visualizer = None
@@ -165,7 +179,9 @@ def build_diagram(plan: Plan, *, meshcat: Meshcat | None = None) -> tuple[Diagra
     return diagram, handles
 
 
-def _add_contact_and_log(builder, plan: Plan, plant, scene_graph, models, *, wrench, torque, touch):
+def _add_contact_and_log(
+    builder, plan: Plan, plant, scene_graph, models, *, wrench, torque, command
+):
     """The tool's ground-truth contact (`ContactForceReader`) and the run's log
     (`ForceLogger`) of the station's signals; returns both."""
     control = plan.control_models
@@ -182,7 +198,7 @@ def _add_contact_and_log(builder, plan: Plan, plant, scene_graph, models, *, wre
         wrench_port=wrench,
         contact_forces_port=plant.get_generalized_contact_forces_output_port(models.arm),
         contact_port=reader.contact_output,
-        command_samples_port=touch.command_samples_output,
+        command_samples_port=command,
         torque_port=torque,
         control_plant=plan.control_plant,
         tip_frame=control.tip_frame,

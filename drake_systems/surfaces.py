@@ -95,9 +95,7 @@ class SurfaceSpec:
         except ValueError:
             raise SurfaceError(f"{spec!r}: {text!r} is not a number") from None
         if kind == "tilted" and not (math.isfinite(value) and abs(value) <= MAX_TILT_DEG):
-            raise SurfaceError(
-                f"{spec!r}: the tilt must be within +-{MAX_TILT_DEG:g} degrees"
-            )
+            raise SurfaceError(f"{spec!r}: the tilt must be within +-{MAX_TILT_DEG:g} degrees")
         if kind == "cylinder" and not (math.isfinite(value) and value > 0):
             raise SurfaceError(f"{spec!r}: the radius must be positive, got {text}")
         return cls(kind, value)

@@ -61,12 +61,14 @@ def simulate(
     reach_check: bool = True,
     fit_check: bool = True,
     duration_s: float | None = None,
+    fixed_command: bool = False,
 ) -> RunResult:
     """Builds and runs the station of `plan` (`drake_systems.plan.make_plan`); writes the
     run's files to `out_dir` (see `hcvae_app.outputs.write_outputs`) as one unit: into a
     new folder that replaces the earlier `out_dir` whole when every file is written, so
     that an interrupted or failed write leaves the earlier folder as it was, and a run
-    refused before simulating creates nothing.
+    refused before simulating creates nothing. `fixed_command` plays `plan.command` as it
+    stands (`build_diagram`).
 
     Raises:
         PermissionError: `out_dir` cannot be written (found before simulating).
@@ -84,7 +86,7 @@ def simulate(
 
         meshcat = StartMeshcat()
     # the station; its default context, the simulator's, starts at the plan's start pose
-    diagram, h = build_diagram(plan, meshcat=meshcat)
+    diagram, h = build_diagram(plan, meshcat=meshcat, fixed_command=fixed_command)
     simulator = Simulator(diagram)
     root = simulator.get_mutable_context()
     end_time = plan.command.end_time if duration_s is None else float(duration_s)

@@ -160,3 +160,30 @@ def test_a_raised_run_without_force_control_says_it_drew_nothing():
     )
     assert r.summary["completed"] and r.summary["contact_fraction"] == 0.0
     assert len(r.summary["warnings"]) == 1 and "never touched" in r.summary["warnings"][0]
+
+
+def test_a_fixed_command_is_what_the_controller_and_the_log_get():
+    """With `fixed_command`, the station plays the plan's command as it stands, not the
+    one the touch decodes: a force step put into the plan's command is the logged
+    reference, and the measured force follows it."""
+    from dataclasses import replace
+
+    from drake_systems.command_samples import CommandSamples
+
+    plan = make_plan(Scenario(char="I", touch="pen-short"))
+    fz = index(Command, "fz")
+    values = plan.command.values.copy()
+    pressing = values[:, fz] > 0
+    values[pressing, fz] = 2.0  # twice the pen's force, as a step
+    plan = replace(plan, command=CommandSamples(plan.command.times, values))
+    result = simulate(plan, progress=False, record_html=False, fixed_command=True)
+    log = result.log
+    t, fz_cmd, fz_meas = (np.asarray(log[c]) for c in ("t", "fz_cmd", "fz"))
+    expected = plan.command.at_times(t)[:, fz]
+    np.testing.assert_allclose(fz_cmd, expected, atol=1e-9)
+    drawing = np.asarray(log["stroke"]) >= 0
+    assert np.isclose(fz_cmd[drawing], 2.0).mean() > 0.5
+    # the arm presses with the new force, not the decoded touch's (about 1 N)
+    steady = drawing & np.isclose(fz_cmd, 2.0) & (t > t[drawing][0] + 0.5)
+    assert steady.sum() > 100
+    assert abs(np.median(fz_meas[steady]) - 2.0) < 0.3

@@ -1,0 +1,209 @@
+"""The force loop's frequency response: how the normal force at the tool follows a
+sinusoidal force command, 0.5 to 30 Hz, on each shipped arm and surface, with the pen
+and the grinder, for Table II's gains and for a stronger force gain.
+
+Each point is one run: the letter's own command up to 0.3 s into its first stroke (the
+tool on the work piece, the sensor tared), then the tool held there, the commanded force
+its value there plus 10 % of it as a sine of the frequency under test, for 0.5 s of
+settling and then at least 2 s and 6 periods. Over that window the command and the
+measured normal force are each fitted with a constant, a sine and a cosine of the
+frequency (least squares): the gain is the ratio of the two amplitudes, the phase the
+measured force's against the command's (negative: behind), and `fit` the share of the
+measured force's variance the sinusoid explains (1: the response is that sine alone).
+
+The learned touches oscillate the force at about 6 Hz (the pen) and 1.5 Hz (the
+grinder): the gain there is what of the learned force reaches the work piece.
+
+Usage: .venv/bin/python bench/bench_force_tracking.py [--out bench/results/force_tracking.json]
+    [--figure docs/figures/force_bode.png] [--cases arm6-plate-pen,...] [--kf 0.15,2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import replace
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+from drake_systems.command_samples import CommandSamples
+from drake_systems.plan import make_plan
+from drake_systems.scenario import ControllerGains, Scenario
+from drake_systems.signals import Command, index
+from hcvae.pipeline import machine_description
+from hcvae_common.atomic import atomic_write_text
+
+FREQUENCIES_HZ = (0.5, 1.0, 2.0, 4.0, 6.0, 10.0, 15.0, 20.0, 30.0)
+# name: (char, touch, arm, surface)
+CASES = {
+    "arm6-plate-pen": ("A", "pen-short", "arm6", "plate"),
+    "arm6-plate-grinder": ("W", "grinding-short", "arm6", "plate"),
+    "arm6-tilted-pen": ("A", "pen-short", "arm6", "tilted:20"),
+    "arm6-cylinder-pen": ("A", "pen-short", "arm6", "cylinder:0.1"),
+    "xarm6-plate-pen": ("A", "pen-short", "xarm6", "plate"),
+    "iiwa-tilted-pen": ("A", "pen-short", "iiwa", "tilted:20"),
+    "panda-cylinder-pen": ("A", "pen-short", "panda", "cylinder:0.1"),
+}
+KF_Z = (0.15, 2.0)  # Table II's, and a stronger one
+INTO_STROKE_S, SETTLE_S, AMPLITUDE = 0.3, 0.5, 0.1
+_FZ, _STROKE = index(Command, "fz"), index(Command, "stroke")
+_HELD_ZERO = [index(Command, f) for f in ("vx", "vy", "vz", "ax", "ay", "az")] + [
+    index(Command, f) for f in ("wx", "wy", "wz", "alx", "aly", "alz")
+]
+
+
+def sine_command(command: CommandSamples, frequency_hz: float) -> tuple[CommandSamples, float]:
+    """`command` up to INTO_STROKE_S into its first stroke, then that point held (no
+    velocity, no acceleration) with the force command's sine of `frequency_hz` on top.
+    Returns the command and the time the sine starts."""
+    drawing = np.flatnonzero((command.values[:, _STROKE] >= 0) & (command.values[:, _FZ] > 0))
+    if not len(drawing):
+        raise ValueError("the command never presses on the work piece")
+    t_hold = float(command.times[drawing[0]]) + INTO_STROKE_S
+    held = command.at(t_hold)
+    held[_HELD_ZERO] = 0.0
+    measure_s = max(2.0, 6.0 / frequency_hz)
+    t_new = t_hold + 1e-3 * np.arange(1, int(round((SETTLE_S + measure_s) / 1e-3)) + 1)
+    values = np.repeat(held[None, :], len(t_new), axis=0)
+    values[:, _FZ] = held[_FZ] * (
+        1.0 + AMPLITUDE * np.sin(2 * np.pi * frequency_hz * (t_new - t_hold))
+    )
+    before = command.times < t_hold
+    times = np.r_[command.times[before], t_hold, t_new]
+    values = np.vstack([command.values[before], held[None, :], values])
+    return CommandSamples(times, values), t_hold
+
+
+def sinusoid_fit(t: np.ndarray, y: np.ndarray, frequency_hz: float) -> tuple[complex, float]:
+    """y ~ c + a sin(w t) + b cos(w t): the phasor a + i b and the share of y's variance
+    the sinusoid explains."""
+    w = 2 * np.pi * frequency_hz
+    A = np.column_stack([np.ones_like(t), np.sin(w * t), np.cos(w * t)])
+    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+    residual = y - A @ coef
+    var = float(np.var(y))
+    return complex(coef[1], coef[2]), (1.0 - float(np.var(residual)) / var) if var > 0 else 0.0
+
+
+def one(case: str, kf_z: float, frequency_hz: float) -> dict:
+    from hcvae_app.run import SimulationFailure, simulate
+
+    char, touch, arm, surface = CASES[case]
+    gains = replace(ControllerGains(), kf=(0.0, 0.0, kf_z, 0.0, 0.0, 0.0))
+    plan = make_plan(Scenario(char=char, touch=touch, arm=arm, surface=surface, gains=gains))
+    command, t_sine = sine_command(plan.command, frequency_hz)
+    row = {"case": case, "kf_z": kf_z, "frequency_hz": frequency_hz}
+    try:
+        log = simulate(
+            replace(plan, command=command),
+            progress=False,
+            record_html=False,
+            fit_check=False,
+            fixed_command=True,
+        ).log
+    except SimulationFailure as e:
+        return {**row, "failure": str(e).split(";")[0]}
+    t, fz, fz_cmd = (np.asarray(log[c]) for c in ("t", "fz", "fz_cmd"))
+    window = t >= t_sine + SETTLE_S
+    cmd, _ = sinusoid_fit(t[window], fz_cmd[window], frequency_hz)
+    meas, fit = sinusoid_fit(t[window], fz[window], frequency_hz)
+    h = meas / cmd
+    return {
+        **row,
+        "gain": float(abs(h)),
+        "phase_deg": float(np.degrees(np.angle(h))),
+        "fit": fit,
+        "commanded_amplitude_n": float(abs(cmd)),
+        "failure": None,
+    }
+
+
+def bode_figure(rows: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_g, ax_p) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    keys = sorted({(r["case"], r["kf_z"]) for r in rows})
+    for case, kf in keys:
+        pts = [r for r in rows if r["case"] == case and r["kf_z"] == kf and not r["failure"]]
+        if not pts:
+            continue
+        f = [r["frequency_hz"] for r in pts]
+        style = "-" if kf == KF_Z[0] else "--"
+        label = f"{case}, Kf {kf:g}"
+        (line,) = ax_g.semilogx(
+            f, [20 * np.log10(r["gain"]) for r in pts], style, marker="o", ms=3, label=label
+        )
+        ax_p.semilogx(
+            f, [r["phase_deg"] for r in pts], style, marker="o", ms=3, color=line.get_color()
+        )
+    for ax in (ax_g, ax_p):
+        ax.grid(True, which="both", alpha=0.3)
+        for f0 in (6.0, 1.5):  # the pen's and the grinder's touch
+            ax.axvline(f0, color="grey", lw=0.8, ls=":")
+    ax_g.axhline(0.0, color="k", lw=0.8)
+    ax_g.set_ylabel("measured / commanded force [dB]")
+    ax_p.set_ylabel("phase [deg]")
+    ax_p.set_xlabel("force command frequency [Hz]")
+    ax_g.legend(fontsize=7, ncol=2)
+    ax_g.set_title(
+        "Normal force against a sinusoidal force command (solid: Table II, dashed: Kf 2)"
+    )
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default="bench/results/force_tracking.json")
+    ap.add_argument("--figure", default="docs/figures/force_bode.png")
+    ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--kf", default=",".join(f"{k:g}" for k in KF_Z))
+    ap.add_argument("--frequencies", default=",".join(f"{f:g}" for f in FREQUENCIES_HZ))
+    args = ap.parse_args()
+    cases = args.cases.split(",")
+    unknown = [c for c in cases if c not in CASES]
+    if unknown:
+        print(f"error: --cases: unknown {unknown}; known: {', '.join(CASES)}", file=sys.stderr)
+        return 2
+    kfs = [float(k) for k in args.kf.split(",")]
+    freqs = [float(f) for f in args.frequencies.split(",")]
+    rows = []
+    for case in cases:
+        for kf in kfs:
+            for f in freqs:
+                rows.append(one(case, kf, f))
+                r = rows[-1]
+                print(
+                    f"{case:20s} Kf {kf:<5g} {f:5.1f} Hz: "
+                    + (
+                        f"gain {r['gain']:.2f} phase {r['phase_deg']:7.1f} deg fit {r['fit']:.2f}"
+                        if not r["failure"]
+                        else r["failure"]
+                    ),
+                    flush=True,
+                )
+    result = {
+        "date": datetime.now(UTC).isoformat(timespec="seconds"),
+        "machine": machine_description(),
+        "command": "bench/bench_force_tracking.py",
+        "amplitude_of_mean_force": AMPLITUDE,
+        "rows": rows,
+    }
+    atomic_write_text(args.out, json.dumps(result, indent=1) + "\n")
+    bode_figure(rows, Path(args.figure))
+    print(f"-> {args.out}, {args.figure}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
