@@ -35,6 +35,7 @@ from drake_systems.scenario import ControllerGains, Scenario
 from drake_systems.signals import Command, index
 from hcvae.pipeline import machine_description
 from hcvae_common.atomic import atomic_write_text
+from hcvae_common.cli import ArgumentParser
 
 FREQUENCIES_HZ = (0.5, 1.0, 2.0, 4.0, 6.0, 10.0, 15.0, 20.0, 30.0)
 # name: (char, touch, arm, surface)
@@ -128,20 +129,19 @@ def bode_figure(rows: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, (ax_g, ax_p) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
-    keys = sorted({(r["case"], r["kf_z"]) for r in rows})
-    for case, kf in keys:
-        pts = [r for r in rows if r["case"] == case and r["kf_z"] == kf and not r["failure"]]
-        if not pts:
-            continue
-        f = [r["frequency_hz"] for r in pts]
-        style = "-" if kf == KF_Z[0] else "--"
-        label = f"{case}, Kf {kf:g}"
-        (line,) = ax_g.semilogx(
-            f, [20 * np.log10(r["gain"]) for r in pts], style, marker="o", ms=3, label=label
-        )
-        ax_p.semilogx(
-            f, [r["phase_deg"] for r in pts], style, marker="o", ms=3, color=line.get_color()
-        )
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    kfs = sorted({r["kf_z"] for r in rows})
+    colors = plt.get_cmap("tab10")
+    for i, case in enumerate(cases):
+        for j, kf in enumerate(kfs):
+            pts = [r for r in rows if r["case"] == case and r["kf_z"] == kf and not r["failure"]]
+            if not pts:
+                continue
+            f = [r["frequency_hz"] for r in pts]
+            style = dict(color=colors(i % 10), ls=("-", "--", ":", "-.")[j % 4], marker="o", ms=3)
+            gain_db = [20 * np.log10(r["gain"]) for r in pts]
+            ax_g.semilogx(f, gain_db, label=f"{case}, Kf {kf:g}", **style)
+            ax_p.semilogx(f, [r["phase_deg"] for r in pts], **style)
     for ax in (ax_g, ax_p):
         ax.grid(True, which="both", alpha=0.3)
         for f0 in (6.0, 1.5):  # the pen's and the grinder's touch
@@ -151,9 +151,12 @@ def bode_figure(rows: list[dict], path: Path) -> None:
     ax_p.set_ylabel("phase [deg]")
     ax_p.set_xlabel("force command frequency [Hz]")
     ax_g.legend(fontsize=7, ncol=2)
-    ax_g.set_title(
-        "Normal force against a sinusoidal force command (solid: Table II, dashed: Kf 2)"
+    names = ("solid", "dashed", "dotted", "dash-dot")
+    styles = ", ".join(
+        f"{names[j % 4]}: Kf {kf:g}" + (" (Table II)" if kf == KF_Z[0] else "")
+        for j, kf in enumerate(kfs)
     )
+    ax_g.set_title(f"Normal force against a sinusoidal force command ({styles})", fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.png")
@@ -162,21 +165,30 @@ def bode_figure(rows: list[dict], path: Path) -> None:
     tmp.replace(path)
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def _positive_floats(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a list of numbers: {text!r}") from None
+    if not values or not all(np.isfinite(v) and v > 0 for v in values):
+        raise argparse.ArgumentTypeError(f"the values must be positive: {text!r}")
+    return values
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="bench/results/force_tracking.json")
     ap.add_argument("--figure", default="docs/figures/force_bode.png")
     ap.add_argument("--cases", default=",".join(CASES))
-    ap.add_argument("--kf", default=",".join(f"{k:g}" for k in KF_Z))
-    ap.add_argument("--frequencies", default=",".join(f"{f:g}" for f in FREQUENCIES_HZ))
-    args = ap.parse_args()
+    ap.add_argument("--kf", type=_positive_floats, default=list(KF_Z))
+    ap.add_argument("--frequencies", type=_positive_floats, default=list(FREQUENCIES_HZ))
+    args = ap.parse_args(argv)
     cases = args.cases.split(",")
     unknown = [c for c in cases if c not in CASES]
     if unknown:
         print(f"error: --cases: unknown {unknown}; known: {', '.join(CASES)}", file=sys.stderr)
         return 2
-    kfs = [float(k) for k in args.kf.split(",")]
-    freqs = [float(f) for f in args.frequencies.split(",")]
+    kfs, freqs = args.kf, args.frequencies
     rows = []
     for case in cases:
         for kf in kfs:
