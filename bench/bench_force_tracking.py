@@ -1,6 +1,6 @@
 """The force loop's frequency response: how the normal force at the tool follows a
 sinusoidal force command, 0.5 to 30 Hz, on each shipped arm and surface, with the pen
-and the grinder, for Table II's gains and for a stronger force gain.
+and the grinder, for Table II's gains and for stronger force gains.
 
 Each point is one run: the letter's own command up to 0.3 s into its first stroke (the
 tool on the work piece, the sensor tared), then the tool held there, the commanded force
@@ -10,6 +10,8 @@ measured normal force are each fitted with a constant, a sine and a cosine of th
 frequency (least squares): the gain is the ratio of the two amplitudes, the phase the
 measured force's against the command's (negative: behind), and `fit` the share of the
 measured force's variance the sinusoid explains (1: the response is that sine alone).
+Before those, each case's letter as its touch decodes it (`letters` in the file): its
+`force_tracking`, force and tip RMSE, peak force and mark.
 
 The learned touches oscillate the force at about 6 Hz (the pen) and 1.5 Hz (the
 grinder): the gain there is what of the learned force reaches the work piece.
@@ -48,7 +50,7 @@ CASES = {
     "iiwa-tilted-pen": ("A", "pen-short", "iiwa", "tilted:20"),
     "panda-cylinder-pen": ("A", "pen-short", "panda", "cylinder:0.1"),
 }
-KF_Z = (0.15, 2.0)  # Table II's, and a stronger one
+KF_Z = (0.15, 2.0, 4.0)  # Table II's, and two stronger ones
 INTO_STROKE_S, SETTLE_S, AMPLITUDE = 0.3, 0.5, 0.1
 _FZ, _STROKE = index(Command, "fz"), index(Command, "stroke")
 _HELD_ZERO = [index(Command, f) for f in ("vx", "vy", "vz", "ax", "ay", "az")] + [
@@ -89,12 +91,36 @@ def sinusoid_fit(t: np.ndarray, y: np.ndarray, frequency_hz: float) -> tuple[com
     return complex(coef[1], coef[2]), (1.0 - float(np.var(residual)) / var) if var > 0 else 0.0
 
 
+def case_plan(case: str, kf_z: float):
+    """The plan of `case` with Table II's gains but the normal force gain `kf_z`."""
+    char, touch, arm, surface = CASES[case]
+    gains = replace(ControllerGains(), kf=(0.0, 0.0, kf_z, 0.0, 0.0, 0.0))
+    return make_plan(Scenario(char=char, touch=touch, arm=arm, surface=surface, gains=gains))
+
+
+def letter(case: str, kf_z: float) -> dict:
+    """The case's letter as the touch decodes it: how its own force oscillation reaches
+    the work piece (`force_tracking`), and what the gain costs or buys in position."""
+    from hcvae_app.run import SimulationFailure, simulate
+
+    row = {"case": case, "kf_z": kf_z}
+    try:
+        s = simulate(case_plan(case, kf_z), progress=False, record_html=False).summary
+    except SimulationFailure as e:
+        return {**row, "failure": str(e).split(";")[0]}
+    keys = ("force_rmse_n", "position_rmse_xy_m", "max_force_n", "mark_completeness")
+    return {
+        **row,
+        "force_tracking": s["force_tracking"],
+        **{k: s[k] for k in keys},
+        "failure": None,
+    }
+
+
 def one(case: str, kf_z: float, frequency_hz: float) -> dict:
     from hcvae_app.run import SimulationFailure, simulate
 
-    char, touch, arm, surface = CASES[case]
-    gains = replace(ControllerGains(), kf=(0.0, 0.0, kf_z, 0.0, 0.0, 0.0))
-    plan = make_plan(Scenario(char=char, touch=touch, arm=arm, surface=surface, gains=gains))
+    plan = case_plan(case, kf_z)
     command, t_sine = sine_command(plan.command, frequency_hz)
     row = {"case": case, "kf_z": kf_z, "frequency_hz": frequency_hz}
     try:
@@ -189,6 +215,23 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --cases: unknown {unknown}; known: {', '.join(CASES)}", file=sys.stderr)
         return 2
     kfs, freqs = args.kf, args.frequencies
+    letters = []
+    for case in cases:
+        for kf in kfs:
+            letters.append(r := letter(case, kf))
+            t = r.get("force_tracking") or {}
+            print(
+                f"{case:20s} Kf {kf:<5g} letter: "
+                + (
+                    f"gain {t.get('gain', float('nan')):.2f} corr "
+                    f"{t.get('correlation', float('nan')):.2f} lag "
+                    f"{1e3 * t.get('lag_s', float('nan')):.0f} ms, force RMSE "
+                    f"{r['force_rmse_n']:.3f} N, xy RMSE {1e3 * r['position_rmse_xy_m']:.3f} mm"
+                    if not r["failure"]
+                    else r["failure"]
+                ),
+                flush=True,
+            )
     rows = []
     for case in cases:
         for kf in kfs:
@@ -209,6 +252,7 @@ def main(argv: list[str] | None = None) -> int:
         "machine": machine_description(),
         "command": "bench/bench_force_tracking.py",
         "amplitude_of_mean_force": AMPLITUDE,
+        "letters": letters,
         "rows": rows,
     }
     atomic_write_text(args.out, json.dumps(result, indent=1) + "\n")
