@@ -52,6 +52,9 @@ CASES = {
 }
 KF_Z = (0.15, 2.0, 4.0)  # Table II's, and two stronger ones
 INTO_STROKE_S, SETTLE_S, AMPLITUDE = 0.3, 0.5, 0.1
+# a point whose sinusoid explains less of the measured force than this is no frequency
+# response (the loop oscillates on its own): left out of the plot, kept in the file
+MIN_FIT = 0.5
 _FZ, _STROKE = index(Command, "fz"), index(Command, "stroke")
 _HELD_ZERO = [index(Command, f) for f in ("vx", "vy", "vz", "ax", "ay", "az")] + [
     index(Command, f) for f in ("wx", "wy", "wz", "alx", "aly", "alz")
@@ -154,13 +157,20 @@ def bode_figure(rows: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax_g, ax_p) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    fig, (ax_g, ax_p) = plt.subplots(2, 1, figsize=(9, 9), sharex=True)
     cases = list(dict.fromkeys(r["case"] for r in rows))
     kfs = sorted({r["kf_z"] for r in rows})
     colors = plt.get_cmap("tab10")
     for i, case in enumerate(cases):
         for j, kf in enumerate(kfs):
-            pts = [r for r in rows if r["case"] == case and r["kf_z"] == kf and not r["failure"]]
+            pts = [
+                r
+                for r in rows
+                if r["case"] == case
+                and r["kf_z"] == kf
+                and not r["failure"]
+                and r["fit"] >= MIN_FIT
+            ]
             if not pts:
                 continue
             f = [r["frequency_hz"] for r in pts]
@@ -176,7 +186,13 @@ def bode_figure(rows: list[dict], path: Path) -> None:
     ax_g.set_ylabel("measured / commanded force [dB]")
     ax_p.set_ylabel("phase [deg]")
     ax_p.set_xlabel("force command frequency [Hz]")
-    ax_g.legend(fontsize=7, ncol=2)
+    ax_p.legend(
+        *ax_g.get_legend_handles_labels(),
+        fontsize=7,
+        ncol=3,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.18),
+    )
     names = ("solid", "dashed", "dotted", "dash-dot")
     styles = ", ".join(
         f"{names[j % 4]}: Kf {kf:g}" + (" (Table II)" if kf == KF_Z[0] else "")

@@ -136,9 +136,13 @@ def test_the_tool_goes_into_the_checkpoint(dataset, tmp_path):
     assert checkpoint.tool == "grinder" and summary["models"][0]["tool"] == "grinder"
     assert checkpoint.provenance["schedule"]["steps"] == 3
     assert checkpoint.provenance["data_report"]["recordings"] == 9
-    # the import record's tool is used where no --tool is given
+    # the import record's tool is used where no --tool is given; a 3-step model misses its
+    # targets, so it replaces the one there only with force
     (data / "touch" / "mine" / IMPORT_RECORD).write_text(json.dumps({"tool": "pen"}))
-    train_models(out_dir=out, data_dir=data, models="mine", steps=3, progress=False)
+    summary = train_models(out_dir=out, data_dir=data, models="mine", steps=3, progress=False)
+    assert load_checkpoint(out / "touch_mine.pt").tool == "grinder"
+    assert [k["name"] for k in summary["kept"]] == ["mine"]
+    train_models(out_dir=out, data_dir=data, models="mine", steps=3, progress=False, force=True)
     assert load_checkpoint(out / "touch_mine.pt").tool == "pen"
 
 
