@@ -52,4 +52,6 @@ def test_the_test_command_holds_the_first_stroke_and_modulates_its_force(bench):
 
 
 def test_the_bench_refuses_a_bad_frequency(bench_refuses, tmp_path, capsys):
-    bench_refuses("bench_force_tracking", ["--frequencies", "6,-1"], "positive", tmp_path / "r.json", capsys)
+    bench_refuses(
+        "bench_force_tracking", ["--frequencies", "6,-1"], "positive", tmp_path / "r.json", capsys
+    )
