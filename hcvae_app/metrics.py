@@ -55,12 +55,31 @@ def run_metrics(
 
 
 PRECISION_WARNING = 0.9  # below it, a run is told that its mark is not the letter
+# over it, a run is told that its tip strayed from the command: ten times the tracking
+# the shipped cell reaches on every arm and surface (0.15 mm, docs/BENCHMARKS.md)
+STRAY_WARNING_M = 2e-3
 
 
 def run_warnings(metrics: dict) -> list[str]:
     """What a user should be told about a run that completed: results that look like a
-    success but leave no mark, or a mark that is not the letter."""
+    success but leave no mark, a mark that is not the letter, a tip that strayed from its
+    command or a force further from its reference than the reference's own size (the
+    signs of a loop that oscillates: a force gain too strong for the contact)."""
     warnings = []
+    stray = metrics.get("position_rmse_xy_m")
+    if stray is not None and stray > STRAY_WARNING_M:
+        warnings.append(
+            f"the tip strayed {stray * 1e3:.1f} mm RMS from its command along the surface "
+            f"(over {STRAY_WARNING_M * 1e3:g} mm): the drawing is not the command"
+        )
+    rmse, mean_cmd = metrics.get("force_rmse_n"), metrics.get("mean_force_cmd_n")
+    touched = metrics.get("contact_fraction", 0.0) > 0.0  # else "never touched" says it
+    if touched and rmse is not None and mean_cmd and rmse > mean_cmd:
+        warnings.append(
+            f"the force's RMSE ({rmse:.2f} N) is over its mean reference ({mean_cmd:.2f} N): "
+            "the force does not follow the touch (a force gain too strong for the contact "
+            "makes the loop oscillate)"
+        )
     if metrics.get("drawing_samples", 0) and metrics.get("contact_fraction", 0.0) == 0.0:
         warnings.append(
             f"the tool never touched the work piece (no force over {CONTACT_THRESHOLD_N} N "

@@ -127,6 +127,20 @@ def test_precision_tells_the_letter_from_circles_and_the_picture_holds_every_mar
     assert precision(np.zeros((10, 10)), MarkImage(0.06, 10), STROKE) is None
 
 
+def test_a_run_that_strays_or_whose_force_runs_away_is_told_so():
+    """The numbers of 'W' with grinding-short at 27 times Table II's force gain (the
+    loop oscillating, bench_force_tracking): neither can pass silently."""
+    wild = {"position_rmse_xy_m": 0.145, "force_rmse_n": 11.5, "mean_force_cmd_n": 3.3}
+    wild["contact_fraction"] = 0.11
+    warnings = run_warnings(wild)
+    assert any("strayed 145.0 mm" in w for w in warnings)
+    assert any("RMSE (11.50 N) is over its mean reference (3.30 N)" in w for w in warnings)
+    # the shipped letter's own numbers say nothing of the kind
+    good = {"position_rmse_xy_m": 0.00015, "force_rmse_n": 0.085, "mean_force_cmd_n": 1.05}
+    good["contact_fraction"] = 1.0
+    assert run_warnings(good) == []
+
+
 def test_models_dir_is_searched_before_the_shipped_models(tmp_path):
     """A user's folder with only their letter: the touch comes from the shipped set; the
     other letters too."""
