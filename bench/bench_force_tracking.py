@@ -34,7 +34,7 @@ import numpy as np
 from drake_systems.command_samples import CommandSamples
 from drake_systems.plan import make_plan
 from drake_systems.scenario import ControllerGains, Scenario
-from drake_systems.signals import Command, index
+from drake_systems.signals import Command, index, span
 from hcvae.pipeline import machine_description
 from hcvae_common.atomic import atomic_write_text
 from hcvae_common.cli import ArgumentParser
@@ -50,15 +50,15 @@ CASES = {
     "iiwa-tilted-pen": ("A", "pen-short", "iiwa", "tilted:20"),
     "panda-cylinder-pen": ("A", "pen-short", "panda", "cylinder:0.1"),
 }
-KF_Z = (0.15, 2.0, 4.0)  # Table II's, and two stronger ones
+TABLE_II_KF_Z = ControllerGains().kf[2]
+KF_Z = (TABLE_II_KF_Z, 2.0, 4.0)  # Table II's, and two stronger ones
 INTO_STROKE_S, SETTLE_S, AMPLITUDE = 0.3, 0.5, 0.1
 # a point whose sinusoid explains less of the measured force than this is no frequency
 # response (the loop oscillates on its own): left out of the plot, kept in the file
 MIN_FIT = 0.5
 _FZ, _STROKE = index(Command, "fz"), index(Command, "stroke")
-_HELD_ZERO = [index(Command, f) for f in ("vx", "vy", "vz", "ax", "ay", "az")] + [
-    index(Command, f) for f in ("wx", "wy", "wz", "alx", "aly", "alz")
-]
+# the command's velocities and accelerations, zero where the tool is held
+_RATES = (span(Command, "vx", "az"), span(Command, "wx", "alz"))
 
 
 def sine_command(command: CommandSamples, frequency_hz: float) -> tuple[CommandSamples, float]:
@@ -70,7 +70,8 @@ def sine_command(command: CommandSamples, frequency_hz: float) -> tuple[CommandS
         raise ValueError("the command never presses on the work piece")
     t_hold = float(command.times[drawing[0]]) + INTO_STROKE_S
     held = command.at(t_hold)
-    held[_HELD_ZERO] = 0.0
+    for rates in _RATES:
+        held[rates] = 0.0
     measure_s = max(2.0, 6.0 / frequency_hz)
     t_new = t_hold + 1e-3 * np.arange(1, int(round((SETTLE_S + measure_s) / 1e-3)) + 1)
     values = np.repeat(held[None, :], len(t_new), axis=0)
@@ -152,15 +153,14 @@ def one(case: str, kf_z: float, frequency_hz: float) -> dict:
 
 
 def bode_figure(rows: list[dict], path: Path) -> None:
-    import matplotlib
+    from matplotlib import colormaps
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from hcvae_common.figures import new_figure, save_figure
 
-    fig, (ax_g, ax_p) = plt.subplots(2, 1, figsize=(9, 9), sharex=True)
+    fig, (ax_g, ax_p) = new_figure(2, 1, figsize=(9, 9), sharex=True)
     cases = list(dict.fromkeys(r["case"] for r in rows))
     kfs = sorted({r["kf_z"] for r in rows})
-    colors = plt.get_cmap("tab10")
+    colors = colormaps["tab10"]
     for i, case in enumerate(cases):
         for j, kf in enumerate(kfs):
             pts = [
@@ -195,16 +195,12 @@ def bode_figure(rows: list[dict], path: Path) -> None:
     )
     names = ("solid", "dashed", "dotted", "dash-dot")
     styles = ", ".join(
-        f"{names[j % 4]}: Kf {kf:g}" + (" (Table II)" if kf == KF_Z[0] else "")
+        f"{names[j % 4]}: Kf {kf:g}" + (" (Table II)" if kf == TABLE_II_KF_Z else "")
         for j, kf in enumerate(kfs)
     )
     ax_g.set_title(f"Normal force against a sinusoidal force command ({styles})", fontsize=10)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
+    save_figure(fig, path)
 
 
 def _positive_floats(text: str) -> list[float]:

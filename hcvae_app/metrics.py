@@ -55,8 +55,8 @@ def run_metrics(
 
 
 PRECISION_WARNING = 0.9  # below it, a run is told that its mark is not the letter
-# over it, a run is told that its tip strayed from the command: ten times the tracking
-# the shipped cell reaches on every arm and surface (0.15 mm, docs/BENCHMARKS.md)
+# over it, a run is told that its tip strayed from the command: over ten times the tip
+# RMSE the shipped cell reaches on every arm and surface (0.14-0.15 mm, docs/BENCHMARKS.md)
 STRAY_WARNING_M = 2e-3
 
 

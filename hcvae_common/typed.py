@@ -221,24 +221,15 @@ def add_flags(parser: argparse.ArgumentParser, cls, *, defaults=None) -> None:
         text = f.metadata.get("help", "")
         tp, _ = _optional(hints[f.name])
         flag = flag_of(f)
-        if tp is bool:
-            if default:
-                negated = "--no-" + flag[2:]
-                parser.add_argument(
-                    negated,
-                    dest=f.name,
-                    action="store_false",
-                    default=argparse.SUPPRESS,
-                    help=f"{text} (default: on)",
-                )
-            else:
-                parser.add_argument(
-                    flag,
-                    dest=f.name,
-                    action="store_true",
-                    default=argparse.SUPPRESS,
-                    help=f"{text} (default: off)",
-                )
+        if tp is bool:  # a switch away from the default: --name, or --no-name where on
+            name, action = ("--no-" + flag[2:], "store_false") if default else (flag, "store_true")
+            parser.add_argument(
+                name,
+                dest=f.name,
+                action=action,
+                default=argparse.SUPPRESS,
+                help=f"{text} (default: {'on' if default else 'off'})",
+            )
             continue
         metavar = f.metadata.get("metavar")
         if metavar is None and typing.get_origin(tp) is tuple:
