@@ -1,6 +1,8 @@
 """The force loop's frequency response: how the normal force at the tool follows a
 sinusoidal force command, 0.5 to 30 Hz, on each shipped arm and surface, with the pen
-and the grinder, for Table II's gains and for stronger force gains.
+and the grinder, for the default force gain (derived from the contact stiffness,
+`drake_systems.contact_stiffness`), for Table II's, and for a fixed stronger one (how
+much margin the derived gain leaves).
 
 Each point is one run: the letter's own command up to 0.3 s into its first stroke (the
 tool on the work piece, the sensor tared), then the tool held there, the commanded force
@@ -17,7 +19,8 @@ The learned touches oscillate the force at about 6 Hz (the pen) and 1.5 Hz (the
 grinder): the gain there is what of the learned force reaches the work piece.
 
 Usage: .venv/bin/python bench/bench_force_tracking.py [--out bench/results/force_tracking.json]
-    [--figure docs/figures/force_bode.png] [--cases arm6-plate-pen,...] [--kf 0.15,2]
+    [--figure docs/figures/force_bode.png] [--cases arm6-plate-pen,...]
+    [--gains contact,table2,4]   (each: contact, table2, or a fixed Kf_z)
 """
 
 from __future__ import annotations
@@ -50,8 +53,9 @@ CASES = {
     "iiwa-tilted-pen": ("A", "pen-short", "iiwa", "tilted:20"),
     "panda-cylinder-pen": ("A", "pen-short", "panda", "cylinder:0.1"),
 }
-TABLE_II_KF_Z = ControllerGains().kf[2]
-KF_Z = (TABLE_II_KF_Z, 2.0, 4.0)  # Table II's, and two stronger ones
+# the force gains compared: the derived one, Table II's, and a fixed Kf_z twice the
+# derived one on the pen (how far the derived gain is from the loop's oscillating)
+FORCE_GAINS = ("contact", "table2", "4")
 INTO_STROKE_S, SETTLE_S, AMPLITUDE = 0.3, 0.5, 0.1
 # a point whose sinusoid explains less of the measured force than this is no frequency
 # response (the loop oscillates on its own): left out of the plot, kept in the file
@@ -95,21 +99,32 @@ def sinusoid_fit(t: np.ndarray, y: np.ndarray, frequency_hz: float) -> tuple[com
     return complex(coef[1], coef[2]), (1.0 - float(np.var(residual)) / var) if var > 0 else 0.0
 
 
-def case_plan(case: str, kf_z: float):
-    """The plan of `case` with Table II's gains but the normal force gain `kf_z`."""
+def case_plan(case: str, gain: str):
+    """The plan of `case` with the force gain `gain`: "contact" or "table2"
+    (`Scenario.force_gain`), or a number, Table II's gains with that Kf_z."""
     char, touch, arm, surface = CASES[case]
-    gains = replace(ControllerGains(), kf=(0.0, 0.0, kf_z, 0.0, 0.0, 0.0))
-    return make_plan(Scenario(char=char, touch=touch, arm=arm, surface=surface, gains=gains))
+    scenario = Scenario(char=char, touch=touch, arm=arm, surface=surface, force_gain="table2")
+    if gain == "contact":
+        scenario = replace(scenario, force_gain="contact")
+    elif gain != "table2":
+        kf = (0.0, 0.0, float(gain), 0.0, 0.0, 0.0)
+        scenario = replace(scenario, gains=replace(ControllerGains(), kf=kf))
+    return make_plan(scenario)
 
 
-def letter(case: str, kf_z: float) -> dict:
+def _row(plan, gain: str, **fields) -> dict:
+    return {"gain_rule": gain, "kf_z": plan.gains.kf[2], **fields}
+
+
+def letter(case: str, gain: str) -> dict:
     """The case's letter as the touch decodes it: how its own force oscillation reaches
     the work piece (`force_tracking`), and what the gain costs or buys in position."""
     from hcvae_app.run import SimulationFailure, simulate
 
-    row = {"case": case, "kf_z": kf_z}
+    plan = case_plan(case, gain)
+    row = _row(plan, gain, case=case)
     try:
-        s = simulate(case_plan(case, kf_z), progress=False, record_html=False).summary
+        s = simulate(plan, progress=False, record_html=False).summary
     except SimulationFailure as e:
         return {**row, "failure": str(e).split(";")[0]}
     keys = ("force_rmse_n", "position_rmse_xy_m", "max_force_n", "mark_completeness")
@@ -121,12 +136,12 @@ def letter(case: str, kf_z: float) -> dict:
     }
 
 
-def one(case: str, kf_z: float, frequency_hz: float) -> dict:
+def one(case: str, gain: str, frequency_hz: float) -> dict:
     from hcvae_app.run import SimulationFailure, simulate
 
-    plan = case_plan(case, kf_z)
+    plan = case_plan(case, gain)
     command, t_sine = sine_command(plan.command, frequency_hz)
-    row = {"case": case, "kf_z": kf_z, "frequency_hz": frequency_hz}
+    row = _row(plan, gain, case=case, frequency_hz=frequency_hz)
     try:
         log = simulate(
             replace(plan, command=command),
@@ -159,15 +174,15 @@ def bode_figure(rows: list[dict], path: Path) -> None:
 
     fig, (ax_g, ax_p) = new_figure(2, 1, figsize=(9, 9), sharex=True)
     cases = list(dict.fromkeys(r["case"] for r in rows))
-    kfs = sorted({r["kf_z"] for r in rows})
+    gains = list(dict.fromkeys(r["gain_rule"] for r in rows))
     colors = colormaps["tab10"]
     for i, case in enumerate(cases):
-        for j, kf in enumerate(kfs):
+        for j, gain in enumerate(gains):
             pts = [
                 r
                 for r in rows
                 if r["case"] == case
-                and r["kf_z"] == kf
+                and r["gain_rule"] == gain
                 and not r["failure"]
                 and r["fit"] >= MIN_FIT
             ]
@@ -176,7 +191,7 @@ def bode_figure(rows: list[dict], path: Path) -> None:
             f = [r["frequency_hz"] for r in pts]
             style = dict(color=colors(i % 10), ls=("-", "--", ":", "-.")[j % 4], marker="o", ms=3)
             gain_db = [20 * np.log10(r["gain"]) for r in pts]
-            ax_g.semilogx(f, gain_db, label=f"{case}, Kf {kf:g}", **style)
+            ax_g.semilogx(f, gain_db, label=f"{case}, Kf {pts[0]['kf_z']:.2g}", **style)
             ax_p.semilogx(f, [r["phase_deg"] for r in pts], **style)
     for ax in (ax_g, ax_p):
         ax.grid(True, which="both", alpha=0.3)
@@ -195,12 +210,33 @@ def bode_figure(rows: list[dict], path: Path) -> None:
     )
     names = ("solid", "dashed", "dotted", "dash-dot")
     styles = ", ".join(
-        f"{names[j % 4]}: Kf {kf:g}" + (" (Table II)" if kf == TABLE_II_KF_Z else "")
-        for j, kf in enumerate(kfs)
+        f"{names[j % 4]}: " + _GAIN_NAMES.get(gain, f"Kf {gain}") for j, gain in enumerate(gains)
     )
     ax_g.set_title(f"Normal force against a sinusoidal force command ({styles})", fontsize=10)
     fig.tight_layout()
     save_figure(fig, path)
+
+
+_GAIN_NAMES = {"contact": "Kf from the contact stiffness", "table2": "Table II"}
+
+
+def _gains(text: str) -> list[str]:
+    items = [v.strip() for v in text.split(",") if v.strip()]
+    for v in items:
+        if v not in _GAIN_NAMES and not (_is_number(v) and float(v) > 0):
+            raise argparse.ArgumentTypeError(
+                f"{v!r}: each force gain is contact, table2 or a positive Kf_z"
+            )
+    if not items:
+        raise argparse.ArgumentTypeError("no force gain given")
+    return items
+
+
+def _is_number(text: str) -> bool:
+    try:
+        return np.isfinite(float(text))
+    except ValueError:
+        return False
 
 
 def _positive_floats(text: str) -> list[float]:
@@ -218,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="bench/results/force_tracking.json")
     ap.add_argument("--figure", default="docs/figures/force_bode.png")
     ap.add_argument("--cases", default=",".join(CASES))
-    ap.add_argument("--kf", type=_positive_floats, default=list(KF_Z))
+    ap.add_argument("--gains", type=_gains, default=list(FORCE_GAINS))
     ap.add_argument("--frequencies", type=_positive_floats, default=list(FREQUENCIES_HZ))
     args = ap.parse_args(argv)
     cases = args.cases.split(",")
@@ -226,14 +262,14 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         print(f"error: --cases: unknown {unknown}; known: {', '.join(CASES)}", file=sys.stderr)
         return 2
-    kfs, freqs = args.kf, args.frequencies
+    gains, freqs = args.gains, args.frequencies
     letters = []
     for case in cases:
-        for kf in kfs:
-            letters.append(r := letter(case, kf))
+        for gain in gains:
+            letters.append(r := letter(case, gain))
             t = r.get("force_tracking") or {}
             print(
-                f"{case:20s} Kf {kf:<5g} letter: "
+                f"{case:20s} {gain:8s} Kf {r['kf_z']:<5.3g} letter: "
                 + (
                     f"gain {t.get('gain', float('nan')):.2f} corr "
                     f"{t.get('correlation', float('nan')):.2f} lag "
@@ -246,12 +282,12 @@ def main(argv: list[str] | None = None) -> int:
             )
     rows = []
     for case in cases:
-        for kf in kfs:
+        for gain in gains:
             for f in freqs:
-                rows.append(one(case, kf, f))
+                rows.append(one(case, gain, f))
                 r = rows[-1]
                 print(
-                    f"{case:20s} Kf {kf:<5g} {f:5.1f} Hz: "
+                    f"{case:20s} {gain:8s} Kf {r['kf_z']:<5.3g} {f:5.1f} Hz: "
                     + (
                         f"gain {r['gain']:.2f} phase {r['phase_deg']:7.1f} deg fit {r['fit']:.2f}"
                         if not r["failure"]

@@ -10,15 +10,17 @@ once, then assemble).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_systems.command_samples import CommandSamples
+from drake_systems.contact_stiffness import contact_stiffness, derived_force_gain
 from drake_systems.dynamics import resolved_gains, resolved_solver
 from drake_systems.reach import start_posture
 from drake_systems.scenario import ControllerGains, Scenario
+from drake_systems.signals import Command, index
 from drake_systems.station import (
     LIFT_M,
     MIN_CLEARANCE_M,
@@ -34,6 +36,8 @@ from hcvae.generate import latents_for_seed, place_text
 from hcvae.registry import text_models, touch_model
 from hcvae.text import Placement
 from hcvae.tool import ToolSpec, tool_spec
+
+_FZ = index(Command, "fz")
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,6 +63,8 @@ class Plan:
         gains: the controller's gains, effective (`Scenario.effective_gains`) and with
             the DOB's nominal inertia resolved.
         nominal_inertia_from: where that inertia came from.
+        force_gain: where the normal force gain came from (`Scenario.force_gain`): the
+            rule, Kf_z, and for "contact" the probed contact stiffness.
         contact_solver: the plant's discrete contact approximation, resolved.
     """
 
@@ -75,6 +81,7 @@ class Plan:
     q_start: np.ndarray
     gains: ControllerGains
     nominal_inertia_from: str
+    force_gain: dict
     contact_solver: str
 
     @property
@@ -108,6 +115,7 @@ class Plan:
                 "kp": list(g.kp),
                 "kd": list(g.kd),
                 "kf": list(g.kf),
+                "force_gain": dict(self.force_gain),
                 "posture_kp": g.posture_kp if seven else None,
                 "posture_kd": g.posture_kd if seven else None,
             },
@@ -179,8 +187,9 @@ def make_plan(scenario: Scenario) -> Plan:
     tip = cell.control_models.tip_frame
     q_start = start_posture(cell.control_plant, tip, cell.q_seed, command.at(0.0))
     # the controller's gains and the plant's contact solver, at the start posture
+    gains, force_gain = _force_gain(s, s.effective_gains(), tool, cell, command)
     gains, inertia_from = resolved_gains(
-        s.effective_gains(),
+        gains,
         shipped_arm=cell.arm.is_shipped,
         control_plant=cell.control_plant,
         q0=q_start,
@@ -205,5 +214,23 @@ def make_plan(scenario: Scenario) -> Plan:
         q_start=q_start,
         gains=gains,
         nominal_inertia_from=inertia_from,
+        force_gain=force_gain,
         contact_solver=solver,
     )
+
+
+def _force_gain(s: Scenario, gains: ControllerGains, tool, cell, command):
+    """`gains` with the normal force gain the scenario asks for, and what it came from
+    (summary.json's ``controller.force_gain``): Table II's (gains.kf as given), or the one
+    derived from the contact stiffness of the tool on the work piece at the command's
+    mean normal force in contact (`contact_stiffness.derived_force_gain`)."""
+    if s.force_gain == "table2" or not s.force_control:
+        return gains, {"rule": s.force_gain if s.force_control else "off", "kf_z": gains.kf[2]}
+    fz = command.values[:, _FZ]
+    pressing = fz[fz > 0]
+    if not len(pressing):  # no force commanded anywhere: the gain does not act
+        return gains, {"rule": "table2", "kf_z": gains.kf[2], "why": "no force commanded"}
+    probed = contact_stiffness(tool.name, s.surface, float(np.mean(pressing)))
+    kf_z = derived_force_gain(gains.kp[2], gains.kd[2], probed.stiffness_n_per_m)
+    kf = (*gains.kf[:2], kf_z, *gains.kf[3:])
+    return replace(gains, kf=kf), {"rule": "contact", "kf_z": kf_z, **probed.summary()}

@@ -11,6 +11,10 @@ from dataclasses import asdict, dataclass, field, replace
 from hcvae.tool import TOUCH_METHODS, check_tool
 
 CONTACT_SOLVERS = ("auto", "tamsi", "sap", "similar", "lagged")
+# Where the normal force gain Kf_z comes from: "contact", the tool's probed contact
+# stiffness (`drake_systems.contact_stiffness`); "table2", `ControllerGains.kf` as given
+# (its default is Table II's)
+FORCE_GAINS = ("contact", "table2")
 # The commanded height offsets a run accepts [mm]. Within it the tool starts and travels
 # above the surface (TouchTrajectorySource keeps a clearance), a positive offset may
 # leave no mark, and a deep negative one presses into the plate until the force control
@@ -251,7 +255,13 @@ class Scenario:
         "positive: the tool is commanded that much higher)",
     )
     force_control: bool = _f(
-        True, "use the force reference (Kf of Table II); off: control without force information"
+        True, "use the force reference (the force gain Kf); off: control without force information"
+    )
+    force_gain: str = _f(
+        "contact",
+        "the normal force gain Kf_z: contact (from the tool's contact stiffness on the work "
+        "piece, probed at the touch's mean force, so that the force loop is equally quick on "
+        "every tool and surface) or table2 (the paper's Table II: gains.kf as given, 0.15)",
     )
     contact_solver: str = _f(
         "auto",
@@ -362,6 +372,18 @@ class Scenario:
                 "touch_method",
                 f"unknown touch method {_shown(self.touch_method)}; available: "
                 + ", ".join(TOUCH_METHODS),
+            )
+        if self.force_gain not in FORCE_GAINS:
+            fail(
+                "force_gain",
+                f"unknown force gain {_shown(self.force_gain)}; available: "
+                + ", ".join(FORCE_GAINS),
+            )
+        if self.force_gain == "contact" and self.gains.kf != ControllerGains().kf:
+            fail(
+                "force_gain",
+                "contact derives the force gain from the contact stiffness; give force_gain: "
+                "table2 (--force-gain table2) to use gains.kf as written",
             )
         if self.contact_solver not in CONTACT_SOLVERS:
             fail(

@@ -128,7 +128,8 @@ def plan_jobs(figures: FigurePlan) -> list[Job]:
     jobs: dict[str, Job] = {}
 
     def add(key: str, **fields) -> None:
-        jobs.setdefault(key, Job(key, Scenario(**fields)))
+        # the paper's configuration: Table II's force gain
+        jobs.setdefault(key, Job(key, Scenario(**{"force_gain": "table2", **fields})))
 
     for c in figures.fig11_letters:
         add(f"{c}|{figures.fig11_touch}", char=c, touch=figures.fig11_touch)

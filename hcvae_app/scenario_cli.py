@@ -42,7 +42,7 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
         "--scenario-text",
         default=None,
         metavar="YAML",
-        help="scenario fields in YAML, e.g. '{gains: {kf: [0, 0, 0.3, 0, 0, 0]}}'",
+        help="scenario fields in YAML, e.g. '{force_gain: table2, gains: {kd: [35, 35, 150, 60, 60, 60]}}'",
     )
     add_flags(group, Scenario)
     group.add_argument(
@@ -112,6 +112,7 @@ touch: grinding-short
 height_offset_mm: 1.0
 arm: iiwa
 surface: tilted:10
+force_gain: table2
 gains: {kf: [0, 0, 0.3, 0, 0, 0]}
 faults: {sensor_noise_n: 0.05}
 ```

@@ -138,16 +138,28 @@ def test_end_to_end_letter_i(letter_i_run):
 
 @pytest.mark.parametrize("force_control", [True, False])
 def test_a_deep_negative_offset_meets_the_safety_stop(force_control):
-    """-8 mm, near the accepted range's end: the tool starts above the plate, lowers into
-    it and presses past the safety limit, with force control or without; the run stops
-    and says so, and what ran is kept."""
+    """-8 mm, near the accepted range's end, with Table II's slow force loop or none: the
+    tool starts above the plate, lowers into it and presses past the safety limit; the
+    run stops and says so, and what ran is kept."""
     scenario = Scenario(char="I", touch="pen-short", height_offset_mm=-8.0,
-                        force_control=force_control)  # fmt: skip
+                        force_control=force_control, force_gain="table2")  # fmt: skip
     with pytest.raises(SimulationFailure, match="over the safety limit 60 N") as stop:
         simulate(make_plan(scenario), progress=False, record_html=False)
     log = stop.value.result.log
     assert log["z"][0] > p_WPlate[2] + 1e-3 and log["fz"][0] == 0.0  # started above
     assert stop.value.result.summary["completed"] is False
+
+
+def test_the_contact_force_gain_holds_a_deep_negative_offset():
+    """The same -8 mm with the default force gain (from the contact stiffness): the force
+    loop holds the tool on the plate near its commanded force, where Table II's presses
+    it past 60 N; the offset costs a steady force error of Kp_z * 8 mm / Kf_z (0.4 N)."""
+    scenario = Scenario(char="I", touch="pen-short", height_offset_mm=-8.0)
+    r = simulate(make_plan(scenario), progress=False, record_html=False)
+    s = r.summary
+    assert s["completed"] and s["controller"]["force_gain"]["rule"] == "contact"
+    assert s["max_force_n"] < 15.0 and s["force_rmse_n"] < 0.6
+    assert s["position_rmse_xy_m"] < 3e-4
 
 
 def test_a_raised_run_without_force_control_says_it_drew_nothing():

@@ -18,6 +18,7 @@ DIAGRAM_MODULES = {
     "diagram",
     "plan",
     "dynamics",
+    "contact_stiffness",
     "faults",
     "controller_steps",
     "scenario",

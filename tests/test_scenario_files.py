@@ -33,13 +33,16 @@ def test_a_scenario_round_trips_through_yaml_with_its_nested_configs():
         height_offset_mm=1.0,
         seed=3,
         base_pose=(0.0, 0.0, 0.1, 0.0, 0.0, 0.2),
+        force_gain="table2",
         gains=ControllerGains(kf=(0, 0, 0.3, 0, 0, 0), nominal_inertia=(1.0,) * 6),
         faults=Faults(sensor_noise_n=0.05, torque_limit_nm=float("inf")),
         work_piece=(0.4, 0.0, 0.1),
     )
     assert load_yaml_text(Scenario, dump_yaml(s)) == s
     # a file names only what differs; the rest keeps the defaults
-    partial = load_yaml_text(Scenario, "char: B\ngains: {kf: [0, 0, 0.3, 0, 0, 0]}\n")
+    partial = load_yaml_text(
+        Scenario, "char: B\nforce_gain: table2\ngains: {kf: [0, 0, 0.3, 0, 0, 0]}\n"
+    )
     assert partial.char == "B" and partial.gains.kf[2] == 0.3
     assert partial.gains.kp == ControllerGains().kp and partial.touch == Scenario().touch
 

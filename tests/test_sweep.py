@@ -124,5 +124,5 @@ def test_every_scenario_field_is_an_axis_with_its_default_from_the_base():
     s = scenario_of(rows[1], base)
     assert s.seed == 2 and s.safety_force_n == 30.0 and s.base_pose == (0, 0, 0.1, 0, 0, 0)
     # the base's gains are not an axis but name the run: another base, another run
-    other = replace(base, gains=replace(base.gains, kf=(0, 0, 0.3, 0, 0, 0)))
+    other = replace(base, gains=replace(base.gains, kf=(0, 0, 0.3, 0, 0, 0)), force_gain="table2")
     assert run_id(rows[1], base) != run_id(rows[1], other)

@@ -15,7 +15,8 @@ Examples:
     python tools/run_diagram.py --char A --arm iiwa --surface cylinder:0.1
     python tools/run_diagram.py --char A --arm my_robot.urdf --flange tool0 --surface tilted:20
     hcvae-run --scenario runs/A-pen-short/scenario.yaml        # the same run again
-    hcvae-run --scenario my.yaml --scenario-text '{gains: {kf: [0, 0, 0.3, 0, 0, 0]}}'
+    hcvae-run --scenario my.yaml --scenario-text '{force_gain: table2, gains: {kf: [0, 0, 0.3, 0, 0, 0]}}'
+    hcvae-run --char A --force-gain table2                     # the paper's Table II
 """
 
 from __future__ import annotations
