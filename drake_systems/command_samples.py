@@ -82,3 +82,27 @@ def _commands_at(times, values, t):
     for i in range(t.shape[0]):
         out[i] = command_at(times, values, t[i])
     return out
+
+
+def with_approach(samples: CommandSamples, p0_W, duration_s: float) -> CommandSamples:
+    """`samples` delayed by `duration_s`, after an approach of the tip from `p0_W` to the
+    first command's position along a straight minimum-jerk path (zero velocity and
+    acceleration at both ends), the rest of the first command (its frame, its zero force,
+    its stroke index) held. A real arm starts where it is, not at the plan's start
+    posture: this is its slow way there."""
+    first = samples.values[0]
+    p0, p1 = np.asarray(p0_W, dtype=float), first[:3]
+    if duration_s <= 0:
+        return samples
+    s = np.linspace(0.0, 1.0, max(2, int(np.ceil(duration_s / 5e-3)) + 1))
+    T = float(duration_s)
+    shape = 10 * s**3 - 15 * s**4 + 6 * s**5
+    rate = (30 * s**2 - 60 * s**3 + 30 * s**4) / T
+    accel = (60 * s - 180 * s**2 + 120 * s**3) / T**2
+    values = np.repeat(first[None, :], len(s), axis=0)
+    d = p1 - p0
+    values[:, 0:3] = p0 + shape[:, None] * d
+    values[:, 3:6] = rate[:, None] * d
+    values[:, 6:9] = accel[:, None] * d
+    times = np.r_[s[:-1] * T, samples.times + T]
+    return CommandSamples(times, np.vstack([values[:-1], samples.values]))

@@ -42,6 +42,9 @@ from drake_systems.wrist_force_sensor import contact_force_W
 
 HELD = ("wrench", "contact")  # logged through a ZeroOrderHold (see the module docstring)
 CONTACT_PATCH_PERIOD_S = 5e-3  # ContactForceReader's sampling (the module docstring)
+# The patch a real arm's mark is drawn with, where only its wrist sensor tells of the
+# contact [m^2]: a circle of 0.5 mm radius, about the pen's hydroelastic patch at 1 N
+SENSOR_PATCH_AREA_M2 = np.pi * 0.5e-3**2
 
 # The table's columns after `t` that are a field of a logged signal: column -> (signal,
 # field). The others are derived from the joints (x, y, z, fz_sensor) or are the raw
@@ -127,8 +130,8 @@ class ForceLogger:
         builder: DiagramBuilder,
         state_port: OutputPort,
         wrench_port: OutputPort,
-        contact_forces_port: OutputPort,
-        contact_port: OutputPort,
+        contact_forces_port: OutputPort | None,
+        contact_port: OutputPort | None,
         command_samples_port: OutputPort,
         torque_port: OutputPort,
         control_plant: MultibodyPlant,
@@ -143,7 +146,8 @@ class ForceLogger:
         `contact_port`: a ContactForceReader's, sampled every `CONTACT_PATCH_PERIOD_S`).
         The command is not logged: the table evaluates `command_samples_port`'s
         trajectory (a TouchTrajectorySource's) at the sample times, what the controller
-        read at each of them."""
+        read at each of them. On a real arm there is no ground truth: the two contact
+        ports are None, and the contact is the wrist sensor's (`sensor_contacts`)."""
         ports = {
             "state": state_port,
             "wrench": wrench_port,
@@ -153,6 +157,8 @@ class ForceLogger:
         }
         sinks = {}
         for name, port in ports.items():
+            if port is None:
+                continue
             if name in HELD:
                 period = CONTACT_PATCH_PERIOD_S if name == "contact" else publish_period
                 hold = builder.AddNamedSystem(f"hold_{name}", ZeroOrderHold(period, port.size()))
@@ -226,16 +232,41 @@ class ForceLogger:
         )
         return out
 
+    def sensor_contacts(self, state: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+        """Contact samples (K, `signals.Contact`) from the wrist sensor alone, a real arm's
+        only evidence of its contact: the force on the tool with its weight removed, at
+        the tip, with a nominal patch of `SENSOR_PATCH_AREA_M2` wherever the normal force
+        exceeds the demonstrations' contact threshold (`CONTACT_THRESHOLD_N`)."""
+        from hcvae.preprocess import CONTACT_THRESHOLD_N
+
+        nq = self.control_plant.num_positions()
+        X_WT, _ = self.chain.tip_kinematics(state[:, :nq])
+        R_WS = X_WT[:, :, :3] @ self._R_TS
+        out = np.zeros((len(state), len(Contact.get_fields())))
+        force = contact_force_W(R_WS, wrench[:, span(Wrench, "fx", "fz")], self.tool_mass_kg)
+        tip = X_WT[:, :, 3]
+        out[:, index(Contact, "fx") : index(Contact, "fz") + 1] = force
+        out[:, index(Contact, "cx") : index(Contact, "cz") + 1] = tip
+        if len(state):
+            pressing = self.surface.normal_force(force, tip) > CONTACT_THRESHOLD_N
+            out[pressing, index(Contact, "area")] = SENSOR_PATCH_AREA_M2
+        return out
+
+    @functools.cached_property
+    def _R_TS(self) -> np.ndarray:
+        """The sensor frame's rotation in the tip frame (rigid)."""
+        plant = self.control_plant
+        return plant.CalcRelativeRotationMatrix(
+            plant.CreateDefaultContext(), self.tip_frame, self.sensor_frame
+        ).matrix()
+
     def assemble(self, t, *, state, wrench, contact, command, torque) -> LogTable:
         """The table from logged signals (rows are samples; `contact` with its force
         resolved, as `contacts` gives it)."""
-        plant, nq = self.control_plant, self.control_plant.num_positions()
-        R_TS = plant.CalcRelativeRotationMatrix(
-            plant.CreateDefaultContext(), self.tip_frame, self.sensor_frame
-        ).matrix()  # the sensor is rigid in the tip frame
+        nq = self.control_plant.num_positions()
         X_WT, _ = self.chain.tip_kinematics(state[:, :nq])
         tip = X_WT[:, :, 3]
-        R_WS = X_WT[:, :, :3] @ R_TS
+        R_WS = X_WT[:, :, :3] @ self._R_TS
         f_sensor = contact_force_W(R_WS, wrench[:, span(Wrench, "fx", "fz")], self.tool_mass_kg)
         # forces in the commanded surface frame; the contact's normal force at its patch
         t_cmd = command[:, index(Command, "tx") : index(Command, "tz") + 1]

@@ -106,6 +106,7 @@ class ImpedanceDobController(LeafSystem):
         tool_mass_kg: float,
         gains: ControllerGains,
         period: float = 1e-3,
+        offset: float = 0.0,
     ):
         super().__init__()
         self._plant = control_plant
@@ -151,7 +152,7 @@ class ImpedanceDobController(LeafSystem):
         # events
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=period, offset_sec=0.0, update=self._update
+            period_sec=period, offset_sec=offset, update=self._update
         )
 
     @property

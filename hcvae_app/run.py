@@ -158,13 +158,40 @@ def _result(plan: Plan, h: DiagramHandles, root, *, wall, failure, fit, out) -> 
     logs = h.logger.logs(root)
     contacts = h.logger.contacts(logs["state"], logs.pop("contact_forces"), logs["contact"])
     log = h.logger.assemble(logs.pop("t"), **{**logs, "contact": contacts})
+    return run_result(
+        plan,
+        log,
+        contacts,
+        h.stroke_order.glyph_of_line,
+        simulated_time_s=root.get_time(),
+        wall=wall,
+        failure=failure,
+        fit=fit,
+        out=out,
+    )
+
+
+def run_result(
+    plan: Plan,
+    log: LogTable,
+    contacts: np.ndarray,
+    glyph_of_line: np.ndarray,
+    *,
+    simulated_time_s: float,
+    wall: float,
+    failure: str | None,
+    fit,
+    out,
+) -> RunResult:
+    """A run's marks, metrics and summary from its log and contact samples (the plant's
+    ground truth in simulation, the wrist sensor's on a real arm)."""
     mode = plan.tool.mark_mode
     marks, image, mark_image = make_marks(surface_contacts(contacts, plan.cell.surface), mode)
     metrics = run_metrics(log, marks, plan.stroke_points, mark_image, image)
     summary = {
-        "simulated_time_s": root.get_time(),
+        "simulated_time_s": simulated_time_s,
         "wall_time_s": wall,
-        "real_time_factor": root.get_time() / wall if wall > 0 else float("inf"),
+        "real_time_factor": simulated_time_s / wall if wall > 0 else float("inf"),
         **metrics,
         # the touch's force oscillation as the work piece receives it
         "force_tracking": force_tracking(log),
@@ -178,8 +205,8 @@ def _result(plan: Plan, h: DiagramHandles, root, *, wall, failure, fit, out) -> 
         "notes": fit.notes
         if fit is not None
         else ["the touch's fit to the letter, work piece and tool was not checked"],
-        "glyphs": read_glyphs(plan, h.stroke_order.glyph_of_line, mark_image, image),
-        "glyph_of_line": h.stroke_order.glyph_of_line.tolist(),
+        "glyphs": read_glyphs(plan, glyph_of_line, mark_image, image),
+        "glyph_of_line": glyph_of_line.tolist(),
     }
     if failure is None:
         summary["warnings"] += glyph_warnings(summary["glyphs"])

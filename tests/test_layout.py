@@ -19,6 +19,7 @@ DIAGRAM_MODULES = {
     "plan",
     "dynamics",
     "contact_stiffness",
+    "hardware",
     "faults",
     "controller_steps",
     "scenario",

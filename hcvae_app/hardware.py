@@ -1,0 +1,276 @@
+"""Runs a scenario on a real arm, or on the stand-in robot, over LCM: the library function
+under ``hcvae-run --hardware``.
+
+The run: wait for the robot's first status and the wrist sensor's first message, check
+the status against the scenario (joint count, finite, inside the joint limits, near the
+start posture), approach the start slowly from where the tip is, then write the
+scenario in real time. `HardwareGuard` stops the arm on any fault (`STOP_REASONS`); the
+run then keeps sending zero extra torque for `STOP_HOLD_S`, writes the log up to the stop
+and raises `HardwareStop` with one line. The files are those of a simulated run, the
+contact and the marks from the wrist sensor, with a ``hardware`` section in
+summary.json: the driver, the bus, the share of control periods missed and the worst
+status-to-command latency.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import EventStatus
+from tqdm import tqdm
+
+from drake_systems.hardware import FT_CHANNEL, build_hardware_diagram, workspace_box
+from drake_systems.hardware_guard import stop_message
+from drake_systems.plan import Plan
+from hcvae_app.run import SimulationFailure, check_plan, run_result
+from hcvae_common.atomic import check_writable_dir, staged_folder
+
+FIRST_STATUS_TIMEOUT_S = 2.0  # how long the run waits for the robot and the sensor
+START_TOLERANCE_RAD = 0.1  # the arm's joints this close to the start posture
+APPROACH_SPEED_M_S = 0.02  # the tip's mean speed on its approach to the start
+MIN_APPROACH_S = 0.5  # the least approach (it lets the filters and the tare settle)
+STOP_HOLD_S = 0.05  # zero extra torque is sent this long after a stop
+
+
+class HardwareStop(SimulationFailure):
+    """The run was stopped: by the guard, or before it started (one line)."""
+
+
+@dataclass
+class BusTimes:
+    """When the robot's statuses and our commands were seen on the bus (wall clock), for
+    the status-to-command latency: each command answers the newest status seen before
+    it."""
+
+    pending: float | None = None  # the newest status not answered yet
+    latencies: list[float] = field(default_factory=list)
+    last_status: bytes | None = None
+    statuses: int = 0
+    sensor_messages: int = 0
+
+    def on_sensor(self, data: bytes) -> None:
+        self.sensor_messages += 1
+
+    def on_status(self, data: bytes) -> None:
+        self.last_status, self.statuses = data, self.statuses + 1
+        if self.pending is None:
+            self.pending = time.perf_counter()
+
+    def on_command(self, data: bytes) -> None:
+        if self.pending is not None:
+            self.latencies.append(time.perf_counter() - self.pending)
+            self.pending = None
+
+
+@dataclass
+class Pacing:
+    """The wall time at which each control period's step ended against its deadline (the
+    start of the next period, in real time from the first step)."""
+
+    period: float
+    wall0: float | None = None
+    t0: float = 0.0
+    steps: int = 0
+    missed: int = 0
+    worst_late_s: float = 0.0
+
+    def on_step(self, t: float) -> None:
+        now = time.perf_counter()
+        if self.wall0 is None:
+            self.wall0, self.t0 = now, t
+            return
+        self.steps += 1
+        late = (now - self.wall0) - (t - self.t0)
+        self.worst_late_s = max(self.worst_late_s, late)
+        if late > self.period:
+            self.missed += 1
+
+
+def run_hardware(
+    plan: Plan,
+    *,
+    lcm_url: str = "",
+    with_stand_in: bool = False,
+    out_dir: str | os.PathLike | None = None,
+    progress: bool = True,
+    realtime_rate: float = 1.0,
+    fit_check: bool = True,
+    first_status_timeout_s: float = FIRST_STATUS_TIMEOUT_S,
+):
+    """Runs `plan` against the robot on `lcm_url` ("" is LCM's default, UDP multicast;
+    "memq://" is in-process), or against the stand-in robot in the same process with
+    `with_stand_in`. Returns the `RunResult`; writes the run's files to `out_dir` as
+    `hcvae_app.run.simulate` does.
+
+    Raises:
+        HardwareError: the arm has no Drake driver.
+        HardwareStop: no robot or sensor answered, the first status does not fit the
+            scenario, or the guard stopped the arm (the log up to the stop is written).
+        FitError, OutOfReachError, PermissionError: as `simulate`.
+    """
+    out = check_writable_dir(out_dir) if out_dir is not None else None
+    fit = check_plan(plan, fit_check=fit_check)
+    lcm = DrakeLcm(lcm_url) if lcm_url else DrakeLcm()
+    diagram, h = build_hardware_diagram(plan, lcm, with_stand_in=with_stand_in)
+    driver = h.driver
+    bus = BusTimes()
+    lcm.Subscribe(driver.status_channel, bus.on_status)
+    lcm.Subscribe(driver.command_channel, bus.on_command)
+    lcm.Subscribe(FT_CHANNEL, bus.on_sensor)
+    simulator = Simulator(diagram)
+    root = simulator.get_mutable_context()
+    if h.stand_in is not None:  # the stand-in's first messages, as a robot's driver sends
+        for publisher in h.stand_in.publishers:
+            publisher.ForcedPublish(publisher.GetMyContextFromRoot(root))
+    q = _first_status(h, bus, first_status_timeout_s, lcm_url)
+    p0, duration = _approach(h.plan, q)
+    h.approach.set_approach(h.approach.GetMyMutableContextFromRoot(root), p0, duration)
+    lo, hi = workspace_box(h.plan, p0)
+    h.guard.set_workspace_box(h.guard.GetMyMutableContextFromRoot(root), lo, hi)
+    pacing = Pacing(period=h.plan.scenario.time_step_s)
+    guard_context = h.guard.GetMyContextFromRoot(root)
+
+    def monitor(context):
+        pacing.on_step(context.get_time())
+        if h.guard.stop_state(guard_context)[0]:
+            return EventStatus.ReachedTermination(h.guard, "stopped")
+        return EventStatus.DidNothing()
+
+    simulator.set_monitor(monitor)
+    simulator.set_target_realtime_rate(realtime_rate)
+    simulator.Initialize()
+    end_time = duration + plan.command.end_time
+    wall0 = time.perf_counter()
+    with tqdm(
+        total=end_time,
+        unit="s",
+        desc=f"{driver.arm} {plan.scenario.label}",
+        disable=not progress,
+        bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]",
+    ) as bar:
+        t = 0.0
+        while t < end_time - 1e-9 and not h.guard.stop_state(guard_context)[0]:
+            t = min(end_time, t + 0.1)
+            simulator.AdvanceTo(t)
+            bar.update(min(root.get_time(), end_time) - bar.n)
+    stop = h.guard.stop_state(guard_context)
+    failure = None
+    if stop[0]:
+        failure = f"stopped at t = {stop[2]:.3f} s: " + stop_message(stop[1], stop[3], stop[4])
+        simulator.clear_monitor()
+        simulator.AdvanceTo(root.get_time() + STOP_HOLD_S)  # zero extra torque goes out
+    wall = time.perf_counter() - wall0
+    logs = h.logger.logs(root)
+    contacts = h.logger.sensor_contacts(logs["state"], logs["wrench"])
+    log = h.logger.assemble(logs.pop("t"), **{**logs, "contact": contacts})
+    result = run_result(
+        h.plan,
+        log,
+        contacts,
+        h.stroke_order.glyph_of_line,
+        simulated_time_s=root.get_time(),
+        wall=wall,
+        failure=failure,
+        fit=fit,
+        out=out,
+    )
+    result.summary["hardware"] = {
+        "driver": driver.driver,
+        "lcm_url": lcm_url or "LCM's default (udpm)",
+        "stand_in": with_stand_in,
+        "status_channel": driver.status_channel,
+        "command_channel": driver.command_channel,
+        "sensor_channel": FT_CHANNEL,
+        "status_period_s": driver.status_period_s,
+        "target_realtime_rate": realtime_rate,
+        "approach_s": duration,
+        "start_joint_error_rad": float(np.max(np.abs(q - plan.q_start))),
+        "control_periods": pacing.steps,
+        "missed_period_share": pacing.missed / max(pacing.steps, 1),
+        "worst_lateness_s": pacing.worst_late_s,
+        "worst_status_to_command_latency_s": max(bus.latencies, default=None),
+        "statuses_received": bus.statuses,
+        "stop": failure,
+        "marks_from": "the wrist sensor (the tip's position while it presses)",
+    }
+    if out is not None:
+        from hcvae_app.outputs import write_outputs
+
+        with staged_folder(out) as stage:
+            write_outputs(result, folder=stage, scenario=plan.scenario, diagram=diagram)
+    if failure:
+        where = f"; the log up to the stop is in {out / 'log.csv'}" if out else ""
+        raise HardwareStop(failure + where, result=result)
+    return result
+
+
+def _first_status(h, bus: BusTimes, timeout_s: float, lcm_url: str) -> np.ndarray:
+    """Waits for the robot's first status and the sensor's first message; returns the
+    measured joint positions once the status fits the scenario.
+
+    Raises:
+        HardwareStop: nothing came, or the status does not fit.
+    """
+    driver, plan = h.driver, h.plan
+    deadline = time.perf_counter() + timeout_s
+    where = lcm_url or "LCM's default bus"
+    while time.perf_counter() < deadline:
+        h.lcm.HandleSubscriptions(10)
+        if bus.last_status is not None and bus.sensor_messages > 0:
+            break
+    else:
+        missing = (
+            f"no status from the robot on {driver.status_channel}"
+            if bus.last_status is None
+            else f"no wrist sensor message on {FT_CHANNEL}"
+        )
+        raise HardwareStop(
+            f"{missing} at {where} within {timeout_s:g} s; is {driver.driver.split(',')[0]} "
+            "running?"
+        )
+    status = driver.status_type.decode(bus.last_status)
+    n = plan.cell.arm.num_joints
+    if status.num_joints != n:
+        raise HardwareStop(
+            f"the robot on {driver.status_channel} reports {status.num_joints} joints; the "
+            f"scenario's arm {plan.cell.arm.name} has {n}: no torque was sent"
+        )
+    measured = status.joint_position_measured if driver.arm == "iiwa" else status.joint_position
+    q = np.asarray(measured, dtype=float)
+    if not np.all(np.isfinite(q)):
+        raise HardwareStop("the robot's first status is not finite: no torque was sent")
+    lo = plan.control_plant.GetPositionLowerLimits()
+    hi = plan.control_plant.GetPositionUpperLimits()
+    outside = np.flatnonzero((q < lo) | (q > hi))
+    if outside.size:
+        j = int(outside[0])
+        raise HardwareStop(
+            f"joint {j + 1} is at {q[j]:.3f} rad, outside the model's limits "
+            f"[{lo[j]:.3f}, {hi[j]:.3f}]: no torque was sent"
+        )
+    error = np.abs(q - plan.q_start)
+    if error.max() > START_TOLERANCE_RAD:
+        start = ", ".join(f"{v:.3f}" for v in plan.q_start)
+        raise HardwareStop(
+            f"joint {int(np.argmax(error)) + 1} is {error.max():.2f} rad from the start "
+            f"posture (at most {START_TOLERANCE_RAD:g}); move the arm to [{start}] rad first: "
+            "no torque was sent"
+        )
+    return q
+
+
+def _approach(plan: Plan, q: np.ndarray) -> tuple[np.ndarray, float]:
+    """Where the tip is at the measured joints `q`, and how long its approach to the
+    first command takes."""
+    plant = plan.control_plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    tip = plan.control_models.tip_frame
+    p0 = plant.CalcRelativeTransform(context, plant.world_frame(), tip).translation()
+    distance = float(np.linalg.norm(plan.command.values[0, :3] - p0))
+    return p0, max(MIN_APPROACH_S, distance / APPROACH_SPEED_M_S)
