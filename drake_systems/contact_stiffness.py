@@ -34,11 +34,13 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_systems.surfaces import SurfaceSpec, make_surface
 
-# The force loop's damping ratio the derived gain places: 1/sqrt(2), the quickest
-# second-order loop whose gain has no resonance peak (a Butterworth pair). The ideal
-# loop's 0.9 gave 0.82 of pen-short's oscillation, 12 ms late, on arm6: the sampled loop's
-# delays and the DOB take some of its speed (bench/bench_force_tracking.py).
-FORCE_LOOP_DAMPING = 1 / math.sqrt(2)
+# The force loop's damping ratio the derived gain places, a little over 1/sqrt(2) (the
+# quickest second-order loop whose gain has no resonance peak). Measured with 'A' and
+# pen-short (bench/bench_force_tracking.py): 0.9 gave arm6 0.82 of the touch's
+# oscillation, 12 ms late; 1/sqrt(2) gave the light xArm 6, the shipped arm nearest to
+# oscillating, a force RMSE of 0.066 N; 0.75 gives every shipped arm 0.87-0.88, 9-10 ms,
+# 0.033-0.054 N. The sampled loop's delay and the DOB take some of the ideal loop's speed.
+FORCE_LOOP_DAMPING = 0.75
 MAX_DEPTH_M = 3e-3  # the deepest probe: no tool presses its tip further in
 
 
