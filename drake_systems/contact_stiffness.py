@@ -9,10 +9,10 @@ zeta = Kd_z / (2 sqrt(Kp_z + Kf_z k_c)). Table II's Kf_z = 0.15 on the plate's s
 hydroelastic contact makes it strongly overdamped: a slow pole near 1 Hz, so a pen's
 6 Hz touch reaches the work piece at a quarter of its size. The derived gain places the
 loop at `FORCE_LOOP_DAMPING` instead: Kf_z = ((Kd_z / (2 zeta))^2 - Kp_z) / k_c. The
-loop's bandwidth is then about Kd_z / (2 zeta) rad/s (18 Hz with Table II's Kd_z),
-whatever the tool and the surface, and its stiffness Kf_z k_c (12 kN/m) stays within
-the margin measured on every shipped arm (bench/bench_force_tracking.py: the grinder
-on the xArm 6 oscillates at 60 kN/m).
+loop's natural frequency is then Kd_z / (2 zeta) rad/s (21 Hz with Table II's Kd_z),
+whatever the tool and the surface, and its stiffness Kf_z k_c is 17.7 kN/m; about twice
+that (Kf_z 4 on the pen, 37 kN/m) makes the xArm 6 oscillate
+(bench/bench_force_tracking.py).
 
 k_c is probed, not assumed: a continuous MultibodyPlant holds the tool as a free body
 and the work piece, the tool's tip is set at depths along the surface's normal at its
