@@ -68,7 +68,8 @@ JOINT_BLOCKS = ("q_prev", "v_hat", "v_dob", "dob_w", "posture")
 Q_PREV, V_HAT, V_DOB, DOB_W, POSTURE = range(len(JOINT_BLOCKS))
 
 # The constants the kernel reads: fixed-size fields, then the per-joint nominal
-# inertias, effort limits and damping compensated (n each) from offset GAINS.size.
+# inertias, effort limits and damping compensated (n each) from offset GAINS.size, then
+# the nominal inertia as an n x n matrix (row-major; diagonal for a per-joint DOB).
 GAINS = _layout(
     "Gains",
     (
@@ -344,27 +345,27 @@ def joint_acceleration(J, a_ref, posture, q, v_hat, k):
 def torque_and_dob(qdd_ref, w, v_hat, v_dob, J, f_t, tau_gravity, k):
     """The torque with disturbance compensation, clamped, and the DOB's next low-pass
     state: w = g_d / (s + g_d) (tau_m + g_d I v^_d), tau^_dis = w - g_d I v^_d, tau_m the
-    torque less the model's gravity compensation (backward Euler). The model's joint
-    damping and the sensed friction (through J_v^T (-f_t)) are compensated and kept out
-    of the DOB's input, which would otherwise compensate them a second time."""
+    torque less the model's gravity compensation (backward Euler), I the nominal inertia
+    matrix (diagonal: Table II's per-joint DOB). The model's joint damping and the sensed
+    friction (through J_v^T (-f_t)) are compensated and kept out of the DOB's input,
+    which would otherwise compensate them a second time."""
     n = qdd_ref.shape[0]
     o = GAINS.size
+    mat = o + 3 * n  # the nominal inertia matrix
     g_d, keep, b = k[GAINS.g_d], k[GAINS.dob_keep], k[GAINS.dob_gain]
     tau, w_next = np.empty(n), np.empty(n)
     for i in range(n):
-        inertia, effort, damping = k[o + i], k[o + n + i], k[o + 2 * n + i]
-        g_i_v = g_d * inertia * v_dob[i]
+        effort, damping = k[o + n + i], k[o + 2 * n + i]
+        i_qdd, i_v = 0.0, 0.0
+        for j in range(n):
+            i_qdd += k[mat + i * n + j] * qdd_ref[j]
+            i_v += k[mat + i * n + j] * v_dob[j]
+        g_i_v = g_d * i_v
         tau_damping = damping * v_hat[i]
         tau_friction = 0.0
         for m in range(3):
             tau_friction -= J[3 + m, i] * f_t[m]
-        t = (
-            inertia * qdd_ref[i]
-            + k[GAINS.dob_on] * (w[i] - g_i_v)
-            - tau_gravity[i]
-            + tau_damping
-            + tau_friction
-        )
+        t = i_qdd + k[GAINS.dob_on] * (w[i] - g_i_v) - tau_gravity[i] + tau_damping + tau_friction
         t = min(max(t, -effort), effort)
         tau[i] = t
         w_next[i] = keep * (w[i] + b * (t + tau_gravity[i] - tau_damping - tau_friction + g_i_v))

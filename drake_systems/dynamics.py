@@ -21,16 +21,38 @@ def resolved_gains(
     gains: ControllerGains, *, shipped_arm: bool, control_plant, q0
 ) -> tuple[ControllerGains, str]:
     """`gains` with the DOB's nominal inertia resolved, and where it came from: as given;
-    else Table II on the shipped arm6, and on any other arm the diagonal of its own
-    joint-space mass matrix (the tool included) at the start pose q0."""
+    else Table II on the shipped arm6; on any other arm its own joint-space mass matrix
+    (the tool included) at the start pose q0: its diagonal on a 6-DOF arm, the whole
+    matrix on a 7-DOF arm.
+
+    A 7-DOF arm's self-motion moves little mass (on the iiwa's and the Panda's start
+    postures, joints 1 and 3 turning against each other about nearly parallel axes): with
+    the diagonal alone the DOB's inner-loop gain I_n M^-1 reaches 8 in that direction
+    (1.8 on arm6, 4.2 on the xArm 6), and one control period of actuation delay makes it
+    oscillate. The whole matrix makes that gain 1 at q0. On the xArm 6 the whole matrix
+    cost 2 mm of tip error over a letter (its joints travel far from q0), so a 6-DOF arm
+    keeps the diagonal."""
     if gains.nominal_inertia is not None:
         return gains, "given"
     if shipped_arm:
         return replace(gains, nominal_inertia=TABLE_II_INERTIA), "Table II"
-    inertia = _mass_matrix_diagonal(control_plant, q0)
+    context = control_plant.CreateDefaultContext()
+    control_plant.SetPositions(context, q0)
+    M = control_plant.CalcMassMatrix(context)
+    M = 0.5 * (M + M.T)
+    diagonal = tuple(float(v) for v in np.diag(M))
+    if len(diagonal) != 7:
+        return (
+            replace(gains, nominal_inertia=diagonal),
+            "the arm's mass matrix diagonal at the start pose",
+        )
     return (
-        replace(gains, nominal_inertia=tuple(float(v) for v in inertia)),
-        "the arm's mass matrix diagonal at the start pose",
+        replace(
+            gains,
+            nominal_inertia=diagonal,
+            nominal_mass_matrix=tuple(float(v) for v in M.ravel()),
+        ),
+        "the arm's mass matrix at the start pose (7 DOF: coupled)",
     )
 
 

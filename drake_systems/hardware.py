@@ -19,15 +19,15 @@ Both drivers compensate the arm's and the configured load's gravity themselves, 
 controller's gravity feed-forward is off on hardware (`hardware_gains`): the tool's mass
 must be set as the robot's load.
 
-Not yet fit for a real arm. In simulation the plant responds to each torque within the
-period it was computed for; over the bus (the stand-in's or a robot's) the torque
-arrives one control period later, and with that one period the impedance/DOB
-controller is unstable: its joint-space DOB (per-joint nominal inertias, 40 Hz) on the
-iiwa's and the Panda's coupled joints grows an oscillation within about 0.1 s, which
-the guard stops. Measured in simulation with one period of torque delay added, the DOB
-off removes it. The interface, the stand-in, the guard and the checks before a run are
-what this module gives today (tests/test_hardware.py); `hcvae-run` does not drive an
-arm until the controller is made robust to the delay.
+The loop's delay. In simulation the plant responds to each torque within the period it
+was computed for; over the bus (the stand-in's or a robot's) the torque acts one
+control period later. With that period, two parts of the simulation's controller
+oscillate: a per-joint DOB on a 7-DOF arm (its self-motion moves little mass, so the
+DOB's loop gain there is 8: the 7-DOF arms' DOB is coupled, `dynamics.resolved_gains`),
+and the force gain derived from the contact stiffness (Kf_z 1.9 on the pen; 0.5 still
+oscillated, Table II's 0.15 did not). A hardware run therefore uses Table II's force
+gain (`hardware_gains`), and the robot's status must come every 1 ms: with the iiwa's
+default 5 ms the held state alone made the loop oscillate.
 """
 
 from __future__ import annotations
@@ -56,7 +56,6 @@ from pydrake.manipulation import (
     PandaStatusReceiver,
     PandaStatusSender,
     SimIiwaDriver,
-    kIiwaLcmStatusPeriod,
 )
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.controllers import InverseDynamics
@@ -71,6 +70,7 @@ from drake_systems.force_torque_sender import ForceTorqueSender
 from drake_systems.hardware_guard import HardwareGuard
 from drake_systems.impedance_dob_controller import ImpedanceDobController
 from drake_systems.plan import Plan
+from drake_systems.scenario import ControllerGains
 from drake_systems.signals import Command, span
 from drake_systems.station import add_station_models
 from drake_systems.stroke_order_source import StrokeOrderSource
@@ -127,12 +127,12 @@ class RobotDriver:
 DRIVERS = {
     "iiwa": RobotDriver(
         "iiwa",
-        "drake-iiwa-driver (FRI), torque-only mode",
+        "drake-iiwa-driver (FRI, send period 1 ms), torque-only mode",
         "IIWA_STATUS",
         "IIWA_COMMAND",
         lcmt_iiwa_status,
         lcmt_iiwa_command,
-        kIiwaLcmStatusPeriod,
+        1e-3,
     ),
     "panda": RobotDriver(
         "panda",
@@ -167,9 +167,13 @@ def robot_driver(plan: Plan) -> RobotDriver:
 
 
 def hardware_gains(plan: Plan) -> Plan:
-    """`plan` with the controller's gravity feed-forward off: the robot's driver
-    compensates gravity (the arm's and its configured load's) itself."""
-    return replace(plan, gains=replace(plan.gains, gravity_feedforward=False))
+    """`plan` with the controller's gravity feed-forward off (the robot's driver
+    compensates gravity, the arm's and its configured load's, itself) and Table II's
+    normal force gain: the gain derived from the contact stiffness relies on the
+    simulation's torque acting within its own period, and with the one period of delay
+    a real loop has it oscillates (module docstring)."""
+    kf = ControllerGains().kf if plan.scenario.force_control else plan.gains.kf
+    return replace(plan, gains=replace(plan.gains, gravity_feedforward=False, kf=kf))
 
 
 def workspace_box(plan: Plan, p0_W=None) -> tuple[np.ndarray, np.ndarray]:
@@ -313,6 +317,7 @@ def add_stand_in(
         )
         config = IiwaDriver()
         config.control_mode = "torque_only"
+        config.lcm_status_period = driver.status_period_s
         sim_driver = builder.AddNamedSystem(
             "sim_iiwa_driver", SimIiwaDriver(config, plan.control_plant)
         )

@@ -233,8 +233,8 @@ class ImpedanceDobController(LeafSystem):
     def disturbance_estimate(self, context) -> np.ndarray:
         """The DOB's current estimate of the disturbance torque, tau^_dis [N m]."""
         x = context.get_discrete_state(self._filter_index).get_value()
-        inertia = np.asarray(self.gains.nominal_inertia)
-        return self.filter_block(x, DOB_W) - self._g_d * inertia * self.filter_block(x, V_DOB)
+        M_n = nominal_mass_matrix(self.gains)
+        return self.filter_block(x, DOB_W) - self._g_d * M_n @ self.filter_block(x, V_DOB)
 
     def _filter_state_at_rest(self, q, command=None) -> np.ndarray:
         self._plant.SetPositions(self._plant_context, q)
@@ -374,7 +374,7 @@ def _pack_constants(
     says (then the per-joint nominal inertias, effort limits and damping)."""
     kp, kd = np.asarray(gains.kp), np.asarray(gains.kd)
     n = len(effort)
-    k = np.empty(GAINS.size + 3 * n)
+    k = np.empty(GAINS.size + 3 * n + n * n)
     # Table II orders the gains (x, y, z, rx, ry, rz); Drake's spatial vectors are [w; v]
     k[GAINS.kp : GAINS.kp + 6] = np.r_[kp[3:], kp[:3]]
     k[GAINS.kd : GAINS.kd + 6] = np.r_[kd[3:], kd[:3]]
@@ -410,5 +410,15 @@ def _pack_constants(
     o = GAINS.size
     k[o : o + n] = gains.nominal_inertia
     k[o + n : o + 2 * n] = effort
-    k[o + 2 * n :] = damping if gains.damping_feedforward else 0.0
+    k[o + 2 * n : o + 3 * n] = damping if gains.damping_feedforward else 0.0
+    k[o + 3 * n :] = nominal_mass_matrix(gains).ravel()
     return k
+
+
+def nominal_mass_matrix(gains) -> np.ndarray:
+    """The DOB's nominal inertia as an n x n matrix: `ControllerGains.nominal_mass_matrix`,
+    or the diagonal of `nominal_inertia`."""
+    inertia = np.asarray(gains.nominal_inertia, dtype=float)
+    if gains.nominal_mass_matrix is None:
+        return np.diag(inertia)
+    return np.asarray(gains.nominal_mass_matrix, dtype=float).reshape(len(inertia), -1)

@@ -112,6 +112,7 @@ class Plan:
             "controller": {
                 "nominal_inertia": list(g.nominal_inertia),
                 "nominal_inertia_from": self.nominal_inertia_from,
+                "nominal_inertia_coupled": g.nominal_mass_matrix is not None,
                 "kp": list(g.kp),
                 "kd": list(g.kd),
                 "kf": list(g.kf),

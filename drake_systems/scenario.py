@@ -8,6 +8,8 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, replace
 
+import numpy as np
+
 from hcvae.tool import TOUCH_METHODS, check_tool
 
 CONTACT_SOLVERS = ("auto", "tamsi", "sap", "similar", "lagged")
@@ -43,8 +45,12 @@ class ControllerGains:
         kd: derivative gains [1/s].
         kf: force gains [m/(N s^2)]; only z (the surface normal) is used.
         nominal_inertia: the DOB's nominal joint inertias I [kg m^2], one per joint; None
-            takes the arm's own: Table II for the shipped arm6, the diagonal of any other
-            arm's joint-space mass matrix at the start pose (`dynamics.resolved_gains`).
+            takes the arm's own: Table II for the shipped arm6, any other arm's
+            joint-space mass matrix at the start pose (`dynamics.resolved_gains`).
+        nominal_mass_matrix: the nominal inertia as a full matrix (n x n, row-major), its
+            diagonal `nominal_inertia`: the impedance's torque M_n q''_ref and the DOB's
+            model couple the joints as the arm does. None: the diagonal alone (Table II's
+            per-joint DOB).
         velocity_filter_hz: g, the cut-off of the pseudo-derivative velocity filter.
         dob_cutoff_hz: cut-off of the disturbance observer's low-pass filter (Table II
             gives none; the plate's stiff contact needs one faster than g, docs/DESIGN.md).
@@ -81,6 +87,7 @@ class ControllerGains:
     kd: tuple[float, ...] = (35.0, 35.0, 200.0, 60.0, 60.0, 60.0)  # Table II
     kf: tuple[float, ...] = (0.0, 0.0, 0.15, 0.0, 0.0, 0.0)  # Table II
     nominal_inertia: tuple[float, ...] | None = None  # None: Table II on arm6
+    nominal_mass_matrix: tuple[float, ...] | None = None
     velocity_filter_hz: float = 10.0  # Table II, g
     dob_cutoff_hz: float = 40.0
     acceleration_feedforward: bool = True
@@ -108,6 +115,18 @@ class ControllerGains:
                 raise ValueError("nominal_inertia needs one value per joint (6 or 7)")
             if min(self.nominal_inertia) <= 0:
                 raise ValueError("nominal_inertia must be positive")
+        if self.nominal_mass_matrix is not None:
+            n = 0 if self.nominal_inertia is None else len(self.nominal_inertia)
+            M = np.asarray(self.nominal_mass_matrix, dtype=float)
+            if n == 0 or M.size != n * n:
+                raise ValueError("nominal_mass_matrix needs n x n values with nominal_inertia's n")
+            M = M.reshape(n, n)
+            if not np.allclose(np.diag(M), self.nominal_inertia) or not np.allclose(M, M.T):
+                raise ValueError(
+                    "nominal_mass_matrix must be symmetric, its diagonal nominal_inertia"
+                )
+            if np.min(np.linalg.eigvalsh(M)) <= 0:
+                raise ValueError("nominal_mass_matrix must be positive definite")
         if not (self.posture_kp >= 0 and self.posture_kd >= 0):
             raise ValueError("the posture gains must not be negative")
         if self.velocity_filter_hz <= 0 or self.dob_cutoff_hz <= 0:

@@ -35,6 +35,7 @@ START_TOLERANCE_RAD = 0.1  # the arm's joints this close to the start posture
 APPROACH_SPEED_M_S = 0.02  # the tip's mean speed on its approach to the start
 MIN_APPROACH_S = 0.5  # the least approach (it lets the filters and the tare settle)
 STOP_HOLD_S = 0.05  # zero extra torque is sent this long after a stop
+RATE_STATUSES = 11  # a real robot's status period is measured over its first statuses
 
 
 class HardwareStop(SimulationFailure):
@@ -52,12 +53,15 @@ class BusTimes:
     last_status: bytes | None = None
     statuses: int = 0
     sensor_messages: int = 0
+    first_statuses: list[bytes] = field(default_factory=list)  # for the status period
 
     def on_sensor(self, data: bytes) -> None:
         self.sensor_messages += 1
 
     def on_status(self, data: bytes) -> None:
         self.last_status, self.statuses = data, self.statuses + 1
+        if len(self.first_statuses) < RATE_STATUSES:
+            self.first_statuses.append(data)
         if self.pending is None:
             self.pending = time.perf_counter()
 
@@ -127,7 +131,7 @@ def run_hardware(
     if h.stand_in is not None:  # the stand-in's first messages, as a robot's driver sends
         for publisher in h.stand_in.publishers:
             publisher.ForcedPublish(publisher.GetMyContextFromRoot(root))
-    q = _first_status(h, bus, first_status_timeout_s, lcm_url)
+    q = _first_status(h, bus, first_status_timeout_s, lcm_url, measure_period=h.stand_in is None)
     p0, duration = _approach(h.plan, q)
     h.approach.set_approach(h.approach.GetMyMutableContextFromRoot(root), p0, duration)
     lo, hi = workspace_box(h.plan, p0)
@@ -209,8 +213,11 @@ def run_hardware(
     return result
 
 
-def _first_status(h, bus: BusTimes, timeout_s: float, lcm_url: str) -> np.ndarray:
-    """Waits for the robot's first status and the sensor's first message; returns the
+def _first_status(
+    h, bus: BusTimes, timeout_s: float, lcm_url: str, *, measure_period: bool = True
+) -> np.ndarray:
+    """Waits for the robot's first status and the sensor's first message (and, from a
+    robot, for `RATE_STATUSES` statuses to measure its status period); returns the
     measured joint positions once the status fits the scenario.
 
     Raises:
@@ -219,11 +226,12 @@ def _first_status(h, bus: BusTimes, timeout_s: float, lcm_url: str) -> np.ndarra
     driver, plan = h.driver, h.plan
     deadline = time.perf_counter() + timeout_s
     where = lcm_url or "LCM's default bus"
+    wanted = RATE_STATUSES if measure_period else 1
     while time.perf_counter() < deadline:
         h.lcm.HandleSubscriptions(10)
-        if bus.last_status is not None and bus.sensor_messages > 0:
+        if len(bus.first_statuses) >= wanted and bus.sensor_messages > 0:
             break
-    else:
+    if bus.last_status is None or bus.sensor_messages == 0:
         missing = (
             f"no status from the robot on {driver.status_channel}"
             if bus.last_status is None
@@ -234,6 +242,19 @@ def _first_status(h, bus: BusTimes, timeout_s: float, lcm_url: str) -> np.ndarra
             "running?"
         )
     status = driver.status_type.decode(bus.last_status)
+    if measure_period:
+        stamps = [driver.status_type.decode(b).utime * 1e-6 for b in bus.first_statuses]
+        period = (
+            float(np.median(np.diff(stamps)))
+            if len(stamps) >= wanted
+            else timeout_s / len(stamps)  # too few in the whole wait
+        )
+        if not period <= 1.5 * driver.status_period_s:
+            raise HardwareStop(
+                f"the robot's status comes every {period * 1e3:.1f} ms on "
+                f"{driver.status_channel}; the controller needs it every "
+                f"{driver.status_period_s * 1e3:g} ms ({driver.driver}): no torque was sent"
+            )
     n = plan.cell.arm.num_joints
     if status.num_joints != n:
         raise HardwareStop(

@@ -202,10 +202,20 @@ def test_the_approach_moves_the_tip_smoothly_to_the_first_command(iiwa_plan):
     assert with_approach(command, p0, 0.0) is command
 
 
-def _scripted_robot(lcm, *, num_joints: int, q, sensor: bool = True):
-    """Publishes one status (and one sensor message) as a robot's driver would."""
+def _scripted_robot(lcm, *, num_joints: int, q, sensor: bool = True, period_ms: int = 1):
+    """Publishes the first statuses (and one sensor message) as a robot's driver would,
+    `period_ms` apart on the robot's clock."""
+    for k in range(12):
+        _status(lcm, num_joints, q, 1000 * (1 + k * period_ms))
+    if sensor:
+        ft = lcmt_force_torque()
+        ft.timestamp = 1000
+        lcm.Publish(FT_CHANNEL, ft.encode())
+
+
+def _status(lcm, num_joints, q, utime):
     status = lcmt_iiwa_status()
-    status.utime, status.num_joints = 1000, num_joints
+    status.utime, status.num_joints = utime, num_joints
     status.joint_position_measured = list(q)
     for name in (
         "joint_velocity_estimated",
@@ -217,10 +227,6 @@ def _scripted_robot(lcm, *, num_joints: int, q, sensor: bool = True):
     ):
         setattr(status, name, [0.0] * num_joints)
     lcm.Publish("IIWA_STATUS", status.encode())
-    if sensor:
-        ft = lcmt_force_torque()
-        ft.timestamp = 1000
-        lcm.Publish(FT_CHANNEL, ft.encode())
 
 
 @pytest.mark.parametrize(
@@ -230,6 +236,7 @@ def _scripted_robot(lcm, *, num_joints: int, q, sensor: bool = True):
         ("no sensor", f"no wrist sensor message on {FT_CHANNEL}"),
         ("six joints", "reports 6 joints; the scenario's arm iiwa has 7: no torque was sent"),
         ("far", "rad from the start posture .* move the arm to .* first"),
+        ("5 ms", "status comes every 5.0 ms .* needs it every 1 ms"),
     ],
 )
 def test_a_robot_that_does_not_fit_is_refused_before_any_torque(
@@ -247,13 +254,14 @@ def test_a_robot_that_does_not_fit_is_refused_before_any_torque(
         "six joints": dict(num_joints=6, q=q[:6]),
         "far": dict(num_joints=7, q=q + 0.3),
         "no sensor": dict(num_joints=7, q=q, sensor=False),
+        "5 ms": dict(num_joints=7, q=q, period_ms=5),
     }[case]
     first_status = hardware._first_status
 
-    def robot_answers(h, *args):  # the robot speaks once the run listens
+    def robot_answers(h, *args, **kwargs):  # the robot speaks once the run listens
         if robot is not None:
             _scripted_robot(lcm, **robot)
-        return first_status(h, *args)
+        return first_status(h, *args, **kwargs)
 
     monkeypatch.setattr(hardware, "_first_status", robot_answers)
     with pytest.raises(hardware.HardwareStop, match=words):
@@ -264,14 +272,12 @@ def test_a_robot_that_does_not_fit_is_refused_before_any_torque(
     assert sent == []
 
 
-@pytest.mark.parametrize("arm, status_period", [("iiwa", 5e-3), ("panda", 1e-3)])
+@pytest.mark.parametrize("arm, status_period", [("iiwa", 1e-3), ("panda", 1e-3)])
 def test_the_stand_in_speaks_the_driver_s_messages_at_its_rates(arm, status_period):
     """The controller and the stand-in robot in one diagram on memq://: 50 ms of the
     robot's status at the driver's period, the sensor and the commands every 1 ms, all
     as encoded messages on the bus; the controller's estimated state is the robot's
-    latest status. (Whether the arm then follows the command is not asserted: the
-    controller's DOB is unstable with the period of delay the bus adds, module notes in
-    drake_systems/hardware.py.)"""
+    latest status."""
     from drake_systems.hardware import DRIVERS, build_hardware_diagram
 
     plan = make_plan(Scenario(char="I", touch="pen-short", arm=arm))
