@@ -34,8 +34,16 @@ class ApproachCommand(LeafSystem):
         self.command_input = self.DeclareAbstractInputPort(
             "command_samples", AbstractValue.Make(CommandSamples.empty())
         )
+        # cached on the input and the parameter alone (by default an output is also
+        # computed again at every new time)
         self.command_output = self.DeclareAbstractOutputPort(
-            "command_samples", lambda: AbstractValue.Make(CommandSamples.empty()), self._calc
+            "command_samples",
+            lambda: AbstractValue.Make(CommandSamples.empty()),
+            self._calc,
+            prerequisites_of_calc={
+                self.input_port_ticket(self.command_input.get_index()),
+                self.all_parameters_ticket(),
+            },
         )
 
     def set_approach(self, context, p0_W, duration_s: float) -> None:

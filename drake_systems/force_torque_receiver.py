@@ -33,8 +33,14 @@ class ForceTorqueReceiver(LeafSystem):
         self.message_input = self.DeclareAbstractInputPort(
             "lcmt_force_torque", AbstractValue.Make(lcmt_force_torque())
         )
-        self.wrench_output = self.DeclareVectorOutputPort("wrench", 6, self._calc_wrench)
-        self.time_output = self.DeclareVectorOutputPort("sensor_time", 1, self._calc_time)
+        # computed once a message (not once a time step): they depend on the input alone
+        message = {self.input_port_ticket(self.message_input.get_index())}
+        self.wrench_output = self.DeclareVectorOutputPort(
+            "wrench", 6, self._calc_wrench, prerequisites_of_calc=message
+        )
+        self.time_output = self.DeclareVectorOutputPort(
+            "sensor_time", 1, self._calc_time, prerequisites_of_calc=message
+        )
 
     def _calc_wrench(self, context, output):
         m = self.message_input.Eval(context)

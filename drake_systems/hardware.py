@@ -77,6 +77,18 @@ from drake_systems.stroke_order_source import StrokeOrderSource
 from drake_systems.touch_trajectory_source import TouchTrajectorySource
 from drake_systems.wrist_force_sensor import WristForceSensor
 
+
+def _shared(self, memo):
+    return self
+
+
+# Drake copies a Python value by deepcopy at every state update and every output it
+# holds: for the LCM messages the Python systems read (each received status and sensor
+# message), that was a third of the loop's time at 1 kHz. A message decoded from the bus
+# is never changed afterwards, here or in Drake, so its copy is the message itself.
+for _message_type in (lcmt_force_torque, lcmt_iiwa_status, lcmt_panda_status):
+    _message_type.__deepcopy__ = _shared
+
 # The wrist sensor's channel: a real sensor's bridge publishes lcmt_force_torque here,
 # (torque, force) that the flange applies to the tool, in the tool's `tool_base` frame
 # (`ForceTorqueReceiver`), timestamp in microseconds, at the control rate or faster.

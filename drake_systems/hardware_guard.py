@@ -24,6 +24,7 @@ STOP_REASONS = (
     "the tip left the workspace box by {value:.1f} mm",
     "the robot's status is not finite",
     "the wrist force sensor's reading is not finite",
+    "the control loop fell {value:.1f} ms behind real time",
 )
 (
     _RUNNING,
@@ -35,6 +36,7 @@ STOP_REASONS = (
     WORKSPACE,
     STATE_NAN,
     WRENCH_NAN,
+    LATE,
 ) = range(len(STOP_REASONS))
 # the discrete state: stopped, reason, the stop's time, its value and joint, the last
 # status time seen and when it was seen, the same for the sensor
@@ -131,15 +133,38 @@ class HardwareGuard(LeafSystem):
         initial = np.zeros(9)
         initial[[_STATUS, _STATUS_SEEN, _SENSOR, _SENSOR_SEEN]] = -math.inf
         self._state = self.DeclareDiscreteState(initial)
+        # each output computed again only when what it reads changes (not every step)
+        state = self.discrete_state_ticket(self._state)
         self.torque_output = self.DeclareVectorOutputPort(
-            "joint_torque_command", n, self._calc_torque
+            "joint_torque_command",
+            n,
+            self._calc_torque,
+            prerequisites_of_calc={self.input_port_ticket(self.torque_input.get_index()), state},
         )
-        self.stop_output = self.DeclareVectorOutputPort("stop", 5, self._calc_stop)
+        self.stop_output = self.DeclareVectorOutputPort(
+            "stop", 5, self._calc_stop, prerequisites_of_calc={state}
+        )
         self.DeclarePeriodicDiscreteUpdateEvent(period, offset, self._update)
 
     def set_workspace_box(self, context, lo_W, hi_W) -> None:
         """The box the tip must stay in [m] (the run widens it to the approach's start)."""
         context.get_mutable_numeric_parameter(self._box).SetFromVector(np.r_[lo_W, hi_W])
+
+    def stop(self, context, reason: int, value: float = math.nan) -> None:
+        """Stops the arm from outside (the run's own checks, e.g. `LATE`): zero extra
+        torque from the next command on."""
+        x = context.get_mutable_discrete_state(self._state).get_mutable_value()
+        if not x[_STOPPED]:
+            x[[_STOPPED, _REASON, _T_STOP, _VALUE, _JOINT]] = (
+                1.0,
+                reason,
+                context.get_time(),
+                value,
+                0,
+            )
+
+    def stopped(self, context) -> bool:
+        return bool(context.get_discrete_state(self._state).get_value()[_STOPPED])
 
     def stop_state(self, context) -> np.ndarray:
         """(stopped, reason, time, value, joint) of `context`."""
@@ -147,7 +172,7 @@ class HardwareGuard(LeafSystem):
         return x[[_STOPPED, _REASON, _T_STOP, _VALUE, _JOINT]].copy()
 
     def _torque_fault(self, tau: np.ndarray) -> tuple[int, float, int]:
-        if not np.all(np.isfinite(tau)):
+        if not math.isfinite(float(tau.sum())):  # a NaN or an infinity anywhere
             return TORQUE_NAN, math.nan, 0
         over = np.abs(tau) > self._limits
         if over.any():
@@ -188,9 +213,9 @@ class HardwareGuard(LeafSystem):
                 x[slot], x[seen] = stamp, t
             elif t - x[seen] > timeout:
                 return silent, 1e3 * (t - x[seen]), 0
-        if not np.all(np.isfinite(state)):
+        if not math.isfinite(float(state.sum())):
             return STATE_NAN, math.nan, 0
-        if not np.all(np.isfinite(wrench)):
+        if not math.isfinite(float(wrench.sum())):
             return WRENCH_NAN, math.nan, 0
         X_WT, _ = self._chain.tip_kinematics(state[None, : self._n])
         R_WS = X_WT[0, :, :3] @ self._R_TS
@@ -199,7 +224,7 @@ class HardwareGuard(LeafSystem):
             return FORCE_LIMIT, force, 0
         tip = X_WT[0, :, 3]
         box = context.get_numeric_parameter(self._box).get_value()
-        outside = float(np.max(np.r_[box[:3] - tip, tip - box[3:]]))
+        outside = max(float((box[:3] - tip).max()), float((tip - box[3:]).max()))
         if outside > 0:
             return WORKSPACE, 1e3 * outside, 0
         return _RUNNING, 0.0, 0

@@ -25,7 +25,7 @@ from pydrake.systems.framework import EventStatus
 from tqdm import tqdm
 
 from drake_systems.hardware import FT_CHANNEL, build_hardware_diagram, workspace_box
-from drake_systems.hardware_guard import stop_message
+from drake_systems.hardware_guard import LATE, stop_message
 from drake_systems.plan import Plan
 from hcvae_app.run import SimulationFailure, check_plan, run_result
 from hcvae_common.atomic import check_writable_dir, staged_folder
@@ -35,6 +35,9 @@ START_TOLERANCE_RAD = 0.1  # the arm's joints this close to the start posture
 APPROACH_SPEED_M_S = 0.02  # the tip's mean speed on its approach to the start
 MIN_APPROACH_S = 0.5  # the least approach (it lets the filters and the tare settle)
 STOP_HOLD_S = 0.05  # zero extra torque is sent this long after a stop
+# A paced run that falls this far behind real time stops: the robot would be getting
+# its commands late (a real driver's own watchdog trips at a few missed periods)
+MAX_LATE_S = 0.02
 RATE_STATUSES = 11  # a real robot's status period is measured over its first statuses
 
 
@@ -83,16 +86,26 @@ class Pacing:
     missed: int = 0
     worst_late_s: float = 0.0
 
-    def on_step(self, t: float) -> None:
+    last_period: int = -1
+
+    def on_step(self, t: float) -> float:
+        """After a simulator step to time t: a control period is counted once, at the
+        first step into it (LCM's messages add steps within a period). Returns how late
+        the loop is [s]."""
+        k = int(t / self.period + 1e-9)
+        if k == self.last_period:
+            return 0.0
+        self.last_period = k
         now = time.perf_counter()
         if self.wall0 is None:
             self.wall0, self.t0 = now, t
-            return
+            return 0.0
         self.steps += 1
         late = (now - self.wall0) - (t - self.t0)
         self.worst_late_s = max(self.worst_late_s, late)
         if late > self.period:
             self.missed += 1
+        return late
 
 
 def run_hardware(
@@ -139,15 +152,20 @@ def run_hardware(
     pacing = Pacing(period=h.plan.scenario.time_step_s)
     guard_context = h.guard.GetMyContextFromRoot(root)
 
+    guard_mutable = h.guard.GetMyMutableContextFromRoot(root)
+
     def monitor(context):
-        pacing.on_step(context.get_time())
-        if h.guard.stop_state(guard_context)[0]:
+        late = pacing.on_step(context.get_time())
+        if realtime_rate > 0 and late > MAX_LATE_S:
+            h.guard.stop(guard_mutable, LATE, 1e3 * late)
+        if h.guard.stopped(guard_context):
             return EventStatus.ReachedTermination(h.guard, "stopped")
         return EventStatus.DidNothing()
 
     simulator.set_monitor(monitor)
     simulator.set_target_realtime_rate(realtime_rate)
     simulator.Initialize()
+    bus.pending = None  # the latency counts from the run's first status on
     end_time = duration + plan.command.end_time
     wall0 = time.perf_counter()
     with tqdm(
@@ -295,3 +313,25 @@ def _approach(plan: Plan, q: np.ndarray) -> tuple[np.ndarray, float]:
     p0 = plant.CalcRelativeTransform(context, plant.world_frame(), tip).translation()
     distance = float(np.linalg.norm(plan.command.values[0, :3] - p0))
     return p0, max(MIN_APPROACH_S, distance / APPROACH_SPEED_M_S)
+
+
+def run_stand_in(plan: Plan, *, lcm_url: str = "", duration_s: float | None = None) -> float:
+    """Runs the stand-in robot of `plan` on `lcm_url` in real time, for `duration_s`
+    (None: until interrupted); returns the time it ran [s]."""
+    from drake_systems.hardware import build_stand_in_diagram
+
+    lcm = DrakeLcm(lcm_url) if lcm_url else DrakeLcm()
+    diagram, h = build_stand_in_diagram(plan, lcm)
+    simulator = Simulator(diagram)
+    root = simulator.get_mutable_context()
+    for publisher in h.publishers:  # its first messages, before its clock runs
+        publisher.ForcedPublish(publisher.GetMyContextFromRoot(root))
+    simulator.set_target_realtime_rate(1.0)
+    simulator.Initialize()
+    end = float("inf") if duration_s is None else float(duration_s)
+    try:
+        while root.get_time() < end - 1e-9:
+            simulator.AdvanceTo(min(end, root.get_time() + 0.1))
+    except KeyboardInterrupt:
+        pass
+    return root.get_time()

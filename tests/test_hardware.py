@@ -303,3 +303,47 @@ def test_the_stand_in_speaks_the_driver_s_messages_at_its_rates(arm, status_peri
     root = simulator.get_context()
     state = h.controller.state_input.Eval(h.controller.GetMyContextFromRoot(root))
     np.testing.assert_allclose(state[:7], q, atol=1e-12)
+
+
+def test_the_cli_refuses_hardware_on_an_arm_without_a_driver(capsys):
+    from hcvae_app.commands.run_diagram import main
+
+    assert main(["--char", "I", "--hardware", "--with-stand-in"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "arm 'arm6' has no Drake LCM driver" in err[0]
+    with pytest.raises(SystemExit) as exit_:
+        main(["--char", "I", "--arm", "panda", "--with-stand-in"])
+    assert exit_.value.code == 2
+    assert "--with-stand-in: it goes with --hardware" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("arm", ["iiwa", "panda"])
+def test_a_letter_through_the_stand_in_matches_its_simulation(arm, tmp_path):
+    """'A' with pen-short on the stand-in robot over memq:// (unpaced, so that a loaded
+    machine gives the same result): it completes, writes a simulated run's files with the
+    hardware section, and its force and tip errors are those of the same controller fully
+    simulated (Table II's force gain, `hardware_gains`) within 15 %."""
+    import json
+
+    from hcvae_app.hardware import run_hardware
+    from hcvae_app.run import simulate
+
+    plan = make_plan(Scenario(char="A", touch="pen-short", arm=arm))
+    hw = run_hardware(
+        plan,
+        lcm_url="memq://",
+        with_stand_in=True,
+        out_dir=tmp_path / "run",
+        progress=False,
+        realtime_rate=0.0,
+    ).summary
+    files = {p.name for p in (tmp_path / "run").iterdir()}
+    assert {"log.csv", "summary.json", "plate.png", "forces.png", "scenario.yaml"} <= files
+    saved = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert saved["hardware"]["stop"] is None and saved["completed"]
+    assert saved["hardware"]["statuses_received"] > 1000
+    sim_plan = make_plan(Scenario(char="A", touch="pen-short", arm=arm, force_gain="table2"))
+    sim = simulate(sim_plan, progress=False, record_html=False).summary
+    assert hw["force_rmse_n"] == pytest.approx(sim["force_rmse_n"], rel=0.15)
+    assert hw["position_rmse_xy_m"] < 0.3e-3 and hw["mark_completeness"] > 0.9

@@ -14,6 +14,8 @@ Examples:
     python tools/run_diagram.py --text "HELLO WORLD" --size-mm 30
     python tools/run_diagram.py --char A --arm iiwa --surface cylinder:0.1
     python tools/run_diagram.py --char A --arm my_robot.urdf --flange tool0 --surface tilted:20
+    hcvae-run --char A --arm panda --hardware --with-stand-in  # the hardware path, no robot
+    hcvae-run --char A --arm iiwa --hardware                   # the iiwa's driver on LCM
     hcvae-run --scenario runs/A-pen-short/scenario.yaml        # the same run again
     hcvae-run --scenario my.yaml --scenario-text '{force_gain: table2, gains: {kf: [0, 0, 0.3, 0, 0, 0]}}'
     hcvae-run --char A --force-gain table2                     # the paper's Table II
@@ -43,14 +45,36 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="draw even where the touch does not fit the letter, plate or tool (the summary says so)",
     )
+    hardware = parser.add_argument_group("a robot over LCM (iiwa or panda; docs: README)")
+    hardware.add_argument(
+        "--hardware",
+        action="store_true",
+        help="run on the robot that speaks its Drake driver's messages on --lcm-url, in "
+        "real time, instead of simulating",
+    )
+    hardware.add_argument(
+        "--lcm-url",
+        default="",
+        metavar="URL",
+        help="the robot's LCM bus (default: LCM's own, UDP multicast; memq:// in-process)",
+    )
+    hardware.add_argument(
+        "--with-stand-in",
+        action="store_true",
+        help="with --hardware: the stand-in robot (hcvae-hardware-sim) in this process on "
+        "memq://, for trying the hardware path without a robot",
+    )
     args = parser.parse_args(argv)
-    return run_cli(lambda: run(args), extra_errors=(_simulation_failure(),))
+    if args.with_stand_in and not args.hardware:
+        parser.error("--with-stand-in: it goes with --hardware")
+    return run_cli(lambda: run(args), extra_errors=_run_errors())
 
 
-def _simulation_failure():
+def _run_errors():
+    from drake_systems.hardware import HardwareError
     from hcvae_app.run import SimulationFailure
 
-    return SimulationFailure
+    return (SimulationFailure, HardwareError)
 
 
 def run(args: argparse.Namespace) -> None:
@@ -62,12 +86,31 @@ def run(args: argparse.Namespace) -> None:
     plan = make_plan(scenario)  # every user error of the scenario, before anything is built
     suffix = "" if scenario.touch_method == "cvae" else f"-{scenario.touch_method}"
     out = args.out or Path("runs") / f"{scenario.label}-{plan.touch.name}{suffix}"
-    result = simulate(
-        plan, out_dir=out, record_html=not args.no_html, fit_check=not args.no_fit_check
-    )
+    if args.hardware:
+        from hcvae_app.hardware import run_hardware
+
+        out = args.out or Path("runs") / f"{scenario.label}-{plan.touch.name}{suffix}-hardware"
+        result = run_hardware(
+            plan,
+            lcm_url="memq://" if args.with_stand_in else args.lcm_url,
+            with_stand_in=args.with_stand_in,
+            out_dir=out,
+            fit_check=not args.no_fit_check,
+        )
+        hw = result.summary["hardware"]
+        print(
+            f"ran {result.summary['simulated_time_s']:.2f} s on {hw['driver']}"
+            + (" (the stand-in)" if args.with_stand_in else "")
+            + f": missed {hw['missed_period_share']:.1%} of the control periods, worst "
+            f"status-to-command latency {1e3 * (hw['worst_status_to_command_latency_s'] or 0):.1f} ms"
+        )
+    else:
+        result = simulate(
+            plan, out_dir=out, record_html=not args.no_html, fit_check=not args.no_fit_check
+        )
     s = result.summary
     print(
-        f"simulated {s['simulated_time_s']:.2f} s in {s['wall_time_s']:.1f} s "
+        f"{'ran' if args.hardware else 'simulated'} {s['simulated_time_s']:.2f} s in {s['wall_time_s']:.1f} s "
         f"(real-time factor {s['real_time_factor']:.2f}); force RMSE {s['force_rmse_n']:.3f} N, "
         f"position RMSE {s['position_rmse_xy_m'] * 1e3:.3f} mm, contact {s['contact_fraction']:.0%}, "
         f"max force {s['max_force_n']:.2f} N -> {out}"

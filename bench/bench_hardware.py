@@ -1,0 +1,99 @@
+"""The hardware path in real time, against the stand-in robot: 'A' with pen-short on the
+iiwa and the Panda through `hcvae-run --hardware --with-stand-in` (the controller and the
+stand-in in one process, LCM's memq://, paced at real-time rate 1.0), and the same
+scenario fully simulated with the same controller (Table II's force gain, as a hardware
+run takes it).
+
+For each arm: the share of control periods that ended after their deadline (a period
+is missed when its step ends more than one period behind real time), the worst
+lateness, the worst status-to-command latency on the bus (a status seen to the next
+command seen, wall clock), and the force and tip RMSE of both runs. Targets: missed
+periods <= 1 %, force RMSE within 15 % of the simulated run's.
+
+Usage: .venv/bin/python bench/bench_hardware.py [--out bench/results/hardware.json]
+    [--arms iiwa,panda] [--char A]
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from datetime import UTC, datetime
+
+from drake_systems.plan import make_plan
+from drake_systems.scenario import Scenario
+from hcvae.pipeline import machine_description
+from hcvae_common.atomic import atomic_write_text
+from hcvae_common.cli import ArgumentParser
+
+ARMS = ("iiwa", "panda")
+
+
+def one(arm: str, char: str) -> dict:
+    from hcvae_app.hardware import HardwareStop, run_hardware
+    from hcvae_app.run import simulate
+
+    row = {"arm": arm, "char": char, "touch": "pen-short"}
+    plan = make_plan(Scenario(char=char, touch="pen-short", arm=arm))
+    try:
+        hw = run_hardware(plan, lcm_url="memq://", with_stand_in=True, progress=False).summary
+        row["stop"] = None
+    except HardwareStop as e:
+        hw, row["stop"] = e.result.summary, str(e).split(";")[0]
+    sim_plan = make_plan(Scenario(char=char, touch="pen-short", arm=arm, force_gain="table2"))
+    sim = simulate(sim_plan, progress=False, record_html=False).summary
+    h = hw["hardware"]
+    row.update(
+        control_periods=h["control_periods"],
+        missed_period_share=h["missed_period_share"],
+        worst_lateness_s=h["worst_lateness_s"],
+        worst_status_to_command_latency_s=h["worst_status_to_command_latency_s"],
+        real_time_factor=hw["real_time_factor"],
+        force_rmse_n=hw.get("force_rmse_n"),
+        simulated_force_rmse_n=sim["force_rmse_n"],
+        position_rmse_xy_m=hw.get("position_rmse_xy_m"),
+        simulated_position_rmse_xy_m=sim["position_rmse_xy_m"],
+    )
+    if row["force_rmse_n"] is not None:
+        row["force_rmse_ratio"] = row["force_rmse_n"] / row["simulated_force_rmse_n"]
+    return row
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default="bench/results/hardware.json")
+    ap.add_argument("--arms", default=",".join(ARMS))
+    ap.add_argument("--char", default="A")
+    args = ap.parse_args(argv)
+    arms = args.arms.split(",")
+    unknown = [a for a in arms if a not in ARMS]
+    if unknown:
+        print(
+            f"error: --arms: no Drake driver for {unknown}; known: {', '.join(ARMS)}",
+            file=sys.stderr,
+        )
+        return 2
+    rows = []
+    for arm in arms:
+        rows.append(r := one(arm, args.char))
+        print(
+            f"{arm:6s} missed {r['missed_period_share']:.2%} of {r['control_periods']} periods, "
+            f"worst late {1e3 * r['worst_lateness_s']:.1f} ms, worst latency "
+            f"{1e3 * (r['worst_status_to_command_latency_s'] or 0):.1f} ms; force RMSE "
+            f"{r['force_rmse_n']:.4f} N against {r['simulated_force_rmse_n']:.4f} N simulated"
+            + (f"; {r['stop']}" if r["stop"] else ""),
+            flush=True,
+        )
+    result = {
+        "date": datetime.now(UTC).isoformat(timespec="seconds"),
+        "machine": machine_description(),
+        "command": "bench/bench_hardware.py",
+        "rows": rows,
+    }
+    atomic_write_text(args.out, json.dumps(result, indent=1) + "\n")
+    print(f"-> {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
