@@ -347,3 +347,32 @@ def test_a_letter_through_the_stand_in_matches_its_simulation(arm, tmp_path):
     sim = simulate(sim_plan, progress=False, record_html=False).summary
     assert hw["force_rmse_n"] == pytest.approx(sim["force_rmse_n"], rel=0.15)
     assert hw["position_rmse_xy_m"] < 0.3e-3 and hw["mark_completeness"] > 0.9
+
+
+@pytest.mark.slow
+def test_a_stop_through_the_stand_in_zeroes_the_torque_and_keeps_the_log(tmp_path):
+    """A 0.9 N force limit on the pen's 1.2 N touch: the guard stops the Panda as it
+    presses; from the next period on the torque sent is zero, the run raises one line,
+    and the log up to the stop is written."""
+    from hcvae_app.hardware import HardwareStop, run_hardware
+
+    plan = make_plan(Scenario(char="I", touch="pen-short", arm="panda", safety_force_n=0.9))
+    with pytest.raises(HardwareStop, match=r"stopped at t = .* over the safety limit") as stop:
+        run_hardware(
+            plan,
+            lcm_url="memq://",
+            with_stand_in=True,
+            out_dir=tmp_path / "run",
+            progress=False,
+            realtime_rate=0.0,
+            fit_check=False,  # which refuses a touch over the limit before it starts
+        )
+    assert len(str(stop.value).splitlines()) == 1 and "log.csv" in str(stop.value)
+    log = stop.value.result.log
+    t_stop = float(str(stop.value).split("t = ")[1].split(" s")[0])
+    tau = np.array([log[f"tau{i}"] for i in range(1, 8)]).T
+    after = log["t"] > t_stop + 1e-3 + 1e-9  # the command of the period after the cause
+    assert after.any() and np.all(tau[after] == 0.0)
+    assert np.any(tau[log["t"] < t_stop] != 0.0)
+    assert (tmp_path / "run" / "log.csv").exists()
+    assert 0.9 < max(log["fz"]) < 5.0  # stopped near the limit, not after a slam
