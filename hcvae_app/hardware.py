@@ -24,12 +24,18 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 from tqdm import tqdm
 
-from drake_systems.hardware import FT_CHANNEL, build_hardware_diagram, workspace_box
+from drake_systems.hardware import (
+    FT_CHANNEL,
+    HardwareError,
+    build_hardware_diagram,
+    workspace_box,
+)
 from drake_systems.hardware_guard import LATE, stop_message
 from drake_systems.plan import Plan
 from hcvae_app.run import SimulationFailure, check_plan, run_result
 from hcvae_common.atomic import check_writable_dir, staged_folder
 
+LCM_PROVIDERS = ("udpm", "memq", "tcpq", "file")
 FIRST_STATUS_TIMEOUT_S = 2.0  # how long the run waits for the robot and the sensor
 START_TOLERANCE_RAD = 0.1  # the arm's joints this close to the start posture
 APPROACH_SPEED_M_S = 0.02  # the tip's mean speed on its approach to the start
@@ -130,6 +136,13 @@ def run_hardware(
             scenario, or the guard stopped the arm (the log up to the stop is written).
         FitError, OutOfReachError, PermissionError: as `simulate`.
     """
+    scheme = lcm_url.split("://")[0] if "://" in lcm_url else None
+    if lcm_url and scheme not in LCM_PROVIDERS:
+        # LCM makes a silent bus of an unknown provider, and the robot would never answer
+        raise HardwareError(
+            f"--lcm-url: {lcm_url!r} is not an LCM bus; give "
+            + ", ".join(f"{p}://..." for p in LCM_PROVIDERS)
+        )
     out = check_writable_dir(out_dir) if out_dir is not None else None
     fit = check_plan(plan, fit_check=fit_check)
     lcm = DrakeLcm(lcm_url) if lcm_url else DrakeLcm()

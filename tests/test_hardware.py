@@ -311,6 +311,8 @@ def test_the_cli_refuses_hardware_on_an_arm_without_a_driver(capsys):
     assert main(["--char", "I", "--hardware", "--with-stand-in"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "arm 'arm6' has no Drake LCM driver" in err[0]
+    assert main(["--char", "I", "--arm", "panda", "--hardware", "--lcm-url", "bogus://x"]) == 2
+    assert "--lcm-url: 'bogus://x' is not an LCM bus" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exit_:
         main(["--char", "I", "--arm", "panda", "--with-stand-in"])
     assert exit_.value.code == 2
