@@ -10,6 +10,10 @@ lateness, the worst status-to-command latency on the bus (a status seen to the n
 command seen, wall clock), and the force and tip RMSE of both runs. Targets: missed
 periods <= 1 %, force RMSE within 15 % of the simulated run's.
 
+Then, unpaced, the same letter through the stand-in with the simulation's default force
+gain (derived from the contact stiffness) kept: what the one period of delay the bus
+adds does to it (`derived_gain_over_the_bus` in the file).
+
 Usage: .venv/bin/python bench/bench_hardware.py [--out bench/results/hardware.json]
     [--arms iiwa,panda] [--char A]
 """
@@ -56,6 +60,28 @@ def one(arm: str, char: str) -> dict:
     )
     if row["force_rmse_n"] is not None:
         row["force_rmse_ratio"] = row["force_rmse_n"] / row["simulated_force_rmse_n"]
+    # the derived force gain over the bus, unpaced
+    try:
+        derived = run_hardware(
+            plan,
+            lcm_url="memq://",
+            with_stand_in=True,
+            progress=False,
+            realtime_rate=0.0,
+            keep_force_gain=True,
+        ).summary
+        stop = None
+    except HardwareStop as e:
+        derived, stop = e.result.summary, str(e).split(";")[0]
+    default = simulate(plan, progress=False, record_html=False).summary
+    row["derived_gain_over_the_bus"] = {
+        "kf_z": plan.gains.kf[2],
+        "stop": stop,
+        "force_rmse_n": derived.get("force_rmse_n"),
+        "max_force_n": derived.get("max_force_n"),
+        "force_tracking": derived.get("force_tracking"),
+        "simulated_force_rmse_n": default["force_rmse_n"],
+    }
     return row
 
 
@@ -82,6 +108,13 @@ def main(argv: list[str] | None = None) -> int:
             f"{1e3 * (r['worst_status_to_command_latency_s'] or 0):.1f} ms; force RMSE "
             f"{r['force_rmse_n']:.4f} N against {r['simulated_force_rmse_n']:.4f} N simulated"
             + (f"; {r['stop']}" if r["stop"] else ""),
+            flush=True,
+        )
+        d = r["derived_gain_over_the_bus"]
+        print(
+            f"{arm:6s} derived Kf {d['kf_z']:.2f} over the bus: force RMSE "
+            f"{d['force_rmse_n']:.3f} N (simulated {d['simulated_force_rmse_n']:.3f} N), "
+            f"max {d['max_force_n']:.2f} N" + (f"; {d['stop']}" if d["stop"] else ""),
             flush=True,
         )
     result = {

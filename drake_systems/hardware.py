@@ -178,13 +178,16 @@ def robot_driver(plan: Plan) -> RobotDriver:
     return DRIVERS[name]
 
 
-def hardware_gains(plan: Plan) -> Plan:
+def hardware_gains(plan: Plan, *, keep_force_gain: bool = False) -> Plan:
     """`plan` with the controller's gravity feed-forward off (the robot's driver
     compensates gravity, the arm's and its configured load's, itself) and Table II's
     normal force gain: the gain derived from the contact stiffness relies on the
     simulation's torque acting within its own period, and with the one period of delay
-    a real loop has it oscillates (module docstring)."""
-    kf = ControllerGains().kf if plan.scenario.force_control else plan.gains.kf
+    a real loop has it oscillates (module docstring). `keep_force_gain` keeps the plan's
+    (bench_hardware measures what the derived one does over the bus)."""
+    kf = plan.gains.kf
+    if plan.scenario.force_control and not keep_force_gain:
+        kf = ControllerGains().kf
     return replace(plan, gains=replace(plan.gains, gravity_feedforward=False, kf=kf))
 
 
@@ -416,7 +419,7 @@ def receiver_message_port(driver: RobotDriver) -> str:
 
 
 def build_hardware_diagram(
-    plan: Plan, lcm: DrakeLcm, *, with_stand_in: bool = False
+    plan: Plan, lcm: DrakeLcm, *, with_stand_in: bool = False, keep_force_gain: bool = False
 ) -> tuple[Diagram, HardwareHandles]:
     """The station of `plan` against a robot over `lcm`: the trajectory sources, the
     approach, the controller (`hardware_gains`), the guard and the logger; with
@@ -426,7 +429,7 @@ def build_hardware_diagram(
         HardwareError: the plan's arm has no Drake driver.
     """
     driver = robot_driver(plan)
-    plan = hardware_gains(plan)
+    plan = hardware_gains(plan, keep_force_gain=keep_force_gain)
     s = plan.scenario
     builder = DiagramBuilder()
     bus = builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))

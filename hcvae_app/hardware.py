@@ -124,6 +124,7 @@ def run_hardware(
     realtime_rate: float = 1.0,
     fit_check: bool = True,
     first_status_timeout_s: float = FIRST_STATUS_TIMEOUT_S,
+    keep_force_gain: bool = False,
 ):
     """Runs `plan` against the robot on `lcm_url` ("" is LCM's default, UDP multicast;
     "memq://" is in-process), or against the stand-in robot in the same process with
@@ -146,7 +147,9 @@ def run_hardware(
     out = check_writable_dir(out_dir) if out_dir is not None else None
     fit = check_plan(plan, fit_check=fit_check)
     lcm = DrakeLcm(lcm_url) if lcm_url else DrakeLcm()
-    diagram, h = build_hardware_diagram(plan, lcm, with_stand_in=with_stand_in)
+    diagram, h = build_hardware_diagram(
+        plan, lcm, with_stand_in=with_stand_in, keep_force_gain=keep_force_gain
+    )
     driver = h.driver
     bus = BusTimes()
     lcm.Subscribe(driver.status_channel, bus.on_status)
@@ -223,6 +226,7 @@ def run_hardware(
         "sensor_channel": FT_CHANNEL,
         "status_period_s": driver.status_period_s,
         "target_realtime_rate": realtime_rate,
+        "force_gain_kf_z": h.plan.gains.kf[2],
         "approach_s": duration,
         "start_joint_error_rad": float(np.max(np.abs(q - plan.q_start))),
         "control_periods": pacing.steps,
