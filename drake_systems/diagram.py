@@ -89,45 +89,11 @@ def build_diagram(
     latents; a context that carries other latents is put at its own with
     `set_start_pose`.
     """
-    s, cell = plan.scenario, plan.cell
+    s = plan.scenario
     builder = DiagramBuilder()
-    # the hierarchy: VAE_point decoder(s) -> CVAE_traj decoder
-    stroke_order = builder.AddNamedSystem(
-        "stroke_order",
-        StrokeOrderSource(models=plan.letters, placements=plan.placements, z_points=plan.z_points),
-    )
-    touch = builder.AddNamedSystem(
-        "touch",
-        TouchTrajectorySource(num_strokes=stroke_order.num_strokes, seed=s.seed, **plan.touch_args),
-    )
-    builder.Connect(stroke_order.stroke_points_output, touch.stroke_points_input)
-    # the plant: discrete at Ts, hydroelastic contact only
-    config = MultibodyPlantConfig(
-        time_step=s.time_step_s,
-        contact_model="hydroelastic",
-        discrete_contact_approximation=plan.contact_solver,
-    )
-    plant, scene_graph = AddMultibodyPlant(config, builder)
-    # the models: arm, wrist sensor weld, tool, work piece
-    models = add_station_models(plant, plan.tool.name, s.faults, cell)
-    plant.Finalize()
-    # the wrist force sensor and the controller
-    sensor = builder.AddNamedSystem(
-        "wrist_force_sensor", WristForceSensor(sensor_joint_index=models.sensor_joint.index())
-    )
-    builder.Connect(plant.get_reaction_forces_output_port(), sensor.reaction_forces_input)
-    control = plan.control_models
-    controller = builder.AddNamedSystem(
-        "impedance_dob_controller",
-        ImpedanceDobController(
-            control_plant=plan.control_plant,
-            tip_frame=control.tip_frame,
-            sensor_frame=control.sensor_frame,
-            tool_mass_kg=control.tool_mass_kg,  # the model's, whatever the real tool's
-            gains=plan.gains,
-            period=s.time_step_s,
-        ),
-    )
+    stroke_order, touch = add_trajectory_sources(builder, plan)
+    plant, scene_graph, models, sensor = add_station_plant(builder, plan, "wrist_force_sensor")
+    controller = add_controller(builder, plan)
     # the real cell's faults between them: the sensor's signal and the motors' torque
     wrench, torque = add_faults(
         builder,
@@ -177,6 +143,60 @@ def build_diagram(
         meshcat_visualizer=visualizer,
     )
     return diagram, handles
+
+
+def add_trajectory_sources(builder: DiagramBuilder, plan: Plan):
+    """The hierarchy, VAE_point decoder(s) -> CVAE_traj decoder; returns both sources."""
+    stroke_order = builder.AddNamedSystem(
+        "stroke_order",
+        StrokeOrderSource(models=plan.letters, placements=plan.placements, z_points=plan.z_points),
+    )
+    touch = builder.AddNamedSystem(
+        "touch",
+        TouchTrajectorySource(
+            num_strokes=stroke_order.num_strokes, seed=plan.scenario.seed, **plan.touch_args
+        ),
+    )
+    builder.Connect(stroke_order.stroke_points_output, touch.stroke_points_input)
+    return stroke_order, touch
+
+
+def add_station_plant(builder: DiagramBuilder, plan: Plan, sensor_name: str):
+    """The simulated cell: the plant (discrete at Ts, hydroelastic contact only) with the
+    arm, the wrist sensor weld, the tool and the work piece (the plan's faults applied),
+    and the wrist force sensor; returns (plant, scene_graph, models, sensor)."""
+    s = plan.scenario
+    config = MultibodyPlantConfig(
+        time_step=s.time_step_s,
+        contact_model="hydroelastic",
+        discrete_contact_approximation=plan.contact_solver,
+    )
+    plant, scene_graph = AddMultibodyPlant(config, builder)
+    models = add_station_models(plant, plan.tool.name, s.faults, plan.cell)
+    plant.Finalize()
+    sensor = builder.AddNamedSystem(
+        sensor_name, WristForceSensor(sensor_joint_index=models.sensor_joint.index())
+    )
+    builder.Connect(plant.get_reaction_forces_output_port(), sensor.reaction_forces_input)
+    return plant, scene_graph, models, sensor
+
+
+def add_controller(builder: DiagramBuilder, plan: Plan, offset: float = 0.0):
+    """The impedance/DOB controller of the plan's gains, on the nominal arm and tool (the
+    model's tool mass, whatever the real tool's), updating `offset` into each period."""
+    control = plan.control_models
+    return builder.AddNamedSystem(
+        "impedance_dob_controller",
+        ImpedanceDobController(
+            control_plant=plan.control_plant,
+            tip_frame=control.tip_frame,
+            sensor_frame=control.sensor_frame,
+            tool_mass_kg=control.tool_mass_kg,
+            gains=plan.gains,
+            period=plan.scenario.time_step_s,
+            offset=offset,
+        ),
+    )
 
 
 def _add_contact_and_log(

@@ -57,13 +57,13 @@ from pydrake.manipulation import (
     PandaStatusSender,
     SimIiwaDriver,
 )
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import Adder, Demultiplexer, Multiplexer
 
 from drake_systems.approach_command import ApproachCommand
+from drake_systems.diagram import add_controller, add_station_plant, add_trajectory_sources
 from drake_systems.force_logger import ForceLogger
 from drake_systems.force_torque_receiver import ForceTorqueReceiver
 from drake_systems.force_torque_sender import ForceTorqueSender
@@ -72,10 +72,8 @@ from drake_systems.impedance_dob_controller import ImpedanceDobController
 from drake_systems.plan import Plan
 from drake_systems.scenario import ControllerGains
 from drake_systems.signals import Command, span
-from drake_systems.station import add_station_models
 from drake_systems.stroke_order_source import StrokeOrderSource
 from drake_systems.touch_trajectory_source import TouchTrajectorySource
-from drake_systems.wrist_force_sensor import WristForceSensor
 
 
 def _shared(self, memo):
@@ -309,15 +307,8 @@ def add_stand_in(
 ) -> StandInHandles:
     """The robot, its driver and its F/T sensor, simulated, over `lcm` (module
     docstring). The arm starts at the plan's start posture."""
-    s, n = plan.scenario, plan.cell.arm.num_joints
-    config = MultibodyPlantConfig(
-        time_step=s.time_step_s,
-        contact_model="hydroelastic",
-        discrete_contact_approximation=plan.contact_solver,
-    )
-    plant, _ = AddMultibodyPlant(config, builder)
-    models = add_station_models(plant, plan.tool.name, s.faults, plan.cell)
-    plant.Finalize()
+    n = plan.cell.arm.num_joints
+    plant, _, models, sensor = add_station_plant(builder, plan, "robot_wrist_sensor")
     plant.SetDefaultPositions(models.arm, plan.q_start)
     state = plant.get_state_output_port(models.arm)
     command_sub = builder.AddNamedSystem(
@@ -400,10 +391,6 @@ def add_stand_in(
         ),
     )
     builder.Connect(status.get_output_port(), status_pub.get_input_port())
-    sensor = builder.AddNamedSystem(
-        "robot_wrist_sensor", WristForceSensor(sensor_joint_index=models.sensor_joint.index())
-    )
-    builder.Connect(plant.get_reaction_forces_output_port(), sensor.reaction_forces_input)
     ft = builder.AddNamedSystem("robot_force_torque_sender", ForceTorqueSender())
     builder.Connect(sensor.wrench_output, ft.wrench_input)
     ft_pub = builder.AddNamedSystem(
@@ -433,33 +420,14 @@ def build_hardware_diagram(
     s = plan.scenario
     builder = DiagramBuilder()
     bus = builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
-    stroke_order = builder.AddNamedSystem(
-        "stroke_order",
-        StrokeOrderSource(models=plan.letters, placements=plan.placements, z_points=plan.z_points),
-    )
-    touch = builder.AddNamedSystem(
-        "touch",
-        TouchTrajectorySource(num_strokes=stroke_order.num_strokes, seed=s.seed, **plan.touch_args),
-    )
-    builder.Connect(stroke_order.stroke_points_output, touch.stroke_points_input)
+    stroke_order, touch = add_trajectory_sources(builder, plan)
     approach = builder.AddNamedSystem("approach", ApproachCommand())
     builder.Connect(touch.command_samples_output, approach.command_input)
     state, wrench, status_py, ft_sub, connect_torque = add_hardware_interface(
         builder, plan, bus, driver
     )
     control = plan.control_models
-    controller = builder.AddNamedSystem(
-        "impedance_dob_controller",
-        ImpedanceDobController(
-            control_plant=plan.control_plant,
-            tip_frame=control.tip_frame,
-            sensor_frame=control.sensor_frame,
-            tool_mass_kg=control.tool_mass_kg,
-            gains=plan.gains,
-            period=s.time_step_s,
-            offset=UPDATE_PHASE * s.time_step_s,
-        ),
-    )
+    controller = add_controller(builder, plan, offset=UPDATE_PHASE * s.time_step_s)
     builder.Connect(state, controller.state_input)
     builder.Connect(wrench, controller.wrench_input)
     builder.Connect(approach.command_output, controller.command_input)
