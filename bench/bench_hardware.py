@@ -85,6 +85,10 @@ def one(arm: str, char: str) -> dict:
     return row
 
 
+def _n(value) -> str:
+    return "none" if value is None else f"{value:.4f} N"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="bench/results/hardware.json")
@@ -106,15 +110,15 @@ def main(argv: list[str] | None = None) -> int:
             f"{arm:6s} missed {r['missed_period_share']:.2%} of {r['control_periods']} periods, "
             f"worst late {1e3 * r['worst_lateness_s']:.1f} ms, worst latency "
             f"{1e3 * (r['worst_status_to_command_latency_s'] or 0):.1f} ms; force RMSE "
-            f"{r['force_rmse_n']:.4f} N against {r['simulated_force_rmse_n']:.4f} N simulated"
+            f"{_n(r['force_rmse_n'])} against {_n(r['simulated_force_rmse_n'])} simulated"
             + (f"; {r['stop']}" if r["stop"] else ""),
             flush=True,
         )
         d = r["derived_gain_over_the_bus"]
         print(
             f"{arm:6s} derived Kf {d['kf_z']:.2f} over the bus: force RMSE "
-            f"{d['force_rmse_n']:.3f} N (simulated {d['simulated_force_rmse_n']:.3f} N), "
-            f"max {d['max_force_n']:.2f} N" + (f"; {d['stop']}" if d["stop"] else ""),
+            f"{_n(d['force_rmse_n'])} (simulated {_n(d['simulated_force_rmse_n'])}), "
+            f"max {_n(d['max_force_n'])}" + (f"; {d['stop']}" if d["stop"] else ""),
             flush=True,
         )
     result = {

@@ -19,15 +19,15 @@ Both drivers compensate the arm's and the configured load's gravity themselves, 
 controller's gravity feed-forward is off on hardware (`hardware_gains`): the tool's mass
 must be set as the robot's load.
 
-The loop's delay. In simulation the plant responds to each torque within the period it
-was computed for; over the bus (the stand-in's or a robot's) the torque acts one
-control period later. With that period, two parts of the simulation's controller
-oscillate: a per-joint DOB on a 7-DOF arm (its self-motion moves little mass, so the
-DOB's loop gain there is 8: the 7-DOF arms' DOB is coupled, `dynamics.resolved_gains`),
-and the force gain derived from the contact stiffness (Kf_z 1.9 on the pen; 0.5 still
-oscillated, Table II's 0.15 did not). A hardware run therefore uses Table II's force
-gain (`hardware_gains`), and the robot's status must come every 1 ms: with the iiwa's
-default 5 ms the held state alone made the loop oscillate.
+The loop's delay margin. With one period of torque delay added after the controller in
+simulation, two parts of the controller oscillated: a per-joint DOB on a 7-DOF arm (its
+self-motion moves little mass, so the DOB's loop gain there is 8: the 7-DOF arms' DOB is
+coupled, `dynamics.resolved_gains`), and the force gain derived from the contact
+stiffness (Kf_z 1.9 on the pen; 1.0 and 0.5 as well, Table II's 0.15 not). Through the
+stand-in's bus (the status sampled at a period's start, the torque acting from the next)
+both hold (bench/bench_hardware.py), so one period is the derived gain's whole margin: a
+hardware run uses Table II's force gain (`hardware_gains`). The robot's status must come
+every 1 ms: with the iiwa's default 5 ms the held state alone made the loop oscillate.
 """
 
 from __future__ import annotations
@@ -179,9 +179,8 @@ def robot_driver(plan: Plan) -> RobotDriver:
 def hardware_gains(plan: Plan, *, keep_force_gain: bool = False) -> Plan:
     """`plan` with the controller's gravity feed-forward off (the robot's driver
     compensates gravity, the arm's and its configured load's, itself) and Table II's
-    normal force gain: the gain derived from the contact stiffness relies on the
-    simulation's torque acting within its own period, and with the one period of delay
-    a real loop has it oscillates (module docstring). `keep_force_gain` keeps the plan's
+    normal force gain: the gain derived from the contact stiffness oscillates with one
+    period of torque delay more than the stand-in's loop has (module docstring). `keep_force_gain` keeps the plan's
     (bench_hardware measures what the derived one does over the bus)."""
     kf = plan.gains.kf
     if plan.scenario.force_control and not keep_force_gain:

@@ -83,9 +83,12 @@ class BusTimes:
 @dataclass
 class Pacing:
     """The wall time at which each control period's step ended against its deadline (the
-    start of the next period, in real time from the first step)."""
+    start of the next period, in real time from the end of the warm-up: the first
+    `warm_up` periods, while the tip still holds at the approach's start, pay the first
+    calls' one-off costs)."""
 
     period: float
+    warm_up: int = 50  # the first periods' one-off costs (first calls, first messages)
     wall0: float | None = None
     t0: float = 0.0
     steps: int = 0
@@ -103,7 +106,7 @@ class Pacing:
             return 0.0
         self.last_period = k
         now = time.perf_counter()
-        if self.wall0 is None:
+        if self.wall0 is None or k <= self.warm_up:  # the clock starts after the warm-up
             self.wall0, self.t0 = now, t
             return 0.0
         self.steps += 1
