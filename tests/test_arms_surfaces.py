@@ -308,9 +308,10 @@ def test_an_sdf_arm_loads_as_its_urdf_does():
 
 @pytest.mark.slow
 def test_friction_compensation_brings_the_light_xarm_to_the_force_target():
-    """The xArm 6's light wrist turns the plate's friction reversals into normal force
-    error (docs/DESIGN.md, "The controller"): 0.112 N with the paper's law, under
-    the 0.1 N target with the sensed friction compensated (0.083 N measured)."""
+    """The plate's friction reversals push the xArm 6's tip off its path (docs/DESIGN.md,
+    "The controller"): 0.31 mm uv with the paper's law, 0.15 mm with the sensed friction
+    compensated, the force within the 0.1 N target either way (0.051 and 0.054 N
+    measured, bench_friction)."""
     from drake_systems.scenario import Scenario
     from hcvae_app.run import simulate
 
@@ -322,6 +323,6 @@ def test_friction_compensation_brings_the_light_xarm_to_the_force_target():
         ).summary
         for on in (True, False)
     }
-    assert runs[True]["force_rmse_n"] <= 0.1 < runs[False]["force_rmse_n"]
-    assert runs[True]["position_rmse_xy_m"] < runs[False]["position_rmse_xy_m"]
+    assert runs[True]["force_rmse_n"] <= 0.1 and runs[False]["force_rmse_n"] <= 0.1
+    assert runs[True]["position_rmse_xy_m"] <= 0.2e-3 < runs[False]["position_rmse_xy_m"]
     assert runs[True]["scenario"]["friction_compensation"] is True

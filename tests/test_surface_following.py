@@ -187,12 +187,16 @@ def test_surface_following_sets_the_gains_and_the_landing():
 
 @pytest.mark.slow
 def test_a_tilt_the_controller_does_not_know_of_is_followed():
-    """'A' on a plate tilted 2 degrees that the controller takes as flat: surface
+    """'A' on a plate tilted 2 degrees that the controller takes as flat, with Table II's
+    force gain (which holds a height error as 0.67 N/mm of force error): surface
     following estimates the slope it writes on (tan 2 deg along v, the plate's tilt
-    axis x) and brings the force error under the fault sweep's 0.2 N target."""
+    axis x) and brings the force error under the fault sweep's 0.2 N target. (With the
+    derived force gain both are under it, docs/SWEEPS.md.)"""
     from hcvae_app.run import simulate
 
-    base = Scenario(char="A", touch="pen-short", faults=Faults.parse(["tilt:2"]))
+    base = Scenario(
+        char="A", touch="pen-short", faults=Faults.parse(["tilt:2"]), force_gain="table2"
+    )
     paper = simulate(make_plan(base), progress=False, record_html=False).summary
     following = simulate(
         make_plan(replace(base, surface_following=True)), progress=False, record_html=False
