@@ -208,17 +208,8 @@ def run_hardware(
     wall = time.perf_counter() - wall0
     logs = h.logger.logs(root)
     contacts = h.logger.sensor_contacts(logs["state"], logs["wrench"])
-    log = h.logger.assemble(logs.pop("t"), **{**logs, "contact": contacts})
     result = run_result(
-        h.plan,
-        log,
-        contacts,
-        h.stroke_order.glyph_of_line,
-        simulated_time_s=root.get_time(),
-        wall=wall,
-        failure=failure,
-        fit=fit,
-        out=out,
+        h.plan, h, root, logs, contacts, wall=wall, failure=failure, fit=fit, out=out
     )
     result.summary["hardware"] = {
         "driver": driver.driver,

@@ -157,34 +157,17 @@ def _result(plan: Plan, h: DiagramHandles, root, *, wall, failure, fit, out) -> 
     """The run's log, marks and summary, from the simulated context `root`."""
     logs = h.logger.logs(root)
     contacts = h.logger.contacts(logs["state"], logs.pop("contact_forces"), logs["contact"])
-    log = h.logger.assemble(logs.pop("t"), **{**logs, "contact": contacts})
-    return run_result(
-        plan,
-        log,
-        contacts,
-        h.stroke_order.glyph_of_line,
-        simulated_time_s=root.get_time(),
-        wall=wall,
-        failure=failure,
-        fit=fit,
-        out=out,
-    )
+    return run_result(plan, h, root, logs, contacts, wall=wall, failure=failure, fit=fit, out=out)
 
 
 def run_result(
-    plan: Plan,
-    log: LogTable,
-    contacts: np.ndarray,
-    glyph_of_line: np.ndarray,
-    *,
-    simulated_time_s: float,
-    wall: float,
-    failure: str | None,
-    fit,
-    out,
+    plan: Plan, h, root, logs: dict, contacts: np.ndarray, *, wall, failure, fit, out
 ) -> RunResult:
-    """A run's marks, metrics and summary from its log and contact samples (the plant's
-    ground truth in simulation, the wrist sensor's on a real arm)."""
+    """A run's log, marks, metrics and summary from its logged signals `logs` (the
+    handles `h`' logger's, at `root`) and contact samples (the plant's ground truth in
+    simulation, the wrist sensor's on a real arm)."""
+    log = h.logger.assemble(logs.pop("t"), **{**logs, "contact": contacts})
+    simulated_time_s, glyph_of_line = root.get_time(), h.stroke_order.glyph_of_line
     mode = plan.tool.mark_mode
     marks, image, mark_image = make_marks(surface_contacts(contacts, plan.cell.surface), mode)
     metrics = run_metrics(log, marks, plan.stroke_points, mark_image, image)
