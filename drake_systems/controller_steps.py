@@ -67,9 +67,9 @@ STATE = _layout(
 JOINT_BLOCKS = ("q_prev", "v_hat", "v_dob", "dob_w", "posture")
 Q_PREV, V_HAT, V_DOB, DOB_W, POSTURE = range(len(JOINT_BLOCKS))
 
-# The constants the kernel reads: fixed-size fields, then the per-joint nominal
-# inertias, effort limits and damping compensated (n each) from offset GAINS.size, then
-# the nominal inertia as an n x n matrix (row-major; diagonal for a per-joint DOB).
+# The constants the kernel reads: fixed-size fields, then the per-joint effort limits
+# and damping compensated (n each) from offset GAINS.size, then the nominal inertia as
+# an n x n matrix (row-major; diagonal for Table II's per-joint DOB).
 GAINS = _layout(
     "Gains",
     (
@@ -351,11 +351,11 @@ def torque_and_dob(qdd_ref, w, v_hat, v_dob, J, f_t, tau_gravity, k):
     which would otherwise compensate them a second time."""
     n = qdd_ref.shape[0]
     o = GAINS.size
-    mat = o + 3 * n  # the nominal inertia matrix
+    mat = o + 2 * n  # the nominal inertia matrix
     g_d, keep, b = k[GAINS.g_d], k[GAINS.dob_keep], k[GAINS.dob_gain]
     tau, w_next = np.empty(n), np.empty(n)
     for i in range(n):
-        effort, damping = k[o + n + i], k[o + 2 * n + i]
+        effort, damping = k[o + i], k[o + n + i]
         i_qdd, i_v = 0.0, 0.0
         for j in range(n):
             i_qdd += k[mat + i * n + j] * qdd_ref[j]

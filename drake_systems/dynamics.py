@@ -11,10 +11,11 @@ from drake_systems.impedance_dob_controller import joint_damping
 from drake_systems.scenario import TABLE_II_INERTIA, ControllerGains
 
 
-def _mass_matrix_diagonal(control_plant, q) -> np.ndarray:
+def _mass_matrix(control_plant, q) -> np.ndarray:
     context = control_plant.CreateDefaultContext()
     control_plant.SetPositions(context, q)
-    return np.diag(control_plant.CalcMassMatrix(context))
+    M = control_plant.CalcMassMatrix(context)
+    return 0.5 * (M + M.T)
 
 
 def resolved_gains(
@@ -36,10 +37,7 @@ def resolved_gains(
         return gains, "given"
     if shipped_arm:
         return replace(gains, nominal_inertia=TABLE_II_INERTIA), "Table II"
-    context = control_plant.CreateDefaultContext()
-    control_plant.SetPositions(context, q0)
-    M = control_plant.CalcMassMatrix(context)
-    M = 0.5 * (M + M.T)
+    M = _mass_matrix(control_plant, q0)
     diagonal = tuple(float(v) for v in np.diag(M))
     if len(diagonal) != 7:
         return (
@@ -65,6 +63,6 @@ def resolved_solver(solver: str, *, control_plant, q0, time_step_s: float) -> st
     gave 4x the force error on the shipped letter, docs/DESIGN.md)."""
     if solver != "auto":
         return solver
-    inertia = _mass_matrix_diagonal(control_plant, q0)
+    inertia = np.diag(_mass_matrix(control_plant, q0))
     damping = joint_damping(control_plant)
     return "lagged" if np.any(damping * time_step_s > inertia / 2) else "tamsi"

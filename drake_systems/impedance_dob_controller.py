@@ -371,10 +371,10 @@ def _pack_constants(
     dt=1e-3,
 ) -> np.ndarray:
     """The torque kernel's constants as one array, laid out as `controller_steps.GAINS`
-    says (then the per-joint nominal inertias, effort limits and damping)."""
+    says (then the per-joint effort limits and damping, and the nominal inertia matrix)."""
     kp, kd = np.asarray(gains.kp), np.asarray(gains.kd)
     n = len(effort)
-    k = np.empty(GAINS.size + 3 * n + n * n)
+    k = np.empty(GAINS.size + 2 * n + n * n)
     # Table II orders the gains (x, y, z, rx, ry, rz); Drake's spatial vectors are [w; v]
     k[GAINS.kp : GAINS.kp + 6] = np.r_[kp[3:], kp[:3]]
     k[GAINS.kd : GAINS.kd + 6] = np.r_[kd[3:], kd[:3]]
@@ -408,10 +408,9 @@ def _pack_constants(
     k[GAINS.friction_ff] = gains.friction_feedforward
     k[GAINS.friction_keep] = 1.0 / (1.0 + 2 * np.pi * gains.friction_filter_hz * dt)
     o = GAINS.size
-    k[o : o + n] = gains.nominal_inertia
-    k[o + n : o + 2 * n] = effort
-    k[o + 2 * n : o + 3 * n] = damping if gains.damping_feedforward else 0.0
-    k[o + 3 * n :] = nominal_mass_matrix(gains).ravel()
+    k[o : o + n] = effort
+    k[o + n : o + 2 * n] = damping if gains.damping_feedforward else 0.0
+    k[o + 2 * n :] = nominal_mass_matrix(gains).ravel()
     return k
 
 

@@ -60,7 +60,7 @@ def _state(rng, n=6) -> np.ndarray:
 def test_the_layouts_are_contiguous_and_named_once():
     assert STATE.size == sum(np.diff([*STATE[:-1], STATE.size]))
     assert list(STATE[:-1]) == sorted(STATE[:-1]) and STATE.R_FT == 0
-    assert GAINS.size == len(_constants()) - 3 * 6 - 6 * 6
+    assert GAINS.size == len(_constants()) - 2 * 6 - 6 * 6
 
 
 def test_surface_frame_is_the_commands_frame():
@@ -206,22 +206,21 @@ def test_torque_and_dob_compensate_and_clamp(coupled):
     DOB's next low-pass state, with I the nominal inertia: diagonal (Table II's per-joint
     DOB) or a full mass matrix."""
     n = 6
-    changes = {}
     if coupled:
         A = RNG.normal(size=(n, n))
         M = A @ A.T + n * np.eye(n)
         changes = dict(nominal_inertia=tuple(np.diag(M)), nominal_mass_matrix=tuple(M.ravel()))
+    else:
+        M = np.diag(RNG.uniform(0.05, 1.5, n))
+        changes = dict(nominal_inertia=tuple(np.diag(M)))
     k = _constants(n, **changes)
     qdd, w, v_hat, v_dob, tau_g = (RNG.normal(size=n) for _ in range(5))
     J, f_t = RNG.normal(size=(6, n)), RNG.normal(size=3)
     tau, w_next = steps.torque_and_dob(qdd, w, v_hat, v_dob, J, f_t, tau_g, k)
     o = GAINS.size
-    effort, damping = k[o + n : o + 2 * n], k[o + 2 * n : o + 3 * n]
-    I_n = k[o + 3 * n :].reshape(n, n)
-    if coupled:
-        np.testing.assert_allclose(I_n, M)
-    else:
-        np.testing.assert_allclose(I_n, np.diag(k[o : o + n]))
+    effort, damping = k[o : o + n], k[o + n : o + 2 * n]
+    I_n = k[o + 2 * n :].reshape(n, n)
+    np.testing.assert_allclose(I_n, M)
     g_i_v = k[GAINS.g_d] * I_n @ v_dob
     tau_f = -J[3:].T @ f_t
     want = np.clip(I_n @ qdd + (w - g_i_v) - tau_g + damping * v_hat + tau_f, -effort, effort)
