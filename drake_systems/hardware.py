@@ -125,6 +125,16 @@ class RobotDriver:
     command_type: type
     status_period_s: float
 
+    @property
+    def velocity_output(self) -> str:
+        """The status receiver's velocity port."""
+        return "velocity_estimated" if self.arm == "iiwa" else "velocity_measured"
+
+    @property
+    def command_message_input(self) -> str:
+        """The command receiver's message port (the stand-in's)."""
+        return f"lcmt_{self.arm}_command"
+
     def status_receiver(self, n: int):
         return IiwaStatusReceiver(n) if self.arm == "iiwa" else PandaStatusReceiver(n)
 
@@ -180,8 +190,8 @@ def hardware_gains(plan: Plan, *, keep_force_gain: bool = False) -> Plan:
     """`plan` with the controller's gravity feed-forward off (the robot's driver
     compensates gravity, the arm's and its configured load's, itself) and Table II's
     normal force gain: the gain derived from the contact stiffness oscillates with one
-    period of torque delay more than the stand-in's loop has (module docstring). `keep_force_gain` keeps the plan's
-    (bench_hardware measures what the derived one does over the bus)."""
+    period of torque delay more than the stand-in's loop has (module docstring).
+    `keep_force_gain` keeps the plan's (bench_hardware measures it over the bus)."""
     kf = plan.gains.kf
     if plan.scenario.force_control and not keep_force_gain:
         kf = ControllerGains().kf
@@ -204,8 +214,6 @@ class HardwareHandles:
     plan: Plan
     driver: RobotDriver
     lcm: DrakeLcm
-    status_subscriber: LcmSubscriberSystem  # the Python-decoded status, for the checks
-    sensor_subscriber: LcmSubscriberSystem
     stroke_order: StrokeOrderSource
     touch: TouchTrajectorySource
     approach: ApproachCommand
@@ -229,9 +237,9 @@ def add_hardware_interface(
 ):
     """The robot's status, the wrist sensor and the torque command, over `lcm`.
 
-    Returns (estimated_state port, sensor_wrench port, the status subscriber, the sensor
-    subscriber, the sensor time port, a function that connects a joint-torque port to the
-    robot's command and returns the guard)."""
+    Returns (the estimated_state port, the sensor_wrench port, a function that connects
+    a joint-torque port to the robot's command through the guard and returns the
+    guard)."""
     n = plan.cell.arm.num_joints
     dt = plan.scenario.time_step_s
     status_sub = builder.AddNamedSystem(
@@ -244,8 +252,7 @@ def add_hardware_interface(
     builder.Connect(status_sub.get_output_port(), receiver.get_input_port())
     state = builder.AddNamedSystem("estimated_state", Multiplexer([n, n]))
     builder.Connect(receiver.GetOutputPort("position_measured"), state.get_input_port(0))
-    velocity = "velocity_estimated" if driver.arm == "iiwa" else "velocity_measured"
-    builder.Connect(receiver.GetOutputPort(velocity), state.get_input_port(1))
+    builder.Connect(receiver.GetOutputPort(driver.velocity_output), state.get_input_port(1))
     status_py = builder.AddNamedSystem(
         "status_checks", LcmSubscriberSystem.Make(driver.status_channel, driver.status_type, lcm)
     )
@@ -298,7 +305,7 @@ def add_hardware_interface(
         builder.Connect(sender.get_output_port(), publisher.get_input_port())
         return guard
 
-    return state.get_output_port(), ft.wrench_output, status_py, ft_sub, connect_torque
+    return state.get_output_port(), ft.wrench_output, connect_torque
 
 
 def add_stand_in(
@@ -374,10 +381,11 @@ def add_stand_in(
             builder.Connect(split.get_output_port(0), status.GetInputPort(name))
         for name in ("velocity_commanded", "velocity_measured"):
             builder.Connect(split.get_output_port(1), status.GetInputPort(name))
-        for name in ("torque_commanded", "torque_measured"):
-            builder.Connect(actuation.get_output_port(), status.GetInputPort(name))
+        # libfranka's desired torque excludes gravity, its measured torque includes it
+        builder.Connect(receiver.GetOutputPort("torque"), status.GetInputPort("torque_commanded"))
+        builder.Connect(actuation.get_output_port(), status.GetInputPort("torque_measured"))
     builder.Connect(
-        command_sub.get_output_port(), receiver.GetInputPort(receiver_message_port(driver))
+        command_sub.get_output_port(), receiver.GetInputPort(driver.command_message_input)
     )
     status_pub = builder.AddNamedSystem(
         "robot_status_publisher",
@@ -400,10 +408,6 @@ def add_stand_in(
     return StandInHandles(plant=plant, models=models, publishers=(status_pub, ft_pub))
 
 
-def receiver_message_port(driver: RobotDriver) -> str:
-    return "lcmt_iiwa_command" if driver.arm == "iiwa" else "lcmt_panda_command"
-
-
 def build_hardware_diagram(
     plan: Plan, lcm: DrakeLcm, *, with_stand_in: bool = False, keep_force_gain: bool = False
 ) -> tuple[Diagram, HardwareHandles]:
@@ -422,9 +426,7 @@ def build_hardware_diagram(
     stroke_order, touch = add_trajectory_sources(builder, plan)
     approach = builder.AddNamedSystem("approach", ApproachCommand())
     builder.Connect(touch.command_samples_output, approach.command_input)
-    state, wrench, status_py, ft_sub, connect_torque = add_hardware_interface(
-        builder, plan, bus, driver
-    )
+    state, wrench, connect_torque = add_hardware_interface(builder, plan, bus, driver)
     control = plan.control_models
     controller = add_controller(builder, plan, offset=UPDATE_PHASE * s.time_step_s)
     builder.Connect(state, controller.state_input)
@@ -453,8 +455,6 @@ def build_hardware_diagram(
         plan=plan,
         driver=driver,
         lcm=lcm,
-        status_subscriber=status_py,
-        sensor_subscriber=ft_sub,
         stroke_order=stroke_order,
         touch=touch,
         approach=approach,

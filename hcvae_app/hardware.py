@@ -169,14 +169,12 @@ def run_hardware(
     lo, hi = workspace_box(h.plan, p0)
     h.guard.set_workspace_box(h.guard.GetMyMutableContextFromRoot(root), lo, hi)
     pacing = Pacing(period=h.plan.scenario.time_step_s)
-    guard_context = h.guard.GetMyContextFromRoot(root)
-
-    guard_mutable = h.guard.GetMyMutableContextFromRoot(root)
+    guard_context = h.guard.GetMyMutableContextFromRoot(root)
 
     def monitor(context):
         late = pacing.on_step(context.get_time())
         if realtime_rate > 0 and late > MAX_LATE_S:
-            h.guard.stop(guard_mutable, LATE, 1e3 * late)
+            h.guard.stop(guard_context, LATE, 1e3 * late)
         if h.guard.stopped(guard_context):
             return EventStatus.ReachedTermination(h.guard, "stopped")
         return EventStatus.DidNothing()
@@ -195,7 +193,7 @@ def run_hardware(
         bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]",
     ) as bar:
         t = 0.0
-        while t < end_time - 1e-9 and not h.guard.stop_state(guard_context)[0]:
+        while t < end_time - 1e-9 and not h.guard.stopped(guard_context):
             t = min(end_time, t + 0.1)
             simulator.AdvanceTo(t)
             bar.update(min(root.get_time(), end_time) - bar.n)
