@@ -12,7 +12,10 @@ periods <= 1 %, force RMSE within 15 % of the simulated run's.
 
 Then, unpaced, the same letter through the stand-in with the simulation's default force
 gain (derived from the contact stiffness) kept: what the one period of delay the bus
-adds does to it (`derived_gain_over_the_bus` in the file).
+adds does to it (`derived_gain_over_the_bus` in the file). And, fully simulated, the
+letter with one control period of torque delay added after the controller (the
+`actuation-delay:1` fault) at the derived force gain, Kf_z 1 and 0.5, and Table II's:
+the delay margin (`delay_margin`).
 
 Usage: .venv/bin/python bench/bench_hardware.py [--out bench/results/hardware.json]
     [--arms iiwa,panda] [--char A]
@@ -89,6 +92,42 @@ def _n(value) -> str:
     return "none" if value is None else f"{value:.4f} N"
 
 
+DELAY_GAINS = ("contact", "1.0", "0.5", "table2")
+
+
+def delay_margin(arm: str, char: str) -> list[dict]:
+    """The letter, simulated, with one period of torque delay, at each of `DELAY_GAINS`."""
+    from dataclasses import replace
+
+    from drake_systems.scenario import ControllerGains, Faults
+    from hcvae_app.run import SimulationFailure, simulate
+
+    rows = []
+    base = Scenario(char=char, touch="pen-short", arm=arm, safety_force_n=1e4)
+    base = replace(base, faults=Faults.parse(["actuation-delay:1"]))
+    for gain in DELAY_GAINS:
+        scenario = replace(base, force_gain="table2" if gain != "contact" else "contact")
+        if gain not in ("contact", "table2"):
+            kf = (0.0, 0.0, float(gain), 0.0, 0.0, 0.0)
+            scenario = replace(scenario, gains=replace(ControllerGains(), kf=kf))
+        plan = make_plan(scenario)
+        try:
+            s = simulate(plan, progress=False, record_html=False, fit_check=False).summary
+        except SimulationFailure as e:
+            s = e.result.summary
+        rows.append(
+            {
+                "arm": arm,
+                "gain": gain,
+                "kf_z": plan.gains.kf[2],
+                "force_rmse_n": s.get("force_rmse_n"),
+                "max_force_n": s.get("max_force_n"),
+                "position_rmse_xy_m": s.get("position_rmse_xy_m"),
+            }
+        )
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="bench/results/hardware.json")
@@ -121,8 +160,18 @@ def main(argv: list[str] | None = None) -> int:
             f"max {_n(d['max_force_n'])}" + (f"; {d['stop']}" if d["stop"] else ""),
             flush=True,
         )
+    margin = []
+    for arm in arms:
+        for r in delay_margin(arm, args.char):
+            margin.append(r)
+            print(
+                f"{arm:6s} one period of torque delay, Kf {r['kf_z']:.2f} ({r['gain']}): "
+                f"force RMSE {_n(r['force_rmse_n'])}, max {_n(r['max_force_n'])}",
+                flush=True,
+            )
     result = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
+        "delay_margin": margin,
         "machine": machine_description(),
         "command": "bench/bench_hardware.py",
         "rows": rows,

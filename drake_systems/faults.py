@@ -25,8 +25,22 @@ def add_faults(builder: DiagramBuilder, *, wrench_port, torque_port, faults: Fau
     (the wrench port the controller reads, the torque port the plant is actuated by)."""
     return (
         add_sensor_faults(builder, wrench_port, faults, dt),
-        add_torque_limit(builder, torque_port, faults),
+        add_torque_limit(builder, add_actuation_delay(builder, torque_port, faults, dt), faults),
     )
+
+
+def add_actuation_delay(builder: DiagramBuilder, torque_port, faults: Faults, dt: float):
+    """The torque reaching the motors `faults.actuation_delay_ms` late, in whole time
+    steps (a real loop's bus and driver; the controller's DOB sees the torque it
+    commanded, when it commanded it)."""
+    steps = int(round(faults.actuation_delay_ms * 1e-3 / dt))
+    if steps <= 0:
+        return torque_port
+    delay = builder.AddNamedSystem(
+        "actuation_delay", DiscreteTimeDelay(dt, steps, torque_port.size())
+    )
+    builder.Connect(torque_port, delay.get_input_port())
+    return delay.get_output_port()
 
 
 def add_sensor_faults(builder: DiagramBuilder, wrench_port, faults: Faults, dt: float):

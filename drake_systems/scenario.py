@@ -152,6 +152,7 @@ FAULTS = {
     "sensor-noise": ("sensor_noise_n", "N RMS"),
     "sensor-bias": ("sensor_bias_n", "N"),
     "sensor-delay": ("sensor_delay_ms", "ms"),
+    "actuation-delay": ("actuation_delay_ms", "ms"),
     "tilt": ("tilt_deg", "deg"),
     "friction": ("friction_factor", "x"),
     "tool-mass": ("tool_mass_factor", "x"),
@@ -168,6 +169,7 @@ class Faults:
         sensor_noise_n: white noise on each force axis of the wrist sensor [N RMS].
         sensor_bias_n: a constant offset of the sensor's force along the tool axis [N].
         sensor_delay_ms: the sensor's signal arrives this late (whole time steps).
+        actuation_delay_ms: the torque reaches the motors this late (whole time steps).
         tilt_deg: the work piece is tilted about its x axis by this much, unknown to
             the commands.
         friction_factor: the work piece's friction coefficients, times this.
@@ -179,6 +181,7 @@ class Faults:
     sensor_noise_n: float = 0.0
     sensor_bias_n: float = 0.0
     sensor_delay_ms: float = 0.0
+    actuation_delay_ms: float = 0.0
     tilt_deg: float = 0.0
     friction_factor: float = 1.0
     tool_mass_factor: float = 1.0
@@ -190,7 +193,10 @@ class Faults:
             value = getattr(self, field_name)
             if not isinstance(value, int | float) or math.isnan(value):
                 raise ValueError(f"fault {name}: {value!r} is not a number [{unit}]")
-            if field_name in ("sensor_noise_n", "sensor_delay_ms") and value < 0:
+            if (
+                field_name in ("sensor_noise_n", "sensor_delay_ms", "actuation_delay_ms")
+                and value < 0
+            ):
                 raise ValueError(f"fault {name}: {value:g} {unit} must not be negative")
             if field_name.endswith("_factor") or field_name == "torque_limit_nm":
                 if not value > 0:

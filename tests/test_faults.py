@@ -12,7 +12,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from drake_systems.diagram import build_diagram
-from drake_systems.faults import add_sensor_faults, add_torque_limit
+from drake_systems.faults import add_actuation_delay, add_sensor_faults, add_torque_limit
 from drake_systems.plan import make_plan
 from drake_systems.scenario import FAULTS, Faults, Scenario
 from drake_systems.station import add_station_models
@@ -30,6 +30,7 @@ def test_faults_parse_and_name_themselves():
         "sensor-noise",
         "sensor-bias",
         "sensor-delay",
+        "actuation-delay",
         "tilt",
         "friction",
         "tool-mass",
@@ -67,6 +68,27 @@ def test_sensor_faults_add_noise_bias_and_delay_on_the_force():
     assert 0.04 < np.std(deviation[3:]) < 0.06
     delayed = _sensor_chain(Faults(sensor_delay_ms=5.0), steps=50)
     assert np.allclose(delayed[:, :5], 0.0) and np.allclose(delayed[:, 8:], WRENCH[:, None])
+
+
+def test_the_actuation_delay_holds_the_torque_back_whole_steps():
+    """actuation-delay:2 at 1 ms: a torque step reaches the motors two steps later; no
+    delay is the controller's own port."""
+    builder = DiagramBuilder()
+    source = builder.AddSystem(ConstantVectorSource(np.array([1.0, -2.0])))
+    port = add_actuation_delay(
+        builder, source.get_output_port(), Faults(actuation_delay_ms=2), 1e-3
+    )
+    log = LogVectorOutput(port, builder, publish_period=1e-3)
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(0.006)
+    data = log.FindLog(simulator.get_context()).data()
+    # the log samples the delay's output before that step's update: zero through t = 2 ms
+    assert np.allclose(data[:, :3], 0.0) and np.allclose(data[:, 3:], [[1.0], [-2.0]])
+    builder = DiagramBuilder()
+    source = builder.AddSystem(ConstantVectorSource(np.zeros(2)))
+    assert add_actuation_delay(builder, source.get_output_port(), Faults(), 1e-3) is (
+        source.get_output_port()
+    )
 
 
 def test_the_torque_limit_saturates_what_the_controller_commands():
