@@ -28,11 +28,10 @@ def resolved_gains(
 
     A 7-DOF arm's self-motion moves little mass (on the iiwa's and the Panda's start
     postures, joints 1 and 3 turning against each other about nearly parallel axes): with
-    the diagonal alone the DOB's inner-loop gain I_n M^-1 reaches 8 in that direction
-    (1.8 on arm6, 4.2 on the xArm 6), and one control period of actuation delay makes it
-    oscillate. The whole matrix makes that gain 1 at q0. On the xArm 6 the whole matrix
-    cost 2 mm of tip error over a letter (its joints travel far from q0), so a 6-DOF arm
-    keeps the diagonal."""
+    the diagonal alone the DOB's inner-loop gain I_n M^-1 exceeds 5 in that direction
+    (under 2 on arm6), and one control period of actuation delay makes it oscillate. The
+    whole matrix makes that gain 1 at q0. On the xArm 6 the whole matrix made the tip's
+    path worse (its joints travel far from q0), so a 6-DOF arm keeps the diagonal."""
     if gains.nominal_inertia is not None:
         return gains, "given"
     if shipped_arm:

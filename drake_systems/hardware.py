@@ -21,13 +21,15 @@ must be set as the robot's load.
 
 The loop's delay margin. With one period of torque delay added after the controller in
 simulation, two parts of the controller oscillated: a per-joint DOB on a 7-DOF arm (its
-self-motion moves little mass, so the DOB's loop gain there is 8: the 7-DOF arms' DOB is
+self-motion moves little mass, so the DOB's loop gain there exceeds 5: the 7-DOF arms' DOB is
 coupled, `dynamics.resolved_gains`), and the force gain derived from the contact
-stiffness (Kf_z 1.9 on the pen; 1.0 and 0.5 as well, Table II's 0.15 not). Through the
+stiffness (Kf_z 1.9 on the pen; 1.0 and 0.5 as well, Table II's 0.15 not; the
+`actuation-delay:1` fault, bench/bench_hardware.py). Through the
 stand-in's bus (the status sampled at a period's start, the torque acting from the next)
 both hold (bench/bench_hardware.py), so one period is the derived gain's whole margin: a
 hardware run uses Table II's force gain (`hardware_gains`). The robot's status must come
-every 1 ms: with the iiwa's default 5 ms the held state alone made the loop oscillate.
+every 1 ms: with the iiwa's default 5 ms, the state held between statuses made the
+loop oscillate through the stand-in.
 """
 
 from __future__ import annotations

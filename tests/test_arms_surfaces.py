@@ -326,3 +326,26 @@ def test_friction_compensation_brings_the_light_xarm_to_the_force_target():
     assert runs[True]["force_rmse_n"] <= 0.1 and runs[False]["force_rmse_n"] <= 0.1
     assert runs[True]["position_rmse_xy_m"] <= 0.2e-3 < runs[False]["position_rmse_xy_m"]
     assert runs[True]["scenario"]["friction_compensation"] is True
+
+
+@pytest.mark.parametrize("arm", ["iiwa", "panda", "arm6"])
+def test_a_7dof_arm_s_dob_is_coupled_where_its_diagonal_is_not_enough(arm):
+    """The DOB's inner-loop gain I_n M^-1 at the start pose: with the diagonal alone it
+    exceeds 5 in a 7-DOF arm's self-motion (and stays under 2 on arm6, Table II's); the
+    7-DOF arms' coupled nominal inertia is M itself there, the gain 1."""
+    from drake_systems.impedance_dob_controller import nominal_mass_matrix
+    from drake_systems.scenario import Scenario
+
+    plan = make_plan(Scenario(char="I", touch="pen-short", arm=arm))
+    plant = plan.control_plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, plan.q_start)
+    M = plant.CalcMassMatrix(context)
+    diagonal_gain = np.linalg.eigvals(np.diag(np.diag(M)) @ np.linalg.inv(M)).real.max()
+    used = nominal_mass_matrix(plan.gains)
+    if arm == "arm6":
+        assert plan.gains.nominal_mass_matrix is None
+        assert np.linalg.eigvals(used @ np.linalg.inv(M)).real.max() < 2.0
+    else:
+        assert diagonal_gain > 5.0 and plan.gains.nominal_mass_matrix is not None
+        np.testing.assert_allclose(used @ np.linalg.inv(M), np.eye(7), atol=1e-9)
