@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-from drake_systems.chain_kinematics import SerialChain
-from drake_systems.wrist_force_sensor import contact_force_W
+from drake_systems.chain_kinematics import SerialChain, chain_kinematics
+from drake_systems.wrist_force_sensor import GRAVITY_W
 
 # Why the guard stopped, by its code in the `stop` output (0: running)
 STOP_REASONS = (
@@ -41,6 +42,56 @@ STOP_REASONS = (
 # the discrete state: stopped, reason, the stop's time, its value and joint, the last
 # status time seen and when it was seen, the same for the sensor
 _STOPPED, _REASON, _T_STOP, _VALUE, _JOINT, _STATUS, _STATUS_SEEN, _SENSOR, _SENSOR_SEEN = range(9)
+_GRAVITY_W = GRAVITY_W
+
+
+@numba.njit(cache=True)
+def _torque_check(tau, limits):
+    """(reason, value, joint) of the torque: finite and within each joint's limit."""
+    for j in range(tau.shape[0]):
+        if not math.isfinite(tau[j]):
+            return TORQUE_NAN, math.nan, 0
+    for j in range(tau.shape[0]):
+        if abs(tau[j]) > limits[j]:
+            return TORQUE_LIMIT, tau[j], j
+    return _RUNNING, 0.0, 0
+
+
+@numba.njit(cache=True)
+def _state_checks(
+    state, wrench, R_TS, tool_mass, force_limit, box, links, axes, tip, masses, coms, g, index
+):
+    """(reason, value, joint) of the measured state and wrench: finite, the contact force
+    (the sensor's, the tool's weight removed) under the limit, the tip inside the box.
+    One compiled call: through numpy, each small array operation's overhead made these
+    checks the costliest system of the real-time loop."""
+    for x in state:
+        if not math.isfinite(x):
+            return STATE_NAN, math.nan, 0
+    for x in wrench:
+        if not math.isfinite(x):
+            return WRENCH_NAN, math.nan, 0
+    n = axes.shape[0]
+    X_WT, _, _, _ = chain_kinematics(
+        state[:n], np.zeros(n), links, axes, tip, masses, coms, g, index
+    )
+    force2 = 0.0
+    for i in range(3):  # f = -R_WT R_TS f_S - m g
+        f = 0.0
+        for k in range(3):
+            R_WS_ik = X_WT[i, 0] * R_TS[0, k] + X_WT[i, 1] * R_TS[1, k] + X_WT[i, 2] * R_TS[2, k]
+            f -= R_WS_ik * wrench[3 + k]
+        f -= tool_mass * _GRAVITY_W[i]
+        force2 += f * f
+    force = math.sqrt(force2)
+    if force > force_limit:
+        return FORCE_LIMIT, force, 0
+    outside = -math.inf
+    for i in range(3):
+        outside = max(outside, box[i] - X_WT[i, 3], X_WT[i, 3] - box[3 + i])
+    if outside > 0:
+        return WORKSPACE, 1e3 * outside, 0
+    return _RUNNING, 0.0, 0
 
 
 def stop_message(reason: int, value: float, joint: int) -> str | None:
@@ -172,13 +223,7 @@ class HardwareGuard(LeafSystem):
         return x[[_STOPPED, _REASON, _T_STOP, _VALUE, _JOINT]].copy()
 
     def _torque_fault(self, tau: np.ndarray) -> tuple[int, float, int]:
-        if not math.isfinite(float(tau.sum())):  # a NaN or an infinity anywhere
-            return TORQUE_NAN, math.nan, 0
-        over = np.abs(tau) > self._limits
-        if over.any():
-            j = int(np.argmax(over))
-            return TORQUE_LIMIT, float(tau[j]), j
-        return _RUNNING, 0.0, 0
+        return _torque_check(np.ascontiguousarray(tau, dtype=float), self._limits)
 
     def _status_time(self, context) -> float:
         return self.status_input.Eval(context).utime * 1e-6
@@ -202,8 +247,6 @@ class HardwareGuard(LeafSystem):
         reason = self._torque_fault(self.torque_input.Eval(context))
         if reason[0]:
             return reason
-        state = self.state_input.Eval(context)
-        wrench = self.wrench_input.Eval(context)
         for slot, seen, port, timeout, silent in (
             (_STATUS, _STATUS_SEEN, self._status_time, self._status_timeout, STATUS_SILENT),
             (_SENSOR, _SENSOR_SEEN, self._sensor_time, self._sensor_timeout, SENSOR_SILENT),
@@ -213,21 +256,15 @@ class HardwareGuard(LeafSystem):
                 x[slot], x[seen] = stamp, t
             elif t - x[seen] > timeout:
                 return silent, 1e3 * (t - x[seen]), 0
-        if not math.isfinite(float(state.sum())):
-            return STATE_NAN, math.nan, 0
-        if not math.isfinite(float(wrench.sum())):
-            return WRENCH_NAN, math.nan, 0
-        X_WT, _ = self._chain.tip_kinematics(state[None, : self._n])
-        R_WS = X_WT[0, :, :3] @ self._R_TS
-        force = float(np.linalg.norm(contact_force_W(R_WS, wrench[3:], self._tool_mass)))
-        if force > self._force_limit:
-            return FORCE_LIMIT, force, 0
-        tip = X_WT[0, :, 3]
-        box = context.get_numeric_parameter(self._box).get_value()
-        outside = max(float((box[:3] - tip).max()), float((tip - box[3:]).max()))
-        if outside > 0:
-            return WORKSPACE, 1e3 * outside, 0
-        return _RUNNING, 0.0, 0
+        return _state_checks(
+            self.state_input.Eval(context),
+            self.wrench_input.Eval(context),
+            self._R_TS,
+            self._tool_mass,
+            self._force_limit,
+            context.get_numeric_parameter(self._box).get_value(),
+            *self._chain.arrays,
+        )
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state(self._state).get_value().copy()

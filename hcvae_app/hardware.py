@@ -96,25 +96,29 @@ class Pacing:
     worst_late_s: float = 0.0
 
     last_period: int = -1
+    started: bool = False  # the clock started at this step (the warm-up just ended)
+    late: float = 0.0  # how late the loop is at the newest period [s]
 
-    def on_step(self, t: float) -> float:
-        """After a simulator step to time t: a control period is counted once, at the
-        first step into it (LCM's messages add steps within a period). Returns how late
-        the loop is [s]."""
+    def on_step(self, t: float) -> bool:
+        """After a simulator step to time t: whether it is the first step into a control
+        period (LCM's messages add steps within one), which is counted once; `late` is
+        then how late the loop is [s]."""
         k = int(t / self.period + 1e-9)
         if k == self.last_period:
-            return 0.0
+            return False
         self.last_period = k
         now = time.perf_counter()
         if self.wall0 is None or k <= self.warm_up:  # the clock starts after the warm-up
             self.wall0, self.t0 = now, t
-            return 0.0
+            self.started, self.late = k == self.warm_up, 0.0
+            return True
+        self.started = False
         self.steps += 1
-        late = (now - self.wall0) - (t - self.t0)
-        self.worst_late_s = max(self.worst_late_s, late)
-        if late > self.period:
+        self.late = (now - self.wall0) - (t - self.t0)
+        self.worst_late_s = max(self.worst_late_s, self.late)
+        if self.late > self.period:
             self.missed += 1
-        return late
+        return True
 
 
 def run_hardware(
@@ -172,9 +176,15 @@ def run_hardware(
     guard_context = h.guard.GetMyMutableContextFromRoot(root)
 
     def monitor(context):
-        late = pacing.on_step(context.get_time())
-        if realtime_rate > 0 and late > MAX_LATE_S:
-            h.guard.stop(guard_context, LATE, 1e3 * late)
+        # LCM's messages add steps within a control period: the checks run at its first
+        if not pacing.on_step(context.get_time()):
+            return EventStatus.DidNothing()
+        if pacing.started:
+            # Drake's pacing counts from here too: behind after the warm-up's one-off
+            # costs, it would race to catch up, faster than the robot's statuses come
+            simulator.ResetStatistics()
+        if realtime_rate > 0 and pacing.late > MAX_LATE_S:
+            h.guard.stop(guard_context, LATE, 1e3 * pacing.late)
         if h.guard.stopped(guard_context):
             return EventStatus.ReachedTermination(h.guard, "stopped")
         return EventStatus.DidNothing()
