@@ -10,10 +10,10 @@ hardware_sim pattern: one plan builds either side, with the same port names).
   `PandaCommandSender`, in torque mode, every control period.
 - `add_stand_in`: the robot for someone without one. The arm, the tool, the work piece
   and the F/T sensor in Drake, from the same plan, answering with exactly the drivers'
-  messages at the drivers' rates: for the iiwa Drake's own `SimIiwaDriver` (torque
-  only: the command plus its gravity compensation, as the KUKA cabinet does), for the
-  Panda the same from Drake's `InverseDynamics` in gravity-compensation mode (as
-  libfranka's torque control does).
+  messages at the drivers' rates: the command plus the arm's gravity from Drake's
+  `InverseDynamics` in gravity-compensation mode, as the KUKA cabinet and libfranka's
+  torque control add it; for the iiwa within its torque limits and with its filtered
+  external torque, as Drake's `SimIiwaDriver` does in torque-only mode.
 
 Both drivers compensate the arm's and the configured load's gravity themselves, so the
 controller's gravity feed-forward is off on hardware (`hardware_gains`): the tool's mass
@@ -49,7 +49,6 @@ from pydrake.manipulation import (
     IiwaCommandReceiver,
     IiwaCommandSender,
     IiwaControlMode,
-    IiwaDriver,
     IiwaStatusReceiver,
     IiwaStatusSender,
     PandaCommandReceiver,
@@ -57,12 +56,17 @@ from pydrake.manipulation import (
     PandaControlMode,
     PandaStatusReceiver,
     PandaStatusSender,
-    SimIiwaDriver,
 )
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
-from pydrake.systems.primitives import Adder, Demultiplexer, Multiplexer
+from pydrake.systems.primitives import (
+    Adder,
+    Demultiplexer,
+    LinearSystem,
+    Multiplexer,
+    Saturation,
+)
 
 from drake_systems.approach_command import ApproachCommand
 from drake_systems.diagram import add_controller, add_station_plant, add_trajectory_sources
@@ -94,6 +98,8 @@ for _message_type in (lcmt_force_torque, lcmt_iiwa_status, lcmt_panda_status):
 # (`ForceTorqueReceiver`), timestamp in microseconds, at the control rate or faster.
 FT_CHANNEL = "WRIST_FORCE_TORQUE"
 FT_PERIOD_S = 1e-3
+# The time constant of the iiwa's external torque estimate (Drake's SimIiwaDriver's) [s]
+IIWA_EXTERNAL_TORQUE_FILTER_S = 0.01
 # How far the tip may leave the command's own bounding box before the guard stops [m]
 WORKSPACE_MARGIN_M = 0.03
 # A status or sensor message late by this many control periods past its own period
@@ -325,59 +331,67 @@ def add_stand_in(
             driver.command_channel, driver.command_type, lcm, use_cpp_serializer=True
         ),
     )
+    # the driver: the command plus the arm's gravity, as the KUKA cabinet and libfranka's
+    # torque control add it
     if driver.arm == "iiwa":
         receiver = builder.AddNamedSystem(
             "robot_command_receiver", IiwaCommandReceiver(n, IiwaControlMode.kTorqueOnly)
         )
-        config = IiwaDriver()
-        config.control_mode = "torque_only"
-        config.lcm_status_period = driver.status_period_s
-        sim_driver = builder.AddNamedSystem(
-            "sim_iiwa_driver", SimIiwaDriver(config, plan.control_plant)
-        )
-        builder.Connect(state, sim_driver.GetInputPort("state"))
-        builder.Connect(
-            plant.get_generalized_contact_forces_output_port(models.arm),
-            sim_driver.GetInputPort("generalized_contact_forces"),
-        )
-        builder.Connect(receiver.GetOutputPort("torque"), sim_driver.GetInputPort("torque"))
-        builder.Connect(
-            sim_driver.GetOutputPort("actuation"), plant.get_actuation_input_port(models.arm)
-        )
-        builder.Connect(
-            sim_driver.GetOutputPort("position_measured"),
-            receiver.GetInputPort("position_measured"),
-        )
-        status = builder.AddNamedSystem("robot_status_sender", IiwaStatusSender(n))
-        for name in ("position_commanded", "position_measured"):
-            builder.Connect(
-                sim_driver.GetOutputPort("position_measured"), status.GetInputPort(name)
-            )
-        for name in (
-            "velocity_estimated",
-            "torque_commanded",
-            "torque_measured",
-            "torque_external",
-        ):
-            builder.Connect(sim_driver.GetOutputPort(name), status.GetInputPort(name))
     else:
         receiver = builder.AddNamedSystem(
             "robot_command_receiver", PandaCommandReceiver(n, PandaControlMode.kTorque)
         )
-        gravity = builder.AddNamedSystem(
-            "robot_gravity_compensation",
-            InverseDynamics(
-                plan.control_plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation
+    gravity = builder.AddNamedSystem(
+        "robot_gravity_compensation",
+        InverseDynamics(
+            plan.control_plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation
+        ),
+    )
+    builder.Connect(state, gravity.get_input_port_estimated_state())
+    actuation = builder.AddNamedSystem("robot_actuation", Adder(2, n))
+    builder.Connect(receiver.GetOutputPort("torque"), actuation.get_input_port(0))
+    builder.Connect(gravity.get_output_port_generalized_force(), actuation.get_input_port(1))
+    split = builder.AddNamedSystem("robot_state_split", Demultiplexer([n, n]))
+    builder.Connect(state, split.get_input_port())
+    builder.Connect(split.get_output_port(0), receiver.GetInputPort("position_measured"))
+    if driver.arm == "iiwa":
+        # Drake's SimIiwaDriver in torque-only mode, but for its external torque's 10 ms
+        # low-pass filter, here in discrete time: that filter's continuous state made
+        # the whole diagram integrate, and look for witness functions, at every LCM
+        # event, a third of the real-time loop's time
+        limits = np.array(
+            [
+                plan.control_plant.get_joint_actuator(i).effort_limit()
+                for i in plan.control_plant.GetJointActuatorIndices()
+            ]
+        )
+        limiter = builder.AddNamedSystem("robot_torque_limiter", Saturation(-limits, limits))
+        builder.Connect(actuation.get_output_port(), limiter.get_input_port())
+        builder.Connect(limiter.get_output_port(), plant.get_actuation_input_port(models.arm))
+        a = float(np.exp(-driver.status_period_s / IIWA_EXTERNAL_TORQUE_FILTER_S))
+        external = builder.AddNamedSystem(
+            "robot_external_torque_filter",
+            LinearSystem(
+                A=a * np.eye(n),
+                B=(1.0 - a) * np.eye(n),
+                C=np.eye(n),
+                D=np.zeros((n, n)),
+                time_period=driver.status_period_s,
             ),
         )
-        builder.Connect(state, gravity.get_input_port_estimated_state())
-        actuation = builder.AddNamedSystem("robot_actuation", Adder(2, n))
-        builder.Connect(receiver.GetOutputPort("torque"), actuation.get_input_port(0))
-        builder.Connect(gravity.get_output_port_generalized_force(), actuation.get_input_port(1))
+        builder.Connect(
+            plant.get_generalized_contact_forces_output_port(models.arm),
+            external.get_input_port(),
+        )
+        status = builder.AddNamedSystem("robot_status_sender", IiwaStatusSender(n))
+        for name in ("position_commanded", "position_measured"):
+            builder.Connect(split.get_output_port(0), status.GetInputPort(name))
+        builder.Connect(split.get_output_port(1), status.GetInputPort("velocity_estimated"))
+        for name in ("torque_commanded", "torque_measured"):
+            builder.Connect(limiter.get_output_port(), status.GetInputPort(name))
+        builder.Connect(external.get_output_port(), status.GetInputPort("torque_external"))
+    else:
         builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port(models.arm))
-        split = builder.AddNamedSystem("robot_state_split", Demultiplexer([n, n]))
-        builder.Connect(state, split.get_input_port())
-        builder.Connect(split.get_output_port(0), receiver.GetInputPort("position_measured"))
         status = builder.AddNamedSystem("robot_status_sender", PandaStatusSender(n))
         for name in ("position_commanded", "position_measured"):
             builder.Connect(split.get_output_port(0), status.GetInputPort(name))
