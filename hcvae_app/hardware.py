@@ -14,6 +14,7 @@ status-to-command latency.
 
 from __future__ import annotations
 
+import gc
 import os
 import time
 from dataclasses import dataclass, field
@@ -82,13 +83,18 @@ class BusTimes:
 
 @dataclass
 class Pacing:
-    """The wall time at which each control period's step ended against its deadline (the
-    start of the next period, in real time from the end of the warm-up: the first
-    `warm_up` periods, while the tip still holds at the approach's start, pay the first
-    calls' one-off costs)."""
+    """Paces the loop to real time one control period at a time, and measures how late
+    each period starts against its deadline (its time from the end of the warm-up: the
+    first `warm_up` periods, while the tip still holds at the approach's start, pay the
+    first calls' one-off costs, and the clock waits for them instead of racing after).
+
+    Drake's own pacing (`Simulator.set_target_realtime_rate`) sleeps at every simulator
+    step, five a period here (LCM's messages add steps), and those sleeps' wake-ups took
+    the loop's margin on a loaded machine: this sleeps once a period."""
 
     period: float
-    warm_up: int = 50  # the first periods' one-off costs (first calls, first messages)
+    rate: float = 1.0  # the target real-time rate; 0: as fast as it goes (measured at 1)
+    warm_up: int = 50
     wall0: float | None = None
     t0: float = 0.0
     steps: int = 0
@@ -101,23 +107,28 @@ class Pacing:
 
     def on_step(self, t: float) -> bool:
         """After a simulator step to time t: whether it is the first step into a control
-        period (LCM's messages add steps within one), which is counted once; `late` is
-        then how late the loop is [s]."""
+        period, which is counted once (sleeping until its time, paced); `late` is then
+        how late it came [s]."""
         k = int(t / self.period + 1e-9)
         if k == self.last_period:
             return False
         self.last_period = k
         now = time.perf_counter()
-        if self.wall0 is None or k <= self.warm_up:  # the clock starts after the warm-up
+        if self.wall0 is None:
             self.wall0, self.t0 = now, t
-            self.started, self.late = k == self.warm_up, 0.0
-            return True
-        self.started = False
-        self.steps += 1
-        self.late = (now - self.wall0) - (t - self.t0)
-        self.worst_late_s = max(self.worst_late_s, self.late)
-        if self.late > self.period:
-            self.missed += 1
+        self.late = (now - self.wall0) - (t - self.t0) / (self.rate or 1.0)
+        self.started = k == self.warm_up
+        if k <= self.warm_up:
+            if self.late > 0:  # the one-off costs: the clock waits for them
+                self.wall0 += self.late
+            self.late = 0.0
+        else:
+            self.steps += 1
+            self.worst_late_s = max(self.worst_late_s, self.late)
+            if self.late > self.period:
+                self.missed += 1
+        if self.rate > 0 and self.late < 0:
+            time.sleep(-self.late)
         return True
 
 
@@ -172,7 +183,7 @@ def run_hardware(
     h.approach.set_approach(h.approach.GetMyMutableContextFromRoot(root), p0, duration)
     lo, hi = workspace_box(h.plan, p0)
     h.guard.set_workspace_box(h.guard.GetMyMutableContextFromRoot(root), lo, hi)
-    pacing = Pacing(period=h.plan.scenario.time_step_s)
+    pacing = Pacing(period=h.plan.scenario.time_step_s, rate=realtime_rate)
     guard_context = h.guard.GetMyMutableContextFromRoot(root)
 
     def monitor(context):
@@ -180,33 +191,37 @@ def run_hardware(
         if not pacing.on_step(context.get_time()):
             return EventStatus.DidNothing()
         if pacing.started:
-            # Drake's pacing counts from here too: behind after the warm-up's one-off
-            # costs, it would race to catch up, faster than the robot's statuses come
-            simulator.ResetStatistics()
-        if realtime_rate > 0 and pacing.late > MAX_LATE_S:
+            bus.latencies.clear()  # the latency counts from the end of the warm-up, too
+        if pacing.rate > 0 and pacing.late > MAX_LATE_S:
             h.guard.stop(guard_context, LATE, 1e3 * pacing.late)
         if h.guard.stopped(guard_context):
             return EventStatus.ReachedTermination(h.guard, "stopped")
         return EventStatus.DidNothing()
 
     simulator.set_monitor(monitor)
-    simulator.set_target_realtime_rate(realtime_rate)
     simulator.Initialize()
     bus.pending = None  # the latency counts from the run's first status on
     end_time = duration + plan.command.end_time
+    # no garbage collection pauses in the real-time loop: its objects are freed by their
+    # reference counts, and the collector's passes over the whole heap stalled it
+    gc.collect()
+    gc.disable()
     wall0 = time.perf_counter()
-    with tqdm(
-        total=end_time,
-        unit="s",
-        desc=f"{driver.arm} {plan.scenario.label}",
-        disable=not progress,
-        bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]",
-    ) as bar:
-        t = 0.0
-        while t < end_time - 1e-9 and not h.guard.stopped(guard_context):
-            t = min(end_time, t + 0.1)
-            simulator.AdvanceTo(t)
-            bar.update(min(root.get_time(), end_time) - bar.n)
+    try:
+        with tqdm(
+            total=end_time,
+            unit="s",
+            desc=f"{driver.arm} {plan.scenario.label}",
+            disable=not progress,
+            bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]",
+        ) as bar:
+            t = 0.0
+            while t < end_time - 1e-9 and not h.guard.stopped(guard_context):
+                t = min(end_time, t + 0.1)
+                simulator.AdvanceTo(t)
+                bar.update(min(root.get_time(), end_time) - bar.n)
+    finally:
+        gc.enable()
     stop = h.guard.stop_state(guard_context)
     failure = None
     if stop[0]:

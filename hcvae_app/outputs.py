@@ -16,7 +16,9 @@ from hcvae_common.figures import save_figure
 from hcvae_common.typed import dump_yaml
 
 
-def write_outputs(result, *, folder, scenario, diagram, meshcat=None, visualizer=None) -> list[str]:
+def write_outputs(
+    result, *, folder, scenario, diagram, meshcat=None, visualizer=None, plan=None
+) -> list[str]:
     """Writes the run's files into `folder` (`hcvae_app.run.simulate` gives a staged one
     that then becomes ``result.out_dir``); returns notes for the user (e.g. that the
     diagram could only be written as Graphviz source). ``scenario.yaml`` is the scenario
@@ -39,7 +41,11 @@ def write_outputs(result, *, folder, scenario, diagram, meshcat=None, visualizer
     save_figure(plate, out / "plate.png")
     save_figure(forces, out / "forces.png")
     if meshcat is not None and visualizer is not None:
+        from hcvae_app.replay import add_replay_scene
+
         visualizer.StopRecording()
+        if plan is not None:
+            add_replay_scene(meshcat, visualizer.get_mutable_recording(), plan, result)
         visualizer.PublishRecording()
         atomic_write_text(out / "replay.html", meshcat.StaticHtml())
     return notes

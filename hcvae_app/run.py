@@ -109,6 +109,7 @@ def simulate(
                 diagram=diagram,
                 meshcat=meshcat,
                 visualizer=h.meshcat_visualizer,
+                plan=plan,
             )
     if failure:
         where = f"; the log so far is in {out / 'log.csv'}" if out else ""

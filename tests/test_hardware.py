@@ -378,3 +378,60 @@ def test_a_stop_through_the_stand_in_zeroes_the_torque_and_keeps_the_log(tmp_pat
     assert np.any(tau[log["t"] < t_stop] != 0.0)
     assert (tmp_path / "run" / "log.csv").exists()
     assert 0.9 < max(log["fz"]) < 5.0  # stopped near the limit, not after a slam
+
+
+class _Clock:
+    """A wall clock the test moves: `sleep` advances it, as the loop's work does."""
+
+    def __init__(self):
+        self.now, self.slept = 0.0, 0.0
+
+    def perf_counter(self):
+        return self.now
+
+    def sleep(self, s):
+        self.slept += s
+        self.now += s
+
+
+def test_pacing_waits_for_each_period_and_counts_the_late_ones(monkeypatch):
+    """The warm-up's slow first periods move the clock instead of being raced after;
+    then a loop faster than real time sleeps to each period's time, and a stall makes
+    the periods after it late until the loop has caught up."""
+    import hcvae_app.hardware as hw
+
+    clock = _Clock()
+    monkeypatch.setattr(hw.time, "perf_counter", clock.perf_counter)
+    monkeypatch.setattr(hw.time, "sleep", clock.sleep)
+    dt = 1e-3
+    pacing = hw.Pacing(period=dt, warm_up=5)
+    for k in range(5):  # the warm-up: 10 ms a period of one-off costs
+        assert pacing.on_step(k * dt)
+        assert not pacing.on_step(k * dt + 0.2 * dt)  # the same period: counted once
+        clock.now += 10 * dt
+    assert pacing.steps == 0 and pacing.late == 0.0
+    for k in range(5, 20):  # half a period's work a period: on time, sleeping the rest
+        pacing.on_step(k * dt)
+        clock.now += 0.5 * dt
+    assert pacing.missed == 0 and pacing.worst_late_s <= 1e-12
+    assert clock.slept > 0
+    clock.now += 5.2 * dt  # a 5.2 ms stall
+    for k in range(20, 40):
+        pacing.on_step(k * dt)
+        clock.now += 0.5 * dt
+    assert pacing.missed == 8  # late by more than a period until the loop caught up
+    assert pacing.worst_late_s == pytest.approx(4.7 * dt)
+    assert pacing.steps == 34
+
+
+def test_unpaced_pacing_never_sleeps(monkeypatch):
+    import hcvae_app.hardware as hw
+
+    clock = _Clock()
+    monkeypatch.setattr(hw.time, "perf_counter", clock.perf_counter)
+    monkeypatch.setattr(hw.time, "sleep", clock.sleep)
+    pacing = hw.Pacing(period=1e-3, rate=0.0, warm_up=0)
+    for k in range(10):
+        pacing.on_step(k * 1e-3)
+        clock.now += 1e-4
+    assert clock.slept == 0.0 and pacing.steps == 9
