@@ -18,7 +18,7 @@ import numpy as np
 from pydrake.geometry import Meshcat, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 
-from drake_systems.signals import Command, Mark, index, span
+from drake_systems.signals import Command, Contact, Mark, index, span
 
 _X, _Y, _RADIUS, _AMOUNT = (index(Mark, f) for f in ("x", "y", "radius", "amount"))
 _POSITION = span(Command, "x", "z")
@@ -162,7 +162,7 @@ def camera_pose(surface, points_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return target + distance * (math.cos(el) * back + math.sin(el) * normal), target
 
 
-def _arrow(length: float = 1.0, radius: float = 0.0015) -> tuple[np.ndarray, np.ndarray]:
+def _arrow(length: float = 1.0, radius: float = 0.0006) -> tuple[np.ndarray, np.ndarray]:
     """A unit-length arrow along +z from the origin, as (vertices (3, N), faces (3, M)):
     a square shaft and a square head (scaled along z by the force)."""
     shaft, head, tip = 0.75 * length, 2.5 * radius, length
@@ -232,3 +232,66 @@ def add_replay_scene(meshcat: Meshcat, animation, plan, result) -> None:
     camera, target = camera_pose(surface, points)
     meshcat.SetCamera(Meshcat.PerspectiveCamera(fov=FIELD_OF_VIEW_DEG, near=0.005, far=20.0))
     meshcat.SetCameraPose(camera, target)
+
+
+class LiveView:
+    """The replay's additions drawn into a served Meshcat while the run goes
+    (``hcvae-run --meshcat``): the commanded path and the camera from the start, then
+    the mark's new pieces and the force arrow from each batch of logged samples.
+
+    The live mark is made from each batch alone (`MarkModel.marks_of`); the files' mark is
+    the whole run's, which differs only in the first wear sample of each batch."""
+
+    def __init__(self, meshcat: Meshcat, plan):
+        self._meshcat, self._plan = meshcat, plan
+        self._surface = plan.cell.surface
+        self._pieces = 0
+        command = plan.command
+        meshcat.Delete(ROOT)
+        path = command.at_times(np.arange(0.0, command.end_time, 5e-3)).T[_POSITION]
+        meshcat.SetLine(f"{ROOT}/commanded_path", np.ascontiguousarray(path), 1.0, PATH_RGBA)
+        vertices, faces = _arrow()
+        meshcat.SetTriangleMesh(f"{ROOT}/force/arrow", vertices, faces, FORCE_RGBA)
+        meshcat.SetProperty(f"{ROOT}/force", "visible", False)
+        drawing = command.values[:, index(Command, "stroke")] >= 0
+        points = command.values[drawing][:, _POSITION] if drawing.any() else path.T
+        self._camera = camera_pose(self._surface, points)
+        meshcat.SetCamera(Meshcat.PerspectiveCamera(fov=FIELD_OF_VIEW_DEG, near=0.005, far=20.0))
+        self._connections = -1
+        self._frame_new_browsers()
+
+    def _frame_new_browsers(self) -> None:
+        # Meshcat keeps the camera's position for a browser that connects later, not
+        # its target: each new browser is sent both
+        connections = self._meshcat.GetNumActiveConnections()
+        if connections > self._connections:
+            self._meshcat.SetCameraPose(*self._camera)
+        self._connections = connections
+
+    def update(self, t: np.ndarray, contacts: np.ndarray) -> None:
+        """Draws the batch of contact samples (K, `signals.Contact`, world frame) at times
+        `t`; the arrow stands at the newest patch's centre."""
+        from drake_systems.surfaces import surface_contacts
+        from hcvae_app.marks import MarkModel
+
+        self._frame_new_browsers()
+        if len(t) == 0:
+            return
+        mode = self._plan.tool.mark_mode
+        contacts_uv = surface_contacts(contacts, self._surface)
+        marks = MarkModel(p_WCenter=np.zeros(3), mode=mode).marks_of(contacts_uv)
+        duration = float(t[-1] - t[0]) + 1e-9
+        for piece in mark_pieces(marks, t, self._surface, mode, piece_s=duration):
+            name = f"{ROOT}/mark/{self._pieces:05d}"
+            self._meshcat.SetTriangleColorMesh(name, piece.vertices, piece.faces, piece.colors)
+            self._pieces += 1
+        f = float(contacts_uv[-1, index(Contact, "fz")])
+        self._meshcat.SetProperty(f"{ROOT}/force", "visible", f > FORCE_SHOWN_N)
+        if f > FORCE_SHOWN_N:
+            centre = contacts[-1:, index(Contact, "cx") : index(Contact, "cz") + 1]
+            R = self._surface.frames(self._surface.coordinates(centre)[:, :2])[0]
+            p = centre[0] - FORCE_ARROW_OFFSET_M * R[:, 1]
+            X = RigidTransform(RotationMatrix.MakeFromOneVector(R[:, 2], 2), p)
+            self._meshcat.SetTransform(f"{ROOT}/force", X)
+            length = [1.0, 1.0, FORCE_ARROW_M_PER_N * f]
+            self._meshcat.SetProperty(f"{ROOT}/force/arrow", "scale", length)

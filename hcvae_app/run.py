@@ -9,6 +9,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from tqdm import tqdm
 
@@ -62,13 +63,16 @@ def simulate(
     fit_check: bool = True,
     duration_s: float | None = None,
     fixed_command: bool = False,
+    live: Meshcat | None = None,
 ) -> RunResult:
     """Builds and runs the station of `plan` (`drake_systems.plan.make_plan`); writes the
     run's files to `out_dir` (see `hcvae_app.outputs.write_outputs`) as one unit: into a
     new folder that replaces the earlier `out_dir` whole when every file is written, so
     that an interrupted or failed write leaves the earlier folder as it was, and a run
     refused before simulating creates nothing. `fixed_command` plays `plan.command` as it
-    stands (`build_diagram`).
+    stands (`build_diagram`). With a served Meshcat `live`, the run goes in real time and
+    is drawn there as it goes, the mark and the force included (`replay.LiveView`); the
+    replay is recorded from it.
 
     Raises:
         PermissionError: `out_dir` cannot be written (found before simulating).
@@ -80,8 +84,8 @@ def simulate(
     """
     out = check_writable_dir(out_dir) if out_dir is not None else None
     fit = check_plan(plan, fit_check=fit_check, reach_check=reach_check)
-    meshcat = None
-    if record_html and out is not None:
+    meshcat = live
+    if meshcat is None and record_html and out is not None:
         from pydrake.geometry import StartMeshcat
 
         meshcat = StartMeshcat()
@@ -90,11 +94,24 @@ def simulate(
     simulator = Simulator(diagram)
     root = simulator.get_mutable_context()
     end_time = plan.command.end_time if duration_s is None else float(duration_s)
+    on_batch = None
+    if live is not None:
+        from hcvae_app.replay import LiveView
+
+        view = LiveView(live, plan)
+        simulator.set_target_realtime_rate(1.0)
+
+        def on_batch(new):
+            view.update(
+                new["t"], h.logger.contacts(new["state"], new["contact_forces"], new["contact"])
+            )
+
     simulator.Initialize()
-    if meshcat is not None:
+    recording = meshcat is not None and record_html and out is not None
+    if recording:
         h.meshcat_visualizer.StartRecording()
     wall0 = time.perf_counter()
-    failure = _advance(simulator, h, end_time, plan.scenario, progress)
+    failure = _advance(simulator, h, end_time, plan.scenario, progress, on_batch)
     wall = time.perf_counter() - wall0
     result = _result(plan, h, root, wall=wall, failure=failure, fit=fit, out=out)
     if out is not None:
@@ -107,7 +124,7 @@ def simulate(
                 folder=stage,
                 scenario=plan.scenario,
                 diagram=diagram,
-                meshcat=meshcat,
+                meshcat=meshcat if recording else None,
                 visualizer=h.meshcat_visualizer,
                 plan=plan,
             )
@@ -206,12 +223,18 @@ def run_result(
 
 
 def _advance(
-    simulator: Simulator, h: DiagramHandles, end_time: float, scenario: Scenario, progress: bool
+    simulator: Simulator,
+    h: DiagramHandles,
+    end_time: float,
+    scenario: Scenario,
+    progress: bool,
+    on_batch=None,
 ) -> str | None:
     """Advances to `end_time` in steps of CHECK_PERIOD_S, checking the samples logged
     since the last check for NaN and for a contact force over the safety limit (a Python
     monitor on every 1 ms step would cost more than the rest of the loop; see
-    docs/DESIGN.md). Returns why it stopped early, or None."""
+    docs/DESIGN.md), and handing them to `on_batch` (the live view). Returns why it
+    stopped early, or None."""
     root = simulator.get_mutable_context()
     plant_context = h.plant.GetMyContextFromRoot(root)
     checked, t = 0, 0.0
@@ -235,6 +258,8 @@ def _advance(
             new = h.logger.logs(root, first=checked)
             times = new["t"]
             checked += len(times)
+            if on_batch is not None:
+                on_batch(new)
             bar.update(min(root.get_time(), end_time) - bar.n)
             finite = all(np.all(np.isfinite(new[k])) for k in ("state", "contact_forces"))
             if not finite or not np.all(np.isfinite(h.plant.GetPositions(plant_context))):

@@ -1,6 +1,8 @@
 """Diagram level: the models, hydroelastic contact, and a short end-to-end run."""
 
+import base64
 import json
+import re
 
 import numpy as np
 import pytest
@@ -124,6 +126,14 @@ def test_end_to_end_letter_i(letter_i_run):
     assert s["contact_fraction"] > 0.95
     assert s["mark_completeness"] > 0.95  # the ink covers the commanded stroke
     assert s["max_force_n"] < s["safety_force_n"]
+    # the replay holds the growing mark, the force arrow, the commanded path and the camera
+    commands = b"".join(
+        base64.b64decode(m)
+        for m in re.findall(r'base64,([^"]+)"', (out / "replay.html").read_text())
+    )
+    assert commands.count(b"/replay/mark/") > 4  # pieces, and their visibility keys
+    for part in (b"/replay/force/arrow", b"/replay/commanded_path", b"set_target"):
+        assert part in commands, part
     header = (out / "log.csv").read_text().splitlines()[0].split(",")
     for col in ("t", "x", "y", "z", "x_cmd", "y_cmd", "z_cmd", "fz", "fz_cmd", "q1", "tau6"):
         assert col in header

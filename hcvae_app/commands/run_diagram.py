@@ -6,6 +6,7 @@ replay.html to --out.
 
 Examples:
     hcvae-run --char A --touch short          # or: python tools/run_diagram.py ...
+    hcvae-run --char A --meshcat              # watch it live in Meshcat
     python tools/run_diagram.py --char A --touch short
     python tools/run_diagram.py --char W --touch grinding-short --height-offset-mm 1
     python tools/run_diagram.py --char W --touch grinding-short --no-force-control
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 from hcvae_app.scenario_cli import add_scenario_arguments, scenario_from_args
@@ -40,6 +42,12 @@ def main(argv: list[str] | None = None) -> int:
         "--out", type=Path, default=None, help="output folder (default: runs/<text>-<touch>)"
     )
     parser.add_argument("--no-html", action="store_true", help="skip the Meshcat replay.html")
+    parser.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="watch the run live: serve Meshcat on localhost (its URL is printed) and run "
+        "in real time",
+    )
     parser.add_argument(
         "--no-fit-check",
         action="store_true",
@@ -67,6 +75,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.with_stand_in and not args.hardware:
         parser.error("--with-stand-in: it goes with --hardware")
+    if args.meshcat and args.hardware:
+        parser.error("--meshcat: a simulated run's view; a hardware run has no simulated scene")
     return run_cli(lambda: run(args), extra_errors=_run_errors())
 
 
@@ -105,9 +115,26 @@ def run(args: argparse.Namespace) -> None:
             f"status-to-command latency {1e3 * (hw['worst_status_to_command_latency_s'] or 0):.1f} ms"
         )
     else:
+        live = None
+        if args.meshcat:
+            from pydrake.geometry import StartMeshcat
+
+            live = StartMeshcat()
+            print(f"watch it at {live.web_url()}", flush=True)
+            interactive = sys.stdin.isatty()
+            if interactive:  # the run waits for the page, and the page for the user
+                print("waiting for a browser on that page ...", flush=True)
+                while live.GetNumActiveConnections() == 0:
+                    time.sleep(0.1)
         result = simulate(
-            plan, out_dir=out, record_html=not args.no_html, fit_check=not args.no_fit_check
+            plan,
+            out_dir=out,
+            record_html=not args.no_html,
+            fit_check=not args.no_fit_check,
+            live=live,
         )
+        if live is not None and interactive:
+            input("the run is done; press Enter to close the view ")
     s = result.summary
     print(
         f"{'ran' if args.hardware else 'simulated'} {s['simulated_time_s']:.2f} s in {s['wall_time_s']:.1f} s "
