@@ -1,0 +1,75 @@
+"""The replay and the live view as a person sees them: screenshots from headless Chromium
+(Debian's ``chromium``; where the machine has none these tests are skipped and say so).
+
+The mark's ink is found by its colour (`hcvae_app.browser.ink`)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from hcvae_app.browser import find_chromium, ink, screenshot
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(autouse=True)
+def _chromium():
+    if find_chromium() is None:
+        pytest.skip("no chromium on this machine: the pages were not checked in a browser")
+
+
+@pytest.fixture(scope="module")
+def replay_of_a(tmp_path_factory) -> Path:
+    """The main job's replay.html, written by `hcvae-run` in its own process (a Meshcat
+    server left running in this one would hold the page's virtual time)."""
+    out = tmp_path_factory.mktemp("replay_A") / "run"
+    entry = Path(sys.executable).parent / "hcvae-run"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    r = subprocess.run([str(entry), "--char", "A", "--touch", "short", "--out", str(out)],
+                       capture_output=True, text=True, timeout=600, env=env)  # fmt: skip
+    assert r.returncode == 0, r.stderr[-2000:]
+    return out / "replay.html"
+
+
+def test_the_replay_is_framed_on_the_mark_and_the_mark_grows(replay_of_a, tmp_path):
+    """Early in the replay part of the letter is there; at its end all of it, and the
+    marked area covers at least 15 % of a 1280 x 800 frame."""
+    url = replay_of_a.as_uri()
+    screenshot(url, tmp_path / "early.png", virtual_ms=5000)
+    screenshot(url, tmp_path / "end.png", virtual_ms=20000)
+    early, _ = ink(tmp_path / "early.png")
+    end, share = ink(tmp_path / "end.png")
+    assert end > 2000, "no mark in the replay's last frame"
+    assert 0 < early < 0.8 * end, (early, end)
+    assert share >= 0.15, f"the marked area covers {share:.0%} of the frame"
+
+
+def test_the_live_view_shows_the_mark_as_it_is_made(tmp_path):
+    """`hcvae-run --meshcat` serves the run; a browser that opens it mid-run sees the
+    arm writing: the mark already there."""
+    entry = Path(sys.executable).parent / "hcvae-run"
+    out = tmp_path / "run"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    args = [str(entry), "--char", "A", "--meshcat", "--no-html", "--out", str(out)]
+    with subprocess.Popen(
+        args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=tmp_path
+    ) as run:
+        url = None
+        for line in run.stdout:
+            if line.startswith("watch it at "):
+                url = line.split()[-1]
+                break
+        assert url and url.startswith("http://localhost:")
+        time.sleep(6.0)  # a few seconds into the letter (13 s in real time)
+        screenshot(url, tmp_path / "live.png", wait_ms=4000)
+        rest = run.stdout.read()
+        assert run.wait(timeout=120) == 0, rest[-2000:]
+    pixels, _ = ink(tmp_path / "live.png")
+    assert pixels > 500, "no mark in the live view"
+    assert (out / "summary.json").is_file() and not (out / "replay.html").exists()
