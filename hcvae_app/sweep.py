@@ -1,4 +1,4 @@
-"""Sweeps: a grid of scenarios run on Ray, one table of results, heat maps; the library
+"""Sweeps: a grid of scenarios run on Ray, one table of results, its pictures; the library
 function under ``hcvae-sweep`` (tools/sweep.py).
 
 - Every run is a `drake_systems.scenario.Scenario`, executed as a Ray task. By default a
@@ -9,7 +9,7 @@ function under ``hcvae-sweep`` (tools/sweep.py).
   loses nothing that had finished.
 - ``DIR/results.csv``: one row per run, the scenario's columns and the metrics of its
   summary (``force_rmse_n``, ``mark_completeness``, ``completed``, ``failure``, ...).
-- ``DIR/heatmap_<metric>.png``: the metrics across the grid.
+- ``DIR/<metric>.png``: the metrics across the grid, as small multiples (`panels`).
 
 The grid is checked (letters, touches, tools, faults) before anything runs; a run that
 crashes is recorded with its reason and the sweep goes on.
@@ -58,7 +58,7 @@ METRICS = (
     "simulated_time_s",
     "wall_time_s",
 )
-HEATMAP_METRICS = ("force_rmse_n", "mark_completeness")
+PLOT_METRICS = ("force_rmse_n", "mark_completeness")
 TABLE_PERIOD_S = 2.0  # results.csv is rewritten as runs finish, at most this often
 MAX_RUNS = 10_000  # a grid over this many runs is refused unless asked for
 # The fields a plan resolves from files and the cell: `Grid.check` plans one row for each
@@ -376,15 +376,41 @@ def run_sweep(
     wall = time.perf_counter() - t0
     results = [json.loads((runs / f"{rid}.json").read_text()) for rid in ids]
     write_table(results, out / "results.csv")
-    for metric in HEATMAP_METRICS:
-        fig = heatmap(results, grid, metric)
-        if fig is not None:
-            from hcvae_common.figures import save_figure
-
-            save_figure(fig, out / f"heatmap_{metric}.png")
+    plot_sweep(results, grid, out)
     return SweepResult(
         out_dir=out, rows=results, ran=len(todo), skipped=len(done), wall_time_s=wall
     )
+
+
+def plot_sweep(results: list[dict], grid: Grid, out: Path) -> list[Path]:
+    """Writes ``DIR/<metric>.png`` for each of `PLOT_METRICS` (`panels`)."""
+    from hcvae_common.figures import save_figure
+
+    written = []
+    for metric in PLOT_METRICS:
+        fig = panels(results, grid, metric)
+        if fig is not None:
+            save_figure(fig, out / f"{metric}.png")
+            written.append(out / f"{metric}.png")
+    return written
+
+
+def read_table(path: Path) -> list[dict]:
+    """The rows of a sweep's results.csv, with its booleans, numbers and empty cells
+    (None) read back."""
+
+    def value(text: str):
+        if text == "":
+            return None
+        if text in ("True", "False"):
+            return text == "True"
+        try:
+            return float(text)
+        except ValueError:
+            return text
+
+    with open(path, newline="") as f:
+        return [{k: value(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
 def write_table(results: Iterable[dict], path: Path) -> None:
@@ -398,44 +424,104 @@ def write_table(results: Iterable[dict], path: Path) -> None:
     atomic_write_text(path, buf.getvalue())
 
 
-def heatmap(results: list[dict], grid: Grid, metric: str):
-    """The metric over the grid: rows along the first varying axis, columns along the
-    others combined (a mean over any rows that share a cell). None for a grid of one."""
+def _layout(grid: Grid) -> tuple[str | None, str | None, list[str]]:
+    """How a sweep is drawn: (the x axis of each panel, the side-by-side axis, the axes
+    of the panels). The x axis has the most values; side by side, a switch (the DOB on
+    and off) or else the axis of fewest values, up to `MAX_SIDE_BY_SIDE`."""
+    axes = sorted(grid.varying(), key=lambda a: -len(grid.axis(a)))
+    if not axes:
+        return None, None, []
+    inner, rest = axes[0], axes[1:]
+    switches = [a for a in rest if all(isinstance(v, bool) for v in grid.axis(a))]
+    few = sorted(
+        (a for a in rest if len(grid.axis(a)) <= MAX_SIDE_BY_SIDE), key=lambda a: len(grid.axis(a))
+    )
+    hue = (switches or few or [None])[0]
+    return inner, hue, [a for a in rest if a != hue]
+
+
+MAX_SIDE_BY_SIDE = 4
+FAILED_COLOR = "#d62728"
+
+
+def panels(results: list[dict], grid: Grid, metric: str):
+    """The metric over the grid as small multiples: one panel per combination of the
+    outer axes, the inner axis along x, one bar per value of the side-by-side axis, and
+    each failed run marked with a red cross and its reason. None for a grid of one."""
     from hcvae_common.figures import new_figure
 
-    axes = grid.varying()
-    if not axes:
+    inner, hue, outer = _layout(grid)
+    if inner is None:
         return None
-    row_axis, col_axes = axes[0], axes[1:]
-    row_values = list(dict.fromkeys(r[row_axis] for r in results))
-    col_keys = list(dict.fromkeys(tuple(r[a] for a in col_axes) for r in results))
-    table = np.full((len(row_values), len(col_keys)), np.nan)
-    for i, rv in enumerate(row_values):
-        for j, ck in enumerate(col_keys):
-            cell = [
-                r[metric]
-                for r in results
-                if r[row_axis] == rv
-                and tuple(r[a] for a in col_axes) == ck
-                and r.get(metric) is not None
-            ]
-            if cell:
-                table[i, j] = float(np.mean(cell))
-    fig, ax = new_figure(
-        figsize=(max(5.0, 0.45 * len(col_keys) + 2.5), max(3.0, 0.35 * len(row_values) + 1.5))
-    )
-    cmap = "viridis_r" if metric == "force_rmse_n" else "viridis"
-    im = ax.imshow(table, aspect="auto", cmap=cmap)
-    ax.set_yticks(range(len(row_values)), [str(v) for v in row_values], fontsize=7)
-    labels = ["/".join(_short(a, v) for a, v in zip(col_axes, ck, strict=True)) for ck in col_keys]
-    ax.set_xticks(range(len(col_keys)), labels or [""], rotation=90, fontsize=6)
-    ax.set_ylabel(row_axis)
-    ax.set_xlabel(" / ".join(col_axes) or "")
-    fig.colorbar(im, ax=ax, label=metric, shrink=0.8)
-    missing = int(np.isnan(table).sum())
-    ax.set_title(f"{metric}" + (f" ({missing} cells failed: white)" if missing else ""), fontsize=9)
-    fig.tight_layout()
+    keys = list(dict.fromkeys(tuple(r[a] for a in outer) for r in results))
+    xs = list(dict.fromkeys(r[inner] for r in results))
+    hues = list(dict.fromkeys(r[hue] for r in results)) if hue else [None]
+    ncols = min(len(keys), 2 if len(xs) > 8 else 4)
+    nrows = math.ceil(len(keys) / ncols)
+    width = max(4.0, 0.32 * len(xs) * max(1, len(hues)) / 2 + 2.0)
+    fig, axs = new_figure(
+        nrows, ncols, figsize=(min(16.0, width * ncols), 2.6 * nrows + 0.6), squeeze=False,
+        sharey=True,
+    )  # fmt: skip
+    bar = 0.8 / len(hues)
+    colors = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd"]
+    values = [r[metric] for r in results if r.get("completed") and r.get(metric) is not None]
+    positive = [v for v in values if v > 0]
+    # a metric over decades (force RMSE with force control off) on a log scale
+    log = len(positive) == len(values) > 0 and max(positive) > 100 * min(positive)
+    for ax, key in zip(axs.flat, keys, strict=False):
+        for h, hv in enumerate(hues):
+            for i, xv in enumerate(xs):
+                cell = [
+                    r for r in results
+                    if r[inner] == xv and (hue is None or r[hue] == hv)
+                    and tuple(r[a] for a in outer) == key
+                ]  # fmt: skip
+                x = i - 0.4 + (h + 0.5) * bar
+                done = [r[metric] for r in cell if r.get("completed") and r.get(metric) is not None]
+                if done:
+                    ax.bar(x, float(np.mean(done)), bar * 0.9, color=colors[h % len(colors)],
+                           label=_short(hue, hv) if hue and i == 0 else None)  # fmt: skip
+                failed = [r for r in cell if not r.get("completed")]
+                if failed:  # at the panel's foot, in axes coordinates along y
+                    foot = ax.get_xaxis_transform()
+                    ax.plot(x, 0.04, "x", color=FAILED_COLOR, ms=7, mew=2, transform=foot)
+                    why = _failure_word(failed[0].get("failure"))
+                    ax.text(x, 0.09, why, rotation=90, fontsize=6, color=FAILED_COLOR,
+                            ha="center", va="bottom", transform=foot)  # fmt: skip
+        ax.set_xticks(range(len(xs)), [_short(inner, v) for v in xs], rotation=45, ha="right",
+                      fontsize=7)  # fmt: skip
+        title = ", ".join(_short(a, v) for a, v in zip(outer, key, strict=True))
+        ax.set_title(title, fontsize=8)
+        ax.grid(axis="y", alpha=0.3)
+        if log:
+            ax.set_yscale("log")
+    for ax in axs.flat[len(keys) :]:
+        ax.set_visible(False)
+    for ax in axs[:, 0]:
+        ax.set_ylabel(metric, fontsize=8)
+    if hue:
+        axs.flat[0].legend(fontsize=7, title=hue.replace("_", " "), title_fontsize=7)
+    fig.suptitle(f"{metric} by {inner.replace('_', ' ')}; failed runs: red x", fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1, 0.98))
     return fig
+
+
+_FAILURE_WORDS = (  # a failed run's reason, as its mark on the picture names it
+    ("over the safety limit", "force limit"),
+    ("NaN", "NaN"),
+    ("simulation failed", "solver failed"),
+    ("reach", "out of reach"),
+)
+
+
+def _failure_word(failure: str | None) -> str:
+    """A failed run's reason in a few words, for its mark on the picture."""
+    text = failure or "failed"
+    for pattern, word in _FAILURE_WORDS:
+        if pattern in text:
+            return word
+    return " ".join(text.split(":")[0].split()[:3])
 
 
 def _short(axis: str, value) -> str:

@@ -6,7 +6,17 @@ import json
 
 import pytest
 
-from hcvae_app.sweep import Grid, run_id, run_one, run_sweep, scenario_of
+from hcvae_app.sweep import (
+    FAILED_COLOR,
+    Grid,
+    _layout,
+    panels,
+    read_table,
+    run_id,
+    run_one,
+    run_sweep,
+    scenario_of,
+)
 
 
 def test_a_grid_from_flags_or_a_file_and_its_rows(tmp_path):
@@ -83,7 +93,7 @@ def test_a_crash_is_a_result_and_the_sweep_goes_on(monkeypatch):
 @pytest.mark.slow
 def test_a_sweep_on_ray_resumes_and_writes_the_table(tmp_path):
     """Four short runs on a local Ray; a second start with one more offset runs only the
-    new ones; results.csv has a row per run, the heat maps exist."""
+    new ones; results.csv has a row per run, the pictures exist."""
     out = tmp_path / "sweep"
     grid = Grid.from_mapping({"char": ["I", "L"], "height_offset_mm": [0, 2]})
     first = run_sweep(grid, out, num_cpus=2, progress=False)
@@ -95,10 +105,42 @@ def test_a_sweep_on_ray_resumes_and_writes_the_table(tmp_path):
     lines = (out / "results.csv").read_text().strip().splitlines()
     assert len(lines) == 7 and lines[0].startswith("char,touch,tool,height_offset_mm")
     assert "force_rmse_n" in lines[0] and "mark_completeness" in lines[0]
-    assert (out / "heatmap_force_rmse_n.png").stat().st_size > 1000
-    assert (out / "heatmap_mark_completeness.png").is_file()
+    assert (out / "force_rmse_n.png").stat().st_size > 1000
+    assert (out / "mark_completeness.png").is_file()
+    # the table reads back as it was written, and draws the same pictures again
+    again = read_table(out / "results.csv")
+    assert [(r["char"], r["height_offset_mm"], r["completed"]) for r in again] == [
+        (r["char"], r["height_offset_mm"], r["completed"]) for r in second.rows
+    ]
     by = {(r["char"], r["height_offset_mm"]): r for r in second.rows}
     assert by[("I", 0.0)]["force_rmse_n"] < 0.2
+
+
+def test_the_pictures_put_the_switch_side_by_side_and_mark_each_failed_run():
+    """A fault grid: the fault (most values) along x, the DOB on and off side by side, a
+    panel per letter; a failed run is a red cross named by its reason, not a gap."""
+    grid = Grid.from_mapping(
+        {"char": ["A", "W"], "dob": [True, False], "fault": ["none", "tilt:2", "friction:2"]}
+    )
+    assert _layout(grid) == ("fault", "dob", ["char"])
+    results = []
+    for row in grid.rows():
+        failed = row["fault"] == "tilt:2" and not row["dob"]
+        results.append({
+            **row,
+            "completed": not failed,
+            "failure": "contact force 61.0 N over the safety limit 60 N at t = 1 s" if failed else None,
+            "force_rmse_n": None if failed else 0.03 + 0.1 * (not row["dob"]),
+        })  # fmt: skip
+    fig = panels(results, grid, "force_rmse_n")
+    axes = [ax for ax in fig.axes if ax.get_visible()]
+    assert [ax.get_title() for ax in axes] == ["A", "W"]
+    for ax in axes:
+        assert len(ax.patches) == 5  # 3 faults x 2, less the failed one
+        crosses = [line for line in ax.lines if line.get_marker() == "x"]
+        assert len(crosses) == 1 and crosses[0].get_color() == FAILED_COLOR
+        assert [t.get_text() for t in ax.texts] == ["force limit"]
+    assert {t.get_text() for t in axes[0].get_legend().get_texts()} == {"dob on", "dob off"}
 
 
 def test_every_scenario_field_is_an_axis_with_its_default_from_the_base():

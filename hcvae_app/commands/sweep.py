@@ -1,5 +1,5 @@
 """Run a grid of scenarios on Ray: every combination of the values given, one table of
-results (DIR/results.csv), heat maps of force RMSE and mark completeness.
+results (DIR/results.csv), pictures of force RMSE and mark completeness across it.
 
 Every scenario field is an axis (the flags below, the same as hcvae-run's); each takes a
 comma-separated list, and --fault, --surface and --text are repeatable, one grid value
@@ -13,6 +13,7 @@ Examples:
     hcvae-sweep --char A,W --fault none --fault sensor-noise:0.05 --fault tilt:2 --dob on,off --out runs/faults
     hcvae-sweep --grid study.yaml --out runs/study --address ray://head:10001
     hcvae-sweep --scenario base.yaml --seed none,0,1 --out runs/seeds
+    hcvae-sweep --out runs/faults --replot        # its pictures again, from its table
 """
 
 from __future__ import annotations
@@ -71,6 +72,11 @@ def main(argv: list[str] | None = None) -> int:
         help="repeatable, one grid value each: none, or NAME:VALUE (several joined by +)",
     )
     parser.add_argument("--out", type=Path, required=True, help="the sweep's folder")
+    parser.add_argument(
+        "--replot",
+        action="store_true",
+        help="only draw --out's pictures again from its results.csv and grid.json",
+    )
     parser.add_argument("--address", default=None, help="join this Ray cluster (default: local)")
     parser.add_argument("--cpus", type=int, default=None, help="local Ray workers (default: cores)")
     parser.add_argument(
@@ -83,9 +89,23 @@ def main(argv: list[str] | None = None) -> int:
     return run_cli(lambda: run(args))
 
 
+def replot(out: Path) -> None:
+    from hcvae_app.sweep import Grid, plot_sweep, read_table
+
+    table, grid_file = out / "results.csv", out / "grid.json"
+    for path in (table, grid_file):
+        if not path.is_file():
+            raise FileNotFoundError(f"--replot: no {path.name} in {out}")
+    for path in plot_sweep(read_table(table), Grid.from_file(grid_file), out):
+        print(f"-> {path}")
+
+
 def run(args: argparse.Namespace) -> None:
     from drake_systems.scenario import Scenario
     from hcvae_app.sweep import AXES, MAX_RUNS, Grid, run_sweep
+
+    if args.replot:
+        return replot(args.out)
     from hcvae_common.typed import flag_names, load_yaml_file, load_yaml_text
 
     base = Scenario()
