@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -64,6 +65,7 @@ def simulate(
     duration_s: float | None = None,
     fixed_command: bool = False,
     live: Meshcat | None = None,
+    on_time: Callable[[float], None] | None = None,
 ) -> RunResult:
     """Builds and runs the station of `plan` (`drake_systems.plan.make_plan`); writes the
     run's files to `out_dir` (see `hcvae_app.outputs.write_outputs`) as one unit: into a
@@ -72,7 +74,7 @@ def simulate(
     refused before simulating creates nothing. `fixed_command` plays `plan.command` as it
     stands (`build_diagram`). With a served Meshcat `live`, the run goes in real time and
     is drawn there as it goes, the mark and the force included (`replay.LiveView`); the
-    replay is recorded from it.
+    replay is recorded from it. `on_time` is told the simulated time as the run goes.
 
     Raises:
         PermissionError: `out_dir` cannot be written (found before simulating).
@@ -94,17 +96,19 @@ def simulate(
     simulator = Simulator(diagram)
     root = simulator.get_mutable_context()
     end_time = plan.command.end_time if duration_s is None else float(duration_s)
-    on_batch = None
+    view = None
     if live is not None:
         from hcvae_app.replay import LiveView
 
         view = LiveView(live, plan)
         simulator.set_target_realtime_rate(1.0)
 
-        def on_batch(new):
-            view.update(
-                new["t"], h.logger.contacts(new["state"], new["contact_forces"], new["contact"])
-            )
+    def on_batch(new):
+        if view is not None:
+            contacts = h.logger.contacts(new["state"], new["contact_forces"], new["contact"])
+            view.update(new["t"], contacts)
+        if on_time is not None:
+            on_time(root.get_time())
 
     simulator.Initialize()
     recording = meshcat is not None and record_html and out is not None
