@@ -70,3 +70,112 @@ def ink(png: Path) -> tuple[int, float]:
     ys, xs = np.nonzero(mask)
     box = (np.ptp(ys) + 1) * (np.ptp(xs) + 1)
     return int(mask.sum()), float(box / (rgb.shape[0] * rgb.shape[1]))
+
+
+class DevToolsPage:
+    """A page in headless Chromium, driven over its DevTools socket as a person would use
+    it: script in the page (typing into a field, pressing a button), then a screenshot.
+    Needs `websocket-client` (the dev extra) besides Chromium."""
+
+    def __init__(self, url: str, profile_dir: Path, *, window=WINDOW, port: int = 9333):
+        import json
+        import time
+        import urllib.request
+
+        import websocket
+
+        chromium = find_chromium()
+        if chromium is None:
+            raise FileNotFoundError("no chromium on this machine (" + ", ".join(BROWSERS) + ")")
+        self._process = subprocess.Popen(
+            [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
+             "--enable-unsafe-swiftshader", f"--window-size={window[0]},{window[1]}",
+             f"--remote-debugging-port={port}", f"--user-data-dir={profile_dir}", url],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )  # fmt: skip
+        deadline = time.monotonic() + 30
+        socket_url = None
+        while socket_url is None:
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.1:{port}/json", timeout=2) as r:
+                    pages = [p for p in json.load(r) if p.get("type") == "page"]
+                socket_url = pages[0]["webSocketDebuggerUrl"] if pages else None
+            except OSError:
+                pass
+            if socket_url is None:
+                if time.monotonic() > deadline:
+                    self.close()
+                    raise RuntimeError("chromium's DevTools socket did not open")
+                time.sleep(0.2)
+        self._socket = websocket.create_connection(socket_url, timeout=60, suppress_origin=True)
+        self._id = 0
+
+    def _call(self, method: str, **params) -> dict:
+        import json
+
+        self._id += 1
+        self._socket.send(json.dumps({"id": self._id, "method": method, "params": params}))
+        while True:
+            reply = json.loads(self._socket.recv())
+            if reply.get("id") == self._id:
+                if "error" in reply:
+                    raise RuntimeError(f"{method}: {reply['error']}")
+                return reply.get("result", {})
+
+    def evaluate(self, expression: str):
+        """The value of a JavaScript expression in the page."""
+        result = self._call("Runtime.evaluate", expression=expression, returnByValue=True)
+        return result.get("result", {}).get("value")
+
+    def wait_for(self, expression: str, timeout_s: float = 30.0):
+        """The first truthy value of `expression`, tried while the page loads."""
+        import time
+
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                value = self.evaluate(expression)
+            except RuntimeError:  # no page to run it in yet
+                value = None
+            if value:
+                return value
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"the page never gave {expression}")
+            time.sleep(0.3)
+
+    def screenshot(self, png: Path) -> Path:
+        import base64
+
+        data = self._call("Page.captureScreenshot", format="png")["data"]
+        Path(png).write_bytes(base64.b64decode(data))
+        return Path(png)
+
+    def close(self) -> None:
+        if getattr(self, "_socket", None) is not None:
+            self._socket.close()
+        self._process.terminate()
+        try:
+            self._process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self._process.kill()
+
+
+def studio_run(page: DevToolsPage, fields: dict, *, timeout_s: float = 300.0) -> str:
+    """Fills the studio's form with `fields` (id -> value), presses run and waits for the
+    run's end; returns the page's line (the result, or the one-line refusal)."""
+    import json
+    import time
+
+    page.wait_for("document.getElementById('touch').options.length")
+    for key, value in fields.items():
+        page.evaluate(f"document.getElementById({json.dumps(key)}).value = {json.dumps(value)}")
+    page.evaluate("document.getElementById('run').click()")
+    deadline = time.monotonic() + timeout_s
+    line = "document.getElementById('line')"
+    while True:
+        text = page.evaluate(f"{line}.textContent") or ""
+        if page.evaluate(f"{line}.className") == "error" or "simulated" in text:
+            return text
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"the studio's run did not end: {text!r}")
+        time.sleep(0.3)

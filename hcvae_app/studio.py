@@ -105,6 +105,7 @@ class Studio:
         from pydrake.geometry import StartMeshcat
 
         self.meshcat = StartMeshcat()
+        self.meshcat_url = self.meshcat.web_url()  # (the page's thread may not call Meshcat)
         self.out_dir = Path(out_dir)
         self.state = RunState()
         self._lock = threading.Lock()
@@ -129,7 +130,7 @@ class Studio:
             def do_GET(self):
                 path = self.path.split("?")[0]
                 if path == "/":
-                    page = PAGE.replace("MESHCAT_URL", studio.meshcat.web_url())
+                    page = PAGE.replace("MESHCAT_URL", studio.meshcat_url)
                     self._send(HTTPStatus.OK, page.encode(), "text/html; charset=utf-8")
                 elif path == "/choices":
                     self._json(HTTPStatus.OK, choices())
@@ -162,7 +163,7 @@ class Studio:
 
     @property
     def url(self) -> str:
-        return f"http://localhost:{self.server.server_address[1]}/"
+        return f"http://127.0.0.1:{self.server.server_address[1]}/"
 
     def serve(self) -> None:
         self.start()
@@ -299,6 +300,7 @@ function line(text, error) { $("line").textContent = text; $("line").className =
 $("run").onclick = async () => {
   const form = Object.fromEntries(fields.map(f => [f, $(f).value]));
   form.force_control = $("force_control").checked;
+  line("starting ...");
   const r = await fetch("/run", {method: "POST", body: JSON.stringify(form)});
   if (!r.ok) { line((await r.json()).error, true); return; }
   line("planning ...");

@@ -5,10 +5,12 @@ The mark's ink is found by its colour (`hcvae_app.browser.ink`)."""
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
 import time
+import urllib.request
 from pathlib import Path
 
 import pytest
@@ -73,3 +75,52 @@ def test_the_live_view_shows_the_mark_as_it_is_made(tmp_path):
     pixels, _ = ink(tmp_path / "live.png")
     assert pixels > 500, "no mark in the live view"
     assert (out / "summary.json").is_file() and not (out / "replay.html").exists()
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_the_studio_writes_what_is_typed_and_shows_the_results(tmp_path):
+    """Drive the studio's page in Chromium: a bad offset is one line and nothing runs;
+    then type a text, pick a touch, press run, wait for the end; the 3D view shows the
+    mark, and the plate, the force plot and the figures are beside it."""
+    from hcvae_app.browser import DevToolsPage, studio_run
+
+    entry = Path(sys.executable).parent / "hcvae-studio"
+    port = _free_port()
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    args = [str(entry), "--port", str(port), "--out", str(tmp_path / "runs")]
+    studio = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                              env=env)  # fmt: skip
+    try:
+        assert "the studio is at" in studio.stdout.readline() + studio.stdout.readline()
+        page = DevToolsPage(f"http://127.0.0.1:{port}/", tmp_path / "profile", port=_free_port())
+        try:
+            line = studio_run(page, {"height_offset_mm": "abc"})
+            assert "height_offset_mm" in line and "not a number" in line, line
+            assert page.evaluate("document.getElementById('line').className") == "error"
+            assert not (tmp_path / "runs").exists()  # nothing ran
+            line = studio_run(page, {"height_offset_mm": "0", "text": "T", "touch": "pen-short"})
+            assert line.startswith("T: simulated"), line
+            time.sleep(2.0)  # the images load, the view draws the last batch
+            images = page.evaluate(
+                "[...document.images].filter(i => i.complete && i.naturalWidth > 100).length"
+            )
+            assert images == 2, "the plate and the force plot are not on the page"
+            figures = page.evaluate("document.getElementById('figures').textContent")
+            assert "force RMSE" in figures and "mark completeness" in figures
+            status = json.loads(urllib.request.urlopen(f"http://127.0.0.1:{port}/status").read())
+            assert status["state"] == "done" and status["first_frame_s"] < 5.0, status
+            shot = page.screenshot(tmp_path / "studio.png")
+        finally:
+            page.close()
+    finally:
+        studio.terminate()
+        studio.wait(timeout=30)
+    pixels, _ = ink(shot)
+    assert pixels > 500, "no mark in the studio's 3D view"

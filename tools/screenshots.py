@@ -1,5 +1,6 @@
-"""The README's pictures of the replay: 'A' with the short pen touch, and "HELLO WORLD",
-each run by `hcvae-run` and its replay.html shot in headless Chromium at its end.
+"""The README's pictures: the replay of 'A' with the short pen touch and of "HELLO WORLD",
+each run by `hcvae-run` and its replay.html shot in headless Chromium at its end, and the
+studio (`hcvae-studio`) after writing "HI" with its form.
 
 Usage: .venv/bin/python tools/screenshots.py [--out docs/figures]
 (needs Chromium: Debian's `chromium`)
@@ -38,7 +39,40 @@ def main(argv: list[str] | None = None) -> int:
             args.out.mkdir(parents=True, exist_ok=True)
             atomic_write_bytes(args.out / name, png.read_bytes())
             print(f"-> {args.out / name}")
+        studio_picture(Path(tmp), args.out / "studio.png", env)
+        print(f"-> {args.out / 'studio.png'}")
     return 0
+
+
+def studio_picture(tmp: Path, png: Path, env: dict) -> None:
+    import socket
+    import time
+
+    from hcvae_app.browser import DevToolsPage, studio_run
+
+    ports = []
+    for _ in range(2):
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            ports.append(s.getsockname()[1])
+    entry = Path(sys.executable).parent / "hcvae-studio"
+    studio = subprocess.Popen([str(entry), "--port", str(ports[0]), "--out", str(tmp / "studio")],
+                              env=env, stdout=subprocess.DEVNULL)  # fmt: skip
+    try:
+        time.sleep(5.0)  # the studio starts
+        page = DevToolsPage(f"http://127.0.0.1:{ports[0]}/", tmp / "profile", port=ports[1])
+        try:
+            line = studio_run(page, {"text": "HI", "touch": "pen-short"})
+            if "simulated" not in line:
+                raise RuntimeError(f"the studio's run failed: {line}")
+            time.sleep(2.0)  # the images load
+            shot = page.screenshot(tmp / "studio.png")
+        finally:
+            page.close()
+    finally:
+        studio.terminate()
+        studio.wait(timeout=30)
+    atomic_write_bytes(png, shot.read_bytes())
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@ watch the station write it live in Meshcat, with the plate, the force plot and t
 summary's figures beside the view (hcvae_app/studio.py). It serves on localhost only.
 
 Examples:
-    hcvae-studio                  # then open the printed http://localhost:8765/
+    hcvae-studio                  # then open the printed http://127.0.0.1:8765/
     hcvae-studio --port 9000 --out runs/my-studio
 """
 
