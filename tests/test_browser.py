@@ -88,7 +88,8 @@ def _free_port() -> int:
 def test_the_studio_writes_what_is_typed_and_shows_the_results(tmp_path):
     """Drive the studio's page in Chromium: a bad offset is one line and nothing runs;
     then type a text, pick a touch, press run, wait for the end; the 3D view shows the
-    mark, and the plate, the force plot and the figures are beside it."""
+    mark, and the plate, the force plot and the figures are beside it. A second run
+    replaces the first."""
     from hcvae_app.browser import DevToolsPage, studio_run
 
     entry = Path(sys.executable).parent / "hcvae-studio"
@@ -117,6 +118,11 @@ def test_the_studio_writes_what_is_typed_and_shows_the_results(tmp_path):
             status = json.loads(urllib.request.urlopen(f"http://127.0.0.1:{port}/status").read())
             assert status["state"] == "done" and status["first_frame_s"] < 5.0, status
             shot = page.screenshot(tmp_path / "studio.png")
+            # a second run replaces the first: its files, its figures
+            line = studio_run(page, {"text": "L"})
+            assert line.startswith("L: simulated"), line
+            summary = json.loads((tmp_path / "runs" / "summary.json").read_text())
+            assert summary["scenario"]["char"] == "L"
         finally:
             page.close()
     finally:

@@ -38,8 +38,13 @@ def _marks(t: np.ndarray, *, amount=1.0, radius=6e-4) -> np.ndarray:
     return marks
 
 
-@pytest.mark.parametrize("spec", ["plate", "tilted:30", "cylinder:0.08"])
-def test_the_mark_lies_on_the_work_piece_along_its_normal(spec):
+@pytest.mark.parametrize("spec", ["plate", "tilted:30", "cylinder:0.08", "mesh"])
+def test_the_mark_lies_on_the_work_piece_along_its_normal(spec, tmp_path):
+    if spec == "mesh":  # a dome: a 0.25 m sphere's cap
+        import trimesh
+
+        trimesh.creation.icosphere(subdivisions=4, radius=0.25).export(tmp_path / "dome.obj")
+        spec = f"mesh:{tmp_path / 'dome.obj'}"
     surface = make_surface(spec, CENTRE)
     t = np.arange(0.0, 4.0, 1e-3)
     marks = _marks(t)

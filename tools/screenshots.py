@@ -27,20 +27,31 @@ SHOTS = {  # picture: (hcvae-run's arguments, the replay's virtual time to shoot
 def main(argv: list[str] | None = None) -> int:
     ap = ArgumentParser(description=__doc__)
     ap.add_argument("--out", type=Path, default=Path("docs/figures"))
+    names = [*SHOTS, "studio.png"]
+    ap.add_argument("--only", default=",".join(names), help="which: " + ", ".join(names))
     args = ap.parse_args(argv)
+    only = [n.strip() for n in args.only.split(",") if n.strip()]
+    unknown = sorted(set(only) - set(names))
+    if unknown:
+        ap.error(f"--only: unknown picture {unknown[0]!r}; available: {', '.join(names)}")
     entry = Path(sys.executable).parent / "hcvae-run"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     with tempfile.TemporaryDirectory() as tmp:
         for name, (run_args, virtual_ms) in SHOTS.items():
+            if name not in only:
+                continue
             run = Path(tmp) / name.removesuffix(".png")
             subprocess.run([str(entry), *run_args, "--out", str(run)], check=True, env=env,
                            stdout=subprocess.DEVNULL)  # fmt: skip
-            png = screenshot((run / "replay.html").as_uri(), run / name, virtual_ms=virtual_ms)
+            # in software WebGL a second of the replay takes seconds to render
+            png = screenshot((run / "replay.html").as_uri(), run / name, virtual_ms=virtual_ms,
+                             timeout_s=virtual_ms / 1000 * 6 + 60)  # fmt: skip
             args.out.mkdir(parents=True, exist_ok=True)
             atomic_write_bytes(args.out / name, png.read_bytes())
             print(f"-> {args.out / name}")
-        studio_picture(Path(tmp), args.out / "studio.png", env)
-        print(f"-> {args.out / 'studio.png'}")
+        if "studio.png" in only:
+            studio_picture(Path(tmp), args.out / "studio.png", env)
+            print(f"-> {args.out / 'studio.png'}")
     return 0
 
 
