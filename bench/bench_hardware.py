@@ -10,6 +10,10 @@ lateness, the worst status-to-command latency on the bus (a status seen to the n
 command seen, wall clock), and the force and tip RMSE of both runs. Targets: missed
 periods <= 1 %, force RMSE within 15 % of the simulated run's.
 
+The reference for the paced runs is the machine's own scheduling: how often a loop that
+only reads the clock sees it jump by more than one and three control periods
+(`machine_stalls`). A loop that must answer every 1 ms misses at least those.
+
 Then, unpaced, the same letter through the stand-in with the simulation's default force
 gain (derived from the contact stiffness) kept: what the one period of delay the bus
 adds does to it (`derived_gain_over_the_bus` in the file). And, fully simulated, the
@@ -88,6 +92,27 @@ def one(arm: str, char: str) -> dict:
     return row
 
 
+def machine_stalls(seconds: float = 5.0) -> dict:
+    """The machine's own scheduling gaps, the reference for the paced runs: a Python loop
+    that only reads the clock, and how often it saw the clock jump by more than one and
+    three control periods (the VM's host taking the core away). A loop that must answer
+    every 1 ms cannot miss fewer periods than this."""
+    import time
+
+    t0 = last = time.perf_counter()
+    gaps = []
+    while (now := time.perf_counter()) - t0 < seconds:
+        if now - last > 1e-3:
+            gaps.append(now - last)
+        last = now
+    return {
+        "seconds": seconds,
+        "gaps_over_1ms_per_s": sum(g > 1e-3 for g in gaps) / seconds,
+        "gaps_over_3ms_per_s": sum(g > 3e-3 for g in gaps) / seconds,
+        "worst_gap_s": max(gaps, default=0.0),
+    }
+
+
 def _n(value) -> str:
     return "none" if value is None else f"{value:.4f} N"
 
@@ -142,6 +167,12 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
+    stalls = machine_stalls()
+    print(
+        f"the machine: {stalls['gaps_over_1ms_per_s']:.0f} clock gaps over 1 ms a second, "
+        f"{stalls['gaps_over_3ms_per_s']:.0f} over 3 ms, the worst {1e3 * stalls['worst_gap_s']:.1f} ms",
+        flush=True,
+    )
     rows = []
     for arm in arms:
         rows.append(r := one(arm, args.char))
@@ -172,6 +203,7 @@ def main(argv: list[str] | None = None) -> int:
     result = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
         "delay_margin": margin,
+        "machine_stalls": stalls,
         "machine": machine_description(),
         "command": "bench/bench_hardware.py",
         "rows": rows,

@@ -4,10 +4,10 @@
   800 at its end: the share of the frame the mark's bounding box covers (target >= 15 %),
   and the mark's pixels early in the replay against its end (the mark grows).
 - The replay of "HELLO WORLD": its file size (target < 20 MB).
-- The studio: from a run's request to its first live frame (the first batch of the run
-  drawn in Meshcat), for 'A' on the shipped arm (target <= 5 s), against the time to plan
-  the same scenario in the same process (the ratio is the speed; the absolute time is the
-  target).
+- The studio: from its first run's request to its first live frame (the first batch of
+  the run drawn in Meshcat), for 'A' on the shipped arm (target <= 5 s), against the time
+  to plan the same scenario again in the same process afterwards (the ratio is the speed;
+  the absolute time is the target).
 
 Chromium is optional: without it the screenshots' figures are None.
 
@@ -62,15 +62,15 @@ def studio_first_frame(tmp: Path) -> dict:
     from hcvae_app.studio import Studio
 
     studio = Studio(port=0, out_dir=tmp / "studio")
-    try:
-        t0 = time.perf_counter()
-        make_plan(Scenario(char="A", touch="pen-short"))
-        plan_s = time.perf_counter() - t0
+    try:  # the studio's first run, as a user's: nothing of it planned yet in the process
         studio.submit({"text": "A", "touch": "pen-short"})
         studio.run_next(timeout=1.0)
         first = studio.state.first_frame_s
     finally:
         studio.close()
+    t0 = time.perf_counter()
+    make_plan(Scenario(char="A", touch="pen-short"))
+    plan_s = time.perf_counter() - t0
     return {
         "studio_first_frame_s": first,
         "plan_s": plan_s,

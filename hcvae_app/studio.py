@@ -180,12 +180,13 @@ class Studio:
         return True
 
     def start(self) -> threading.Thread:
-        thread = threading.Thread(target=self.server.serve_forever, daemon=True)
-        thread.start()
-        return thread
+        self._serving = threading.Thread(target=self.server.serve_forever, daemon=True)
+        self._serving.start()
+        return self._serving
 
     def close(self) -> None:
-        self.server.shutdown()
+        if getattr(self, "_serving", None) is not None:  # (shutdown waits for serving)
+            self.server.shutdown()
         self.server.server_close()
 
     def submit(self, form: dict) -> str | None:
