@@ -87,6 +87,8 @@ def one(arm: str, char: str) -> dict:
         "force_rmse_n": derived.get("force_rmse_n"),
         "max_force_n": derived.get("max_force_n"),
         "force_tracking": derived.get("force_tracking"),
+        # how fast the loop and the stand-in run together, unpaced: against real time
+        "real_time_factor": derived.get("real_time_factor"),
         "simulated_force_rmse_n": default["force_rmse_n"],
     }
     return row
@@ -188,7 +190,8 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"{arm:6s} derived Kf {d['kf_z']:.2f} over the bus: force RMSE "
             f"{_n(d['force_rmse_n'])} (simulated {_n(d['simulated_force_rmse_n'])}), "
-            f"max {_n(d['max_force_n'])}" + (f"; {d['stop']}" if d["stop"] else ""),
+            f"max {_n(d['max_force_n'])}, real-time factor {d['real_time_factor']:.2f}"
+            + (f"; {d['stop']}" if d["stop"] else ""),
             flush=True,
         )
     margin = []
