@@ -22,7 +22,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--port", type=int, default=8765, help="the page's port (default 8765)")
     parser.add_argument(
-        "--out", type=Path, default=Path("runs/studio"), help="the runs' files (default runs/studio)"
+        "--out",
+        type=Path,
+        default=Path("runs/studio"),
+        help="the runs' files (default runs/studio)",
     )
     args = parser.parse_args(argv)
     if not 1024 <= args.port <= 65535:
