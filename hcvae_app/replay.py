@@ -180,17 +180,39 @@ def _arrow(length: float = 1.0, radius: float = 0.0006) -> tuple[np.ndarray, np.
     return vertices.T.copy(), np.asarray(faces, dtype=np.int32).T.copy()
 
 
+def _add_fixed_parts(meshcat: Meshcat, plan) -> np.ndarray:
+    """Clears the replay's folder and adds what does not move: the commanded path, the
+    force arrow's mesh and the camera's lens. Returns where the command draws (K, 3): the
+    camera's points while there is no mark yet."""
+    command = plan.command
+    meshcat.Delete(ROOT)
+    path = command.at_times(np.arange(0.0, command.end_time, 5e-3)).T[_POSITION]
+    meshcat.SetLine(f"{ROOT}/commanded_path", np.ascontiguousarray(path), 1.0, PATH_RGBA)
+    vertices, faces = _arrow()
+    meshcat.SetTriangleMesh(f"{ROOT}/force/arrow", vertices, faces, FORCE_RGBA)
+    meshcat.SetCamera(Meshcat.PerspectiveCamera(fov=FIELD_OF_VIEW_DEG, near=0.005, far=20.0))
+    drawing = command.values[:, index(Command, "stroke")] >= 0
+    return command.values[drawing][:, _POSITION] if drawing.any() else path.T
+
+
+def _arrow_pose(surface, p_W: np.ndarray, force_n: float) -> tuple[RigidTransform, list]:
+    """The force arrow's pose and scale for a normal force `force_n` at the surface point
+    `p_W`: beside it on the camera's side (the tool would hide it there), along the
+    normal."""
+    R = surface.frames(surface.coordinates(p_W[None])[:, :2])[0]
+    X = RigidTransform(
+        RotationMatrix.MakeFromOneVector(R[:, 2], 2), p_W - FORCE_ARROW_OFFSET_M * R[:, 1]
+    )
+    return X, [1.0, 1.0, FORCE_ARROW_M_PER_N * force_n]
+
+
 def add_replay_scene(meshcat: Meshcat, animation, plan, result) -> None:
     """Adds the mark, the force arrow, the commanded path and the camera to `meshcat`'s
     scene and the recording `animation` of the run `result` of `plan`."""
     surface = plan.cell.surface
     log = result.log
     t = log["t"]
-    meshcat.Delete(ROOT)
-    # the commanded path, faint
-    command = plan.command
-    path = command.at_times(np.arange(0.0, command.end_time, 5e-3)).T[_POSITION]
-    meshcat.SetLine(f"{ROOT}/commanded_path", np.ascontiguousarray(path), 1.0, PATH_RGBA)
+    drawn = _add_fixed_parts(meshcat, plan)
     # the mark, growing
     for k, piece in enumerate(mark_pieces(result.marks, t, surface, result.mark_mode)):
         name = f"{ROOT}/mark/{k:04d}"
@@ -199,39 +221,27 @@ def add_replay_scene(meshcat: Meshcat, animation, plan, result) -> None:
         animation.SetProperty(
             animation.frame(max(piece.t, animation.start_time())), name, "visible", True
         )
-    # the normal force as an arrow beside the tip (the tool would hide it at the tip), on
-    # the camera's side, along the surface normal
-    vertices, faces = _arrow()
-    meshcat.SetTriangleMesh(f"{ROOT}/force/arrow", vertices, faces, FORCE_RGBA)
+    # the normal force, at the tip's position each frame
     tip = np.c_[log["x"], log["y"], log["z"]]
     force = log["fz"]
     fps = animation.frames_per_second()
     frames = np.arange(animation.frame(t[-1]) + 1)
     rows = np.clip(np.searchsorted(t, frames / fps), 0, len(t) - 1)
-    R_WF = surface.frames(surface.coordinates(tip[rows])[:, :2])
     shown = None
-    for frame, row, R in zip(frames.tolist(), rows.tolist(), R_WF, strict=True):
+    for frame, row in zip(frames.tolist(), rows.tolist(), strict=True):
         f = float(force[row])
         visible = f > FORCE_SHOWN_N
         if visible != shown:
             animation.SetProperty(frame, f"{ROOT}/force", "visible", visible)
             shown = visible
         if visible:
-            p = tip[row] - FORCE_ARROW_OFFSET_M * R[:, 1]
-            X = RigidTransform(RotationMatrix.MakeFromOneVector(R[:, 2], 2), p)
+            X, scale = _arrow_pose(surface, tip[row], f)
             animation.SetTransform(frame, f"{ROOT}/force", X)
-            length = [1.0, 1.0, FORCE_ARROW_M_PER_N * f]
-            animation.SetProperty(frame, f"{ROOT}/force/arrow", "scale", length)
+            animation.SetProperty(frame, f"{ROOT}/force/arrow", "scale", scale)
     # the camera, on the mark (or, with none, on the commanded drawing)
     on = result.marks[:, _AMOUNT] > 0 if len(result.marks) else np.zeros(0, bool)
-    if on.any():
-        points = surface.point(result.marks[on][:, [_X, _Y]])
-    else:
-        drawing = command.values[:, index(Command, "stroke")] >= 0
-        points = command.values[drawing][:, _POSITION] if drawing.any() else path.T
-    camera, target = camera_pose(surface, points)
-    meshcat.SetCamera(Meshcat.PerspectiveCamera(fov=FIELD_OF_VIEW_DEG, near=0.005, far=20.0))
-    meshcat.SetCameraPose(camera, target)
+    points = surface.point(result.marks[on][:, [_X, _Y]]) if on.any() else drawn
+    meshcat.SetCameraPose(*camera_pose(surface, points))
 
 
 class LiveView:
@@ -246,17 +256,8 @@ class LiveView:
         self._meshcat, self._plan = meshcat, plan
         self._surface = plan.cell.surface
         self._pieces = 0
-        command = plan.command
-        meshcat.Delete(ROOT)
-        path = command.at_times(np.arange(0.0, command.end_time, 5e-3)).T[_POSITION]
-        meshcat.SetLine(f"{ROOT}/commanded_path", np.ascontiguousarray(path), 1.0, PATH_RGBA)
-        vertices, faces = _arrow()
-        meshcat.SetTriangleMesh(f"{ROOT}/force/arrow", vertices, faces, FORCE_RGBA)
+        self._camera = camera_pose(self._surface, _add_fixed_parts(meshcat, plan))
         meshcat.SetProperty(f"{ROOT}/force", "visible", False)
-        drawing = command.values[:, index(Command, "stroke")] >= 0
-        points = command.values[drawing][:, _POSITION] if drawing.any() else path.T
-        self._camera = camera_pose(self._surface, points)
-        meshcat.SetCamera(Meshcat.PerspectiveCamera(fov=FIELD_OF_VIEW_DEG, near=0.005, far=20.0))
         self._connections = -1
         self._frame_new_browsers()
 
@@ -288,10 +289,7 @@ class LiveView:
         f = float(contacts_uv[-1, index(Contact, "fz")])
         self._meshcat.SetProperty(f"{ROOT}/force", "visible", f > FORCE_SHOWN_N)
         if f > FORCE_SHOWN_N:
-            centre = contacts[-1:, index(Contact, "cx") : index(Contact, "cz") + 1]
-            R = self._surface.frames(self._surface.coordinates(centre)[:, :2])[0]
-            p = centre[0] - FORCE_ARROW_OFFSET_M * R[:, 1]
-            X = RigidTransform(RotationMatrix.MakeFromOneVector(R[:, 2], 2), p)
+            centre = contacts[-1, index(Contact, "cx") : index(Contact, "cz") + 1]
+            X, scale = _arrow_pose(self._surface, centre, f)
             self._meshcat.SetTransform(f"{ROOT}/force", X)
-            length = [1.0, 1.0, FORCE_ARROW_M_PER_N * f]
-            self._meshcat.SetProperty(f"{ROOT}/force/arrow", "scale", length)
+            self._meshcat.SetProperty(f"{ROOT}/force/arrow", "scale", scale)
