@@ -68,12 +68,12 @@ def test_the_live_view_shows_the_mark_as_it_is_made(tmp_path):
                 url = line.split()[-1]
                 break
         assert url and url.startswith("http://localhost:")
-        time.sleep(6.0)  # a few seconds into the letter (13 s in real time)
-        screenshot(url, tmp_path / "live.png", wait_ms=4000)
+        pixels = 0  # looked at every few seconds while the run goes (13 s in real time)
+        while pixels <= 500 and run.poll() is None:
+            pixels, _ = ink(screenshot(url, tmp_path / "live.png", wait_ms=3000))
         rest = run.stdout.read()
         assert run.wait(timeout=120) == 0, rest[-2000:]
-    pixels, _ = ink(tmp_path / "live.png")
-    assert pixels > 500, "no mark in the live view"
+    assert pixels > 500, "no mark in the live view while the run went"
     assert (out / "summary.json").is_file() and not (out / "replay.html").exists()
 
 
