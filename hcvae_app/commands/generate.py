@@ -4,6 +4,7 @@ its force.
 Examples:
     python tools/generate.py --char A --touch short --out runs/A-short.png
     python tools/generate.py --text "HELLO WORLD" --size-mm 30
+    hcvae-generate --char A --touch short --svg-out runs/A.svg   # for a pen plotter
 """
 
 from __future__ import annotations
@@ -43,6 +44,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--out", type=Path, default=None, help="figure path (default: runs/<char>-<touch>.png)"
     )
+    parser.add_argument(
+        "--svg-out",
+        type=Path,
+        default=None,
+        metavar="FILE.svg",
+        help="also write the trajectory, the touch included, as single-line SVG paths (for "
+        "a pen plotter; each path's width and data-force-n attribute carry the force)",
+    )
     args = parser.parse_args(argv)
 
     from hcvae.generate import generate_letter, generate_text
@@ -78,6 +87,15 @@ def main(argv: list[str] | None = None) -> int:
             command = to_robot_command(written.strokes, glyphs=written.glyphs)
             name = "_".join(written.text.split())
         out = args.out or Path("runs") / f"{name}-{args.touch}.png"
+        if args.svg_out is not None:
+            from hcvae_app.svg import command_svg
+            from hcvae_common.atomic import atomic_write_text
+
+            if args.svg_out.suffix.lower() != ".svg":
+                raise ValueError(f"--svg-out: {args.svg_out} is not an .svg file")
+            svg = command_svg(command, title=f"{name} with {written.touch}")
+            atomic_write_text(args.svg_out, svg)
+            print(f"-> {args.svg_out}")
         save_figure(plot_letter(written, command), out)
         print(
             f"'{getattr(written, 'text', name)}' with {written.touch}: {len(written.strokes)} "
