@@ -41,6 +41,7 @@ from hcvae.ink import is_ink, read_ink
 from hcvae.preprocess import CONTACT_THRESHOLD_N, MIN_STROKE_S
 from hcvae.recording import COLUMNS, RecordingError, save_recording
 from hcvae_common.atomic import atomic_write_text
+from hcvae_common.runs import true_runs
 
 IMPORT_RECORD = "import.json"
 SOURCES = ("tablet", "robot")
@@ -220,9 +221,8 @@ def _resample(t: np.ndarray, values: np.ndarray, period: float) -> tuple[np.ndar
 
 def _contact_runs(on: np.ndarray, period: float) -> list[slice]:
     """Runs of True at least MIN_STROKE_S long."""
-    edges = np.flatnonzero(np.diff(np.r_[0, on.astype(int), 0]))
     min_rows = max(1, int(round(MIN_STROKE_S / period)))
-    return [slice(a, b) for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= min_rows]
+    return [slice(a, b) for a, b in true_runs(on) if b - a >= min_rows]
 
 
 def _rows(t, pos, rpy, force_on_surface) -> np.ndarray:

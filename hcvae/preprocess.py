@@ -16,6 +16,7 @@ from scipy.signal import butter, filtfilt
 
 from hcvae.recording import CHANNEL, Recording, RecordingError
 from hcvae.strokes import consistent_via_points, scale_of
+from hcvae_common.runs import true_runs
 
 CONTACT_THRESHOLD_N = 0.25
 MIN_STROKE_S = 0.04  # shorter contact blips are sensor noise, not strokes
@@ -26,11 +27,9 @@ def contact_segments(
     rec: Recording, threshold: float = CONTACT_THRESHOLD_N, min_duration: float = MIN_STROKE_S
 ) -> list[slice]:
     """Row slices where fz >= threshold, in time order, blips shorter than min_duration dropped."""
-    on = rec.channel("fz") >= threshold
-    edges = np.flatnonzero(np.diff(np.r_[0, on.astype(int), 0]))
-    starts, stops = edges[::2], edges[1::2]
     min_rows = max(1, int(round(min_duration / rec.period)))
-    return [slice(a, b) for a, b in zip(starts, stops, strict=True) if b - a >= min_rows]
+    runs = true_runs(rec.channel("fz") >= threshold)
+    return [slice(a, b) for a, b in runs if b - a >= min_rows]
 
 
 def stroke_points(rec: Recording) -> np.ndarray:

@@ -8,6 +8,7 @@ import numpy as np
 from drake_systems.force_logger import LogTable
 from hcvae.preprocess import CONTACT_THRESHOLD_N
 from hcvae_app.marks import MARK_BAND_M, MarkImage, completeness, precision
+from hcvae_common.runs import value_runs
 
 
 def run_metrics(
@@ -147,8 +148,7 @@ def force_tracking(log: LogTable) -> dict | None:
     if len(t) < 3:
         return None
     dt = float(np.median(np.diff(t)))
-    edges = np.flatnonzero(np.diff(np.r_[-1, stroke, -1]))
-    runs = [(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True) if stroke[a] >= 0]
+    runs = [(a, b) for a, b in value_runs(stroke) if stroke[a] >= 0]
     runs = [(a, b) for a, b in runs if b - a > int(1.0 / (TRACKING_BAND_HZ[0] * dt))]
     if not runs:
         return None

@@ -19,6 +19,7 @@ from pydrake.geometry import Meshcat, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_systems.signals import Command, Contact, Mark, index, span
+from hcvae_common.runs import spaced, true_runs
 
 _X, _Y, _RADIUS, _AMOUNT = (index(Mark, f) for f in ("x", "y", "radius", "amount"))
 _POSITION = span(Command, "x", "z")
@@ -52,25 +53,6 @@ class MarkPiece:
     vertices: np.ndarray  # (3, N)
     faces: np.ndarray  # (3, M) int32
     colors: np.ndarray  # (3, N) RGB in [0, 1]
-
-
-def _runs(on: np.ndarray) -> list[tuple[int, int]]:
-    """[start, end) of each run of True in `on`."""
-    edges = np.flatnonzero(np.diff(np.r_[0, on.astype(np.int8), 0]))
-    return list(zip(edges[::2], edges[1::2], strict=True))
-
-
-def _decimate(uv: np.ndarray, spacing: float) -> np.ndarray:
-    """Indices of the samples of the path `uv` (K, 2) kept `spacing` apart (its ends
-    always)."""
-    keep, last = [0], uv[0]
-    for k in range(1, len(uv) - 1):
-        if math.dist(uv[k], last) >= spacing:
-            keep.append(k)
-            last = uv[k]
-    if len(uv) > 1:
-        keep.append(len(uv) - 1)
-    return np.asarray(keep)
 
 
 def _ribbon(uv: np.ndarray, half_width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -113,12 +95,12 @@ def mark_pieces(
     for b in np.unique(bins[on]):
         vertices, faces, colors, n = [], [], [], 0
         in_bin = on & (bins == b)
-        for start, end in _runs(in_bin):
+        for start, end in true_runs(in_bin):
             # a piece's stroke starts where the previous piece's ended: no gap between
             lo = start - 1 if start > 0 and on[start - 1] else start
             rows = np.arange(lo, end)
             uv = marks[rows][:, [_X, _Y]]
-            keep = rows[_decimate(uv, spacing_m)]
+            keep = rows[spaced(uv, spacing_m)]
             uv = marks[keep][:, [_X, _Y]]
             half = np.maximum(marks[keep, _RADIUS], MIN_HALF_WIDTH_M)
             left, right = _ribbon(uv, half)

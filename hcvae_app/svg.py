@@ -12,9 +12,10 @@ force at each of its points [N], for a plotter or a robot that can use it.
 from __future__ import annotations
 
 import html
-import math
 
 import numpy as np
+
+from hcvae_common.runs import spaced, value_runs
 
 SPACING_MM = 0.1
 MARGIN_MM = 2.0
@@ -22,34 +23,11 @@ WIDTH_MM = 0.2  # a stroke's width at no force ...
 WIDTH_MM_PER_N = 0.3  # ... and how much each newton of its mean force adds
 
 
-def _runs(stroke: np.ndarray) -> list[tuple[int, int]]:
-    """[start, end) of each run of one stroke index >= 0."""
-    runs, start = [], None
-    for k, s in enumerate(stroke.tolist() + [-1]):
-        if start is not None and s != stroke[start]:
-            runs.append((start, k))
-            start = None
-        if start is None and s >= 0 and k < len(stroke):
-            start = k
-    return runs
-
-
-def _keep(xy: np.ndarray, spacing: float) -> np.ndarray:
-    """Indices of the points of `xy` kept `spacing` apart (the ends always)."""
-    keep, last = [0], xy[0]
-    for k in range(1, len(xy) - 1):
-        if math.dist(xy[k], last) >= spacing:
-            keep.append(k)
-            last = xy[k]
-    if len(xy) > 1:
-        keep.append(len(xy) - 1)
-    return np.asarray(keep)
-
-
 def command_svg(command, *, title: str = "") -> str:
     """The SVG document of a `hcvae.robot_command.RobotCommand`: its strokes as paths."""
     xy_mm = command.position[:, :2] * 1e3
-    runs = _runs(np.asarray(command.stroke))
+    stroke = np.asarray(command.stroke)
+    runs = [(a, b) for a, b in value_runs(stroke) if stroke[a] >= 0]
     if not runs:
         raise ValueError("the command draws no stroke: nothing to write as SVG")
     drawn = np.vstack([xy_mm[a:b] for a, b in runs])
@@ -57,7 +35,7 @@ def command_svg(command, *, title: str = "") -> str:
     width, height = hi - lo
     paths = []
     for a, b in runs:
-        keep = _keep(xy_mm[a:b], SPACING_MM) + a
+        keep = spaced(xy_mm[a:b], SPACING_MM) + a
         x = xy_mm[keep, 0] - lo[0]
         y = hi[1] - xy_mm[keep, 1]  # SVG's y points down
         d = "M " + " L ".join(f"{u:.3f},{v:.3f}" for u, v in zip(x, y, strict=True))
