@@ -74,7 +74,7 @@ from drake_systems.force_logger import ForceLogger
 from drake_systems.force_torque_receiver import ForceTorqueReceiver
 from drake_systems.force_torque_sender import ForceTorqueSender
 from drake_systems.hardware_guard import HardwareGuard
-from drake_systems.impedance_dob_controller import ImpedanceDobController
+from drake_systems.impedance_dob_controller import ImpedanceDobController, effort_limits
 from drake_systems.plan import Plan
 from drake_systems.scenario import ControllerGains
 from drake_systems.signals import Command, span
@@ -88,7 +88,7 @@ def _shared(self, memo):
 
 # Drake copies a Python value by deepcopy at every state update and every output it
 # holds: for the LCM messages the Python systems read (each received status and sensor
-# message), that was a third of the loop's time at 1 kHz. A message decoded from the bus
+# message), that was among the loop's largest costs at 1 kHz. A message decoded from the bus
 # is never changed afterwards, here or in Drake, so its copy is the message itself.
 for _message_type in (lcmt_force_torque, lcmt_iiwa_status, lcmt_panda_status):
     _message_type.__deepcopy__ = _shared
@@ -357,14 +357,9 @@ def add_stand_in(
     if driver.arm == "iiwa":
         # Drake's SimIiwaDriver in torque-only mode, but for its external torque's 10 ms
         # low-pass filter, here in discrete time: that filter's continuous state made
-        # the whole diagram integrate, and look for witness functions, at every LCM
-        # event, a third of the real-time loop's time
-        limits = np.array(
-            [
-                plan.control_plant.get_joint_actuator(i).effort_limit()
-                for i in plan.control_plant.GetJointActuatorIndices()
-            ]
-        )
+        # the whole diagram integrate, and look for witness functions, at each of the
+        # simulator's steps (five a control period, LCM's messages adding them)
+        limits = effort_limits(plan.control_plant)
         limiter = builder.AddNamedSystem("robot_torque_limiter", Saturation(-limits, limits))
         builder.Connect(actuation.get_output_port(), limiter.get_input_port())
         builder.Connect(limiter.get_output_port(), plant.get_actuation_input_port(models.arm))

@@ -11,6 +11,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from drake_systems.chain_kinematics import SerialChain, chain_kinematics
+from drake_systems.impedance_dob_controller import effort_limits
 from drake_systems.wrist_force_sensor import GRAVITY_W
 
 # Why the guard stopped, by its code in the `stop` output (0: running)
@@ -42,7 +43,6 @@ STOP_REASONS = (
 # the discrete state: stopped, reason, the stop's time, its value and joint, the last
 # status time seen and when it was seen, the same for the sensor
 _STOPPED, _REASON, _T_STOP, _VALUE, _JOINT, _STATUS, _STATUS_SEEN, _SENSOR, _SENSOR_SEEN = range(9)
-_GRAVITY_W = GRAVITY_W
 
 
 @numba.njit(cache=True)
@@ -76,12 +76,12 @@ def _state_checks(
         state[:n], np.zeros(n), links, axes, tip, masses, coms, g, index
     )
     force2 = 0.0
-    for i in range(3):  # f = -R_WT R_TS f_S - m g
+    for i in range(3):  # f = -R_WT R_TS f_S - m g, `contact_force_W` written out
         f = 0.0
         for k in range(3):
             R_WS_ik = X_WT[i, 0] * R_TS[0, k] + X_WT[i, 1] * R_TS[1, k] + X_WT[i, 2] * R_TS[2, k]
             f -= R_WS_ik * wrench[3 + k]
-        f -= tool_mass * _GRAVITY_W[i]
+        f -= tool_mass * GRAVITY_W[i]
         force2 += f * f
     force = math.sqrt(force2)
     if force > force_limit:
@@ -153,12 +153,7 @@ class HardwareGuard(LeafSystem):
         super().__init__()
         n = control_plant.num_positions()
         self._n = n
-        self._limits = np.array(
-            [
-                control_plant.get_joint_actuator(i).effort_limit()
-                for i in control_plant.GetJointActuatorIndices()
-            ]
-        )
+        self._limits = effort_limits(control_plant)
         self._chain = SerialChain.of(control_plant, tip_frame)
         context = control_plant.CreateDefaultContext()
         self._R_TS = control_plant.CalcRelativeRotationMatrix(

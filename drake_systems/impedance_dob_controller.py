@@ -124,12 +124,7 @@ class ImpedanceDobController(LeafSystem):
                 f"nominal_inertia needs {n} values, one per joint, got {gains.nominal_inertia}"
             )
         self._n = n
-        self._effort = np.array(
-            [
-                control_plant.get_joint_actuator(i).effort_limit()
-                for i in control_plant.GetJointActuatorIndices()
-            ]
-        )
+        self._effort = effort_limits(control_plant)
         self._damping = joint_damping(control_plant)  # the model's, per velocity
         self._chain = SerialChain.of(control_plant, tip_frame)
         # the sensor is rigid in the tip frame
@@ -334,6 +329,13 @@ class ImpedanceDobController(LeafSystem):
             bool(g.gravity_feedforward),
             self._torque_constants,
         )
+
+
+def effort_limits(plant) -> np.ndarray:
+    """Each of the plant's joint actuators' effort limit [N m], in actuator order."""
+    return np.array(
+        [plant.get_joint_actuator(i).effort_limit() for i in plant.GetJointActuatorIndices()]
+    )
 
 
 def joint_damping(plant) -> np.ndarray:

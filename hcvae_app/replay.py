@@ -144,10 +144,10 @@ def camera_pose(surface, points_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return target + distance * (math.cos(el) * back + math.sin(el) * normal), target
 
 
-def _arrow(length: float = 1.0, radius: float = 0.0006) -> tuple[np.ndarray, np.ndarray]:
+def _arrow(radius: float = 0.0006) -> tuple[np.ndarray, np.ndarray]:
     """A unit-length arrow along +z from the origin, as (vertices (3, N), faces (3, M)):
     a square shaft and a square head (scaled along z by the force)."""
-    shaft, head, tip = 0.75 * length, 2.5 * radius, length
+    shaft, head, tip = 0.75, 2.5 * radius, 1.0
     square = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=float)
     v = [np.c_[radius * square, np.zeros(4)], np.c_[radius * square, np.full(4, shaft)]]
     v += [np.c_[head * square, np.full(4, shaft)], [[0.0, 0.0, tip]]]
@@ -177,15 +177,20 @@ def _add_fixed_parts(meshcat: Meshcat, plan) -> np.ndarray:
     return command.values[drawing][:, _POSITION] if drawing.any() else path.T
 
 
-def _arrow_pose(surface, p_W: np.ndarray, force_n: float) -> tuple[RigidTransform, list]:
-    """The force arrow's pose and scale for a normal force `force_n` at the surface point
-    `p_W`: beside it on the camera's side (the tool would hide it there), along the
-    normal."""
-    R = surface.frames(surface.coordinates(p_W[None])[:, :2])[0]
-    X = RigidTransform(
-        RotationMatrix.MakeFromOneVector(R[:, 2], 2), p_W - FORCE_ARROW_OFFSET_M * R[:, 1]
-    )
-    return X, [1.0, 1.0, FORCE_ARROW_M_PER_N * force_n]
+def _arrow_poses(surface, p_W: np.ndarray, force_n: np.ndarray) -> list:
+    """The force arrow's (pose, scale) for each normal force `force_n` (K,) at the surface
+    points `p_W` (K, 3): beside the point on the camera's side (the tool would hide it
+    there), along the normal."""
+    R_WF = surface.frames(surface.coordinates(p_W)[:, :2])
+    return [
+        (
+            RigidTransform(
+                RotationMatrix.MakeFromOneVector(R[:, 2], 2), p - FORCE_ARROW_OFFSET_M * R[:, 1]
+            ),
+            [1.0, 1.0, FORCE_ARROW_M_PER_N * float(f)],
+        )
+        for p, f, R in zip(p_W, force_n, R_WF, strict=True)
+    ]
 
 
 def add_replay_scene(meshcat: Meshcat, animation, plan, result) -> None:
@@ -209,15 +214,15 @@ def add_replay_scene(meshcat: Meshcat, animation, plan, result) -> None:
     fps = animation.frames_per_second()
     frames = np.arange(animation.frame(t[-1]) + 1)
     rows = np.clip(np.searchsorted(t, frames / fps), 0, len(t) - 1)
+    visible = force[rows] > FORCE_SHOWN_N
+    poses = iter(_arrow_poses(surface, tip[rows[visible]], force[rows[visible]]))
     shown = None
-    for frame, row in zip(frames.tolist(), rows.tolist(), strict=True):
-        f = float(force[row])
-        visible = f > FORCE_SHOWN_N
-        if visible != shown:
-            animation.SetProperty(frame, f"{ROOT}/force", "visible", visible)
-            shown = visible
-        if visible:
-            X, scale = _arrow_pose(surface, tip[row], f)
+    for frame, on in zip(frames.tolist(), visible.tolist(), strict=True):
+        if on != shown:
+            animation.SetProperty(frame, f"{ROOT}/force", "visible", on)
+            shown = on
+        if on:
+            X, scale = next(poses)
             animation.SetTransform(frame, f"{ROOT}/force", X)
             animation.SetProperty(frame, f"{ROOT}/force/arrow", "scale", scale)
     # the camera, on the mark (or, with none, on the commanded drawing)
@@ -271,7 +276,7 @@ class LiveView:
         f = float(contacts_uv[-1, index(Contact, "fz")])
         self._meshcat.SetProperty(f"{ROOT}/force", "visible", f > FORCE_SHOWN_N)
         if f > FORCE_SHOWN_N:
-            centre = contacts[-1, index(Contact, "cx") : index(Contact, "cz") + 1]
-            X, scale = _arrow_pose(self._surface, centre, f)
+            centre = contacts[-1:, index(Contact, "cx") : index(Contact, "cz") + 1]
+            ((X, scale),) = _arrow_poses(self._surface, centre, np.array([f]))
             self._meshcat.SetTransform(f"{ROOT}/force", X)
             self._meshcat.SetProperty(f"{ROOT}/force/arrow", "scale", scale)
