@@ -19,7 +19,7 @@ from drake_systems.force_logger import LogTable
 from drake_systems.plan import Plan
 from drake_systems.reach import check_reach
 from drake_systems.scenario import Scenario
-from drake_systems.signals import Command, index, span
+from drake_systems.signals import Command, Contact, index, span
 from drake_systems.surfaces import MeshSurface, surface_contacts
 from hcvae_app.fit import check_fit
 from hcvae_app.legibility import read_glyphs
@@ -30,6 +30,7 @@ from hcvae_common.atomic import check_writable_dir, staged_folder
 _POSITION = span(Command, "x", "z")
 _NORMAL = span(Command, "nx", "nz")
 _UV = span(Command, "u", "v")
+_FZ = index(Contact, "fz")
 CHECK_PERIOD_S = 0.1  # the blow-up and safety checks run on the log this often
 
 
@@ -103,10 +104,9 @@ def simulate(
         view = LiveView(live, plan)
         simulator.set_target_realtime_rate(1.0)
 
-    def on_batch(new):
+    def on_batch(t, contacts):
         if view is not None:
-            contacts = h.logger.contacts(new["state"], new["contact_forces"], new["contact"])
-            view.update(new["t"], contacts)
+            view.update(t, contacts)
         if on_time is not None:
             on_time(root.get_time())
 
@@ -237,8 +237,8 @@ def _advance(
     """Advances to `end_time` in steps of CHECK_PERIOD_S, checking the samples logged
     since the last check for NaN and for a contact force over the safety limit (a Python
     monitor on every 1 ms step would cost more than the rest of the loop; see
-    docs/DESIGN.md), and handing them to `on_batch` (the live view). Returns why it
-    stopped early, or None."""
+    docs/DESIGN.md), and handing their times and contact samples (`ForceLogger.contacts`)
+    to `on_batch` (the live view). Returns why it stopped early, or None."""
     root = simulator.get_mutable_context()
     plant_context = h.plant.GetMyContextFromRoot(root)
     checked, t = 0, 0.0
@@ -262,13 +262,14 @@ def _advance(
             new = h.logger.logs(root, first=checked)
             times = new["t"]
             checked += len(times)
-            if on_batch is not None:
-                on_batch(new)
             bar.update(min(root.get_time(), end_time) - bar.n)
             finite = all(np.all(np.isfinite(new[k])) for k in ("state", "contact_forces"))
             if not finite or not np.all(np.isfinite(h.plant.GetPositions(plant_context))):
                 return f"the simulation blew up (NaN) by t = {root.get_time():.3f} s"
-            fz = h.logger.contact_forces_W(new["state"], new["contact_forces"])[:, 2]
+            contacts = h.logger.contacts(new["state"], new["contact_forces"], new["contact"])
+            if on_batch is not None:
+                on_batch(times, contacts)
+            fz = contacts[:, _FZ]
             if fz.size and fz.max() > scenario.safety_force_n:
                 k = int(np.argmax(fz > scenario.safety_force_n))
                 return (
