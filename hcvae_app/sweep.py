@@ -395,11 +395,15 @@ def plot_sweep(results: list[dict], grid: Grid, out: Path) -> list[Path]:
     return written
 
 
-def read_table(path: Path) -> list[dict]:
+def read_table(path: Path, grid: Grid | None = None) -> list[dict]:
     """The rows of a sweep's results.csv, with its booleans, numbers and empty cells
-    (None) read back."""
+    (None) read back, and each of `grid`'s axes as the grid's own value (the letter "1"
+    stays a letter)."""
+    axes = {} if grid is None else {a: {str(v): v for v in grid.axis(a)} for a in AXES}
 
-    def value(text: str):
+    def value(column: str, text: str):
+        if text in axes.get(column, {}):
+            return axes[column][text]
         if text == "":
             return None
         if text in ("True", "False"):
@@ -410,7 +414,7 @@ def read_table(path: Path) -> list[dict]:
             return text
 
     with open(path, newline="") as f:
-        return [{k: value(v) for k, v in row.items()} for row in csv.DictReader(f)]
+        return [{k: value(k, v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
 def write_table(results: Iterable[dict], path: Path) -> None:
@@ -422,6 +426,10 @@ def write_table(results: Iterable[dict], path: Path) -> None:
     for r in results:
         writer.writerow({c: ("" if r.get(c) is None else r.get(c)) for c in columns})
     atomic_write_text(path, buf.getvalue())
+
+
+MAX_SIDE_BY_SIDE = 4
+FAILED_COLOR = "#d62728"
 
 
 def _layout(grid: Grid) -> tuple[str | None, str | None, list[str]]:
@@ -438,10 +446,6 @@ def _layout(grid: Grid) -> tuple[str | None, str | None, list[str]]:
     )
     hue = (switches or few or [None])[0]
     return inner, hue, [a for a in rest if a != hue]
-
-
-MAX_SIDE_BY_SIDE = 4
-FAILED_COLOR = "#d62728"
 
 
 def panels(results: list[dict], grid: Grid, metric: str):
@@ -464,7 +468,11 @@ def panels(results: list[dict], grid: Grid, metric: str):
         sharey=True,
     )  # fmt: skip
     bar = 0.8 / len(hues)
-    colors = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd"]
+    cells: dict[tuple, list[dict]] = {}
+    for r in results:
+        cells.setdefault(
+            (tuple(r[a] for a in outer), r[hue] if hue else None, r[inner]), []
+        ).append(r)
     values = [r[metric] for r in results if r.get("completed") and r.get(metric) is not None]
     positive = [v for v in values if v > 0]
     # a metric over decades (force RMSE with force control off) on a log scale
@@ -472,15 +480,11 @@ def panels(results: list[dict], grid: Grid, metric: str):
     for ax, key in zip(axs.flat, keys, strict=False):
         for h, hv in enumerate(hues):
             for i, xv in enumerate(xs):
-                cell = [
-                    r for r in results
-                    if r[inner] == xv and (hue is None or r[hue] == hv)
-                    and tuple(r[a] for a in outer) == key
-                ]  # fmt: skip
+                cell = cells.get((key, hv, xv), [])
                 x = i - 0.4 + (h + 0.5) * bar
                 done = [r[metric] for r in cell if r.get("completed") and r.get(metric) is not None]
-                if done:
-                    ax.bar(x, float(np.mean(done)), bar * 0.9, color=colors[h % len(colors)],
+                if done:  # matplotlib's own colour cycle, C0, C1, ...
+                    ax.bar(x, float(np.mean(done)), bar * 0.9, color=f"C{h}",
                            label=_short(hue, hv) if hue and i == 0 else None)  # fmt: skip
                 failed = [r for r in cell if not r.get("completed")]
                 if failed:  # at the panel's foot, in axes coordinates along y

@@ -16,6 +16,7 @@ from hcvae_app.sweep import (
     run_one,
     run_sweep,
     scenario_of,
+    write_table,
 )
 
 
@@ -107,13 +108,27 @@ def test_a_sweep_on_ray_resumes_and_writes_the_table(tmp_path):
     assert "force_rmse_n" in lines[0] and "mark_completeness" in lines[0]
     assert (out / "force_rmse_n.png").stat().st_size > 1000
     assert (out / "mark_completeness.png").is_file()
-    # the table reads back as it was written, and draws the same pictures again
-    again = read_table(out / "results.csv")
+    # the table reads back as it was written
+    again = read_table(out / "results.csv", bigger)
     assert [(r["char"], r["height_offset_mm"], r["completed"]) for r in again] == [
         (r["char"], r["height_offset_mm"], r["completed"]) for r in second.rows
     ]
     by = {(r["char"], r["height_offset_mm"]): r for r in second.rows}
     assert by[("I", 0.0)]["force_rmse_n"] < 0.2
+
+
+def test_the_table_reads_back_each_axis_as_the_grids_own_value(tmp_path):
+    """A digit is a letter, not a number, once the grid says so; the metrics are numbers
+    and an empty cell is None."""
+    grid = Grid.from_mapping({"char": ["1", "A"], "height_offset_mm": [0, 2]})
+    rows = [{**r, "completed": True, "force_rmse_n": 0.03, "failure": None} for r in grid.rows()]
+    write_table(rows, tmp_path / "results.csv")
+    again = read_table(tmp_path / "results.csv", grid)
+    assert [r["char"] for r in again] == [r["char"] for r in rows] and again[0]["char"] == "1"
+    assert [r["height_offset_mm"] for r in again] == [r["height_offset_mm"] for r in rows]
+    assert again[0]["force_rmse_n"] == 0.03 and again[0]["failure"] is None
+    assert again[0]["completed"] is True
+    assert read_table(tmp_path / "results.csv")[0]["char"] == 1.0  # without the grid
 
 
 def test_the_pictures_put_the_switch_side_by_side_and_mark_each_failed_run():

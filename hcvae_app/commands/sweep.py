@@ -96,7 +96,8 @@ def replot(out: Path) -> None:
     for path in (table, grid_file):
         if not path.is_file():
             raise FileNotFoundError(f"--replot: no {path.name} in {out}")
-    for path in plot_sweep(read_table(table), Grid.from_file(grid_file), out):
+    grid = Grid.from_file(grid_file)
+    for path in plot_sweep(read_table(table, grid), grid, out):
         print(f"-> {path}")
 
 
