@@ -4,8 +4,12 @@ tools/screenshots.py look at. Chromium is optional: nothing else needs it."""
 
 from __future__ import annotations
 
+import base64
+import json
 import shutil
 import subprocess
+import time
+import urllib.request
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +25,20 @@ def find_chromium() -> str | None:
         if path:
             return path
     return None
+
+
+def _headless(window: tuple[int, int]) -> list[str]:
+    """Chromium, headless, with WebGL in software (swiftshader), which Meshcat's page
+    needs without a GPU.
+
+    Raises:
+        FileNotFoundError: no Chromium on this machine.
+    """
+    chromium = find_chromium()
+    if chromium is None:
+        raise FileNotFoundError("no chromium on this machine (" + ", ".join(BROWSERS) + ")")
+    return [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
+            "--enable-unsafe-swiftshader", f"--window-size={window[0]},{window[1]}"]  # fmt: skip
 
 
 def screenshot(
@@ -40,15 +58,9 @@ def screenshot(
         FileNotFoundError: no Chromium on this machine.
         RuntimeError: Chromium wrote no screenshot.
     """
-    chromium = find_chromium()
-    if chromium is None:
-        raise FileNotFoundError("no chromium on this machine (" + ", ".join(BROWSERS) + ")")
     png = Path(png).resolve()
     timing = [f"--virtual-time-budget={virtual_ms}"] if virtual_ms else [f"--timeout={wait_ms}"]
-    # swiftshader: WebGL in software, which Meshcat's page needs without a GPU
-    command = [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
-               "--enable-unsafe-swiftshader", f"--window-size={window[0]},{window[1]}",
-               *timing, f"--screenshot={png}", url]  # fmt: skip
+    command = [*_headless(window), *timing, f"--screenshot={png}", url]
     png.unlink(missing_ok=True)
     subprocess.run(command, capture_output=True, timeout=timeout_s, cwd=png.parent)
     if not png.is_file():
@@ -78,19 +90,11 @@ class DevToolsPage:
     Needs `websocket-client` (the dev extra) besides Chromium."""
 
     def __init__(self, url: str, profile_dir: Path, *, window=WINDOW, port: int = 9333):
-        import json
-        import time
-        import urllib.request
-
         import websocket
 
-        chromium = find_chromium()
-        if chromium is None:
-            raise FileNotFoundError("no chromium on this machine (" + ", ".join(BROWSERS) + ")")
         self._process = subprocess.Popen(
-            [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
-             "--enable-unsafe-swiftshader", f"--window-size={window[0]},{window[1]}",
-             f"--remote-debugging-port={port}", f"--user-data-dir={profile_dir}", url],
+            [*_headless(window), f"--remote-debugging-port={port}",
+             f"--user-data-dir={profile_dir}", url],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )  # fmt: skip
         deadline = time.monotonic() + 30
@@ -111,8 +115,6 @@ class DevToolsPage:
         self._id = 0
 
     def _call(self, method: str, **params) -> dict:
-        import json
-
         self._id += 1
         self._socket.send(json.dumps({"id": self._id, "method": method, "params": params}))
         while True:
@@ -129,8 +131,6 @@ class DevToolsPage:
 
     def wait_for(self, expression: str, timeout_s: float = 30.0):
         """The first truthy value of `expression`, tried while the page loads."""
-        import time
-
         deadline = time.monotonic() + timeout_s
         while True:
             try:
@@ -144,8 +144,6 @@ class DevToolsPage:
             time.sleep(0.3)
 
     def screenshot(self, png: Path) -> Path:
-        import base64
-
         data = self._call("Page.captureScreenshot", format="png")["data"]
         Path(png).write_bytes(base64.b64decode(data))
         return Path(png)
@@ -163,9 +161,6 @@ class DevToolsPage:
 def studio_run(page: DevToolsPage, fields: dict, *, timeout_s: float = 300.0) -> str:
     """Fills the studio's form with `fields` (id -> value), presses run and waits for the
     run's end; returns the page's line (the result, or the one-line refusal)."""
-    import json
-    import time
-
     page.wait_for("document.getElementById('touch').options.length")
     for key, value in fields.items():
         page.evaluate(f"document.getElementById({json.dumps(key)}).value = {json.dumps(value)}")

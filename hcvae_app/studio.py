@@ -207,10 +207,12 @@ class Studio:
         self._requests.put(scenario)
         return None
 
-    def _set(self, **changes) -> None:
+    def _set(self, *, ended: bool = False, **changes) -> None:
+        """Changes the run's state (`ended`: one more run has ended)."""
         with self._lock:
             for k, v in changes.items():
                 setattr(self.state, k, v)
+            self.state.runs += int(ended)
 
     def _run(self, scenario) -> None:
         from drake_systems.plan import make_plan
@@ -236,20 +238,18 @@ class Studio:
             )
         except Exception as e:  # a run's failure, or a refused plan, is one line on the page
             message = str(e).splitlines()[0] if str(e) else type(e).__name__
-            self._set(state="failed", message=message, runs=self.state.runs + 1)
+            self._set(state="failed", message=message, ended=True)
             return
         s = result.summary
-        figures = {
-            label: round(float(s[key]) * scale, 3) if s.get(key) is not None else None
-            for key, label, scale, _ in FIGURES
-        }
-        units = {label: unit for _, label, _, unit in FIGURES}
         self._set(
             state="done",
             message=f"{scenario.label}: simulated {s['simulated_time_s']:.1f} s",
-            figures={k: [v, units[k]] for k, v in figures.items()},
+            figures={
+                label: [None if s.get(key) is None else round(float(s[key]) * scale, 3), unit]
+                for key, label, scale, unit in FIGURES
+            },
             files=[f for f in RESULT_FILES if (self.out_dir / f).is_file()],
-            runs=self.state.runs + 1,
+            ended=True,
         )
 
 
