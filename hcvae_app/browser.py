@@ -7,6 +7,7 @@ from __future__ import annotations
 import base64
 import json
 import shutil
+import socket
 import subprocess
 import time
 import urllib.request
@@ -25,6 +26,14 @@ def find_chromium() -> str | None:
         if path:
             return path
     return None
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on now (for a studio or a browser's
+    DevTools socket)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 def _headless(window: tuple[int, int]) -> list[str]:

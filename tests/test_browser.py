@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from hcvae_app.browser import find_chromium, ink, screenshot
+from hcvae_app.browser import find_chromium, free_port, ink, screenshot
 
 pytestmark = pytest.mark.slow
 
@@ -77,14 +77,6 @@ def test_the_live_view_shows_the_mark_as_it_is_made(tmp_path):
     assert (out / "summary.json").is_file() and not (out / "replay.html").exists()
 
 
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_the_studio_writes_what_is_typed_and_shows_the_results(tmp_path):
     """Drive the studio's page in Chromium: a bad offset is one line and nothing runs;
     then type a text, pick a touch, press run, wait for the end; the 3D view shows the
@@ -93,14 +85,14 @@ def test_the_studio_writes_what_is_typed_and_shows_the_results(tmp_path):
     from hcvae_app.browser import DevToolsPage, studio_run
 
     entry = Path(sys.executable).parent / "hcvae-studio"
-    port = _free_port()
+    port = free_port()
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     args = [str(entry), "--port", str(port), "--out", str(tmp_path / "runs")]
     studio = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                               env=env)  # fmt: skip
     try:
         assert "the studio is at" in studio.stdout.readline() + studio.stdout.readline()
-        page = DevToolsPage(f"http://127.0.0.1:{port}/", tmp_path / "profile", port=_free_port())
+        page = DevToolsPage(f"http://127.0.0.1:{port}/", tmp_path / "profile", port=free_port())
         try:
             line = studio_run(page, {"height_offset_mm": "abc"})
             assert "height_offset_mm" in line and "not a number" in line, line

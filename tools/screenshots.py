@@ -56,16 +56,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def studio_picture(tmp: Path, png: Path, env: dict) -> None:
-    import socket
     import time
 
-    from hcvae_app.browser import DevToolsPage, studio_run
+    from hcvae_app.browser import DevToolsPage, free_port, studio_run
 
-    ports = []
-    for _ in range(2):
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            ports.append(s.getsockname()[1])
+    ports = [free_port(), free_port()]
     entry = Path(sys.executable).parent / "hcvae-studio"
     studio = subprocess.Popen([str(entry), "--port", str(ports[0]), "--out", str(tmp / "studio")],
                               env=env, stdout=subprocess.DEVNULL)  # fmt: skip
