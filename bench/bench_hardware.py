@@ -4,9 +4,9 @@ stand-in in one process, LCM's memq://, paced at real-time rate 1.0), and the sa
 scenario fully simulated with the same controller (Table II's force gain, as a hardware
 run takes it).
 
-For each arm: the share of control periods that ended after their deadline (a period
-is missed when its step ends more than one period behind real time), the worst
-lateness, the worst status-to-command latency on the bus (a status seen to the next
+For each arm: the share of control periods missed (a period is missed when the loop
+reaches it more than one period behind real time, `hcvae_app.hardware.Pacing`), the
+worst lateness, the worst status-to-command latency on the bus (a status seen to the next
 command seen, wall clock), and the force and tip RMSE of both runs. Targets: missed
 periods <= 1 %, force RMSE within 15 % of the simulated run's.
 
