@@ -250,9 +250,10 @@ class LiveView:
 
     def _frame_new_browsers(self) -> None:
         # Meshcat keeps the camera's position for a browser that connects later, not
-        # its target: each new browser is sent both
+        # its target: both are sent again whenever the browsers' count changes (Meshcat
+        # tells no more; a browser that replaces another between two batches is missed)
         connections = self._meshcat.GetNumActiveConnections()
-        if connections > self._connections:
+        if connections != self._connections:
             self._meshcat.SetCameraPose(*self._camera)
         self._connections = connections
 

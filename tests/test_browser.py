@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from hcvae_app.browser import find_chromium, free_port, ink, screenshot
+from hcvae_app.browser import DevToolsPage, find_chromium, free_port, ink, screenshot
 
 pytestmark = pytest.mark.slow
 
@@ -53,8 +53,8 @@ def test_the_replay_is_framed_on_the_mark_and_the_mark_grows(replay_of_a, tmp_pa
 
 
 def test_the_live_view_shows_the_mark_as_it_is_made(tmp_path):
-    """`hcvae-run --meshcat` serves the run; a browser that opens it mid-run sees the
-    arm writing: the mark already there."""
+    """`hcvae-run --meshcat` serves the run; a browser that opens its page as it starts
+    sees the arm writing: the mark appears while the run goes."""
     entry = Path(sys.executable).parent / "hcvae-run"
     out = tmp_path / "run"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
@@ -68,9 +68,15 @@ def test_the_live_view_shows_the_mark_as_it_is_made(tmp_path):
                 url = line.split()[-1]
                 break
         assert url and url.startswith("http://localhost:")
-        pixels = 0  # looked at every few seconds while the run goes (13 s in real time)
-        while pixels <= 500 and run.poll() is None:
-            pixels, _ = ink(screenshot(url, tmp_path / "live.png", wait_ms=3000))
+        # one browser, opened as the run starts and watched as a person would
+        page = DevToolsPage(url, tmp_path / "profile", port=free_port())
+        pixels = 0
+        try:
+            while pixels <= 500 and run.poll() is None:
+                time.sleep(1.0)
+                pixels, _ = ink(page.screenshot(tmp_path / "live.png"))
+        finally:
+            page.close()
         rest = run.stdout.read()
         assert run.wait(timeout=120) == 0, rest[-2000:]
     assert pixels > 500, "no mark in the live view while the run went"
@@ -82,7 +88,7 @@ def test_the_studio_writes_what_is_typed_and_shows_the_results(tmp_path):
     then type a text, pick a touch, press run, wait for the end; the 3D view shows the
     mark, and the plate, the force plot and the figures are beside it. A second run
     replaces the first."""
-    from hcvae_app.browser import DevToolsPage, studio_run
+    from hcvae_app.browser import studio_run
 
     entry = Path(sys.executable).parent / "hcvae-studio"
     port = free_port()
