@@ -12,6 +12,7 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 
 from drake_systems.contact_force_reader import ContactForceReader
+from drake_systems.drawing_source import DrawingSource
 from drake_systems.faults import add_faults
 from drake_systems.force_logger import ForceLogger
 from drake_systems.impedance_dob_controller import ImpedanceDobController
@@ -31,7 +32,7 @@ class DiagramHandles:
     plant: MultibodyPlant
     scene_graph: SceneGraph
     models: StationModels
-    stroke_order: StrokeOrderSource
+    stroke_order: StrokeOrderSource | DrawingSource
     touch: TouchTrajectorySource
     sensor: WristForceSensor
     controller: ImpedanceDobController
@@ -48,7 +49,8 @@ class DiagramHandles:
         return self.touch.samples(self.touch.GetMyContextFromRoot(root_context))
 
     def stroke_points(self, root_context: Context) -> np.ndarray:
-        """The (M, 6) stroke points of `root_context` (VAE_point's output)."""
+        """The (M, 6) stroke points of `root_context` (VAE_point's output, or the
+        drawing's lines)."""
         return self.stroke_order.stroke_points(self.stroke_order.GetMyContextFromRoot(root_context))
 
 
@@ -146,15 +148,22 @@ def build_diagram(
 
 
 def add_trajectory_sources(builder: DiagramBuilder, plan: Plan):
-    """The hierarchy, VAE_point decoder(s) -> CVAE_traj decoder; returns both sources."""
-    stroke_order = builder.AddNamedSystem(
-        "stroke_order",
-        StrokeOrderSource(models=plan.letters, placements=plan.placements, z_points=plan.z_points),
-    )
+    """The hierarchy, VAE_point decoder(s) -> CVAE_traj decoder; returns both sources.
+    A drawing's stroke order is given, not learned: its lines come from a
+    `DrawingSource` in the VAE_point decoder's place."""
+    if plan.drawing is not None:
+        stroke_order = builder.AddNamedSystem("stroke_order", DrawingSource(plan.stroke_points))
+    else:
+        stroke_order = builder.AddNamedSystem(
+            "stroke_order",
+            StrokeOrderSource(
+                models=plan.letters, placements=plan.placements, z_points=plan.z_points
+            ),
+        )
     touch = builder.AddNamedSystem(
         "touch",
         TouchTrajectorySource(
-            num_strokes=stroke_order.num_strokes, seed=plan.scenario.seed, **plan.touch_args
+            num_strokes=len(plan.stroke_points), seed=plan.scenario.seed, **plan.touch_args
         ),
     )
     builder.Connect(stroke_order.stroke_points_output, touch.stroke_points_input)

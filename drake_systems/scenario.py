@@ -334,8 +334,32 @@ class Scenario:
     )
     size_mm: float | None = _f(
         None,
-        "the letter height [mm]; none: a letter at its model's size, a text at 40 mm or "
-        "smaller to fit",
+        "the letter height [mm], or an SVG drawing's height; none: a letter at its model's "
+        "size, a text at 40 mm or smaller to fit, a drawing at its own size (an SVG sized in "
+        "mm, cm or in) or the largest that fits, at most 60 mm",
+    )
+    svg: str | None = _f(
+        None,
+        "an SVG file to draw instead of --char: its paths flattened, ordered to shorten the "
+        "pen-up travel, fitted on the work piece, each written with the touch",
+        metavar="FILE.svg",
+    )
+    path_on_surface: str | None = _f(
+        None,
+        "a file of polylines to draw or grind along instead of --char (a seam, an edge): rows "
+        "of u, v on the work piece's surface, or x, y, z near it in the work piece's frame (a "
+        "mesh's own) [m], projected onto it; a blank line starts another polyline",
+        metavar="FILE",
+    )
+    hatch_mm: float | None = _f(
+        None,
+        "fill each closed path of --svg or --path-on-surface with lines this far apart [mm], "
+        "besides its outline; none: the outline alone",
+    )
+    force_n: float | None = _f(
+        None,
+        "the normal force a drawing or a path is pressed with [N]; none: the tool's "
+        "(`hcvae.tool.ToolSpec.drawing_force_n`)",
     )
     arm: str = _f(
         "arm6",
@@ -440,11 +464,39 @@ class Scenario:
                 )
         if self.size_mm is not None and not (math.isfinite(self.size_mm) and self.size_mm > 0):
             fail("size_mm", f"the letter size must be positive, got {self.size_mm} mm")
+        given = [n for n in ("text", "svg", "path_on_surface") if getattr(self, n) is not None]
+        if len(given) > 1:
+            fail(given[1], f"give one of text, svg and path_on_surface, not {' and '.join(given)}")
+        if self.path_on_surface is not None and self.size_mm is not None:
+            fail("size_mm", "a path on the surface is drawn at its own coordinates: give no size")
+        if self.svg is not None and not self.svg.lower().endswith(".svg"):
+            fail("svg", f"{_shown(self.svg)} is not an .svg file")
+        if self.hatch_mm is not None:
+            if self.drawing is None:
+                fail("hatch_mm", "hatching fills the closed paths of svg or path_on_surface")
+            if not (math.isfinite(self.hatch_mm) and 0.5 <= self.hatch_mm <= 50):
+                fail(
+                    "hatch_mm", f"the hatch spacing must be from 0.5 to 50 mm, got {self.hatch_mm}"
+                )
+        if self.force_n is not None:
+            if self.drawing is None:
+                fail(
+                    "force_n",
+                    "a letter's force is its stroke-order model's; force_n is a drawing's",
+                )
+            if not (math.isfinite(self.force_n) and self.force_n > 0):
+                fail("force_n", f"the force must be positive, got {self.force_n} N")
+
+    @property
+    def drawing(self) -> str | None:
+        """The file of the drawing the run writes (an SVG or a path file), or None: it
+        writes characters."""
+        return self.svg if self.svg is not None else self.path_on_surface
 
     @property
     def is_text(self) -> bool:
         """Whether the run lays characters out (a text, or a letter at a given size)."""
-        return self.text is not None or self.size_mm is not None
+        return self.drawing is None and (self.text is not None or self.size_mm is not None)
 
     @property
     def characters(self) -> str:
@@ -453,7 +505,12 @@ class Scenario:
 
     @property
     def label(self) -> str:
-        """The run's name: the letter, or the text with spaces as underscores."""
+        """The run's name: the letter, the text with spaces as underscores, or the
+        drawing's file name without its suffix."""
+        if self.drawing is not None:
+            from pathlib import PurePath
+
+            return "_".join(PurePath(self.drawing).stem.split()) or "drawing"
         return "_".join(self.characters.split())
 
     def effective_gains(self) -> ControllerGains:

@@ -114,6 +114,7 @@ class Surface:
     local geometry in S: `_local` (points and frames) and `_local_coordinates`."""
 
     spec: SurfaceSpec
+    _R_SP, _p_SP = np.eye(3), np.zeros(3)  # the work piece's own frame P in S (`project`)
 
     def __init__(self, spec: SurfaceSpec, X_WS: RigidTransform):
         self.spec = spec
@@ -137,6 +138,13 @@ class Surface:
     def coordinates(self, p_W: np.ndarray) -> np.ndarray:
         """(K, 3) surface coordinates (u, v, h) of world points (K, 3)."""
         p_S = (np.atleast_2d(np.asarray(p_W, dtype=float)) - self._p) @ self._R
+        return self._local_coordinates(p_S)
+
+    def project(self, p_P: np.ndarray) -> np.ndarray:
+        """(K, 3) surface coordinates (u, v, h) of points (K, 3) given in the work
+        piece's own frame P: a mesh's, the frame its .obj is written in; any other's,
+        the surface frame S at its centre (z the outward normal)."""
+        p_S = np.atleast_2d(np.asarray(p_P, dtype=float)) @ self._R_SP.T + self._p_SP
         return self._local_coordinates(p_S)
 
     def normal_force(self, force_W: np.ndarray, p_W: np.ndarray) -> np.ndarray:
@@ -264,6 +272,7 @@ class MeshSurface(Surface):
         self._top = _HeightField(self.mesh, self.X_SM)
         self._hull = _HeightField(hull, self.X_SM)
         self.half_extent_uv = self._top.half_extent
+        self._R_SP, self._p_SP = self.X_SM.rotation().matrix(), self.X_SM.translation()
         c = hull.centroid
         self._depth = float(-(self.X_SM.multiply(c))[2])
 

@@ -78,8 +78,11 @@ def _corner_fractions(path: np.ndarray, window_m: float) -> list[float]:
     return sorted(f / length for f in found)
 
 
-def _lines_for(path: np.ndarray, a: float, b: float, tolerance_m: float) -> int:
-    """The fewest equal-arc-length lines from fraction a to b within tolerance."""
+def _lines_for(
+    path: np.ndarray, a: float, b: float, tolerance_m: float, max_lines: int = MAX_LINES_PER_PIECE
+) -> int:
+    """The fewest equal-arc-length lines from fraction a to b within tolerance (at most
+    `max_lines`)."""
     s = arc_length(path)
     f = s / s[-1] if s[-1] > 0 else s
     inside = (f >= a) & (f <= b)
@@ -87,7 +90,7 @@ def _lines_for(path: np.ndarray, a: float, b: float, tolerance_m: float) -> int:
     if len(pts) < 3:
         return 1
     fr = f[inside]
-    for k in range(1, MAX_LINES_PER_PIECE + 1):
+    for k in range(1, max_lines + 1):
         knots = np.linspace(a, b, k + 1)
         v = at_fractions(path[:, :2], knots)
         seg = np.clip(np.searchsorted(knots, fr, side="right") - 1, 0, k - 1)
@@ -97,7 +100,7 @@ def _lines_for(path: np.ndarray, a: float, b: float, tolerance_m: float) -> int:
         dev = np.linalg.norm(pts - (p0 + t[:, None] * d), axis=1).max()
         if dev <= tolerance_m:
             return k
-    return MAX_LINES_PER_PIECE
+    return max_lines
 
 
 @dataclass(frozen=True)
@@ -128,14 +131,22 @@ def scale_of(paths: list[np.ndarray]) -> float:
     return float(max(np.ptp(pts[:, 1]), np.ptp(pts[:, 0]), 1e-3))
 
 
-def via_structure(path: np.ndarray, height_m: float) -> ViaStructure:
-    """The via points of one stroke (an (N, >=2) path) of a letter `height_m` high."""
-    tol = max(TOLERANCE * height_m, MIN_TOLERANCE_M)
+def via_structure(
+    path: np.ndarray,
+    height_m: float,
+    *,
+    tolerance_m: float | None = None,
+    max_lines: int = MAX_LINES_PER_PIECE,
+) -> ViaStructure:
+    """The via points of one stroke (an (N, >=2) path) of a letter `height_m` high:
+    its lines within `tolerance_m` of it (None: `TOLERANCE` of the height), at most
+    `max_lines` between two corners."""
+    tol = max(TOLERANCE * height_m if tolerance_m is None else tolerance_m, MIN_TOLERANCE_M)
     corners = _corner_fractions(path, CORNER_WINDOW * height_m)
     bounds = [0.0, *corners, 1.0]
     fractions, corner = [0.0], [False]
     for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:], strict=True)):
-        k = _lines_for(path, a, b, tol)
+        k = _lines_for(path, a, b, tol, max_lines)
         fractions.extend(np.linspace(a, b, k + 1)[1:].tolist())
         corner.extend([False] * (k - 1) + [i < len(bounds) - 2])
     return ViaStructure(tuple(fractions), tuple(corner))

@@ -25,6 +25,9 @@ class ToolSpec:
             about demonstrations above it.
         mark_mode: the mark it leaves: "ink" (a pen's line) or "wear" (a grinder's
             removed depth).
+        drawing_force_n: the normal force a drawing or a seam is pressed with where the
+            scenario gives none [N]: what the shipped touches were demonstrated with (a
+            letter's force is its stroke-order model's).
     """
 
     name: str
@@ -32,13 +35,14 @@ class ToolSpec:
     press_depth_m: float
     force_range_n: tuple[float, float]
     mark_mode: str
+    drawing_force_n: float
 
 
 # A pen writes with about 1 N (the demonstrations' 0.25 N contact threshold to a few N),
 # a small grinding burr with a few to tens of N.
 TOOL_SPECS: dict[str, ToolSpec] = {
-    "pen": ToolSpec("pen", "tools/pen.urdf", 3.2e-4, (0.0, 5.0), "ink"),
-    "grinder": ToolSpec("grinder", "tools/grinder.urdf", 3.3e-4, (0.0, 25.0), "wear"),
+    "pen": ToolSpec("pen", "tools/pen.urdf", 3.2e-4, (0.0, 5.0), "ink", 1.0),
+    "grinder": ToolSpec("grinder", "tools/grinder.urdf", 3.3e-4, (0.0, 25.0), "wear", 3.5),
 }
 TOOLS: tuple[str, ...] = tuple(TOOL_SPECS)
 # The tool a touch was learned with, by the first word of its name, for checkpoints that

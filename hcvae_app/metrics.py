@@ -6,9 +6,12 @@ from __future__ import annotations
 import numpy as np
 
 from drake_systems.force_logger import LogTable
+from drake_systems.signals import Mark, index
 from hcvae.preprocess import CONTACT_THRESHOLD_N
 from hcvae_app.marks import MARK_BAND_M, MarkImage, completeness, precision
 from hcvae_common.runs import value_runs
+
+_X, _Y, _AMOUNT = (index(Mark, f) for f in ("x", "y", "amount"))
 
 
 def run_metrics(
@@ -53,6 +56,56 @@ def run_metrics(
     out["mark_band_m"] = MARK_BAND_M
     out["max_force_n"] = float(np.max(fz)) if len(fz) else 0.0
     return out
+
+
+# A drawing's mark point is on its path, and a path point is drawn, within this [m]: the
+# width of a pen's mark and the shipped touches' swing about their line
+DRAWING_TOLERANCE_M = 0.002
+_PATH_STEP_M = 1e-4  # the drawing's paths are compared at points this far apart
+
+
+def drawing_measures(marks: np.ndarray, drawing) -> dict:
+    """How well the marks on the work piece draw a `hcvae.drawing.Drawing`'s paths, all
+    in the surface's coordinates (u, v): the chamfer distance (the mean distance from
+    the marked points to the paths and from the paths to the marked points, averaged),
+    also as a share of the drawing's size; completeness, the share of the paths' length
+    that has a mark within `DRAWING_TOLERANCE_M`; precision, the share of the marked
+    points within it of a path. The marked points are the tip's contact samples (marks
+    of amount > 0), the touch's own swing included."""
+    from scipy.spatial import cKDTree
+
+    from hcvae.strokes import arc_length, at_fractions
+
+    pieces = []
+    for s in drawing.strokes:
+        n = max(2, int(np.ceil(arc_length(s.path)[-1] / _PATH_STEP_M)) + 1)
+        pieces.append(at_fractions(s.path, np.linspace(0.0, 1.0, n)))
+    path = np.vstack(pieces)
+    marked = marks[marks[:, _AMOUNT] > 0][:, [_X, _Y]]
+    size = float(max(drawing.size_m))
+    out = {"tolerance_m": DRAWING_TOLERANCE_M, "size_m": size}
+    if not len(marked):
+        return {
+            **out,
+            "chamfer_m": None,
+            "chamfer_ratio": None,
+            "completeness": 0.0,
+            "precision": None,
+            "mark_to_path_m": None,
+            "path_to_mark_m": None,
+        }
+    to_path, _ = cKDTree(path).query(marked)
+    to_mark, _ = cKDTree(marked).query(path)
+    chamfer = float((to_path.mean() + to_mark.mean()) / 2)
+    return {
+        **out,
+        "chamfer_m": chamfer,
+        "chamfer_ratio": chamfer / size,
+        "mark_to_path_m": float(to_path.mean()),
+        "path_to_mark_m": float(to_mark.mean()),
+        "completeness": float(np.mean(to_mark <= DRAWING_TOLERANCE_M)),
+        "precision": float(np.mean(to_path <= DRAWING_TOLERANCE_M)),
+    }
 
 
 PRECISION_WARNING = 0.9  # below it, a run is told that its mark is not the letter

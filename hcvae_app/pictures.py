@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from drake_systems.signals import StrokePoint
@@ -52,9 +54,17 @@ def plot_plate(result, ax=None, title: str | None = None):
     else:  # the surface's own coordinates; a cylinder unrolled
         ax.set_xlabel(f"u on {surface} [mm]")
         ax.set_ylabel(f"v on {surface} [mm]")
-    written = s["scenario"].get("text") or s["scenario"]["char"]
-    default = f"'{written}' {s['touch_model']}, {s['scenario']['tool']} ({label})"
-    if s.get("mark_precision") is not None:
+    sc = s["scenario"]
+    drawing = sc.get("svg") or sc.get("path_on_surface")
+    written = Path(drawing).name if drawing else f"'{sc.get('text') or sc['char']}'"
+    default = f"{written} {s['touch_model']}, {sc['tool']} ({label})"
+    measures = (s.get("drawing") or {}).get("measures")
+    if measures and measures["chamfer_m"] is not None:
+        default += (
+            f"\nchamfer {measures['chamfer_m'] * 1e3:.2f} mm, precision {measures['precision']:.0%}, "
+            f"completeness {measures['completeness']:.0%}"
+        )
+    elif s.get("mark_precision") is not None:
         default += (
             f"\nprecision {s['mark_precision']:.0%}, completeness {s['mark_completeness']:.0%}"
         )

@@ -24,7 +24,13 @@ from drake_systems.surfaces import MeshSurface, surface_contacts
 from hcvae_app.fit import check_fit
 from hcvae_app.legibility import read_glyphs
 from hcvae_app.marks import make_marks
-from hcvae_app.metrics import force_tracking, glyph_warnings, run_metrics, run_warnings
+from hcvae_app.metrics import (
+    drawing_measures,
+    force_tracking,
+    glyph_warnings,
+    run_metrics,
+    run_warnings,
+)
 from hcvae_common.atomic import check_writable_dir, staged_folder
 
 _POSITION = span(Command, "x", "z")
@@ -189,7 +195,7 @@ def run_result(
     handles `h`' logger's, at `root`) and contact samples (the plant's ground truth in
     simulation, the wrist sensor's on a real arm)."""
     log = h.logger.assemble(logs.pop("t"), **{**logs, "contact": contacts})
-    simulated_time_s, glyph_of_line = root.get_time(), h.stroke_order.glyph_of_line
+    simulated_time_s, glyph_of_line = root.get_time(), plan.glyph_of_line
     mode = plan.tool.mark_mode
     marks, image, mark_image = make_marks(surface_contacts(contacts, plan.cell.surface), mode)
     metrics = run_metrics(log, marks, plan.stroke_points, mark_image, image)
@@ -210,9 +216,12 @@ def run_result(
         "notes": fit.notes
         if fit is not None
         else ["the touch's fit to the letter, work piece and tool was not checked"],
-        "glyphs": read_glyphs(plan, glyph_of_line, mark_image, image),
+        "glyphs": [] if plan.drawing else read_glyphs(plan, glyph_of_line, mark_image, image),
         "glyph_of_line": glyph_of_line.tolist(),
     }
+    if plan.drawing is not None:
+        summary["drawing"]["measures"] = drawing_measures(marks, plan.drawing)
+        summary["notes"] = [*summary["notes"], *plan.drawing.notes]
     if failure is None:
         summary["warnings"] += glyph_warnings(summary["glyphs"])
     return RunResult(
