@@ -33,7 +33,7 @@ from drake_systems.stroke_order_source import decode_points
 from drake_systems.touch_trajectory_source import command_samples
 from hcvae.adapters import StrokeOrderModel, TouchGenerator
 from hcvae.drawing import Drawing, DrawingError
-from hcvae.generate import latents_for_seed, place_text
+from hcvae.generate import latents_for_seed, line_end_force, place_text
 from hcvae.registry import text_models, touch_model
 from hcvae.text import Placement
 from hcvae.tool import ToolSpec, tool_spec
@@ -189,7 +189,7 @@ def make_plan(scenario: Scenario) -> Plan:
     )
     if drawing is not None:
         force = s.force_n if s.force_n is not None else tool.drawing_force_n
-        stroke_points = drawing.stroke_points(force)
+        stroke_points = drawing.stroke_points(line_end_force(touch, force))
         lines_per_stroke, glyph_of_stroke = drawing.lines_per_stroke, drawing.path_of_stroke
     else:
         stroke_points = decode_points(letters, z_points, placements)

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hcvae.strokes import TOLERANCE, arc_length, at_fractions, via_structure
+from hcvae.strokes import CORNER_WINDOW, TOLERANCE, arc_length, at_fractions, via_structure
 
 FLATTEN_FRACTION = 1 / 500  # curves are sampled at this fraction of the drawing's size
 MIN_STROKE_M = 5e-4  # a path shorter than this, once fitted, is a dot: left out, noted
@@ -40,6 +40,7 @@ MAX_LINES_PER_PIECE = 200
 # most this: a drawing's details are not a letter's proportions, and at 60 mm the
 # letters' 1.5 mm would cut a small circle to a triangle
 TOLERANCE_M = 7.5e-4
+CORNER_WINDOW_M = 1e-3  # and a corner is a turn within this, each side of it
 SVG_PX_M = 0.0254 / 96  # CSS's px, the unit svgelements gives every length in
 _SHAPES = ("Path", "Rect", "Circle", "Ellipse", "Line", "Polyline", "Polygon", "SimpleLine")
 
@@ -127,7 +128,8 @@ class Drawing:
 
     def stroke_points(self, force_n: float) -> np.ndarray:
         """(M, 6) the lines (x_s, y_s, fz_s, x_e, y_e, fz_e) [m, N], stroke after stroke,
-        each pressed with `force_n`."""
+        with the force `force_n` at their ends (the touch adds its own along a line:
+        `hcvae.generate.line_end_force`)."""
         rows = [
             np.r_[a, force_n, b, force_n]
             for s in self.strokes
@@ -323,7 +325,7 @@ def hatch(rings: list[np.ndarray], spacing_m: float) -> list[np.ndarray]:
     crossings with the outlines taken in pairs, so a concave region or one with a hole
     gives several lines where it is cut."""
     closed = [np.vstack([r, r[:1]]) for r in map(np.asarray, rings)]
-    pts = np.vstack(closed)
+    pts = np.vstack([np.asarray(r) for r in rings])
     c = pts.mean(axis=0)
     _, _, vt = np.linalg.svd(pts - c, full_matrices=False)  # the principal axis
     along, across = vt[0], np.array([-vt[0][1], vt[0][0]])
@@ -333,10 +335,10 @@ def hatch(rings: list[np.ndarray], spacing_m: float) -> list[np.ndarray]:
     ]
     a0, b0, a1, b1 = (np.concatenate(e) for e in zip(*edges, strict=True))
     lo, hi = b0.min(), b0.max()
-    count = int(np.floor((hi - lo) / spacing_m))
+    count = max(1, int(np.floor((hi - lo) / spacing_m)))  # centred, none on the outline
     lines = []
     for k, y in enumerate(
-        lo + (hi - lo - count * spacing_m) / 2 + spacing_m * np.arange(count + 1)
+        lo + (hi - lo - (count - 1) * spacing_m) / 2 + spacing_m * np.arange(count)
     ):
         crosses = (b0 - y) * (b1 - y) < 0
         t = (y - b0[crosses]) / (b1[crosses] - b0[crosses])
@@ -372,6 +374,16 @@ def order_strokes(paths: list[np.ndarray]) -> tuple[list[int], list[bool]]:
         flipped.append(flip)
         at = starts[k] if flip else ends[k]
     return order, flipped
+
+
+def _densified(path: np.ndarray, step_m: float) -> np.ndarray:
+    """`path` with points added along its segments, at most `step_m` apart: the line
+    rule judges a path at its samples, and a polygon's few vertices would hide a cut
+    corner."""
+    s = arc_length(path)
+    n = max(2, int(np.ceil(s[-1] / step_m)) + 1)
+    grid = np.union1d(np.linspace(0.0, s[-1], n), s)
+    return np.stack([np.interp(grid, s, path[:, c]) for c in range(2)], axis=1)
 
 
 def pen_up_travel(paths: list[np.ndarray]) -> float:
@@ -470,10 +482,15 @@ def fit_drawing(
     for k, flip in zip(order, flipped, strict=True):
         p, xy = placed[k]
         xy = xy[::-1] if flip else xy
+        dense = _densified(xy, min(TOLERANCE * size, TOLERANCE_M) / 4)
         fractions = via_structure(
-            xy, size, tolerance_m=min(TOLERANCE * size, TOLERANCE_M), max_lines=MAX_LINES_PER_PIECE
+            dense,
+            size,
+            tolerance_m=min(TOLERANCE * size, TOLERANCE_M),
+            corner_window_m=min(CORNER_WINDOW * size, CORNER_WINDOW_M),
+            max_lines=MAX_LINES_PER_PIECE,
         ).fractions
-        via = at_fractions(xy, np.asarray(fractions))
+        via = at_fractions(dense, np.asarray(fractions))
         strokes.append(DrawingStroke(p.name, p.part, xy, via))
     return Drawing(
         source=source,

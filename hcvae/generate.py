@@ -310,3 +310,60 @@ def generate_text(
     z_traj = latents_for_seed(seed, touch=tm, num_pieces=sum(stroke_pieces(points, tm))).z_traj
     strokes = hierarchical_decode(points, tm, z_traj=z_traj, lines_per_stroke=tuple(lines))
     return GeneratedText(text, tm.name, placements, points, strokes, glyphs, seed)
+
+
+def touch_force_rise(touch: TouchGenerator) -> float:
+    """How much a touch's force rises above the force at its line's ends, on average
+    over the middle half of a line [N]: its demonstrations start at the touchdown
+    force and press harder along the line. Decoded at z = 0 on a line of the middle of
+    its demonstrated lengths, with no force change."""
+    length = float(np.mean(touch.length_range_m))
+    force = touch.decode(np.array([[length, 0.0, 0.0]]))[0, :, 2]
+    n = len(force)
+    return float(np.mean(force[n // 4 : n - n // 4]))
+
+
+# A drawing's line ends are pressed with at least this [N], so that the touch's force
+# stays on the surface where it asks for little more than its own rise
+MIN_END_FORCE_N = 0.05
+
+
+def line_end_force(touch: TouchGenerator, force_n: float) -> float:
+    """The force at a drawing's line ends that makes `touch` press with `force_n` along
+    its lines (`touch_force_rise` taken off; at least `MIN_END_FORCE_N`)."""
+    return max(MIN_END_FORCE_N, force_n - touch_force_rise(touch))
+
+
+def generate_drawing(
+    drawing,
+    touch: str,
+    seed: int | None = None,
+    *,
+    force_n: float | None = None,
+    model_dir: str | os.PathLike | None = None,
+    touch_method: str = "cvae",
+) -> GeneratedText:
+    """Writes a fitted `hcvae.drawing.Drawing` with touch `touch`: its lines, pressed
+    with `force_n` along them (None: the touch's tool's `drawing_force_n`;
+    `line_end_force`), drawn in one batched
+    decode as the station does; each stroke's ``glyphs`` entry is its path's index in
+    `Drawing.names`.
+
+    Raises:
+        UnknownModelError: the touch has no model (the message lists them).
+        ValueError: the touch records no tool and no force is given.
+    """
+    from hcvae.tool import tool_spec
+
+    tm = touch_model(touch, model_dir, touch_method)
+    if force_n is None:
+        if tm.tool is None:
+            raise ValueError(f"touch {tm.name!r} records no tool: give the force (--force-n)")
+        force_n = tool_spec(tm.tool).drawing_force_n
+    points = drawing.stroke_points(line_end_force(tm, force_n))
+    z_traj = latents_for_seed(seed, touch=tm, num_pieces=sum(stroke_pieces(points, tm))).z_traj
+    strokes = hierarchical_decode(
+        points, tm, z_traj=z_traj, lines_per_stroke=drawing.lines_per_stroke
+    )
+    name = os.path.basename(drawing.source)
+    return GeneratedText(name, tm.name, [], points, strokes, list(drawing.path_of_stroke), seed)

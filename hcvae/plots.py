@@ -44,6 +44,9 @@ def plot_loss_curves(history: dict, title: str):
     return fig
 
 
+LEGEND_STROKES = 12  # the force plot names its strokes up to this many
+
+
 def plot_letter(letter, command=None):
     """The generated letter or text (`GeneratedLetter`, `GeneratedText`; path coloured by
     force) and its force profile per line."""
@@ -89,7 +92,8 @@ def plot_letter(letter, command=None):
                 label=f"stroke {k + 1}",
             )
         ax[1].set_xlabel("t [s]")
-        ax[1].legend(fontsize=7, ncol=2)
+        if command.stroke.max() < LEGEND_STROKES:  # a drawing's many strokes: shading alone
+            ax[1].legend(fontsize=7, ncol=2)
     else:
         t0 = 0.0
         for k, s in enumerate(letter.strokes):

@@ -136,13 +136,17 @@ def via_structure(
     height_m: float,
     *,
     tolerance_m: float | None = None,
+    corner_window_m: float | None = None,
     max_lines: int = MAX_LINES_PER_PIECE,
 ) -> ViaStructure:
-    """The via points of one stroke (an (N, >=2) path) of a letter `height_m` high:
-    its lines within `tolerance_m` of it (None: `TOLERANCE` of the height), at most
-    `max_lines` between two corners."""
+    """The via points of one stroke (an (N, >=2) path, sampled densely: its lines are
+    judged at its samples) of a letter `height_m` high: its corners found within
+    `corner_window_m` (None: `CORNER_WINDOW` of the height), its lines within
+    `tolerance_m` of it (None: `TOLERANCE` of the height), at most `max_lines` between
+    two corners."""
     tol = max(TOLERANCE * height_m if tolerance_m is None else tolerance_m, MIN_TOLERANCE_M)
-    corners = _corner_fractions(path, CORNER_WINDOW * height_m)
+    window = CORNER_WINDOW * height_m if corner_window_m is None else corner_window_m
+    corners = _corner_fractions(path, window)
     bounds = [0.0, *corners, 1.0]
     fractions, corner = [0.0], [False]
     for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:], strict=True)):

@@ -5,6 +5,7 @@ Examples:
     python tools/generate.py --char A --touch short --out runs/A-short.png
     python tools/generate.py --text "HELLO WORLD" --size-mm 30
     hcvae-generate --char A --touch short --svg-out runs/A.svg   # for a pen plotter
+    hcvae-generate --svg logo.svg --size-mm 60 --touch short --svg-out runs/logo-touch.svg
 """
 
 from __future__ import annotations
@@ -28,6 +29,16 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="letter height [mm] (default: a letter at its model's size, a text at 40 mm "
         "or smaller to fit)",
+    )
+    parser.add_argument(
+        "--svg",
+        type=Path,
+        default=None,
+        metavar="FILE.svg",
+        help="an SVG drawing instead of --char, fitted on the plate (--size-mm: its height)",
+    )
+    parser.add_argument(
+        "--force-n", type=float, default=None, help="a drawing's force [N] (default: the tool's)"
     )
     parser.add_argument("--touch", default="short")
     parser.add_argument("--seed", type=int, default=None)
@@ -63,7 +74,32 @@ def main(argv: list[str] | None = None) -> int:
     def run():
         if args.size_mm is not None and not args.size_mm > 0:
             raise ValueError(f"--size-mm must be positive, got {args.size_mm}")
-        if args.text is None and args.size_mm is None:
+        if args.svg is not None:
+            from drake_systems.station import text_half_extent_m
+            from hcvae.drawing import fit_drawing, read_svg
+            from hcvae.generate import generate_drawing
+
+            if args.force_n is not None and not args.force_n > 0:
+                raise ValueError(f"--force-n must be positive, got {args.force_n}")
+            paths, info = read_svg(args.svg)
+            drawing = fit_drawing(
+                paths,
+                source=str(args.svg),
+                half_extent_m=text_half_extent_m(),
+                size_m=None if args.size_mm is None else args.size_mm * 1e-3,
+                own_scale_m=info["scale_m"],
+            )
+            written = generate_drawing(
+                drawing,
+                args.touch,
+                seed=args.seed,
+                force_n=args.force_n,
+                model_dir=args.models,
+                touch_method=args.touch_method,
+            )
+            command = to_robot_command(written.strokes, glyphs=written.glyphs)
+            name = args.svg.stem
+        elif args.text is None and args.size_mm is None:
             written = generate_letter(
                 args.char,
                 args.touch,

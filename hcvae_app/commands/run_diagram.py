@@ -142,6 +142,15 @@ def run(args: argparse.Namespace) -> None:
         f"position RMSE {s['position_rmse_xy_m'] * 1e3:.3f} mm, contact {s['contact_fraction']:.0%}, "
         f"max force {s['max_force_n']:.2f} N -> {out}"
     )
+    drawing = s.get("drawing")
+    if drawing is not None and drawing["measures"]["chamfer_m"] is not None:
+        m = drawing["measures"]
+        print(
+            f"drawing: {len(drawing['paths'])} path(s) in {len(drawing['strokes'])} stroke(s), "
+            f"{drawing['size_mm'][0]:.1f} x {drawing['size_mm'][1]:.1f} mm; the marks lie "
+            f"{m['chamfer_m'] * 1e3:.2f} mm from its paths (chamfer, {m['chamfer_ratio']:.1%} "
+            f"of its size), completeness {m['completeness']:.0%}, precision {m['precision']:.0%}"
+        )
     for line in s["warnings"] + s.get("notes", []):
         print(f"note: {line}")
 
