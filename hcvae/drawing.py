@@ -138,7 +138,10 @@ class Drawing:
         return np.asarray(rows, dtype=float).reshape(-1, 6)
 
     def summary(self) -> dict:
-        """What a run's summary.json records of the drawing."""
+        """What a run's summary.json records of the drawing: each stroke's path, and
+        the lines it is drawn along as the log's ``stroke`` column numbers them
+        (``log_strokes``, from the first to one past the last)."""
+        first = np.r_[0, np.cumsum(self.lines_per_stroke)].astype(int)
         return {
             "source": self.source,
             "size_mm": [round(v * 1e3, 3) for v in self.size_m],
@@ -150,6 +153,7 @@ class Drawing:
                     "path": s.name,
                     "part": s.part,
                     "lines": len(s.via) - 1,
+                    "log_strokes": [int(first[k]), int(first[k + 1])],
                     "length_mm": round(s.length_m * 1e3, 2),
                 }
                 for k, s in enumerate(self.strokes)

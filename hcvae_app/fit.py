@@ -113,8 +113,11 @@ def check_fit(
     lo = touch_length_range_m[0]
     too_short = [k + 1 for k, length in enumerate(lengths) if length < 0.5 * lo]
     if too_short:
+        shown = ", ".join(map(str, too_short[:8]))
+        if len(too_short) > 8:
+            shown += f" and {len(too_short) - 8} more"
         notes.append(
-            f"stroke(s) {', '.join(map(str, too_short))} are shorter than half the touch's "
+            f"stroke(s) {shown} are shorter than half the touch's "
             f"shortest demonstrated line ({lo * 1e3:.0f} mm): the touch is drawn there as that "
             "line's, made smaller"
         )

@@ -152,7 +152,8 @@ def test_lines_stay_within_the_tolerance_of_their_path(svg_file):
     d = fit_drawing(paths, source="kinds.svg", half_extent_m=HALF, size_m=0.06)
     for s in d.strokes:
         gap = np.min(
-            [distance_to_segment(s.path, a, b) for a, b in zip(s.via[:-1], s.via[1:])], axis=0
+            [distance_to_segment(s.path, a, b) for a, b in zip(s.via[:-1], s.via[1:], strict=True)],
+            axis=0,
         )
         assert gap.max() <= TOLERANCE_M * 1.05, s.name
         assert np.allclose(s.via[[0, -1]], s.path[[0, -1]])
@@ -173,7 +174,7 @@ def test_the_order_is_vpypes_greedy_line_sort():
         for _ in range(40)
     ]
     order, flipped = order_strokes(paths)
-    ours = [paths[k][::-1] if f else paths[k] for k, f in zip(order, flipped)]
+    ours = [paths[k][::-1] if f else paths[k] for k, f in zip(order, flipped, strict=True)]
     # vpype's linesort: from the first line, the nearest end of the lines left
     lines = [p[:, 0] + 1j * p[:, 1] for p in paths]
     index = vp.LineIndex(lines[1:], reverse=True)
@@ -350,3 +351,88 @@ def test_cli_refuses_a_bad_drawing_in_one_line(tmp_path, capsys, content, args, 
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and why in err[0], err
     assert not out.exists()
+
+
+SMALL_SVG = """<svg xmlns="http://www.w3.org/2000/svg" width="40mm" height="30mm" viewBox="0 0 40 30">
+  <path id="wave" d="M 2 24 C 10 16 18 32 26 24 Q 32 18 38 24"/>
+  <rect id="box" x="3" y="3" width="12" height="10"/>
+  <circle id="sun" cx="30" cy="9" r="5"/>
+</svg>
+"""
+
+
+@pytest.mark.slow
+def test_an_svg_is_drawn_on_the_tilted_plate(tmp_path):
+    """End to end through the CLI: the marks follow the SVG's paths, each path named in
+    the log's strokes and the summary."""
+    import json
+
+    from hcvae_app.commands.run_diagram import main
+
+    svg = tmp_path / "small.svg"
+    svg.write_text(SMALL_SVG)
+    out = tmp_path / "run"
+    assert (
+        main(
+            [
+                "--svg",
+                str(svg),
+                "--size-mm",
+                "30",
+                "--surface",
+                "tilted:20",
+                "--out",
+                str(out),
+                "--no-html",
+            ]
+        )
+        == 0
+    )
+    s = json.loads((out / "summary.json").read_text())
+    d, m = s["drawing"], s["drawing"]["measures"]
+    assert s["completed"] and d["size_from"] == "asked" and d["size_mm"][1] == pytest.approx(30)
+    assert set(d["paths"]) == {"wave", "box", "sun"}
+    assert m["chamfer_m"] < 1.5e-3 and m["completeness"] > 0.95 and m["precision"] > 0.95
+    # the pen presses with its drawing force along the lines, as the tool's spec says
+    assert s["mean_force_n"] == pytest.approx(1.0, abs=0.25)
+    header = (out / "log.csv").read_text().splitlines()[0].split(",")
+    table = np.loadtxt(out / "log.csv", delimiter=",", skiprows=1)
+    log = {name: table[:, i] for i, name in enumerate(header)}
+    drawn = sorted({int(k) for k in log["stroke"] if k >= 0})  # the lines drawn
+    assert drawn == list(range(sum(st["lines"] for st in d["strokes"])))
+    for st in d["strokes"]:  # each line's glyph column is its path
+        a, b = st["log_strokes"]
+        on = (log["stroke"] >= a) & (log["stroke"] < b)
+        assert set(log["glyph"][on].astype(int)) == {d["paths"].index(st["path"])}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("surface", ["cylinder:0.05", "mesh"])
+def test_a_seam_is_ground_along_the_surface_normal(tmp_path, surface):
+    """3D points of a seam projected onto the work piece, ground with the grinding touch:
+    the force along the normal tracks its reference and the wear follows the seam."""
+    import trimesh
+
+    from drake_systems.plan import make_plan
+    from drake_systems.scenario import Scenario
+    from hcvae_app.run import simulate
+
+    x = np.linspace(-0.025, 0.025, 21)
+    if surface == "mesh":
+        sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.25)
+        sphere.export(tmp_path / "dome.obj")
+        surface = f"mesh:{tmp_path / 'dome.obj'}"
+        phi = x / 0.25
+        p = np.c_[0.25 * np.sin(phi), 0.01 * np.sin(np.pi * x / 0.05), 0.25 * np.cos(phi)]
+    else:
+        theta = 0.3 * np.sin(np.pi * x / 0.05)
+        p = np.c_[x, 0.05 * np.sin(theta), 0.05 * np.cos(theta) - 0.05]
+    seam = tmp_path / "seam.csv"
+    np.savetxt(seam, p, delimiter=",")
+    plan = make_plan(Scenario(path_on_surface=str(seam), surface=surface, touch="grinding-short"))
+    r = simulate(plan, progress=False, record_html=False)
+    s, m = r.summary, r.summary["drawing"]["measures"]
+    assert s["completed"] and s["contact_fraction"] > 0.95
+    assert s["force_rmse_n"] < 0.2  # bench_drawing holds the 0.1 N target on the cylinder
+    assert s["mean_force_n"] == pytest.approx(3.5, abs=0.5)  # the grinder's drawing force
+    assert m["chamfer_m"] < 1.5e-3 and m["completeness"] > 0.95
