@@ -108,6 +108,7 @@ def runs(seeds: list[int | None]) -> tuple[dict, dict]:
                     "mean_force_n": s["mean_force_n"],
                     "mean_force_cmd_n": s["mean_force_cmd_n"],
                     "real_time_factor": s["real_time_factor"],
+                    "force_tracking": s["force_tracking"],
                 }
             )
             print(json.dumps(rows[-1]), flush=True)
