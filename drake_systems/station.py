@@ -20,7 +20,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, ModelInstanceIndex, RigidBody, WeldJoint
 
-from drake_systems.arm import DRAKE_NS, SHIPPED_ARM, ArmDescription, describe_arm
+from drake_systems.arm import DRAKE_NS, SHIPPED_ARM, ArmDescription, ArmError, describe_arm
 from drake_systems.surfaces import Surface, surface_half_extent_m
 from hcvae.tool import tool_spec
 
@@ -286,3 +286,53 @@ def text_half_extent_m(surface: str = "plate") -> np.ndarray:
     drawing may go less `TEXT_MARGIN_M` (the same as `hcvae-run` lays a text out in,
     for the tools that lay one out without building the station)."""
     return surface_half_extent_m(surface) - TEXT_MARGIN_M
+
+
+class FlangeKinematics:
+    """The pose of an arm's flange in its root frame from joint positions given by name
+    (Drake's forward kinematics): what a robot log of joint states alone gives the tool
+    pose by (`hcvae.bags`, ``--joint-topic`` with ``--arm`` and ``--flange``).
+
+    Called with the joint names (any order; names that are not the arm's joints, a
+    gripper's, are ignored) and (K, n) positions [rad], it gives (K, 7) rows of x, y, z
+    [m] and the quaternion qw, qx, qy, qz.
+
+    Raises (on call):
+        ArmError: a joint of the arm's chain that the names do not give.
+    """
+
+    def __init__(self, arm: str, flange: str | None = None):
+        self.description = describe_arm(arm, flange)
+        d = self.description
+        self._plant = MultibodyPlant(0.0)
+        instance = _add_model(make_parser(self._plant), d.xml, d.format)
+        self._root = self._plant.GetFrameByName(d.root, instance)
+        self._plant.WeldFrames(self._plant.world_frame(), self._root)
+        self._flange = self._plant.GetFrameByName(d.flange, instance)
+        self._plant.Finalize()
+        self._context = self._plant.CreateDefaultContext()
+        self._joints = [self._plant.GetJointByName(j, instance) for j in d.joints]
+
+    def summary(self) -> dict:
+        """What an import's record says of the kinematics: the arm, its file, root,
+        flange and joints."""
+        return self.description.summary()
+
+    def __call__(self, names, q: np.ndarray) -> np.ndarray:
+        d = self.description
+        missing = [j for j in d.joints if j not in names]
+        if missing:
+            raise ArmError(
+                f"the joint states name {', '.join(names)}; the arm {d.name} also needs "
+                + ", ".join(missing)
+            )
+        columns = [list(names).index(j) for j in d.joints]
+        q = np.atleast_2d(np.asarray(q, dtype=float))[:, columns]
+        out = np.empty((len(q), 7))
+        for k, row in enumerate(q):
+            for joint, angle in zip(self._joints, row, strict=True):
+                joint.set_angle(self._context, angle)
+            X = self._flange.CalcPoseInWorld(self._context)
+            out[k, :3] = X.translation()
+            out[k, 3:] = X.rotation().ToQuaternion().wxyz()
+        return out

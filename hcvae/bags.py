@@ -1,8 +1,11 @@
 """Robot demonstrations from ROS bags, read without ROS: ROS 2 bags (sqlite3 or MCAP) and
 ROS 1 bags through the pure-Python `rosbags` library.
 
-A bag's tool pose (``geometry_msgs/PoseStamped``) and wrist wrench
-(``geometry_msgs/WrenchStamped``) come on their own topics at their own rates. They are
+A bag's tool pose (``geometry_msgs/PoseStamped``), or its joint states
+(``sensor_msgs/JointState``) turned into the tool pose by a forward kinematics the
+caller gives (`drake_systems.station.FlangeKinematics` from the arm's URDF), and its
+wrist wrench (``geometry_msgs/WrenchStamped``) come on their own topics at their own
+rates. They are
 synchronised on their header stamps: the pose is interpolated at each wrench stamp
 inside the pose stream (positions linearly, orientations by slerp), so that the faster
 sensor keeps every sample. The result is the robot log's columns (`ROBOT_COLUMNS`),
@@ -20,6 +23,7 @@ from hcvae.recording import RecordingError
 
 POSE_TYPES = ("geometry_msgs/msg/PoseStamped",)
 WRENCH_TYPES = ("geometry_msgs/msg/WrenchStamped",)
+JOINT_TYPES = ("sensor_msgs/msg/JointState",)
 
 
 def is_bag(path: str | os.PathLike) -> bool:
@@ -28,9 +32,19 @@ def is_bag(path: str | os.PathLike) -> bool:
     return (p.is_dir() and (p / "metadata.yaml").is_file()) or p.suffix in (".bag", ".mcap")
 
 
-def read_bag(path: str | os.PathLike, *, pose_topic: str, wrench_topic: str):
+def read_bag(
+    path: str | os.PathLike,
+    *,
+    wrench_topic: str,
+    pose_topic: str | None = None,
+    joint_topic: str | None = None,
+    tool_pose=None,
+):
     """The robot log of a bag: (t [s], (T, 14) rows of `ROBOT_COLUMNS`, the wrench
     messages' indices) at the wrench's stamps within the pose stream.
+
+    The tool pose comes from `pose_topic`, or from `joint_topic`'s joint states through
+    `tool_pose` (joint names, (K, n) positions) -> (K, 7) rows of x, y, z, qw, qx, qy, qz.
 
     Raises:
         RecordingError: an unreadable bag, a topic missing or of another type, a stream
@@ -46,18 +60,47 @@ def read_bag(path: str | os.PathLike, *, pose_topic: str, wrench_topic: str):
     except Exception as e:  # rosbags raises its own kinds for each format's faults
         raise RecordingError(f"{path}: not a readable bag ({type(e).__name__}: {e})") from None
     try:
-        # the bytes' order of the numbers, against the rows': a pose's quaternion is
-        # stored x, y, z, w, the row has w first
-        poses = _stream(reader, path, pose_topic, POSE_TYPES, _pose_row, (0, 1, 2, 6, 3, 4, 5))
+        if joint_topic is not None:
+            poses = _joint_poses(reader, path, joint_topic, tool_pose)
+            pose_topic = joint_topic
+        else:
+            # the bytes' order of the numbers, against the rows': a pose's quaternion is
+            # stored x, y, z, w, the row has w first
+            poses = _stream(reader, path, pose_topic, POSE_TYPES, _pose_row, (0, 1, 2, 6, 3, 4, 5))
         wrenches = _stream(reader, path, wrench_topic, WRENCH_TYPES, _wrench_row, tuple(range(6)))
     finally:
         reader.close()
     return synchronised(path, poses, wrenches, pose_topic=pose_topic, wrench_topic=wrench_topic)
 
 
-def _stream(reader, path: Path, topic: str, types: tuple[str, ...], row, order) -> np.ndarray:
-    """(K, 1 + n) rows of (header stamp [s], the message's n numbers as `row` gives them)
-    of `topic`; `order` says where each of them is among the message's float64s."""
+def _joint_poses(reader, path: Path, topic: str, tool_pose) -> np.ndarray:
+    """(K, 8) rows of (header stamp [s], the tool pose) from the joint states on `topic`,
+    by `tool_pose`; each message's positions taken by name (the first message's order)."""
+    connections = _connections(reader, path, topic, JOINT_TYPES)
+    stamps, positions, names = [], [], None
+    for connection, _, raw in reader.messages(connections=connections):
+        msg = reader.deserialize(raw, connection.msgtype)
+        if names is None:
+            names = tuple(msg.name)
+        given = dict(zip(msg.name, msg.position, strict=False))
+        if len(msg.position) != len(msg.name) or any(n not in given for n in names):
+            raise RecordingError(
+                f"{path}: topic {topic}, message {len(stamps) + 1}: the joint states do not "
+                f"give a position for each of {', '.join(names)}"
+            )
+        stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+        positions.append([given[n] for n in names])
+    if len(stamps) < 2:
+        raise RecordingError(f"{path}: topic {topic} has {len(stamps)} message(s), too few")
+    try:
+        pose = tool_pose(names, np.asarray(positions, dtype=float))
+    except ValueError as e:
+        raise RecordingError(f"{path}: topic {topic}: {e}") from None
+    return np.c_[np.asarray(stamps), pose]
+
+
+def _connections(reader, path: Path, topic: str, types: tuple[str, ...]):
+    """The bag's connections of `topic`, checked to be of one of `types`."""
     connections = [c for c in reader.connections if c.topic == topic]
     if not connections:
         topics = ", ".join(sorted({c.topic for c in reader.connections})) or "none"
@@ -66,6 +109,13 @@ def _stream(reader, path: Path, topic: str, types: tuple[str, ...], row, order) 
         raise RecordingError(
             f"{path}: topic {topic} is {connections[0].msgtype}, expected {' or '.join(types)}"
         )
+    return connections
+
+
+def _stream(reader, path: Path, topic: str, types: tuple[str, ...], row, order) -> np.ndarray:
+    """(K, 1 + n) rows of (header stamp [s], the message's n numbers as `row` gives them)
+    of `topic`; `order` says where each of them is among the message's float64s."""
+    connections = _connections(reader, path, topic, types)
     rows = []
     fast = None  # the message's numbers read straight from its bytes, once checked
     for connection, _, raw in reader.messages(connections=connections):

@@ -29,8 +29,8 @@ import io
 import json
 import math
 import os
-from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -364,6 +364,9 @@ class RobotOptions:
         pose_topic, wrench_topic: a ROS bag's topics of the tool pose
             (geometry_msgs/PoseStamped, in the base frame) and the wrist wrench
             (geometry_msgs/WrenchStamped; its frame as `wrench_frame` says) (`hcvae.bags`).
+        joint_topic, tool_pose: instead of `pose_topic`, a bag's joint states
+            (sensor_msgs/JointState) and the forward kinematics that gives the tool pose
+            in the base frame from them (`hcvae.bags.read_bag`).
     """
 
     wrench_frame: str = "base"
@@ -372,8 +375,14 @@ class RobotOptions:
     period_ms: float | None = None
     pose_topic: str | None = None
     wrench_topic: str | None = None
+    joint_topic: str | None = None
+    tool_pose: Callable | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
+        if self.joint_topic is not None and self.pose_topic is not None:
+            raise ValueError("give the tool pose's topic or the joint states' topic, not both")
+        if self.joint_topic is not None and self.tool_pose is None:
+            raise ValueError("joint states need the arm's kinematics (--arm URDF --flange LINK)")
         if self.wrench_frame not in ("base", "tool"):
             raise ValueError(f"unknown wrench frame {self.wrench_frame!r}; available: base, tool")
         if self.force_on not in ("tool", "surface"):
@@ -538,10 +547,16 @@ def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions
     is larger than a pen's)."""
     path = str(path)
     if is_bag(path):
-        if not (options.pose_topic and options.wrench_topic):
-            raise RecordingError(f"{path}: a bag needs --pose-topic and --wrench-topic")
+        if not ((options.pose_topic or options.joint_topic) and options.wrench_topic):
+            raise RecordingError(
+                f"{path}: a bag needs --pose-topic (or --joint-topic) and --wrench-topic"
+            )
         _, raw, numbers = read_bag(
-            path, pose_topic=options.pose_topic, wrench_topic=options.wrench_topic
+            path,
+            pose_topic=options.pose_topic,
+            wrench_topic=options.wrench_topic,
+            joint_topic=options.joint_topic,
+            tool_pose=options.tool_pose,
         )
     else:
         raw, numbers = read_columns(path, ROBOT_COLUMNS)
@@ -682,6 +697,18 @@ def import_robot(path: str | os.PathLike, options: RobotOptions = RobotOptions()
 # ----------------------------------------------------------------------------- folders
 
 
+def _options_record(options) -> dict:
+    """The import's options as its record keeps them: a forward kinematics as what it
+    says of itself (its ``summary()``: the arm and the flange)."""
+    out = {}
+    for f in fields(options):
+        value = getattr(options, f.name)
+        if callable(value):
+            value = value.summary() if hasattr(value, "summary") else repr(value)
+        out[f.name] = value
+    return out
+
+
 def read_import_record(folder: str | os.PathLike) -> dict:
     """The `IMPORT_RECORD` of a folder of recordings, or {} where there is none."""
     path = Path(folder) / IMPORT_RECORD
@@ -794,7 +821,7 @@ def import_files(
     previous = read_import_record(out)
     record = {
         "source": source,
-        "options": asdict(options),
+        "options": _options_record(options),
         "shared_surface": shared_surface,
         "tool": tool if tool is not None else previous.get("tool"),
         "files": {**previous.get("files", {}), **reports},

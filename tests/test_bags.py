@@ -136,7 +136,11 @@ def test_a_bag_with_a_missing_or_wrong_topic_is_one_line(tmp_path, log_rows, cap
         )
     code = main(["robot", str(bag), "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and "a bag needs --pose-topic and --wrench-topic" in err[0]
+    assert (
+        code == 2
+        and len(err) == 1
+        and "a bag needs --pose-topic (or --joint-topic) and --wrench-topic" in err[0]
+    )
     assert not (tmp_path / "o").exists()
 
 
@@ -162,3 +166,99 @@ def test_the_bytes_fast_path_reads_what_deserializing_reads(tmp_path, log_rows, 
     # a message of another length than the plain layout's gets no fast path
     connection = type("C", (), {"ext": type("E", (), {"serialization_format": "cdr"})()})()
     assert real(b"\x00\x01\x00\x00" + bytes(20), connection, tuple(range(6))) is None
+
+
+JOINTS = "/joint_states"
+
+
+@pytest.fixture(scope="module")
+def joint_rows():
+    """A robot log of a touch within arm6's reach, and the joint positions that put its
+    flange on each logged tool position (inverse kinematics, the flange pointing down)."""
+    from drake_systems.reach import Q_SEED, solve_tip_ik
+    from drake_systems.station import FlangeKinematics
+
+    rec = touch_recording(TOUCH_STYLES["grinding-short"], 0.0, np.random.default_rng(4))
+    text, _ = robot_log(
+        rec, np.random.default_rng(5), tilt_deg=10.0, wrench_frame="base", p_BO=(0.45, 0.0, 0.12)
+    )
+    rows = np.loadtxt(text.splitlines()[1:], delimiter=",")
+    ns = np.round(rows[:, 0] * 1e9).astype(np.int64)
+    rows[:, 0] = ns // 10**9 + 1e-9 * (ns % 10**9)
+    kinematics = FlangeKinematics("arm6")
+    q, qs = Q_SEED.copy(), []
+    for r in rows:
+        q = solve_tip_ik(kinematics._plant, kinematics._flange, r[1:4], q, tolerance_m=1e-7)
+        qs.append(q)
+    return rows, ns, np.array(qs), kinematics
+
+
+def _write_joint_bag(path, rows, ns, q, names, kind="sqlite3"):
+    """Joint states (the arm's joints in `names`' order, and a gripper's) and the wrench."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    T = store.types
+    plugin = StoragePlugin.MCAP if kind == "mcap" else StoragePlugin.SQLITE3
+    order = [int(n[-1]) - 1 for n in names]  # joint1 .. joint6 -> their columns of q
+    with Writer(path, version=8, storage_plugin=plugin) as writer:
+        jc = writer.add_connection(JOINTS, "sensor_msgs/msg/JointState", typestore=store)
+        wc = writer.add_connection(WRENCH, "geometry_msgs/msg/WrenchStamped", typestore=store)
+        for (t, _, wrench), qk in zip(_messages(store, rows, ns), q, strict=True):
+            state = T["sensor_msgs/msg/JointState"](
+                header=wrench.header,
+                name=[*names, "gripper_finger"],
+                position=np.r_[qk[order], 0.02],
+                velocity=np.zeros(0),
+                effort=np.zeros(0),
+            )
+            writer.write(jc, t, store.serialize_cdr(state, "sensor_msgs/msg/JointState"))
+            writer.write(wc, t, store.serialize_cdr(wrench, "geometry_msgs/msg/WrenchStamped"))
+    return path
+
+
+@pytest.mark.parametrize("kind", ["sqlite3", "mcap"])
+def test_joint_states_give_the_tool_pose_by_forward_kinematics(tmp_path, joint_rows, kind):
+    """A bag of joint states alone (in another order than the arm's, with a gripper's),
+    with the arm's model: the same recording as a CSV of the flange's poses."""
+    rows, ns, q, kinematics = joint_rows
+    names = ["joint3", "joint1", "joint2", "joint6", "joint5", "joint4"]
+    bag = _write_joint_bag(tmp_path / "joints", rows, ns, q, names, kind)
+    poses = kinematics(list(kinematics.description.joints), q)
+    # the kinematics puts the flange where inverse kinematics put it: on the logged path
+    assert np.abs(poses[:, :3] - rows[:, 1:4]).max() < 1e-5
+    _write_csv(tmp_path / "teach.csv", np.c_[rows[:, :1], poses, rows[:, 8:]])
+    joint_options = RobotOptions(
+        wrench_frame="base", joint_topic=JOINTS, wrench_topic=WRENCH, tool_pose=kinematics
+    )
+    a = import_files("robot", [tmp_path / "teach.csv"], tmp_path / "a", OPTIONS)
+    b = import_files("robot", [bag], tmp_path / "b", joint_options)
+    np.testing.assert_allclose(
+        np.loadtxt(b.files[0], delimiter=",", skiprows=1),
+        np.loadtxt(a.files[0], delimiter=",", skiprows=1),
+        rtol=0,
+        atol=1e-9,
+    )
+
+
+def test_joint_states_through_the_cli(tmp_path, joint_rows, capsys):
+    import json
+
+    rows, ns, q, _ = joint_rows
+    names = ["joint1", "joint2", "joint3", "joint4", "joint5", "joint6"]
+    bag = _write_joint_bag(tmp_path / "joints", rows, ns, q, names)
+    common = ["robot", str(bag), "--wrench-topic", WRENCH, "--wrench-frame", "base"]
+    out = tmp_path / "o"
+    assert main([*common, "--joint-topic", JOINTS, "--arm", "arm6", "--out", str(out)]) == 0
+    record = json.loads((out / "import.json").read_text())
+    assert record["options"]["tool_pose"]["flange"] == "flange"
+    capsys.readouterr()
+    # without the arm, or with a joint the states do not give: one line, exit 2
+    assert main([*common, "--joint-topic", JOINTS, "--out", str(tmp_path / "x")]) == 2
+    assert "needs the arm's model" in capsys.readouterr().err
+    short = _write_joint_bag(tmp_path / "short", rows, ns, q[:, :5], names[:5])
+    code = main(["robot", str(short), "--wrench-topic", WRENCH, "--joint-topic", JOINTS,
+                 "--arm", "arm6", "--out", str(tmp_path / "y"), "--strict"])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "also needs joint6" in err[0], err

@@ -103,6 +103,23 @@ def main(argv: list[str] | None = None) -> int:
         help="a ROS bag's tool pose topic (geometry_msgs/PoseStamped, base frame)",
     )
     robot.add_argument(
+        "--joint-topic",
+        default=None,
+        help="instead of --pose-topic: a ROS bag's joint states (sensor_msgs/JointState), "
+        "the tool pose by forward kinematics of --arm",
+    )
+    robot.add_argument(
+        "--arm",
+        default=None,
+        help="with --joint-topic: the arm's URDF or SDF (or arm6, xarm6, panda, iiwa)",
+    )
+    robot.add_argument(
+        "--flange",
+        default=None,
+        help="with --joint-topic: the arm's link whose pose is the tool's (default: the "
+        "chain's last link)",
+    )
+    robot.add_argument(
         "--wrench-topic",
         default=None,
         help="a ROS bag's wrist wrench topic (geometry_msgs/WrenchStamped)",
@@ -125,12 +142,23 @@ def run(args: argparse.Namespace) -> int:
         )
         shared = False
     else:
+        tool_pose = None
+        if args.joint_topic is not None:
+            if args.arm is None:
+                raise ValueError("--joint-topic needs the arm's model: --arm URDF [--flange LINK]")
+            from drake_systems.station import FlangeKinematics
+
+            tool_pose = FlangeKinematics(args.arm, args.flange)
+        elif args.arm is not None or args.flange is not None:
+            raise ValueError("--arm and --flange give the tool pose of --joint-topic")
         options = RobotOptions(
             wrench_frame=args.wrench_frame,
             force_on=args.force_on,
             surface_normal=_normal(args.surface_normal) if args.surface_normal else None,
             pose_topic=args.pose_topic,
             wrench_topic=args.wrench_topic,
+            joint_topic=args.joint_topic,
+            tool_pose=tool_pose,
             period_ms=args.period_ms,
         )
         shared = args.shared_surface
