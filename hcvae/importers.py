@@ -52,10 +52,27 @@ QUATERNION_TOLERANCE = 1e-2  # |‖q‖ - 1| beyond this is not a rotation, but 
 # The mean contact force on the tool may lean this far from the surface normal (friction
 # up to mu = 1); more means the wrench is read in the wrong frame.
 MAX_FORCE_ANGLE_DEG = 45.0
-GAP_PERIODS = 3.0
+GAP_PERIODS = 3.0  # a clock gap longer than this many periods is a pause of the device
 # The F statistic over which the quadric's better fit is curvature, not chance (F(3, N)
 # exceeds 10 by chance with p < 1e-5 for the hundreds of contact samples of a file).
-CURVED_F = 10.0  # a clock gap longer than this many periods is a pause of the device
+CURVED_F = 10.0
+# Contact points whose third singular value is over this share of their second, and
+# their second over this share of their first, form no plane (they spread in all three
+# directions: a patch of a curved piece pressed all over): the mean contact force gives
+# the reference normal instead of the plane fit's, which is arbitrary there
+NOT_A_PLANE = 0.5
+FORCE_SMOOTHING_S = 0.05  # the contact force's moving average, as a normal's evidence
+# On a curved piece the quadric's normals are used where the contact points fix them
+# within this (their median standard error) ...
+QUADRIC_NORMAL_DEG = 2.0
+MIN_SLIDING_M_S = 1e-3  # slower, the tool is not sliding: no friction is taken out
+VELOCITY_SMOOTHING_S = 0.1  # the tip's velocity's moving average, for the friction's direction
+# ... and where they agree with the contact force's (its friction taken out) this well
+QUADRIC_AGREES_DEG = 10.0
+# The sensor's bias is estimated from this many samples off the piece at least, found by
+# their force, or (a bias hiding them) by the tool this far above the pressing samples
+MIN_TARE_SAMPLES = 10
+LIFTED_M = 0.003
 # A plausible sample period and motion span: outside them the units are wrong.
 PERIOD_RANGE_S = (1e-4, 0.5)
 SPAN_RANGE_M = (1e-3, 1.0)
@@ -416,6 +433,8 @@ class SurfaceFit:
             the residual and the points' spread (None where the force fixed it).
         curvature_f: the F statistic of the quadric against the plane (3 more
             parameters): how much better than chance the curved surface fits.
+        quadric: the quadric's coefficients (a, b, c, d, e, f) of its height
+            a u^2 + b u v + c v^2 + d u + e v + f along the normal, in W.
     """
 
     origin: np.ndarray
@@ -428,6 +447,7 @@ class SurfaceFit:
     force_angle_deg: float
     normal_uncertainty_deg: float | None = None
     curvature_f: float = 0.0
+    quadric: tuple[float, ...] = (0.0,) * 6
 
     @property
     def normal(self) -> np.ndarray:
@@ -442,6 +462,7 @@ class SurfaceFit:
     def to_dict(self) -> dict:
         d = asdict(self)
         d.update(origin=self.origin.tolist(), rotation=self.rotation.tolist())
+        d["quadric"] = list(self.quadric)
         d["normal"] = self.normal.tolist()
         d["radius_m"] = None if not math.isfinite(self.radius_m) else self.radius_m
         d["looks_curved"] = self.looks_curved
@@ -471,7 +492,9 @@ def fit_surface(
     mean force on the tool. Where the points lie along a line (the second singular value
     under 3x the third, e.g. one straight stroke), the plane's rotation about that line
     is taken from the mean contact force on the tool instead, whose component along the
-    line (friction) is removed.
+    line (friction) is removed. Where they form no plane (they spread in all three
+    directions, `NOT_A_PLANE`: a curved piece pressed all over), the mean contact force
+    gives the normal ("force").
     """
     centroid = contact_points.mean(axis=0)
     centred = contact_points - centroid
@@ -482,13 +505,18 @@ def fit_surface(
     else:
         _, s, vt = np.linalg.svd(centred, full_matrices=False)
         n, method, spread = vt[2], "plane fit", float(s[1])
-        if s[1] < 3.0 * s[2]:
+        spread_3d = s[2] > NOT_A_PLANE * s[1] and s[1] > NOT_A_PLANE * s[0]
+        if spread_3d and np.linalg.norm(f_mean) > 1e-9:
+            n, method, spread = f_mean / np.linalg.norm(f_mean), "force", None
+        elif s[1] < 3.0 * s[2]:
             spread = None
             along = vt[0]
             across_force = f_mean - (f_mean @ along) * along
             if np.linalg.norm(across_force) > 1e-9:
                 n, method = across_force / np.linalg.norm(across_force), "plane fit + force"
         side = (free_points.mean(axis=0) - centroid) @ n if len(free_points) else f_mean @ n
+        if method == "force":
+            side = 1.0  # the force on the tool points out of the piece
         if side < 0:
             n = -n
     rotation = _frame_about(n)
@@ -515,6 +543,7 @@ def fit_surface(
         force_angle_deg=math.degrees(math.acos(max(-1.0, min(1.0, cos)))),
         normal_uncertainty_deg=None if spread is None else math.degrees(rms / spread),
         curvature_f=float(f_stat),
+        quadric=tuple(float(c) for c in coef),
     )
 
 
@@ -538,6 +567,7 @@ class RobotSamples:
     free: np.ndarray
     threshold: float
     clock: dict = field(default_factory=dict)  # what `_clean_clock` repaired
+    tare: dict | None = None  # the sensor's bias, estimated off the piece (`read_robot_log`)
 
 
 def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions()) -> RobotSamples:
@@ -578,8 +608,23 @@ def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions
     f = raw[:, [col["fx"], col["fy"], col["fz"]]]
     f_B = R_BT.apply(f) if options.wrench_frame == "tool" else f
     f_tool = f_B if options.force_on == "tool" else -f_B
+    # the sensor's bias (its reading with nothing touching the tool), a constant in its own
+    # frame: the median of the samples clearly off the piece, taken out
+    _, free = _contact_and_free(f_tool, period)
+    if free.sum() < MIN_TARE_SAMPLES:  # a bias over half the contact force hides them
+        free = _lifted(raw[:, [col["x"], col["y"], col["z"]]], f_tool)
+    tare = None
+    if free.sum() >= MIN_TARE_SAMPLES:
+        bias_T = np.median(R_BT[free].inv().apply(f_tool[free]), axis=0)
+        f_tool = f_tool - R_BT.apply(bias_T)
+        tare = {
+            "bias_n": bias_T.tolist(),
+            "frame": "tool",
+            "magnitude_n": float(np.linalg.norm(bias_T)),
+            "samples": int(free.sum()),
+        }
     magnitude = np.linalg.norm(f_tool, axis=1)
-    threshold = max(CONTACT_THRESHOLD_N, 0.1 * float(np.percentile(magnitude, 99)))
+    threshold = _contact_threshold(magnitude)
     runs = _contact_runs(magnitude >= threshold, period)
     if not runs:
         raise _fail(
@@ -599,7 +644,37 @@ def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions
         free=magnitude < 0.5 * threshold,
         threshold=threshold,
         clock=repaired,
+        tare=tare,
     )
+
+
+def _lifted(p_B: np.ndarray, f_tool: np.ndarray) -> np.ndarray:
+    """The samples clearly off the piece by where the tool is: over `LIFTED_M` above the
+    samples pressing hardest (the strongest third of the force), along their mean force
+    direction (out of the piece). For a sensor whose bias hides the samples off the
+    piece among the contact ones."""
+    magnitude = np.linalg.norm(f_tool, axis=1)
+    pressing = magnitude >= np.percentile(magnitude, 67)
+    up = f_tool[pressing].mean(axis=0)
+    up /= max(float(np.linalg.norm(up)), 1e-12)
+    height = p_B @ up
+    return height > np.median(height[pressing]) + LIFTED_M
+
+
+def _contact_threshold(magnitude: np.ndarray) -> float:
+    """The contact force of a log: max(`CONTACT_THRESHOLD_N`, 10 % of its 99th percentile)."""
+    return max(CONTACT_THRESHOLD_N, 0.1 * float(np.percentile(magnitude, 99)))
+
+
+def _contact_and_free(f_tool: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """The contact samples (runs over the contact force) and those clearly off the
+    piece (under half of it)."""
+    magnitude = np.linalg.norm(f_tool, axis=1)
+    threshold = _contact_threshold(magnitude)
+    contact = np.zeros(len(magnitude), dtype=bool)
+    for r in _contact_runs(magnitude >= threshold, period):
+        contact[r] = True
+    return contact, magnitude < 0.5 * threshold
 
 
 def fit_robot_surface(
@@ -636,25 +711,39 @@ def fit_robot_surface(
 def robot_recording(
     samples: RobotSamples, fit: SurfaceFit, options: RobotOptions = RobotOptions()
 ) -> Imported:
-    """One robot log's recording in the surface frame W of `fit`, resampled."""
+    """One robot log's recording in the surface frame W of `fit`, resampled; on a
+    curved piece, in the local surface's frame at each sample (`local_surface`)."""
     R_BW = fit.rotation
     p_W = (samples.p_B - fit.origin) @ R_BW
     f_W = samples.f_tool @ R_BW  # on the tool, in W
     R_WT = Rotation.from_matrix(R_BW.T) * samples.R_BT
+    local = None
+    if fit.looks_curved and fit.method != "given":
+        local = local_surface(samples, fit, p_W, f_W, R_WT)
+    if local is not None:
+        p_W, f_W, R_WT = local.p, local.f, local.R_LT
     t = samples.t
     period = options.period_ms * 1e-3 if options.period_ms else samples.period
     grid, values, in_gap = _resample(t, np.c_[p_W, f_W], period)
     rpy = Slerp(t, R_WT)(grid).as_euler("XYZ")  # intrinsic X-Y-Z, as the format says
     data = _rows(grid, values[:, :3], rpy, -values[:, 3:])
     notes = []
-    if fit.looks_curved:
+    if fit.looks_curved and local is None:
         notes.append(
             f"the work piece looks curved: the contact points are {fit.rms_m * 1e3:.2f} mm RMS "
             f"from the plane, {fit.quadric_rms_m * 1e3:.2f} mm from a curved surface of radius "
-            f"about {fit.radius_m * 1e3:.0f} mm; positions and fz are written in the plane's "
-            "frame, which is only an approximation there"
+            f"about {fit.radius_m * 1e3:.0f} mm; positions and fz are written in the "
+            f"{'given ' if fit.method == 'given' else ''}plane's frame, which is only an "
+            "approximation there"
+            + ("" if fit.method == "given" else " (the contact points do not fix its normals)")
         )
-    if fit.force_angle_deg > 30.0:
+    elif local is not None:
+        notes.append(
+            f"the work piece is curved (radius about {fit.radius_m * 1e3:.0f} mm): positions "
+            f"are written along its surface and fz along its normal at each sample; the "
+            f"normals are the {local.normal_from}"
+        )
+    if fit.force_angle_deg > 30.0 and local is None:
         notes.append(
             f"the mean contact force is {fit.force_angle_deg:.0f} deg from the surface normal "
             "(strong friction, or a wrong --wrench-frame)"
@@ -664,6 +753,11 @@ def robot_recording(
             f"the contact points fix the surface's normal only to about "
             f"{fit.normal_uncertainty_deg:.1f} deg (noise against their spread): "
             "consider --shared-surface or --surface-normal"
+        )
+    if samples.tare is not None and samples.tare["magnitude_n"] > 0.5 * samples.threshold:
+        notes.append(
+            f"the sensor read {samples.tare['magnitude_n']:.2f} N off the piece: taken as its "
+            "bias and removed"
         )
     if in_gap.any():
         notes.append(f"{int(in_gap.sum())} samples interpolated across clock gaps")
@@ -682,10 +776,166 @@ def robot_recording(
             "max": float(np.max(fz)),
         },
         "surface": fit.to_dict(),
+        "normal": local.report() if local is not None else {"from": _normal_evidence(fit)},
+        "tare": samples.tare,
         "clock": samples.clock,
         "notes": notes + _clock_notes(samples.clock),
     }
     return Imported(source=samples.source, data=data, report=report)
+
+
+def _normal_evidence(fit: SurfaceFit) -> str:
+    """Which evidence gave a single plane's normal, in words."""
+    return {
+        "given": "given (--surface-normal)",
+        "plane fit": "the plane fitted to the contact points",
+        "plane fit + force": "the plane fitted to the contact points, turned about their "
+        "line by the mean contact force",
+        "force": "the mean contact force (the contact points form no plane)",
+    }[fit.method]
+
+
+@dataclass(frozen=True)
+class LocalSurface:
+    """A robot log on a curved piece in the local surface frame L at each sample: its
+    normal, and tangents from W's x and y (`local_surface`).
+
+    Attributes:
+        p: (T, 3) positions: u, v along the surface (unrolled from the steps between
+            samples), the height along the normal.
+        f: (T, 3) the force on the tool in L.
+        R_LT: the tool's orientations in L.
+        normal_from: the evidence the normals came from.
+        agreement_deg: the median angle, over the contact samples, between the normals
+            and each other evidence (the smoothed contact force, the tool's axis).
+    """
+
+    p: np.ndarray
+    f: np.ndarray
+    R_LT: Rotation
+    normal_from: str
+    agreement_deg: dict
+
+    def report(self) -> dict:
+        return {"from": self.normal_from, "agreement_deg": self.agreement_deg}
+
+
+def _angles_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    cos = np.einsum("ij,ij->i", a, b) / (
+        np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1) + 1e-12
+    )
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def _quadric_normal_spread_deg(fit: SurfaceFit, local: np.ndarray) -> np.ndarray:
+    """(K,) the standard error [deg] of the fitted quadric's normal at the contact points
+    `local` (K, 3) in W, from the least-squares covariance of its coefficients: a few
+    noisy strokes fix the surface's height along them but leave its slope across them
+    free."""
+    u, v, h = local.T
+    design = np.c_[u * u, u * v, v * v, u, v, np.ones_like(u)]
+    dof = max(1, len(h) - 6)
+    sigma2 = fit.quadric_rms_m**2 * len(h) / dof
+    cov = sigma2 * np.linalg.pinv(design.T @ design)
+    zeros, ones = np.zeros_like(u), np.ones_like(u)
+    du = np.c_[2 * u, v, zeros, ones, zeros, zeros]  # d height / d u, per coefficient
+    dv = np.c_[zeros, u, 2 * v, zeros, ones, zeros]
+    var = np.einsum("ki,ij,kj->k", du, cov, du) + np.einsum("ki,ij,kj->k", dv, cov, dv)
+    return np.degrees(np.sqrt(var))
+
+
+def _smoothed(x: np.ndarray, period: float, seconds: float = FORCE_SMOOTHING_S) -> np.ndarray:
+    """(T, C) `x` averaged over `seconds` (at least one sample)."""
+    width = max(1, int(round(seconds / period)))
+    kernel = np.ones(width) / width
+    return np.stack([np.convolve(x[:, k], kernel, mode="same") for k in range(x.shape[1])], 1)
+
+
+def force_normals(samples: RobotSamples, p_W: np.ndarray, f_W: np.ndarray) -> np.ndarray:
+    """(T, 3) the surface normal at each sample from the contact force on the tool: its
+    direction (smoothed over `FORCE_SMOOTHING_S`) with its component along the tip's
+    velocity (smoothed over `VELOCITY_SMOOTHING_S`) taken out: the friction, which
+    opposes the sliding; what is left is the normal force. Held from the nearest contact
+    sample out of contact."""
+    velocity = _smoothed(np.gradient(p_W, samples.t, axis=0), samples.period, VELOCITY_SMOOTHING_S)
+    speed = np.linalg.norm(velocity, axis=1, keepdims=True)
+    along = np.where(speed > MIN_SLIDING_M_S, velocity / np.maximum(speed, 1e-12), 0.0)
+    f = _smoothed(f_W, samples.period)
+    normal = f - np.einsum("ki,ki->k", f, along)[:, None] * along
+    normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-12)
+    on = np.flatnonzero(samples.contact)
+    return normal[on[np.clip(np.searchsorted(on, np.arange(len(normal))), 0, len(on) - 1)]]
+
+
+def local_surface(samples: RobotSamples, fit: SurfaceFit, p_W, f_W, R_WT) -> LocalSurface | None:
+    """The samples (in W: positions `p_W`, forces on the tool `f_W`, orientations
+    `R_WT`) in the local surface frame at each sample, on a piece the quadric of `fit`
+    describes better than its plane (`SurfaceFit.looks_curved`).
+
+    The normal at each sample, from the evidence that holds:
+    - the fitted quadric's at its (u, v), where the contact points fix it (the median
+      standard error of its normals within `QUADRIC_NORMAL_DEG`) and it agrees with the
+      contact force's direction with the friction taken out (`force_normals`) within
+      `QUADRIC_AGREES_DEG`;
+    - that force's direction where the quadric disagrees: no quadric describes the
+      piece (a rim wrapped far around), or the contact points leave it free (a ring of
+      wiping passes through many quadrics);
+    - None, the caller keeping the plane, where the contact points do not fix the
+      quadric's normals (noisy positions along a few strokes leave its slope across them
+      free; the friction's direction is as noisy there) but form a plane.
+
+    On the quadric, each sample is moved onto it along the normal, so that a lifted
+    tool's travel is not stretched by its height, and the height is the distance from
+    it. u and v are the steps between samples along the tangents there, summed from the
+    first: a stroke keeps its length along the surface (a cylinder's unrolled picture).
+    fz is the force along the normal. The report gives the quadric normals' standard
+    error and the median angles between the normal taken and each evidence (the
+    quadric's, the force's, the tool's axis)."""
+    contact = samples.contact
+    spread = float(np.median(_quadric_normal_spread_deg(fit, p_W[contact])))
+    if spread > QUADRIC_NORMAL_DEG and fit.method != "force":
+        return None
+    u, v, w = p_W.T
+    a, b, c, d, e, f0 = fit.quadric
+    quadric = np.c_[-(2 * a * u + b * v + d), -(b * u + 2 * c * v + e), np.ones_like(u)]
+    quadric /= np.linalg.norm(quadric, axis=1, keepdims=True)
+    force = force_normals(samples, p_W, f_W)
+    apart = float(np.median(_angles_deg(quadric[contact], force[contact])))
+    if spread <= QUADRIC_NORMAL_DEG and apart <= QUADRIC_AGREES_DEG:
+        n = quadric
+        height = (w - (a * u * u + b * u * v + c * v * v + d * u + e * v + f0)) * n[:, 2]
+        on_surface = p_W - height[:, None] * n
+        normal_from = f"quadric fitted to the contact points ({fit.quadric_rms_m * 1e3:.2f} mm RMS)"
+    else:
+        n, height, on_surface = force, w, p_W
+        why = (
+            f"the contact points fix the quadric's normals only to {spread:.1f} deg"
+            if spread > QUADRIC_NORMAL_DEG
+            else f"the quadric's normals are {apart:.0f} deg from it: no quadric describes the piece"
+        )
+        normal_from = f"contact force with the friction taken out ({why})"
+    t1 = np.array([1.0, 0.0, 0.0]) - n[:, 0:1] * n  # W's x on the tangent plane
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    t2 = np.cross(n, t1)
+    R_WL = np.stack([t1, t2, n], axis=2)  # columns: the tangents and the normal
+    step = np.diff(on_surface, axis=0)
+    mid = 0.5 * (R_WL[1:] + R_WL[:-1])
+    du = np.einsum("ki,ki->k", step, mid[:, :, 0])
+    dv = np.einsum("ki,ki->k", step, mid[:, :, 1])
+    start = on_surface[0, :2]
+    p_L = np.c_[start[0] + np.r_[0.0, np.cumsum(du)], start[1] + np.r_[0.0, np.cumsum(dv)], height]
+    f_L = np.einsum("kji,kj->ki", R_WL, f_W)
+    R_LT = Rotation.from_matrix(np.transpose(R_WL, (0, 2, 1))) * R_WT
+    axis = R_WT.apply([0.0, 0.0, 1.0])[contact]
+    agreement = {
+        "quadric_standard_error": spread,
+        "quadric": float(np.median(_angles_deg(n[contact], quadric[contact]))),
+        "contact_force": float(np.median(_angles_deg(n[contact], force[contact]))),
+        "tool_axis": float(
+            np.median(np.minimum(_angles_deg(n[contact], axis), _angles_deg(n[contact], -axis)))
+        ),
+    }
+    return LocalSurface(p_L, f_L, R_LT, normal_from, agreement)
 
 
 def import_robot(path: str | os.PathLike, options: RobotOptions = RobotOptions()) -> Imported:

@@ -142,9 +142,9 @@ def test_robot_round_trip(tmp_path, letter, surface, kw, wrench_frame, force_on)
     pressing = true_fz > 0.25
     level = np.median(true_fz[pressing])
     error = fz[pressing] - true_fz[pressing]
-    # within 2 % of the truth, beside the wrench noise the log itself carries; on the
-    # cylinder fz is the force along the plane's normal, not the local one
-    tolerance = 0.05 if surface == "cylinder" else 0.02
+    # within 2 % of the truth, beside the wrench noise the log itself carries (on the
+    # cylinder, along the local normal at each sample)
+    tolerance = 0.02
     assert abs(np.mean(error)) / level < tolerance
     assert np.sqrt(np.mean(error**2)) < tolerance * level + 1.2 * 0.05
     assert len(stroke_points(Recording(got.data))) == 3
@@ -166,7 +166,9 @@ def test_a_curved_work_piece_shows_in_the_residual(tmp_path, letter):
     assert cylinder["looks_curved"] and not flat["looks_curved"]
     assert abs(cylinder["radius_m"] - 0.15) < 0.015
     assert cylinder["rms_m"] > 10 * flat["rms_m"]
-    assert any("looks curved" in n for n in reports["cylinder"]["notes"])
+    assert any("is curved" in n for n in reports["cylinder"]["notes"])
+    assert reports["cylinder"]["normal"]["from"].startswith("quadric")
+    assert reports["flat"]["normal"]["from"] == "the plane fitted to the contact points"
 
 
 def test_one_line_per_file_fixes_its_plane_by_the_force_and_a_shared_surface_by_all(tmp_path):
@@ -429,3 +431,100 @@ def test_a_restarted_clock_is_refused_at_its_row(tmp_path, letter):
         RecordingError, match=r"row 42, column 't': time does not increase .* clock restarts"
     ):
         import_tablet(path, TabletOptions(units_per_mm=100))
+
+
+def _rigid_residual(a, b):
+    """The RMS distance of (N, 2) points `a` from `b` after the best rigid motion."""
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
+    r = u @ vt
+    if np.linalg.det(r) < 0:
+        u[:, -1] *= -1
+        r = u @ vt
+    return float(np.sqrt(np.mean(np.sum(((a - ca) @ r - (b - cb)) ** 2, axis=1))))
+
+
+@pytest.mark.parametrize("radius_m", [0.15, 0.05])
+def test_a_curved_piece_is_written_along_its_surface(tmp_path, letter, radius_m):
+    """On a cylinder, the letter comes back as it was written on the surface (u, v along
+    it, unrolled), and fz along the local normal: not squashed onto a plane."""
+    text, truth = robot_log(
+        letter, np.random.default_rng(5), surface="cylinder", radius_m=radius_m,
+        tilt_deg=15.0, force_noise_n=0.05, wrench_frame="tool",
+    )  # fmt: skip
+    (tmp_path / "rim.csv").write_text(text)
+    got = import_robot(tmp_path / "rim.csv", RobotOptions(wrench_frame="tool"))
+    assert got.report["normal"]["from"].startswith("quadric")
+    t = got.data[:, 0] + truth.t[0]
+    true_fz = np.interp(t, truth.t, truth.fz)
+    pressing = true_fz > 0.25
+    # the letter's own (x, y) at the imported samples: the truth the surface coordinates
+    # must come back to, up to where the frame's origin and x axis lie
+    xy_true = np.stack(
+        [
+            np.interp(t - truth.t[0], letter[:, 0] - letter[0, 0], letter[:, CHANNEL[c]])
+            for c in "xy"
+        ],
+        axis=1,
+    )
+    xy = got.data[:, [CHANNEL["x"], CHANNEL["y"]]]
+    assert _rigid_residual(xy[pressing], xy_true[pressing]) < 3e-4
+    fz = got.data[:, CHANNEL["fz"]]
+    error = fz[pressing] - true_fz[pressing]
+    level = np.median(true_fz[pressing])
+    assert abs(np.mean(error)) / level < 0.02
+    agreement = got.report["normal"]["agreement_deg"]
+    assert agreement["quadric_standard_error"] < 0.5
+    assert agreement["contact_force"] < 5.0  # the friction taken out of the force
+
+
+@pytest.mark.parametrize(
+    "diameter_m, radius_m, method",
+    [(0.15, 0.04, "force"), (0.08, 0.05, "plane fit")],
+)
+def test_wiping_a_rim_takes_its_normals_from_the_force(tmp_path, diameter_m, radius_m, method):
+    """Wiping far around a rim: no quadric describes the piece. Wrapped +-100 deg, the
+    contact points spread in three directions and form no plane, so the mean contact
+    force gives the reference normal ("force"; the plane fit's would be arbitrary); less
+    far, a ring of wiping passes through many quadrics. Either way the normal at each
+    sample is the contact force's with the friction taken out, and fz is the truth's."""
+    rec = wiping_recording(np.random.default_rng(1), diameter_m=diameter_m, force_n=(10.0, 25.0))
+    text, truth = robot_log(
+        rec, np.random.default_rng(2), surface="cylinder", radius_m=radius_m, tilt_deg=25.0,
+        wrench_frame="tool", force_noise_n=0.1,
+    )  # fmt: skip
+    (tmp_path / "rim_00.csv").write_text(text)
+    got = import_robot(tmp_path / "rim_00.csv", RobotOptions(wrench_frame="tool"))
+    assert got.report["surface"]["method"] == method
+    normal = got.report["normal"]
+    assert normal["from"].startswith("contact force with the friction taken out")
+    assert normal["agreement_deg"]["quadric"] > 10.0  # what the quadric would have given
+    assert normal["agreement_deg"]["tool_axis"] < 2.0  # the demonstrator holds it normal
+    fz = got.data[:, CHANNEL["fz"]]
+    true_fz = np.interp(got.data[:, 0] + truth.t[0], truth.t, truth.fz)
+    pressing = true_fz > 1.0
+    assert abs(np.median(fz[pressing] - true_fz[pressing])) < 0.01 * np.median(true_fz[pressing])
+
+
+def test_a_sensor_bias_is_tared_off_the_piece(tmp_path, letter):
+    """A wrist sensor that reads 0.8 N with nothing on the tool: the bias is estimated from
+    the samples off the piece, reported, and taken out of the force."""
+    bias = np.array([0.3, -0.2, 0.7])  # in the sensor's (the tool's) frame
+    text, truth = robot_log(letter, np.random.default_rng(7), tilt_deg=10.0, wrench_frame="tool")
+    lines = text.strip().splitlines()
+    header = lines[0].split(",")
+    rows = np.array([[float(v) for v in r.split(",")] for r in lines[1:]])
+    for k, c in enumerate(("fx", "fy", "fz")):
+        rows[:, header.index(c)] += bias[k]
+    path = tmp_path / "biased.csv"
+    path.write_text(
+        ",".join(header) + "\n" + "\n".join(",".join(f"{v:.7f}" for v in r) for r in rows) + "\n"
+    )
+    got = import_robot(path, RobotOptions(wrench_frame="tool"))
+    tare = got.report["tare"]
+    assert np.allclose(tare["bias_n"], bias, atol=0.02)
+    assert any("bias" in n for n in got.report["notes"])
+    fz = got.data[:, CHANNEL["fz"]]
+    true_fz = np.interp(got.data[:, 0] + truth.t[0], truth.t, truth.fz)
+    pressing = true_fz > 0.25
+    assert abs(np.mean(fz[pressing] - true_fz[pressing])) < 0.02 * np.median(true_fz[pressing])
