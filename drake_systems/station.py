@@ -313,6 +313,12 @@ class FlangeKinematics:
         self._context = self._plant.CreateDefaultContext()
         self._joints = [self._plant.GetJointByName(j, instance) for j in d.joints]
 
+    @property
+    def joints(self) -> tuple[str, ...]:
+        """The arm's chain joints, root to flange: the positions' order where a log
+        gives no names."""
+        return self.description.joints
+
     def summary(self) -> dict:
         """What an import's record says of the kinematics: the arm, its file, root,
         flange and joints."""

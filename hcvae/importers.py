@@ -38,6 +38,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from hcvae.bags import is_bag, read_bag
 from hcvae.ink import is_ink, read_ink
+from hcvae.lerobot import POSE_FORMATS, is_dataset, is_episode, read_episode
 from hcvae.preprocess import CONTACT_THRESHOLD_N, MIN_STROKE_S
 from hcvae.recording import COLUMNS, RecordingError, save_recording
 from hcvae_common.atomic import atomic_write_text
@@ -384,6 +385,10 @@ class RobotOptions:
         joint_topic, tool_pose: instead of `pose_topic`, a bag's joint states
             (sensor_msgs/JointState) and the forward kinematics that gives the tool pose
             in the base frame from them (`hcvae.bags.read_bag`).
+        pose_column, pose_format, joint_column, wrench_column: a LeRobot dataset's
+            columns of the tool pose (in `pose_format`, one of
+            `hcvae.lerobot.POSE_FORMATS`) or the joint positions (with `tool_pose`), and
+            of the wrench (`hcvae.lerobot`).
     """
 
     wrench_frame: str = "base"
@@ -394,12 +399,21 @@ class RobotOptions:
     wrench_topic: str | None = None
     joint_topic: str | None = None
     tool_pose: Callable | None = field(default=None, compare=False, repr=False)
+    pose_column: str | None = None
+    pose_format: str = "xyz-quat-wxyz"
+    joint_column: str | None = None
+    wrench_column: str | None = None
 
     def __post_init__(self):
-        if self.joint_topic is not None and self.pose_topic is not None:
-            raise ValueError("give the tool pose's topic or the joint states' topic, not both")
-        if self.joint_topic is not None and self.tool_pose is None:
-            raise ValueError("joint states need the arm's kinematics (--arm URDF --flange LINK)")
+        for pose, joints in (("topic", "topic"), ("column", "column")):
+            if getattr(self, f"joint_{joints}") and getattr(self, f"pose_{pose}"):
+                raise ValueError(f"give the tool pose's {pose} or the joints' {joints}, not both")
+        if (self.joint_topic or self.joint_column) and self.tool_pose is None:
+            raise ValueError("joint positions need the arm's model: --arm URDF [--flange LINK]")
+        if self.pose_format not in POSE_FORMATS:
+            raise ValueError(
+                f"unknown pose format {self.pose_format!r}; available: {', '.join(POSE_FORMATS)}"
+            )
         if self.wrench_frame not in ("base", "tool"):
             raise ValueError(f"unknown wrench frame {self.wrench_frame!r}; available: base, tool")
         if self.force_on not in ("tool", "surface"):
@@ -588,6 +602,21 @@ def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions
             joint_topic=options.joint_topic,
             tool_pose=options.tool_pose,
         )
+    elif is_episode(path):
+        if not ((options.pose_column or options.joint_column) and options.wrench_column):
+            raise RecordingError(
+                f"{path}: a LeRobot dataset needs --pose-column (or --joint-column) and "
+                "--wrench-column"
+            )
+        raw, frames = read_episode(
+            path,
+            wrench_column=options.wrench_column,
+            pose_column=options.pose_column,
+            pose_format=options.pose_format,
+            joint_column=options.joint_column,
+            tool_pose=options.tool_pose,
+        )
+        numbers = frames + 1  # a frame is named by its frame_index, from 1 as rows are
     else:
         raw, numbers = read_columns(path, ROBOT_COLUMNS)
     col = {c: i for i, c in enumerate(ROBOT_COLUMNS)}
@@ -973,12 +1002,18 @@ def read_import_record(folder: str | os.PathLike) -> dict:
 
 def input_files(inputs: Sequence[str | os.PathLike]) -> list[Path]:
     """The files named: a CSV, an ink file (InkML, SVC), a ROS bag (a ROS 2 bag's folder,
-    a ``.bag`` or ``.mcap``), a folder standing for its CSV and ink files."""
+    a ``.bag`` or ``.mcap``), a LeRobot dataset's folder standing for its episodes (or
+    one of them, ``DATASET/episode_000003``), a folder standing for its CSV and ink
+    files."""
+    from hcvae.lerobot import episodes
+
     files: list[Path] = []
     for item in inputs:
         p = Path(item)
-        if is_bag(p):
+        if is_bag(p) or is_episode(p):
             files.append(p)
+        elif is_dataset(p):
+            files += episodes(p)
         elif p.is_dir():
             found = sorted(f for s in ("*.csv", "*.inkml", "*.svc") for f in p.glob(s))
             if not found:

@@ -103,6 +103,29 @@ def main(argv: list[str] | None = None) -> int:
         help="a ROS bag's tool pose topic (geometry_msgs/PoseStamped, base frame)",
     )
     robot.add_argument(
+        "--pose-column",
+        default=None,
+        help="a LeRobot dataset's tool pose column, FEATURE or FEATURE[A:B] (base frame)",
+    )
+    robot.add_argument(
+        "--pose-format",
+        default="xyz-quat-wxyz",
+        help="its values: xyz-quat-wxyz, xyz-quat-xyzw, xyz-rotvec or xyz-rpy (default "
+        "xyz-quat-wxyz)",
+    )
+    robot.add_argument(
+        "--joint-column",
+        default=None,
+        help="instead of --pose-column: a LeRobot dataset's joint positions [rad], the tool "
+        "pose by forward kinematics of --arm (joints named as meta/info.json names them, "
+        "else in the arm's order)",
+    )
+    robot.add_argument(
+        "--wrench-column",
+        default=None,
+        help="a LeRobot dataset's wrench column: fx, fy, fz [, tx, ty, tz]",
+    )
+    robot.add_argument(
         "--joint-topic",
         default=None,
         help="instead of --pose-topic: a ROS bag's joint states (sensor_msgs/JointState), "
@@ -143,14 +166,18 @@ def run(args: argparse.Namespace) -> int:
         shared = False
     else:
         tool_pose = None
-        if args.joint_topic is not None:
+        joints = args.joint_topic or args.joint_column
+        if joints is not None:
+            flag = "--joint-topic" if args.joint_topic else "--joint-column"
             if args.arm is None:
-                raise ValueError("--joint-topic needs the arm's model: --arm URDF [--flange LINK]")
+                raise ValueError(f"{flag} needs the arm's model: --arm URDF [--flange LINK]")
             from drake_systems.station import FlangeKinematics
 
             tool_pose = FlangeKinematics(args.arm, args.flange)
         elif args.arm is not None or args.flange is not None:
-            raise ValueError("--arm and --flange give the tool pose of --joint-topic")
+            raise ValueError(
+                "--arm and --flange give the tool pose of --joint-topic or --joint-column"
+            )
         options = RobotOptions(
             wrench_frame=args.wrench_frame,
             force_on=args.force_on,
@@ -159,6 +186,10 @@ def run(args: argparse.Namespace) -> int:
             wrench_topic=args.wrench_topic,
             joint_topic=args.joint_topic,
             tool_pose=tool_pose,
+            pose_column=args.pose_column,
+            pose_format=args.pose_format,
+            joint_column=args.joint_column,
+            wrench_column=args.wrench_column,
             period_ms=args.period_ms,
         )
         shared = args.shared_surface
