@@ -24,6 +24,7 @@ from hcvae.recording import RecordingError
 POSE_TYPES = ("geometry_msgs/msg/PoseStamped",)
 WRENCH_TYPES = ("geometry_msgs/msg/WrenchStamped",)
 JOINT_TYPES = ("sensor_msgs/msg/JointState",)
+TF_STATIC = "/tf_static"
 
 
 def is_bag(path: str | os.PathLike) -> bool:
@@ -39,16 +40,25 @@ def read_bag(
     pose_topic: str | None = None,
     joint_topic: str | None = None,
     tool_pose=None,
+    wrench_frame: str | None = None,
+    tool_frame: str | None = None,
 ):
     """The robot log of a bag: (t [s], (T, 14) rows of `ROBOT_COLUMNS`, the wrench
-    messages' indices) at the wrench's stamps within the pose stream.
+    messages' indices, the frames) at the wrench's stamps within the pose stream.
 
     The tool pose comes from `pose_topic`, or from `joint_topic`'s joint states through
     `tool_pose` (joint names, (K, n) positions) -> (K, 7) rows of x, y, z, qw, qx, qy, qz.
 
+    With `wrench_frame` "header", the wrench's frame is its messages' ``frame_id``
+    (`wrench_frame_from_headers`): the pose's frame (the base), the tool's, or a frame
+    ``/tf_static`` fixes on the tool, the wrench then turned into the tool's frame. The
+    frames dict says what was found: the pose's and the wrench's frame ids, and the
+    wrench's frame as the importer takes it ("base" or "tool").
+
     Raises:
         RecordingError: an unreadable bag, a topic missing or of another type, a stream
-            too short, naming the bag and the topic.
+            too short, a wrench frame the headers and ``/tf_static`` do not place,
+            naming the bag and the topic.
     """
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
@@ -68,9 +78,84 @@ def read_bag(
             # stored x, y, z, w, the row has w first
             poses = _stream(reader, path, pose_topic, POSE_TYPES, _pose_row, (0, 1, 2, 6, 3, 4, 5))
         wrenches = _stream(reader, path, wrench_topic, WRENCH_TYPES, _wrench_row, tuple(range(6)))
+        frames = {}
+        if wrench_frame == "header":
+            frames = wrench_frame_from_headers(
+                reader, path, pose_topic if joint_topic is None else None, wrench_topic, tool_frame
+            )
     finally:
         reader.close()
-    return synchronised(path, poses, wrenches, pose_topic=pose_topic, wrench_topic=wrench_topic)
+    rotation = frames.pop("rotation", None)
+    if rotation is not None:  # the wrench's frame fixed on the tool: into the tool's
+        wrenches = np.c_[
+            wrenches[:, :1], wrenches[:, 1:4] @ rotation.T, wrenches[:, 4:7] @ rotation.T
+        ]
+    t, rows, numbers = synchronised(
+        path, poses, wrenches, pose_topic=pose_topic, wrench_topic=wrench_topic
+    )
+    return t, rows, numbers, frames
+
+
+def _first_frame_id(reader, topic: str) -> str:
+    connections = [c for c in reader.connections if c.topic == topic]
+    for connection, _, raw in reader.messages(connections=connections):
+        return reader.deserialize(raw, connection.msgtype).header.frame_id
+    return ""
+
+
+def _static_transforms(reader) -> dict[tuple[str, str], np.ndarray]:
+    """``/tf_static``'s rotations R_parent_child (3, 3), by (parent, child)."""
+    from scipy.spatial.transform import Rotation
+
+    out = {}
+    connections = [c for c in reader.connections if c.topic == TF_STATIC]
+    for connection, _, raw in reader.messages(connections=connections):
+        for tf in reader.deserialize(raw, connection.msgtype).transforms:
+            q = tf.transform.rotation
+            out[(tf.header.frame_id, tf.child_frame_id)] = Rotation.from_quat(
+                [q.x, q.y, q.z, q.w]
+            ).as_matrix()
+    return out
+
+
+def wrench_frame_from_headers(
+    reader, path: Path, pose_topic: str | None, wrench_topic: str, tool_frame: str | None
+) -> dict:
+    """Where a bag's wrench is expressed, from its header's ``frame_id``: the pose's own
+    frame (the base; joint states name none, so only a given `tool_frame` or
+    ``/tf_static`` places it there), the `tool_frame`, or a frame ``/tf_static`` fixes on
+    the tool (its parent there, or `tool_frame`), whose rotation turns the wrench into the
+    tool's frame."""
+    wrench_id = _first_frame_id(reader, wrench_topic)
+    pose_id = _first_frame_id(reader, pose_topic) if pose_topic else None
+    found = {"pose_frame_id": pose_id, "wrench_frame_id": wrench_id}
+    if not wrench_id:
+        raise RecordingError(
+            f"{path}: topic {wrench_topic}'s header names no frame: give --wrench-frame base or tool"
+        )
+    if pose_id is not None and wrench_id == pose_id:
+        return {**found, "wrench_frame": "base"}
+    if tool_frame is not None and wrench_id == tool_frame:
+        return {**found, "wrench_frame": "tool", "tool_frame_id": tool_frame}
+    static = _static_transforms(reader)
+    parents = [(p, R) for (p, c), R in static.items() if c == wrench_id]
+    if tool_frame is not None:
+        parents = [(p, R) for p, R in parents if p == tool_frame]
+    if len(parents) != 1:
+        where = f" under {tool_frame}" if tool_frame else ""
+        known = ", ".join(f"{p}->{c}" for p, c in static) or "none"
+        raise RecordingError(
+            f"{path}: the wrench's frame {wrench_id} is not the pose's ({pose_id}) and "
+            f"{TF_STATIC} places it{where} in {len(parents)} ways (its transforms: {known}); "
+            "give --tool-frame or --wrench-frame base|tool"
+        )
+    parent, R_tool_wrench = parents[0]
+    return {
+        **found,
+        "wrench_frame": "tool",
+        "tool_frame_id": parent,
+        "rotation": R_tool_wrench,
+    }
 
 
 def _joint_poses(reader, path: Path, topic: str, tool_pose) -> np.ndarray:

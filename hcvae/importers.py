@@ -47,6 +47,7 @@ from hcvae_common.runs import true_runs
 IMPORT_RECORD = "import.json"
 SOURCES = ("tablet", "robot")
 TABLET_COLUMNS = ("t", "x", "y", "p")
+WRENCH_FRAMES = ("base", "tool", "header")  # header: a bag's own (`hcvae.bags`)
 ROBOT_COLUMNS = ("t", "x", "y", "z", "qw", "qx", "qy", "qz", "fx", "fy", "fz", "tx", "ty", "tz")
 TIME_UNITS = {"ms": 1e-3, "s": 1.0}
 QUATERNION_TOLERANCE = 1e-2  # |‖q‖ - 1| beyond this is not a rotation, but a bad column
@@ -373,7 +374,11 @@ class RobotOptions:
     """How to read a robot's log of kinesthetic teaching.
 
     Args:
-        wrench_frame: "base" or "tool": the frame the log's wrench is expressed in.
+        wrench_frame: "base" or "tool": the frame the log's wrench is expressed in; for a
+            bag also "header": its messages' frame_id, placed by the pose's frame and
+            ``/tf_static`` (`hcvae.bags.wrench_frame_from_headers`).
+        tool_frame: a bag's tool frame, where ``/tf_static`` places the wrench's frame
+            in more than one way.
         force_on: "tool" (the force the surface applies on the tool, the default) or
             "surface" (the force the tool applies on the surface).
         surface_normal: the surface's normal in the base frame, pointing out of the
@@ -392,6 +397,7 @@ class RobotOptions:
     """
 
     wrench_frame: str = "base"
+    tool_frame: str | None = None
     force_on: str = "tool"
     surface_normal: tuple[float, float, float] | None = None
     period_ms: float | None = None
@@ -414,8 +420,10 @@ class RobotOptions:
             raise ValueError(
                 f"unknown pose format {self.pose_format!r}; available: {', '.join(POSE_FORMATS)}"
             )
-        if self.wrench_frame not in ("base", "tool"):
-            raise ValueError(f"unknown wrench frame {self.wrench_frame!r}; available: base, tool")
+        if self.wrench_frame not in WRENCH_FRAMES:
+            raise ValueError(
+                f"unknown wrench frame {self.wrench_frame!r}; available: {', '.join(WRENCH_FRAMES)}"
+            )
         if self.force_on not in ("tool", "surface"):
             raise ValueError(f"unknown --force-on {self.force_on!r}; available: tool, surface")
         if self.surface_normal is not None:
@@ -582,6 +590,7 @@ class RobotSamples:
     threshold: float
     clock: dict = field(default_factory=dict)  # what `_clean_clock` repaired
     tare: dict | None = None  # the sensor's bias, estimated off the piece (`read_robot_log`)
+    frames: dict = field(default_factory=dict)  # a bag's frames, as its headers give them
 
 
 def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions()) -> RobotSamples:
@@ -595,13 +604,16 @@ def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions
             raise RecordingError(
                 f"{path}: a bag needs --pose-topic (or --joint-topic) and --wrench-topic"
             )
-        _, raw, numbers = read_bag(
+        _, raw, numbers, frames = read_bag(
             path,
             pose_topic=options.pose_topic,
             wrench_topic=options.wrench_topic,
             joint_topic=options.joint_topic,
             tool_pose=options.tool_pose,
+            wrench_frame=options.wrench_frame,
+            tool_frame=options.tool_frame,
         )
+        wrench_frame = frames.get("wrench_frame", options.wrench_frame)
     elif is_episode(path):
         if not ((options.pose_column or options.joint_column) and options.wrench_column):
             raise RecordingError(
@@ -617,8 +629,12 @@ def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions
             tool_pose=options.tool_pose,
         )
         numbers = frames + 1  # a frame is named by its frame_index, from 1 as rows are
+        frames, wrench_frame = {}, options.wrench_frame
     else:
         raw, numbers = read_columns(path, ROBOT_COLUMNS)
+        frames, wrench_frame = {}, options.wrench_frame
+    if wrench_frame == "header":
+        raise RecordingError(f"{path}: --wrench-frame header is a ROS bag's; give base or tool")
     col = {c: i for i, c in enumerate(ROBOT_COLUMNS)}
     t = raw[:, col["t"]]
     t, raw, numbers, period, repaired = _clean_clock(path, t, raw, numbers, "t")
@@ -635,7 +651,7 @@ def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions
         )
     R_BT = Rotation.from_quat(q[:, [1, 2, 3, 0]] / norms[:, None])  # scipy: scalar last
     f = raw[:, [col["fx"], col["fy"], col["fz"]]]
-    f_B = R_BT.apply(f) if options.wrench_frame == "tool" else f
+    f_B = R_BT.apply(f) if wrench_frame == "tool" else f
     f_tool = f_B if options.force_on == "tool" else -f_B
     # the sensor's bias (its reading with nothing touching the tool), a constant in its own
     # frame: the median of the samples clearly off the piece, taken out
@@ -674,6 +690,7 @@ def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions
         threshold=threshold,
         clock=repaired,
         tare=tare,
+        frames=frames,
     )
 
 
@@ -807,6 +824,7 @@ def robot_recording(
         "surface": fit.to_dict(),
         "normal": local.report() if local is not None else {"from": _normal_evidence(fit)},
         "tare": samples.tare,
+        "frames": samples.frames,
         "clock": samples.clock,
         "notes": notes + _clock_notes(samples.clock),
     }

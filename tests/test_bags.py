@@ -262,3 +262,89 @@ def test_joint_states_through_the_cli(tmp_path, joint_rows, capsys):
                  "--arm", "arm6", "--out", str(tmp_path / "y"), "--strict"])  # fmt: skip
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "also needs joint6" in err[0], err
+
+
+def _write_framed_bag(path, rows, ns, *, wrench_id, R_TS=None, static=()):
+    """Poses in "base"; the wrench in `wrench_id`: the tool's wrench turned by R_TS
+    (the sensor's frame in the tool's) where given; /tf_static's transforms `static`."""
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_typestore
+    from scipy.spatial.transform import Rotation
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    T = store.types
+    Vector3, Quat = T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Quaternion"]
+    with Writer(path, version=8) as writer:
+        pc = writer.add_connection(POSE, "geometry_msgs/msg/PoseStamped", typestore=store)
+        wc = writer.add_connection(WRENCH, "geometry_msgs/msg/WrenchStamped", typestore=store)
+        sc = writer.add_connection("/tf_static", "tf2_msgs/msg/TFMessage", typestore=store)
+        transforms = []
+        for parent, child, R in static:
+            q = Rotation.from_matrix(R).as_quat()
+            transforms.append(
+                T["geometry_msgs/msg/TransformStamped"](
+                    header=T["std_msgs/msg/Header"](
+                        stamp=T["builtin_interfaces/msg/Time"](sec=0, nanosec=0), frame_id=parent
+                    ),
+                    child_frame_id=child,
+                    transform=T["geometry_msgs/msg/Transform"](
+                        translation=Vector3(x=0.0, y=0.0, z=0.05),
+                        rotation=Quat(x=q[0], y=q[1], z=q[2], w=q[3]),
+                    ),
+                )
+            )
+        message = T["tf2_msgs/msg/TFMessage"](transforms=transforms)
+        writer.write(sc, int(ns[0]), store.serialize_cdr(message, "tf2_msgs/msg/TFMessage"))
+        for t, pose, wrench in _messages(store, rows, ns):
+            wrench.header.frame_id = wrench_id
+            if R_TS is not None:
+                w = wrench.wrench
+                f = R_TS.T @ [w.force.x, w.force.y, w.force.z]
+                m = R_TS.T @ [w.torque.x, w.torque.y, w.torque.z]
+                w.force, w.torque = Vector3(x=f[0], y=f[1], z=f[2]), Vector3(x=m[0], y=m[1], z=m[2])
+            writer.write(pc, t, store.serialize_cdr(pose, "geometry_msgs/msg/PoseStamped"))
+            writer.write(wc, t, store.serialize_cdr(wrench, "geometry_msgs/msg/WrenchStamped"))
+    return path
+
+
+def test_the_wrench_frame_from_the_headers_and_tf_static(tmp_path):
+    """--wrench-frame header: a wrench in the pose's frame is the base's; one in a
+    sensor frame that /tf_static fixes on the tool is turned into the tool's. Each gives
+    the recording its CSV gives in that frame; a frame nothing places is one line."""
+    from scipy.spatial.transform import Rotation
+
+    rec = touch_recording(TOUCH_STYLES["grinding-short"], 0.0, np.random.default_rng(4))
+    results = {}
+    for frame in ("base", "tool"):
+        text, _ = robot_log(rec, np.random.default_rng(5), tilt_deg=10.0, wrench_frame=frame)
+        rows = np.loadtxt(text.splitlines()[1:], delimiter=",")
+        ns = np.round(rows[:, 0] * 1e9).astype(np.int64)
+        rows[:, 0] = ns // 10**9 + 1e-9 * (ns % 10**9)
+        _write_csv(tmp_path / f"{frame}.csv", rows)
+        results[frame] = import_files(
+            "robot", [tmp_path / f"{frame}.csv"], tmp_path / f"csv_{frame}",
+            RobotOptions(wrench_frame=frame),
+        )  # fmt: skip
+        R_TS = Rotation.from_euler("xyz", [0.3, -0.2, 1.1]).as_matrix()
+        bag = _write_framed_bag(
+            tmp_path / f"bag_{frame}", rows, ns,
+            wrench_id="base" if frame == "base" else "ft_sensor",
+            R_TS=None if frame == "base" else R_TS,
+            static=[] if frame == "base" else [("tool0", "ft_sensor", R_TS), ("base", "camera", np.eye(3))],
+        )  # fmt: skip
+        options = RobotOptions(wrench_frame="header", pose_topic=POSE, wrench_topic=WRENCH)
+        got = import_files("robot", [bag], tmp_path / f"b_{frame}", options)
+        np.testing.assert_allclose(
+            np.loadtxt(got.files[0], delimiter=",", skiprows=1),
+            np.loadtxt(results[frame].files[0], delimiter=",", skiprows=1),
+            rtol=0, atol=1e-9,
+        )  # fmt: skip
+        frames = next(iter(got.reports.values()))["frames"]
+        assert frames["wrench_frame"] == frame
+        if frame == "tool":
+            assert frames["tool_frame_id"] == "tool0" and frames["wrench_frame_id"] == "ft_sensor"
+    # a sensor frame /tf_static does not place
+    bag = _write_framed_bag(tmp_path / "lost", rows, ns, wrench_id="ft_sensor", static=[])
+    options = RobotOptions(wrench_frame="header", pose_topic=POSE, wrench_topic=WRENCH)
+    with pytest.raises(RecordingError, match="the wrench's frame ft_sensor is not the pose's"):
+        import_files("robot", [bag], tmp_path / "o", options, strict=True)

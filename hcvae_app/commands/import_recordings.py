@@ -80,7 +80,19 @@ def main(argv: list[str] | None = None) -> int:
     )
     tablet.add_argument("--flip-y", action="store_true", help="the device's y points down")
     robot = sub.add_parser("robot", parents=[common], help="a robot's kinesthetic-teaching log")
-    robot.add_argument("--wrench-frame", default="base", choices=("base", "tool"))
+    robot.add_argument(
+        "--wrench-frame",
+        default="base",
+        choices=("base", "tool", "header"),
+        help="the frame the wrench is expressed in; header (a ROS bag): its messages' "
+        "frame_id, the pose's frame or one /tf_static fixes on the tool",
+    )
+    robot.add_argument(
+        "--tool-frame",
+        default=None,
+        help="with --wrench-frame header: the tool's frame, where /tf_static places the "
+        "wrench's frame in more than one way",
+    )
     robot.add_argument(
         "--force-on",
         default="tool",
@@ -180,6 +192,7 @@ def run(args: argparse.Namespace) -> int:
             )
         options = RobotOptions(
             wrench_frame=args.wrench_frame,
+            tool_frame=args.tool_frame,
             force_on=args.force_on,
             surface_normal=_normal(args.surface_normal) if args.surface_normal else None,
             pose_topic=args.pose_topic,
