@@ -8,6 +8,11 @@ report on real handwriting, and the real-data case refused or drawn.
   (--shared-surface). Target: normal within 1 deg, fz within 2 %.
 - a cylinder of radius 150 mm: the residual and the radius the fit reports (clean and
   with 1 mm noise). Target: reported.
+- curved pieces written along their surface: letters on cylinders of 150 and 50 mm and
+  wiping around a 40 mm rim (pressed all over), each file alone, at 0, 0.1 and 1 mm tip
+  noise: where the normals came from, fz's mean error against the true force along the
+  local normal, and (letters) the drawn (u, v)'s RMS distance from the letter as
+  written, after the best rigid fit. Target: fz within 2 %.
 - importing 10 files of 5000 rows, tablet and robot: wall time, and as a ratio to
   np.loadtxt reading the same files (a parse-only reference, in the same run). Target:
   under 2 s.
@@ -387,28 +392,102 @@ def real_data_case(tmp: Path) -> dict:
     return out
 
 
+def _rigid_rms(a: np.ndarray, b: np.ndarray) -> float:
+    """RMS distance of (N, 2) `a` from `b` after the best rigid motion (Kabsch)."""
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
+    d = np.diag([1.0, np.sign(np.linalg.det(u @ vt))])
+    r = u @ d @ vt
+    return float(np.sqrt(np.mean(np.sum(((a - ca) @ r - (b - cb)) ** 2, axis=1))))
+
+
+def curved(tmp: Path) -> dict:
+    """Curved pieces, each file alone: the normals' evidence, fz's error along the local
+    normal, and the letters' (u, v) against the letter as written."""
+    from hcvae.device_logs import wiping_recording
+    from hcvae.recording import CHANNEL
+
+    rows = []
+    cases = [("letter", c, r) for r in (0.15, 0.05) for c in ("A", "E", "M", "W")]
+    cases += [("wiping", f"rim{k}", 0.04) for k in range(3)]
+    for noise in (0.0, 1e-4, 1e-3):
+        for i, (kind, name, radius) in enumerate(cases):
+            rng = np.random.default_rng([11, i])
+            if kind == "letter":
+                rec = letter_recording(name, rng)
+            else:
+                rec = wiping_recording(rng, diameter_m=0.15, force_n=(10.0, 25.0))
+            text, truth = robot_log(
+                rec, rng, surface="cylinder", radius_m=radius, tilt_deg=15.0,
+                wrench_frame="tool", position_noise_m=noise, force_noise_n=0.05,
+            )  # fmt: skip
+            path = tmp / f"curved_{name}.csv"
+            path.write_text(text)
+            got = import_robot(path, RobotOptions(wrench_frame="tool"))
+            t = got.data[:, 0] + truth.t[0]
+            true_fz = np.interp(t, truth.t, truth.fz)
+            pressing = true_fz > (0.25 if kind == "letter" else 1.0)
+            fz = got.data[:, CHANNEL["fz"]]
+            row = {
+                "kind": kind,
+                "name": name,
+                "radius_mm": radius * 1e3,
+                "noise_mm": noise * 1e3,
+                "normal_from": got.report["normal"]["from"],
+                "fz_error": float(np.mean(fz[pressing] - true_fz[pressing]))
+                / float(np.median(true_fz[pressing])),
+            }
+            if kind == "letter":
+                xy_true = np.stack(
+                    [
+                        np.interp(t - truth.t[0], rec[:, 0] - rec[0, 0], rec[:, CHANNEL[c]])
+                        for c in "xy"
+                    ],
+                    axis=1,
+                )
+                xy = got.data[:, [CHANNEL["x"], CHANNEL["y"]]]
+                row["uv_rms_mm"] = _rigid_rms(xy[pressing], xy_true[pressing]) * 1e3
+            rows.append(row)
+    return {
+        "worst_fz_error": max(abs(r["fz_error"]) for r in rows),
+        "worst_uv_rms_mm": max(r.get("uv_rms_mm", 0.0) for r in rows),
+        "rows": rows,
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("bench/results/import.json"))
+    parser.add_argument("--only", default=None, help="run these sections (comma-separated), "
+                        "keeping the others' figures from --out")  # fmt: skip
     args = parser.parse_args()
-    result = {
-        "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "machine": machine_description(),
-    }
+    only = None if args.only is None else set(args.only.split(","))
+    result = json.loads(args.out.read_text()) if only and args.out.is_file() else {}
+    result.update(
+        date=datetime.now(UTC).isoformat(timespec="seconds"), machine=machine_description()
+    )
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         for name, fn in (
             ("tilted_plane", tilted_plane),
             ("cylinder", cylinder),
+            ("curved", curved),
             ("speed", speed),
             ("bag", bag),
             ("lasa", lasa),
             ("real_data_case", real_data_case),
         ):
+            if only is not None and name not in only:
+                continue
             t0 = time.perf_counter()
             result[name] = fn(tmp)
             print(f"{name}: {time.perf_counter() - t0:.1f} s", flush=True)
     atomic_write_text(args.out, json.dumps(result, indent=2) + "\n")
+    if any(k not in result for k in ("tilted_plane", "speed", "bag", "real_data_case", "curved")):
+        print(f"-> {args.out}")
+        return
+    c = result["curved"]
+    print(f"curved: fz worst {c['worst_fz_error']:.2%}, (u, v) worst {c['worst_uv_rms_mm']:.2f} mm")
     tp, sp = result["tilted_plane"], result["speed"]
     print(
         f"tilted 20 deg, 1 mm noise: letters worst {tp['letters']['worst_angle_deg']:.2f} deg, "

@@ -64,13 +64,14 @@ CURVED_F = 10.0
 # the reference normal instead of the plane fit's, which is arbitrary there
 NOT_A_PLANE = 0.5
 FORCE_SMOOTHING_S = 0.05  # the contact force's moving average, as a normal's evidence
-# On a curved piece the quadric's normals are used where the contact points fix them
-# within this (their median standard error) ...
-QUADRIC_NORMAL_DEG = 2.0
 MIN_SLIDING_M_S = 1e-3  # slower, the tool is not sliding: no friction is taken out
 VELOCITY_SMOOTHING_S = 0.1  # the tip's velocity's moving average, for the friction's direction
-# ... and where they agree with the contact force's (its friction taken out) this well
+# On a curved piece the quadric's normals are used where they agree with the contact
+# force's (its friction taken out) this well, or within this many times the force
+# normals' own scatter about their average over FORCE_SCATTER_S
 QUADRIC_AGREES_DEG = 10.0
+QUADRIC_AGREES_SCATTER = 2.0
+FORCE_SCATTER_S = 0.25
 # The sensor's bias is estimated from this many samples off the piece at least, found by
 # their force, or (a bias hiding them) by the tool this far above the pressing samples
 MIN_TARE_SAMPLES = 10
@@ -766,7 +767,6 @@ def robot_recording(
     local = None
     if fit.looks_curved and fit.method != "given":
         local = local_surface(samples, fit, p_W, f_W, R_WT)
-    if local is not None:
         p_W, f_W, R_WT = local.p, local.f, local.R_LT
     t = samples.t
     period = options.period_ms * 1e-3 if options.period_ms else samples.period
@@ -778,10 +778,8 @@ def robot_recording(
         notes.append(
             f"the work piece looks curved: the contact points are {fit.rms_m * 1e3:.2f} mm RMS "
             f"from the plane, {fit.quadric_rms_m * 1e3:.2f} mm from a curved surface of radius "
-            f"about {fit.radius_m * 1e3:.0f} mm; positions and fz are written in the "
-            f"{'given ' if fit.method == 'given' else ''}plane's frame, which is only an "
-            "approximation there"
-            + ("" if fit.method == "given" else " (the contact points do not fix its normals)")
+            f"about {fit.radius_m * 1e3:.0f} mm; positions and fz are written in the given "
+            "plane's frame, which is only an approximation there"
         )
     elif local is not None:
         notes.append(
@@ -914,22 +912,20 @@ def force_normals(samples: RobotSamples, p_W: np.ndarray, f_W: np.ndarray) -> np
     return normal[on[np.clip(np.searchsorted(on, np.arange(len(normal))), 0, len(on) - 1)]]
 
 
-def local_surface(samples: RobotSamples, fit: SurfaceFit, p_W, f_W, R_WT) -> LocalSurface | None:
+def local_surface(samples: RobotSamples, fit: SurfaceFit, p_W, f_W, R_WT) -> LocalSurface:
     """The samples (in W: positions `p_W`, forces on the tool `f_W`, orientations
     `R_WT`) in the local surface frame at each sample, on a piece the quadric of `fit`
     describes better than its plane (`SurfaceFit.looks_curved`).
 
     The normal at each sample, from the evidence that holds:
-    - the fitted quadric's at its (u, v), where the contact points fix it (the median
-      standard error of its normals within `QUADRIC_NORMAL_DEG`) and it agrees with the
-      contact force's direction with the friction taken out (`force_normals`) within
-      `QUADRIC_AGREES_DEG`;
-    - that force's direction where the quadric disagrees: no quadric describes the
-      piece (a rim wrapped far around), or the contact points leave it free (a ring of
-      wiping passes through many quadrics);
-    - None, the caller keeping the plane, where the contact points do not fix the
-      quadric's normals (noisy positions along a few strokes leave its slope across them
-      free; the friction's direction is as noisy there) but form a plane.
+    - the fitted quadric's at its (u, v), where it agrees with the contact force's
+      direction with the friction taken out (`force_normals`): their median angle within
+      `QUADRIC_AGREES_DEG`, or within `QUADRIC_AGREES_SCATTER` times the force normals'
+      own scatter (about their average over `FORCE_SCATTER_S`), which noisy positions
+      make wide through the velocity;
+    - that force's direction where the quadric disagrees beyond that: no quadric
+      describes the piece (a rim wrapped far around), or the contact points leave it
+      free (a ring of wiping passes through many quadrics).
 
     On the quadric, each sample is moved onto it along the normal, so that a lifted
     tool's travel is not stretched by its height, and the height is the distance from
@@ -940,26 +936,22 @@ def local_surface(samples: RobotSamples, fit: SurfaceFit, p_W, f_W, R_WT) -> Loc
     quadric's, the force's, the tool's axis)."""
     contact = samples.contact
     spread = float(np.median(_quadric_normal_spread_deg(fit, p_W[contact])))
-    if spread > QUADRIC_NORMAL_DEG and fit.method != "force":
-        return None
     u, v, w = p_W.T
     a, b, c, d, e, f0 = fit.quadric
     quadric = np.c_[-(2 * a * u + b * v + d), -(b * u + 2 * c * v + e), np.ones_like(u)]
     quadric /= np.linalg.norm(quadric, axis=1, keepdims=True)
     force = force_normals(samples, p_W, f_W)
     apart = float(np.median(_angles_deg(quadric[contact], force[contact])))
-    if spread <= QUADRIC_NORMAL_DEG and apart <= QUADRIC_AGREES_DEG:
+    own = _smoothed(force, samples.period, FORCE_SCATTER_S)
+    scatter = float(np.median(_angles_deg(force[contact], own[contact])))
+    if apart <= max(QUADRIC_AGREES_DEG, QUADRIC_AGREES_SCATTER * scatter):
         n = quadric
         height = (w - (a * u * u + b * u * v + c * v * v + d * u + e * v + f0)) * n[:, 2]
         on_surface = p_W - height[:, None] * n
         normal_from = f"quadric fitted to the contact points ({fit.quadric_rms_m * 1e3:.2f} mm RMS)"
     else:
         n, height, on_surface = force, w, p_W
-        why = (
-            f"the contact points fix the quadric's normals only to {spread:.1f} deg"
-            if spread > QUADRIC_NORMAL_DEG
-            else f"the quadric's normals are {apart:.0f} deg from it: no quadric describes the piece"
-        )
+        why = f"the quadric's normals are {apart:.0f} deg from it: no quadric describes the piece"
         normal_from = f"contact force with the friction taken out ({why})"
     t1 = np.array([1.0, 0.0, 0.0]) - n[:, 0:1] * n  # W's x on the tangent plane
     t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
@@ -976,6 +968,7 @@ def local_surface(samples: RobotSamples, fit: SurfaceFit, p_W, f_W, R_WT) -> Loc
     axis = R_WT.apply([0.0, 0.0, 1.0])[contact]
     agreement = {
         "quadric_standard_error": spread,
+        "force_scatter": scatter,
         "quadric": float(np.median(_angles_deg(n[contact], quadric[contact]))),
         "contact_force": float(np.median(_angles_deg(n[contact], force[contact]))),
         "tool_axis": float(
