@@ -274,7 +274,7 @@ def synchronised(path, poses: np.ndarray, wrenches: np.ndarray, *, pose_topic, w
         if back.size:
             k = int(back[0]) + 1
             raise RecordingError(
-                f"{path}: topic {name}, message {k}: the header stamp runs backwards "
+                f"{path}: topic {name}, message {k + 1}: the header stamp runs backwards "
                 f"({stream[k - 1, 0]:.6f} then {stream[k, 0]:.6f} s)"
             )
     t_pose = poses[:, 0]
@@ -285,19 +285,25 @@ def synchronised(path, poses: np.ndarray, wrenches: np.ndarray, *, pose_topic, w
             f"({wrenches[0, 0]:.3f}-{wrenches[-1, 0]:.3f} against {t_pose[0]:.3f}-{t_pose[-1]:.3f} s)"
         )
     t = wrenches[inside, 0]
-    position = np.stack([np.interp(t, t_pose, poses[:, c]) for c in (1, 2, 3)], axis=1)
-    # slerp wants distinct key times: a repeated pose stamp keeps its first message
-    keys = np.r_[True, np.diff(t_pose) > 0]
-    q = poses[keys][:, 4:8]
-    norms = np.linalg.norm(q, axis=1)
+    norms = np.linalg.norm(poses[:, 4:8], axis=1)
     if np.any(np.abs(norms - 1.0) > 1e-2):
         k = int(np.argmax(np.abs(norms - 1.0) > 1e-2))
         raise RecordingError(
-            f"{path}: topic {pose_topic}, message {k}: the orientation has norm {norms[k]:.4g}, "
+            f"{path}: topic {pose_topic}, message {k + 1}: the orientation has norm {norms[k]:.4g}, "
             "not 1"
         )
+    # poses that share a stamp merged into their mean, as the importer merges a log's rows
+    # that share a time (`hcvae.importers._clean_clock`): slerp and interp want distinct
+    # key times
+    groups = np.cumsum(np.r_[1, np.diff(t_pose) > 0]) - 1
+    counts = np.bincount(groups)
+    poses = np.stack([np.bincount(groups, weights=c) / counts for c in poses.T], axis=1)
+    t_pose = poses[:, 0]
+    position = np.stack([np.interp(t, t_pose, poses[:, c]) for c in (1, 2, 3)], axis=1)
+    q = poses[:, 4:8]
+    norms = np.linalg.norm(q, axis=1)
     rotations = Rotation.from_quat(q[:, [1, 2, 3, 0]] / norms[:, None])  # scalar last
-    xyzw = Slerp(t_pose[keys], rotations)(t).as_quat()
+    xyzw = Slerp(t_pose, rotations)(t).as_quat()
     wxyz = xyzw[:, [3, 0, 1, 2]]
     rows = np.c_[t, position, wxyz, wrenches[inside, 1:7]]
     return t, rows, np.flatnonzero(inside) + 1

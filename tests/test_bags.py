@@ -60,7 +60,10 @@ def _messages(store, rows, ns):
         yield int(ns[k]), pose, wrench
 
 
-def _write_bag(path, rows, ns, kind="sqlite3", pose_every=1):
+def _write_bag(path, rows, ns, kind="sqlite3", pose_every=1, received_ns=None):
+    """The log as a bag: its stamps in the headers, received at `received_ns` (default:
+    the stamps; a bag's own times only increase)."""
+    received = ns if received_ns is None else received_ns
     from rosbags.typesys import Stores, get_typestore
 
     if kind == "ros1":
@@ -77,7 +80,8 @@ def _write_bag(path, rows, ns, kind="sqlite3", pose_every=1):
     with writer:
         pc = writer.add_connection(POSE, "geometry_msgs/msg/PoseStamped", typestore=store)
         wc = writer.add_connection(WRENCH, "geometry_msgs/msg/WrenchStamped", typestore=store)
-        for k, (t, pose, wrench) in enumerate(_messages(store, rows, ns)):
+        for k, (_, pose, wrench) in enumerate(_messages(store, rows, ns)):
+            t = int(received[k])
             if k % pose_every == 0:
                 writer.write(pc, t, serialize(pose, "geometry_msgs/msg/PoseStamped"))
             writer.write(wc, t, serialize(wrench, "geometry_msgs/msg/WrenchStamped"))
@@ -348,3 +352,36 @@ def test_the_wrench_frame_from_the_headers_and_tf_static(tmp_path):
     options = RobotOptions(wrench_frame="header", pose_topic=POSE, wrench_topic=WRENCH)
     with pytest.raises(RecordingError, match="the wrench's frame ft_sensor is not the pose's"):
         import_files("robot", [bag], tmp_path / "o", options, strict=True)
+
+
+@pytest.mark.parametrize("fault", ["duplicates", "mixed", "restart"])
+def test_clock_faults_in_a_bag(tmp_path, log_rows, fault):
+    """A bag's stamps with a real clock's faults: repeated stamps and a stretch at twice
+    the period give the recording the CSV of the same rows gives; stamps that run back
+    are refused, naming the message."""
+    rows, ns = (a.copy() for a in log_rows)
+    received = ns.copy()
+    if fault == "duplicates":
+        ns[50::40] = ns[49::40][: len(ns[50::40])]
+    elif fault == "mixed":
+        keep = np.ones(len(ns), dtype=bool)
+        keep[100:200:2] = False
+        rows, ns, received = rows[keep], ns[keep], received[keep]
+    else:
+        ns[150:] -= ns[150] - ns[0]
+    rows[:, 0] = ns // 10**9 + 1e-9 * (ns % 10**9)
+    bag = _write_bag(tmp_path / "bag", rows, ns, received_ns=received)
+    if fault == "restart":
+        with pytest.raises(RecordingError, match="message 151: the header stamp runs backwards"):
+            import_files("robot", [bag], tmp_path / "b", OPTIONS, strict=True)
+        return
+    _write_csv(tmp_path / "teach.csv", rows)
+    a = import_files("robot", [tmp_path / "teach.csv"], tmp_path / "a", OPTIONS)
+    b = import_files("robot", [bag], tmp_path / "b", OPTIONS)
+    np.testing.assert_allclose(
+        np.loadtxt(b.files[0], delimiter=",", skiprows=1),
+        np.loadtxt(a.files[0], delimiter=",", skiprows=1),
+        rtol=0,
+        atol=1e-9,
+    )
+    assert next(iter(b.reports.values()))["clock"]  # the repair is reported

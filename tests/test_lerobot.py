@@ -212,3 +212,39 @@ def test_the_cli_and_its_refusals(tmp_path, episodes_rows, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert code == 2 and len(err) == 1 and why in err[0], (args, err)
         assert not (tmp_path / "x").exists()
+
+
+def _faulty(rows, fault):
+    """A robot log's rows with a real clock's fault: repeated stamps, a stretch at twice
+    the period (samples dropped), or the clock restarting."""
+    rows = rows.copy()
+    if fault == "duplicates":
+        rows[50::40, 0] = rows[49::40, 0][: len(rows[50::40])]
+    elif fault == "mixed":
+        keep = np.ones(len(rows), dtype=bool)
+        keep[100:200:2] = False
+        rows = rows[keep]
+    else:  # restart
+        rows[150:, 0] -= rows[150, 0]
+    return rows
+
+
+@pytest.mark.parametrize("fault", ["duplicates", "mixed"])
+def test_clock_faults_give_the_recording_the_csv_gives(tmp_path, episodes_rows, fault):
+    rows = _faulty(episodes_rows[0], fault)
+    dataset = _write_dataset(tmp_path / "d", [_table(rows, 0, 0)])
+    csvs = _write_csvs(tmp_path / "csv", [rows])
+    a = import_files("robot", csvs, tmp_path / "a", RobotOptions(wrench_frame="base"))
+    b = import_files("robot", [dataset], tmp_path / "b", OPTIONS)
+    _same(b, a)
+    report = next(iter(b.reports.values()))
+    assert report["clock"] == next(iter(a.reports.values()))["clock"] and report["clock"]
+
+
+def test_a_restarted_clock_is_refused_as_in_the_csv(tmp_path, episodes_rows):
+    from hcvae.recording import RecordingError
+
+    rows = _faulty(episodes_rows[0], "restart")
+    dataset = _write_dataset(tmp_path / "d", [_table(rows, 0, 0)])
+    with pytest.raises(RecordingError, match="restarts"):
+        import_files("robot", [dataset], tmp_path / "b", OPTIONS, strict=True)
