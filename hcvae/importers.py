@@ -75,6 +75,7 @@ FORCE_SCATTER_S = 0.25
 # The sensor's bias is estimated from this many samples off the piece at least, found by
 # their force, or (a bias hiding them) by the tool this far above the pressing samples
 MIN_TARE_SAMPLES = 10
+TARE_SAMPLES = 5000
 LIFTED_M = 0.003
 # A plausible sample period and motion span: outside them the units are wrong.
 PERIOD_RANGE_S = (1e-4, 0.5)
@@ -661,13 +662,17 @@ def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions
         free = _lifted(raw[:, [col["x"], col["y"], col["z"]]], f_tool)
     tare = None
     if free.sum() >= MIN_TARE_SAMPLES:
-        bias_T = np.median(R_BT[free].inv().apply(f_tool[free]), axis=0)
+        # the median of at most TARE_SAMPLES of them, evenly spaced: a long log's million
+        # samples tell the bias no better, at a second's rotations
+        some = np.flatnonzero(free)
+        some = some[:: max(1, len(some) // TARE_SAMPLES)]
+        bias_T = np.median(R_BT[some].inv().apply(f_tool[some]), axis=0)
         f_tool = f_tool - R_BT.apply(bias_T)
         tare = {
             "bias_n": bias_T.tolist(),
             "frame": "tool",
             "magnitude_n": float(np.linalg.norm(bias_T)),
-            "samples": int(free.sum()),
+            "samples": int(len(some)),
         }
     magnitude = np.linalg.norm(f_tool, axis=1)
     threshold = _contact_threshold(magnitude)
