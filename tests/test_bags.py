@@ -91,6 +91,16 @@ def _write_bag(path, rows, ns, kind="sqlite3", pose_every=1, received_ns=None):
 OPTIONS = RobotOptions(wrench_frame="base", pose_topic=POSE, wrench_topic=WRENCH)
 
 
+def _same_recording(a, b):
+    """Two imports (`ImportSummary`) wrote the same single recording."""
+    np.testing.assert_allclose(
+        np.loadtxt(a.files[0], delimiter=",", skiprows=1),
+        np.loadtxt(b.files[0], delimiter=",", skiprows=1),
+        rtol=0,
+        atol=1e-9,
+    )
+
+
 @pytest.mark.parametrize(
     "kind, name", [("sqlite3", "bag2"), ("mcap", "bag2mcap"), ("ros1", "teach.bag")]
 )
@@ -100,13 +110,8 @@ def test_a_bag_gives_the_recording_its_csv_gives(tmp_path, log_rows, kind, name)
     bag = _write_bag(tmp_path / name, rows, ns, kind)
     from_csv = import_files("robot", [tmp_path / "teach.csv"], tmp_path / "a", OPTIONS)
     from_bag = import_files("robot", [bag], tmp_path / "b", OPTIONS)
-    (a,), (b,) = from_csv.files, from_bag.files
-    np.testing.assert_allclose(
-        np.loadtxt(b, delimiter=",", skiprows=1),
-        np.loadtxt(a, delimiter=",", skiprows=1),
-        rtol=0,
-        atol=1e-9,
-    )
+    assert len(from_csv.files) == len(from_bag.files) == 1
+    _same_recording(from_bag, from_csv)
 
 
 def test_streams_at_their_own_rates_are_synchronised_on_their_stamps(tmp_path, log_rows):
@@ -238,12 +243,7 @@ def test_joint_states_give_the_tool_pose_by_forward_kinematics(tmp_path, joint_r
     )
     a = import_files("robot", [tmp_path / "teach.csv"], tmp_path / "a", OPTIONS)
     b = import_files("robot", [bag], tmp_path / "b", joint_options)
-    np.testing.assert_allclose(
-        np.loadtxt(b.files[0], delimiter=",", skiprows=1),
-        np.loadtxt(a.files[0], delimiter=",", skiprows=1),
-        rtol=0,
-        atol=1e-9,
-    )
+    _same_recording(b, a)
 
 
 def test_joint_states_through_the_cli(tmp_path, joint_rows, capsys):
@@ -338,11 +338,7 @@ def test_the_wrench_frame_from_the_headers_and_tf_static(tmp_path):
         )  # fmt: skip
         options = RobotOptions(wrench_frame="header", pose_topic=POSE, wrench_topic=WRENCH)
         got = import_files("robot", [bag], tmp_path / f"b_{frame}", options)
-        np.testing.assert_allclose(
-            np.loadtxt(got.files[0], delimiter=",", skiprows=1),
-            np.loadtxt(results[frame].files[0], delimiter=",", skiprows=1),
-            rtol=0, atol=1e-9,
-        )  # fmt: skip
+        _same_recording(got, results[frame])
         frames = next(iter(got.reports.values()))["frames"]
         assert frames["wrench_frame"] == frame
         if frame == "tool":
@@ -378,10 +374,5 @@ def test_clock_faults_in_a_bag(tmp_path, log_rows, fault):
     _write_csv(tmp_path / "teach.csv", rows)
     a = import_files("robot", [tmp_path / "teach.csv"], tmp_path / "a", OPTIONS)
     b = import_files("robot", [bag], tmp_path / "b", OPTIONS)
-    np.testing.assert_allclose(
-        np.loadtxt(b.files[0], delimiter=",", skiprows=1),
-        np.loadtxt(a.files[0], delimiter=",", skiprows=1),
-        rtol=0,
-        atol=1e-9,
-    )
+    _same_recording(b, a)
     assert next(iter(b.reports.values()))["clock"]  # the repair is reported
