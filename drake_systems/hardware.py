@@ -354,47 +354,8 @@ def add_stand_in(
     split = builder.AddNamedSystem("robot_state_split", Demultiplexer([n, n]))
     builder.Connect(state, split.get_input_port())
     builder.Connect(split.get_output_port(0), receiver.GetInputPort("position_measured"))
-    if driver.arm == "iiwa":
-        # Drake's SimIiwaDriver in torque-only mode, but for its external torque's 10 ms
-        # low-pass filter, here in discrete time: that filter's continuous state made
-        # the whole diagram integrate, and look for witness functions, at each of the
-        # simulator's steps (five a control period, LCM's messages adding them)
-        limits = effort_limits(plan.control_plant)
-        limiter = builder.AddNamedSystem("robot_torque_limiter", Saturation(-limits, limits))
-        builder.Connect(actuation.get_output_port(), limiter.get_input_port())
-        builder.Connect(limiter.get_output_port(), plant.get_actuation_input_port(models.arm))
-        a = float(np.exp(-driver.status_period_s / IIWA_EXTERNAL_TORQUE_FILTER_S))
-        external = builder.AddNamedSystem(
-            "robot_external_torque_filter",
-            LinearSystem(
-                A=a * np.eye(n),
-                B=(1.0 - a) * np.eye(n),
-                C=np.eye(n),
-                D=np.zeros((n, n)),
-                time_period=driver.status_period_s,
-            ),
-        )
-        builder.Connect(
-            plant.get_generalized_contact_forces_output_port(models.arm),
-            external.get_input_port(),
-        )
-        status = builder.AddNamedSystem("robot_status_sender", IiwaStatusSender(n))
-        for name in ("position_commanded", "position_measured"):
-            builder.Connect(split.get_output_port(0), status.GetInputPort(name))
-        builder.Connect(split.get_output_port(1), status.GetInputPort("velocity_estimated"))
-        for name in ("torque_commanded", "torque_measured"):
-            builder.Connect(limiter.get_output_port(), status.GetInputPort(name))
-        builder.Connect(external.get_output_port(), status.GetInputPort("torque_external"))
-    else:
-        builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port(models.arm))
-        status = builder.AddNamedSystem("robot_status_sender", PandaStatusSender(n))
-        for name in ("position_commanded", "position_measured"):
-            builder.Connect(split.get_output_port(0), status.GetInputPort(name))
-        for name in ("velocity_commanded", "velocity_measured"):
-            builder.Connect(split.get_output_port(1), status.GetInputPort(name))
-        # libfranka's desired torque excludes gravity, its measured torque includes it
-        builder.Connect(receiver.GetOutputPort("torque"), status.GetInputPort("torque_commanded"))
-        builder.Connect(actuation.get_output_port(), status.GetInputPort("torque_measured"))
+    senders = _iiwa_status if driver.arm == "iiwa" else _panda_status
+    status = senders(builder, plan, plant, models, driver, receiver, actuation, split)
     builder.Connect(
         command_sub.get_output_port(), receiver.GetInputPort(driver.command_message_input)
     )
@@ -417,6 +378,59 @@ def add_stand_in(
     )
     builder.Connect(ft.message_output, ft_pub.get_input_port())
     return StandInHandles(plant=plant, models=models, publishers=(status_pub, ft_pub))
+
+
+def _iiwa_status(builder, plan, plant, models, driver, receiver, actuation, split):
+    """The iiwa driver's side of the stand-in: the torque limited, the status sender fed
+    (the external torque filtered as the driver filters it); returns the sender."""
+    n = plan.cell.arm.num_joints
+    # Drake's SimIiwaDriver in torque-only mode, but for its external torque's 10 ms
+    # low-pass filter, here in discrete time: that filter's continuous state made
+    # the whole diagram integrate, and look for witness functions, at each of the
+    # simulator's steps (five a control period, LCM's messages adding them)
+    limits = effort_limits(plan.control_plant)
+    limiter = builder.AddNamedSystem("robot_torque_limiter", Saturation(-limits, limits))
+    builder.Connect(actuation.get_output_port(), limiter.get_input_port())
+    builder.Connect(limiter.get_output_port(), plant.get_actuation_input_port(models.arm))
+    a = float(np.exp(-driver.status_period_s / IIWA_EXTERNAL_TORQUE_FILTER_S))
+    external = builder.AddNamedSystem(
+        "robot_external_torque_filter",
+        LinearSystem(
+            A=a * np.eye(n),
+            B=(1.0 - a) * np.eye(n),
+            C=np.eye(n),
+            D=np.zeros((n, n)),
+            time_period=driver.status_period_s,
+        ),
+    )
+    builder.Connect(
+        plant.get_generalized_contact_forces_output_port(models.arm),
+        external.get_input_port(),
+    )
+    status = builder.AddNamedSystem("robot_status_sender", IiwaStatusSender(n))
+    for name in ("position_commanded", "position_measured"):
+        builder.Connect(split.get_output_port(0), status.GetInputPort(name))
+    builder.Connect(split.get_output_port(1), status.GetInputPort("velocity_estimated"))
+    for name in ("torque_commanded", "torque_measured"):
+        builder.Connect(limiter.get_output_port(), status.GetInputPort(name))
+    builder.Connect(external.get_output_port(), status.GetInputPort("torque_external"))
+    return status
+
+
+def _panda_status(builder, plan, plant, models, driver, receiver, actuation, split):
+    """The Panda driver's side of the stand-in: the status sender fed as libfranka fills
+    its state; returns the sender."""
+    n = plan.cell.arm.num_joints
+    builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port(models.arm))
+    status = builder.AddNamedSystem("robot_status_sender", PandaStatusSender(n))
+    for name in ("position_commanded", "position_measured"):
+        builder.Connect(split.get_output_port(0), status.GetInputPort(name))
+    for name in ("velocity_commanded", "velocity_measured"):
+        builder.Connect(split.get_output_port(1), status.GetInputPort(name))
+    # libfranka's desired torque excludes gravity, its measured torque includes it
+    builder.Connect(receiver.GetOutputPort("torque"), status.GetInputPort("torque_commanded"))
+    builder.Connect(actuation.get_output_port(), status.GetInputPort("torque_measured"))
+    return status
 
 
 def build_hardware_diagram(

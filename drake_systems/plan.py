@@ -172,31 +172,9 @@ def make_plan(scenario: Scenario) -> Plan:
     cell = make_cell(s.arm, s.flange, tuple(s.base_pose), s.surface, work_piece, tool.name)
     # the text laid out on the work piece, and each character's latent; or the drawing
     # fitted on it
-    size = None if s.size_mm is None else s.size_mm * 1e-3
-    half = np.asarray(cell.surface.half_extent_uv) - TEXT_MARGIN_M
-    drawing = None
-    if s.drawing is not None:
-        drawing = load_drawing(s, cell.surface, half)
-        placements, letters, indices = None, (), []
-    elif s.is_text:
-        placements = tuple(place_text(s.characters, models, size_m=size, half_extent_m=half))
-        letters, indices = tuple(models[p.char] for p in placements), [p.index for p in placements]
-    else:
-        placements, letters, indices = None, tuple(models.values()), [0]
-    z_points = tuple(
-        latents_for_seed(s.seed, letter=m, index=i).z_point
-        for m, i in zip(letters, indices, strict=True)
-    )
-    if drawing is not None:
-        force = s.force_n if s.force_n is not None else tool.drawing_force_n
-        stroke_points = drawing.stroke_points(line_end_force(touch, force))
-        lines_per_stroke, glyph_of_stroke = drawing.lines_per_stroke, drawing.path_of_stroke
-    else:
-        stroke_points = decode_points(letters, z_points, placements)
-        lines_per_stroke = tuple(k for m in letters for k in m.lines_per_stroke)
-        glyph_of_stroke = tuple(
-            i for m, i in zip(letters, indices, strict=True) for _ in m.lines_per_stroke
-        )
+    order = _stroke_order(s, cell, models, touch, tool)
+    placements, letters, z_points, drawing = order[:4]
+    stroke_points, lines_per_stroke, glyph_of_stroke = order[4:]
     # the touch level's arguments: the commanded height in contact is the offset less the
     # tool's press depth; each pen-down stroke belongs to its character
     contact = s.height_offset_mm * 1e-3 - tool.press_depth_m
@@ -246,6 +224,46 @@ def make_plan(scenario: Scenario) -> Plan:
         nominal_inertia_from=inertia_from,
         force_gain=force_gain,
         contact_solver=solver,
+    )
+
+
+def _stroke_order(s: Scenario, cell, models: dict, touch, tool):
+    """The upper level of the plan: the characters placed and their latents, or the
+    drawing fitted; returns (placements, letters, z_points, drawing, stroke_points,
+    lines_per_stroke, glyph_of_stroke)."""
+    size = None if s.size_mm is None else s.size_mm * 1e-3
+    half = np.asarray(cell.surface.half_extent_uv) - TEXT_MARGIN_M
+    drawing = None
+    if s.drawing is not None:
+        drawing = load_drawing(s, cell.surface, half)
+        placements, letters, indices = None, (), []
+    elif s.is_text:
+        placements = tuple(place_text(s.characters, models, size_m=size, half_extent_m=half))
+        letters, indices = tuple(models[p.char] for p in placements), [p.index for p in placements]
+    else:
+        placements, letters, indices = None, tuple(models.values()), [0]
+    z_points = tuple(
+        latents_for_seed(s.seed, letter=m, index=i).z_point
+        for m, i in zip(letters, indices, strict=True)
+    )
+    if drawing is not None:
+        force = s.force_n if s.force_n is not None else tool.drawing_force_n
+        stroke_points = drawing.stroke_points(line_end_force(touch, force))
+        lines_per_stroke, glyph_of_stroke = drawing.lines_per_stroke, drawing.path_of_stroke
+    else:
+        stroke_points = decode_points(letters, z_points, placements)
+        lines_per_stroke = tuple(k for m in letters for k in m.lines_per_stroke)
+        glyph_of_stroke = tuple(
+            i for m, i in zip(letters, indices, strict=True) for _ in m.lines_per_stroke
+        )
+    return (
+        placements,
+        letters,
+        z_points,
+        drawing,
+        stroke_points,
+        lines_per_stroke,
+        glyph_of_stroke,
     )
 
 

@@ -464,6 +464,11 @@ class Scenario:
                 )
         if self.size_mm is not None and not (math.isfinite(self.size_mm) and self.size_mm > 0):
             fail("size_mm", f"the letter size must be positive, got {self.size_mm} mm")
+        self._check_drawing(fail)
+
+    def _check_drawing(self, fail) -> None:
+        """The drawing's fields: one of text, svg and path_on_surface, and the hatch and
+        the force only with a drawing."""
         given = [n for n in ("text", "svg", "path_on_surface") if getattr(self, n) is not None]
         if len(given) > 1:
             fail(given[1], f"give one of text, svg and path_on_surface, not {' and '.join(given)}")

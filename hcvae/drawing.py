@@ -380,6 +380,48 @@ def order_strokes(paths: list[np.ndarray]) -> tuple[list[int], list[bool]]:
     return order, flipped
 
 
+def _scale(paths, source, half, size_m, own_scale_m, units_m) -> tuple[float, np.ndarray, str]:
+    """`fit_drawing`'s scale [m per unit of the paths], the centre it scales about and
+    how the size was chosen (`Drawing.size_from`)."""
+    pts = np.vstack([p.points for p in paths])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    w, h = hi - lo
+    if max(w, h) <= 0:
+        raise DrawingError(f"{source}: the drawing has no extent")
+    # the largest scale at which the drawing fits the area, keeping its aspect
+    fit_scale = min(2 * half[0] / w if w > 0 else np.inf, 2 * half[1] / h if h > 0 else np.inf)
+    if units_m is not None:
+        return units_m, np.zeros(2), "file"
+    if size_m is not None:
+        if h <= 0:
+            raise DrawingError(f"{source}: the drawing has no height to scale to (--size-mm)")
+        if size_m / h > fit_scale * (1 + 1e-9):
+            raise DrawingError(
+                f"{source}: the drawing ({w / h:.2f}:1) does not fit the work piece at "
+                f"{size_m * 1e3:g} mm high; it fits at up to "
+                f"{math.floor(fit_scale * h * 1e4) / 10:g} mm (--size-mm)"
+            )
+        return size_m / h, (lo + hi) / 2, "asked"
+    if own_scale_m is not None and own_scale_m <= fit_scale:
+        return own_scale_m, (lo + hi) / 2, "svg"
+    return min(fit_scale, DEFAULT_SIZE_M / h if h > 0 else np.inf), (lo + hi) / 2, "fit"
+
+
+def _lines(xy: np.ndarray, size: float) -> np.ndarray:
+    """(K + 1, 2) the via points of one stroke of a drawing `size` big: the glyphs' line
+    rule at the drawing's scale (`TOLERANCE_M`, `CORNER_WINDOW_M`), on the path densified."""
+    tolerance = min(TOLERANCE * size, TOLERANCE_M)
+    dense = _densified(xy, tolerance / 4)
+    fractions = via_structure(
+        dense,
+        size,
+        tolerance_m=tolerance,
+        corner_window_m=min(CORNER_WINDOW * size, CORNER_WINDOW_M),
+        max_lines=MAX_LINES_PER_PIECE,
+    ).fractions
+    return at_fractions(dense, np.asarray(fractions))
+
+
 def _densified(path: np.ndarray, step_m: float) -> np.ndarray:
     """`path` with points added along its segments, at most `step_m` apart: the line
     rule judges a path at its samples, and a polygon's few vertices would hide a cut
@@ -427,31 +469,7 @@ def fit_drawing(
     """
     notes = list(notes)
     half = np.asarray(half_extent_m, dtype=float)
-    pts = np.vstack([p.points for p in paths])
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    w, h = hi - lo
-    if max(w, h) <= 0:
-        raise DrawingError(f"{source}: the drawing has no extent")
-    # the largest scale at which the drawing fits the area, keeping its aspect
-    fit_scale = min(2 * half[0] / w if w > 0 else np.inf, 2 * half[1] / h if h > 0 else np.inf)
-    centre = (lo + hi) / 2
-    if units_m is not None:
-        scale, centre, size_from = units_m, np.zeros(2), "file"
-    elif size_m is not None:
-        if h <= 0:
-            raise DrawingError(f"{source}: the drawing has no height to scale to (--size-mm)")
-        scale, size_from = size_m / h, "asked"
-        if scale > fit_scale * (1 + 1e-9):
-            raise DrawingError(
-                f"{source}: the drawing ({w / h:.2f}:1) does not fit the work piece at "
-                f"{size_m * 1e3:g} mm high; it fits at up to "
-                f"{math.floor(fit_scale * h * 1e4) / 10:g} mm (--size-mm)"
-            )
-    elif own_scale_m is not None and own_scale_m <= fit_scale:
-        scale, size_from = own_scale_m, "svg"
-    else:
-        scale = min(fit_scale, DEFAULT_SIZE_M / h if h > 0 else np.inf)
-        size_from = "fit"
+    scale, centre, size_from = _scale(paths, source, half, size_m, own_scale_m, units_m)
     placed = [(p, (p.points - centre) * scale) for p in paths]
     if hatch_m is not None:  # each path's closed outlines filled together (even-odd)
         for name in dict.fromkeys(p.name for p, _ in placed):
@@ -486,16 +504,7 @@ def fit_drawing(
     for k, flip in zip(order, flipped, strict=True):
         p, xy = placed[k]
         xy = xy[::-1] if flip else xy
-        dense = _densified(xy, min(TOLERANCE * size, TOLERANCE_M) / 4)
-        fractions = via_structure(
-            dense,
-            size,
-            tolerance_m=min(TOLERANCE * size, TOLERANCE_M),
-            corner_window_m=min(CORNER_WINDOW * size, CORNER_WINDOW_M),
-            max_lines=MAX_LINES_PER_PIECE,
-        ).fractions
-        via = at_fractions(dense, np.asarray(fractions))
-        strokes.append(DrawingStroke(p.name, p.part, xy, via))
+        strokes.append(DrawingStroke(p.name, p.part, xy, _lines(xy, size)))
     return Drawing(
         source=source,
         strokes=tuple(strokes),

@@ -595,12 +595,9 @@ class RobotSamples:
     frames: dict = field(default_factory=dict)  # a bag's frames, as its headers give them
 
 
-def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions()) -> RobotSamples:
-    """Reads and checks one robot log, and finds its contact samples: where the force
-    on the tool is at least max(`CONTACT_THRESHOLD_N`, 10 % of its 99th percentile) for
-    `MIN_STROKE_S` or longer (a robot presses with several N, and its sensor's noise
-    is larger than a pen's)."""
-    path = str(path)
+def _log_rows(path: str, options: RobotOptions):
+    """A robot log's rows of `ROBOT_COLUMNS`, their row numbers, the wrench's frame and
+    what a bag's headers said of its frames: from a bag, a LeRobot episode or a CSV."""
     if is_bag(path):
         if not ((options.pose_topic or options.joint_topic) and options.wrench_topic):
             raise RecordingError(
@@ -635,6 +632,16 @@ def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions
     else:
         raw, numbers = read_columns(path, ROBOT_COLUMNS)
         frames, wrench_frame = {}, options.wrench_frame
+    return raw, numbers, wrench_frame, frames
+
+
+def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions()) -> RobotSamples:
+    """Reads and checks one robot log, and finds its contact samples: where the force
+    on the tool is at least max(`CONTACT_THRESHOLD_N`, 10 % of its 99th percentile) for
+    `MIN_STROKE_S` or longer (a robot presses with several N, and its sensor's noise
+    is larger than a pen's)."""
+    path = str(path)
+    raw, numbers, wrench_frame, frames = _log_rows(path, options)
     if wrench_frame == "header":
         raise RecordingError(f"{path}: --wrench-frame header is a ROS bag's; give base or tool")
     col = {c: i for i, c in enumerate(ROBOT_COLUMNS)}
@@ -655,25 +662,7 @@ def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions
     f = raw[:, [col["fx"], col["fy"], col["fz"]]]
     f_B = R_BT.apply(f) if wrench_frame == "tool" else f
     f_tool = f_B if options.force_on == "tool" else -f_B
-    # the sensor's bias (its reading with nothing touching the tool), a constant in its own
-    # frame: the median of the samples clearly off the piece, taken out
-    _, free = _contact_and_free(f_tool, period)
-    if free.sum() < MIN_TARE_SAMPLES:  # a bias over half the contact force hides them
-        free = _lifted(raw[:, [col["x"], col["y"], col["z"]]], f_tool)
-    tare = None
-    if free.sum() >= MIN_TARE_SAMPLES:
-        # the median of at most TARE_SAMPLES of them, evenly spaced: a long log's million
-        # samples tell the bias no better, at a second's rotations
-        some = np.flatnonzero(free)
-        some = some[:: max(1, len(some) // TARE_SAMPLES)]
-        bias_T = np.median(R_BT[some].inv().apply(f_tool[some]), axis=0)
-        f_tool = f_tool - R_BT.apply(bias_T)
-        tare = {
-            "bias_n": bias_T.tolist(),
-            "frame": "tool",
-            "magnitude_n": float(np.linalg.norm(bias_T)),
-            "samples": int(len(some)),
-        }
+    f_tool, tare = _tared(f_tool, R_BT, raw[:, [col["x"], col["y"], col["z"]]], period)
     magnitude = np.linalg.norm(f_tool, axis=1)
     threshold = _contact_threshold(magnitude)
     runs = _contact_runs(magnitude >= threshold, period)
@@ -698,6 +687,31 @@ def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions
         tare=tare,
         frames=frames,
     )
+
+
+def _tared(f_tool: np.ndarray, R_BT: Rotation, p_B: np.ndarray, period: float):
+    """The force on the tool with the sensor's bias taken out, and the bias's report
+    (None where too few samples are off the piece to tell it)."""
+    # the sensor's bias (its reading with nothing touching the tool), a constant in its own
+    # frame: the median of the samples clearly off the piece, taken out
+    _, free = _contact_and_free(f_tool, period)
+    if free.sum() < MIN_TARE_SAMPLES:  # a bias over half the contact force hides them
+        free = _lifted(p_B, f_tool)
+    tare = None
+    if free.sum() >= MIN_TARE_SAMPLES:
+        # the median of at most TARE_SAMPLES of them, evenly spaced: a long log's million
+        # samples tell the bias no better, at a second's rotations
+        some = np.flatnonzero(free)
+        some = some[:: max(1, len(some) // TARE_SAMPLES)]
+        bias_T = np.median(R_BT[some].inv().apply(f_tool[some]), axis=0)
+        f_tool = f_tool - R_BT.apply(bias_T)
+        tare = {
+            "bias_n": bias_T.tolist(),
+            "frame": "tool",
+            "magnitude_n": float(np.linalg.norm(bias_T)),
+            "samples": int(len(some)),
+        }
+    return f_tool, tare
 
 
 def _lifted(p_B: np.ndarray, f_tool: np.ndarray) -> np.ndarray:

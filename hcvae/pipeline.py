@@ -511,35 +511,47 @@ def train_models(
         jobs, data_warnings = _training_jobs(
             data_dir, models, tool, on_warning, common, shipped_recipe, touch_schedule, touch_config
         )
-        # the models train into a staging folder in out_dir, moved in at the end
-        out_dir.mkdir(parents=True, exist_ok=True)
-        stage = Path(tempfile.mkdtemp(prefix=".training-", suffix=".partial", dir=out_dir))
-        stack.enter_context(_removed_after(stage))
-        for job in jobs:
-            job["out_dir"] = stage
+        stage = stack.enter_context(_staging(out_dir, jobs))
         if on_warning is not None and method == "cvae" and any(j["group"] == "touch" for j in jobs):
             _warn_without_bf16(schedule, touch_schedule, on_warning)
         workers = default_workers(len(jobs)) if workers is None else min(workers, len(jobs))
         results, threads = _run_jobs(jobs, workers, threads, progress)
-        # out_dir as it will be, its files linked into a new folder with the new models
-        # and the summary, which then replaces it whole (`staged_folder`)
-        with staged_folder(out_dir) as new:
-            _link_tree(out_dir, new, skip=stage.name)
-            kept = _install_models(stage, new, results, force)
-            installed = [r for r in results if r["name"] not in {k["name"] for k in kept}]
-            return _write_training_summary(
-                out_dir,
-                new,
-                installed,
-                kept=kept,
-                data=label,
-                schedule=schedule,
-                seed=seed,
-                workers=workers,
-                threads=threads,
-                wall_time_s=time.perf_counter() - t0,
-                data_warnings=data_warnings,
-            )
+        return _install(
+            out_dir,
+            stage,
+            results,
+            force,
+            data=label,
+            schedule=schedule,
+            seed=seed,
+            workers=workers,
+            threads=threads,
+            wall_time_s=time.perf_counter() - t0,
+            data_warnings=data_warnings,
+        )
+
+
+def _install(out_dir: Path, stage: Path, results: list, force: bool, **summary) -> dict:
+    """out_dir as it will be: its files linked into a new folder with the new models of
+    `stage` (those that meet their targets, or all with `force`) and the summary, which
+    then replaces it whole (`staged_folder`). Returns the summary."""
+    with staged_folder(out_dir) as new:
+        _link_tree(out_dir, new, skip=stage.name)
+        kept = _install_models(stage, new, results, force)
+        installed = [r for r in results if r["name"] not in {k["name"] for k in kept}]
+        return _write_training_summary(out_dir, new, installed, kept=kept, **summary)
+
+
+@contextlib.contextmanager
+def _staging(out_dir: Path, jobs: list[dict]):
+    """A staging folder in out_dir that the `jobs` train into (their models moved in at
+    the end), removed on leaving."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=".training-", suffix=".partial", dir=out_dir))
+    with _removed_after(stage):
+        for job in jobs:
+            job["out_dir"] = stage
+        yield stage
 
 
 @contextlib.contextmanager

@@ -202,26 +202,11 @@ def run_hardware(
     simulator.Initialize()
     bus.pending = None  # the latency counts from the run's first status on
     end_time = duration + plan.command.end_time
-    # no garbage collection pauses in the real-time loop: its objects are freed by their
-    # reference counts, and the collector's passes over the whole heap stalled it
-    gc.collect()
-    gc.disable()
+    gc.collect()  # before the clock starts: the loop runs without the collector
     wall0 = time.perf_counter()
-    try:
-        with tqdm(
-            total=end_time,
-            unit="s",
-            desc=f"{driver.arm} {plan.scenario.label}",
-            disable=not progress,
-            bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]",
-        ) as bar:
-            t = 0.0
-            while t < end_time - 1e-9 and not h.guard.stopped(guard_context):
-                t = min(end_time, t + 0.1)
-                simulator.AdvanceTo(t)
-                bar.update(min(root.get_time(), end_time) - bar.n)
-    finally:
-        gc.enable()
+    _advance_paced(
+        simulator, end_time, h, guard_context, f"{driver.arm} {plan.scenario.label}", progress
+    )
     stop = h.guard.stop_state(guard_context)
     failure = None
     if stop[0]:
@@ -234,26 +219,9 @@ def run_hardware(
     result = run_result(
         h.plan, h, root, logs, contacts, wall=wall, failure=failure, fit=fit, out=out
     )
-    result.summary["hardware"] = {
-        "driver": driver.driver,
-        "lcm_url": lcm_url or "LCM's default (udpm)",
-        "stand_in": with_stand_in,
-        "status_channel": driver.status_channel,
-        "command_channel": driver.command_channel,
-        "sensor_channel": FT_CHANNEL,
-        "status_period_s": driver.status_period_s,
-        "target_realtime_rate": realtime_rate,
-        "force_gain_kf_z": h.plan.gains.kf[2],
-        "approach_s": duration,
-        "start_joint_error_rad": float(np.max(np.abs(q - plan.q_start))),
-        "control_periods": pacing.steps,
-        "missed_period_share": pacing.missed / max(pacing.steps, 1),
-        "worst_lateness_s": pacing.worst_late_s,
-        "worst_status_to_command_latency_s": max(bus.latencies, default=None),
-        "statuses_received": bus.statuses,
-        "stop": failure,
-        "marks_from": "the wrist sensor (the tip's position while it presses)",
-    }
+    result.summary["hardware"] = _hardware_summary(
+        h, lcm_url, with_stand_in, realtime_rate, duration, q, pacing, bus, failure
+    )
     if out is not None:
         from hcvae_app.outputs import write_outputs
 
@@ -263,6 +231,58 @@ def run_hardware(
         where = f"; the log up to the stop is in {out / 'log.csv'}" if out else ""
         raise HardwareStop(failure + where, result=result)
     return result
+
+
+def _advance_paced(simulator, end_time: float, h, guard_context, desc: str, progress: bool):
+    """Advances the hardware run to `end_time` or to the guard's stop, in 0.1 s steps of
+    the simulator (its monitor paces each control period)."""
+    root = simulator.get_context()
+    # no garbage collection pauses in the real-time loop: its objects are freed by their
+    # reference counts, and the collector's passes over the whole heap stalled it
+    gc.disable()
+    try:
+        with tqdm(
+            total=end_time,
+            unit="s",
+            desc=desc,
+            disable=not progress,
+            bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]",
+        ) as bar:
+            t = 0.0
+            while t < end_time - 1e-9 and not h.guard.stopped(guard_context):
+                t = min(end_time, t + 0.1)
+                simulator.AdvanceTo(t)
+                bar.update(min(root.get_time(), end_time) - bar.n)
+    finally:
+        gc.enable()
+
+
+def _hardware_summary(
+    h, lcm_url, with_stand_in, realtime_rate, approach_s, q, pacing, bus, failure
+) -> dict:
+    """summary.json's ``hardware``: the driver and its channels, the approach, and how the
+    run kept its periods and its latency."""
+    driver = h.driver
+    return {
+        "driver": driver.driver,
+        "lcm_url": lcm_url or "LCM's default (udpm)",
+        "stand_in": with_stand_in,
+        "status_channel": driver.status_channel,
+        "command_channel": driver.command_channel,
+        "sensor_channel": FT_CHANNEL,
+        "status_period_s": driver.status_period_s,
+        "target_realtime_rate": realtime_rate,
+        "force_gain_kf_z": h.plan.gains.kf[2],
+        "approach_s": approach_s,
+        "start_joint_error_rad": float(np.max(np.abs(q - h.plan.q_start))),
+        "control_periods": pacing.steps,
+        "missed_period_share": pacing.missed / max(pacing.steps, 1),
+        "worst_lateness_s": pacing.worst_late_s,
+        "worst_status_to_command_latency_s": max(bus.latencies, default=None),
+        "statuses_received": bus.statuses,
+        "stop": failure,
+        "marks_from": "the wrist sensor (the tip's position while it presses)",
+    }
 
 
 def _first_status(

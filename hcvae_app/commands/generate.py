@@ -17,7 +17,8 @@ from pathlib import Path
 from hcvae_common.cli import ArgumentParser
 
 
-def main(argv: list[str] | None = None) -> int:
+def _parser() -> ArgumentParser:
+    """The command's arguments."""
     parser = ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -63,7 +64,11 @@ def main(argv: list[str] | None = None) -> int:
         help="also write the trajectory, the touch included, as single-line SVG paths (for "
         "a pen plotter; each path's width and data-force-n attribute carry the force)",
     )
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
 
     from hcvae.generate import generate_letter, generate_text
     from hcvae.plots import plot_letter

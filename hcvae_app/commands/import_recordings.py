@@ -48,7 +48,8 @@ def _normal(text: str) -> tuple[float, float, float]:
     return values
 
 
-def main(argv: list[str] | None = None) -> int:
+def _parser() -> ArgumentParser:
+    """The command's arguments."""
     parser = ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -80,6 +81,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     tablet.add_argument("--flip-y", action="store_true", help="the device's y points down")
     robot = sub.add_parser("robot", parents=[common], help="a robot's kinesthetic-teaching log")
+    _robot_arguments(robot)
+    return parser
+
+
+def _robot_arguments(robot) -> None:
+    """The robot importer's arguments: the wrench's frame and force, the surface, and the
+    columns, topics and arm of logs that are not our CSV."""
     robot.add_argument(
         "--wrench-frame",
         default="base",
@@ -159,7 +167,10 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="a ROS bag's wrist wrench topic (geometry_msgs/WrenchStamped)",
     )
-    args = parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
     return run_cli(lambda: run(args))
 
 

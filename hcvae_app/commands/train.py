@@ -71,7 +71,8 @@ def report_targets(models: list[dict]) -> int:
     return misses
 
 
-def main(argv: list[str] | None = None) -> int:
+def _parser() -> ArgumentParser:
+    """The command's arguments."""
     parser = ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -130,7 +131,11 @@ def main(argv: list[str] | None = None) -> int:
         help="let a model that misses its quality target replace one already in --out "
         "(default: the earlier model is kept, and a warning says so)",
     )
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
 
     def run():
         from hcvae.pipeline import parse_touch_config, train_models
