@@ -123,3 +123,35 @@ def test_a_broken_ink_file_is_one_line_naming_it(tmp_path, text, words):
     with pytest.raises(RecordingError, match=f"^{path}: .*") as e:
         import_tablet(path, TabletOptions(units_per_mm=100))
     assert words in str(e.value)
+
+
+@pytest.mark.parametrize("fault", ["duplicates", "mixed", "restart"])
+def test_clock_faults_in_ink_as_in_the_csv(tmp_path, letter, fault):
+    """A tablet's millisecond clock in an InkML file: repeated stamps and a stretch at
+    twice the period give the recording the CSV of the same samples gives; a clock that
+    restarts is refused as the CSV's is."""
+    rows = _samples(letter)
+    if fault == "duplicates":
+        rows[:, 0] = np.floor(rows[:, 0] / 10.0) * 10.0  # a 10 ms clock at a 5 ms rate
+    elif fault == "mixed":
+        keep = np.ones(len(rows), dtype=bool)
+        keep[100:300:2] = False
+        rows = rows[keep]
+    else:
+        rows[200:, 0] -= rows[200, 0]
+    ink = tmp_path / "a.inkml"
+    ink.write_text(_inkml(rows))
+    samples, _, _ = read_ink(ink)
+    csv = tmp_path / "a.csv"
+    csv.write_text(
+        "t,x,y,p\n" + "\n".join(",".join(repr(float(v)) for v in r) for r in samples) + "\n"
+    )
+    options = TabletOptions(units_per_mm=100)
+    if fault == "restart":
+        for path in (ink, csv):
+            with pytest.raises(RecordingError, match="the clock restarts"):
+                import_tablet(path, options)
+        return
+    a, b = import_tablet(csv, options), import_tablet(ink, options)
+    np.testing.assert_allclose(b.data, a.data, atol=1e-9)
+    assert b.report["clock"] == a.report["clock"] and b.report["clock"]
