@@ -387,7 +387,7 @@ class Scenario:
     def __post_init__(self):
         """Every field checked; a bad one raises ValueError("<field>: why"), which the
         CLI shows with the field's flag and a scenario file with the file's name."""
-        from drake_systems.surfaces import SurfaceError, SurfaceSpec
+        from drake_systems.surface_spec import SurfaceError, SurfaceSpec
 
         def fail(field_name: str, why: str):
             raise ValueError(f"{field_name}: {why}")

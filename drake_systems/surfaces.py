@@ -27,7 +27,6 @@ differs from it under the letter is refused.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -43,8 +42,8 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import CoulombFriction
 
 from drake_systems.signals import Contact, index
+from drake_systems.surface_spec import SurfaceError, SurfaceSpec
 
-SURFACE_KINDS = ("plate", "tilted", "cylinder", "mesh")
 PLATE_SIZE_M = (0.2, 0.2, 0.01)  # the plate (and a cylinder's length along its axis)
 PRESSURE_GRADIENT_PA_PER_M = 2e9  # the plate's: E = 1e7 Pa over its 5 mm half thickness
 FRICTION = 0.3
@@ -52,61 +51,8 @@ DISSIPATION_S_PER_M = 5.0  # Hunt-Crossley
 RELAXATION_TIME_S = 0.01
 CYLINDER_RESOLUTION_M = 0.002
 MAX_WRAP_RAD = math.radians(60)  # a letter on a cylinder stays within +-60 deg of the top
-MAX_TILT_DEG = 80.0
 HULL_TOLERANCE_M = 1e-4  # a mesh may differ from its convex hull this much under a letter
 _COLOR = np.array([0.78, 0.8, 0.82, 1.0])
-
-
-class SurfaceError(ValueError):
-    """A surface that cannot be used: unknown kind, bad value, unreadable mesh."""
-
-
-@dataclass(frozen=True)
-class SurfaceSpec:
-    """A parsed ``--surface``: its kind and its value (degrees, metres or a path)."""
-
-    kind: str
-    value: float | str | None = None
-
-    @classmethod
-    def parse(cls, spec: str) -> SurfaceSpec:
-        """Raises SurfaceError: an unknown kind, a bad or missing value."""
-        kind, sep, text = spec.strip().partition(":")
-        if kind not in SURFACE_KINDS:
-            raise SurfaceError(
-                f"{spec!r}: unknown surface kind {kind!r}; expected plate, "
-                "tilted:DEG, cylinder:RADIUS_M or mesh:PATH.obj"
-            )
-        if kind == "plate":
-            if sep:
-                raise SurfaceError(f"{spec!r}: plate takes no value")
-            return cls("plate")
-        if not text:
-            raise SurfaceError(f"{spec!r}: {kind} needs a value after ':'")
-        if kind == "mesh":
-            path = Path(text).expanduser()
-            if path.suffix.lower() != ".obj":
-                raise SurfaceError(f"{spec!r}: a mesh work piece is an .obj file")
-            if not path.is_file():
-                raise SurfaceError(f"{spec!r}: no such file {path}")
-            return cls("mesh", str(path))
-        try:
-            value = float(text)
-        except ValueError:
-            raise SurfaceError(f"{spec!r}: {text!r} is not a number") from None
-        if kind == "tilted" and not (math.isfinite(value) and abs(value) <= MAX_TILT_DEG):
-            raise SurfaceError(f"{spec!r}: the tilt must be within +-{MAX_TILT_DEG:g} degrees")
-        if kind == "cylinder" and not (math.isfinite(value) and value > 0):
-            raise SurfaceError(f"{spec!r}: the radius must be positive, got {text}")
-        return cls(kind, value)
-
-    @property
-    def label(self) -> str:
-        if self.value is None:
-            return self.kind
-        if isinstance(self.value, str):
-            return f"{self.kind}:{self.value}"
-        return f"{self.kind}:{self.value:g}"
 
 
 class Surface:

@@ -28,6 +28,7 @@ DIAGRAM_MODULES = {
     "force_logger",
     "arm",
     "surfaces",
+    "surface_spec",
 }
 
 
