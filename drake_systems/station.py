@@ -21,6 +21,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, ModelInstanceIndex, RigidBody, WeldJoint
 
 from drake_systems.arm import DRAKE_NS, SHIPPED_ARM, ArmDescription, ArmError, describe_arm
+from drake_systems.chain_kinematics import SerialChain
 from drake_systems.surfaces import Surface, surface_half_extent_m
 from hcvae.tool import tool_spec
 
@@ -289,9 +290,12 @@ def text_half_extent_m(surface: str = "plate") -> np.ndarray:
 
 
 class FlangeKinematics:
-    """The pose of an arm's flange in its root frame from joint positions given by name
-    (Drake's forward kinematics): what a robot log of joint states alone gives the tool
-    pose by (`hcvae.bags`, ``--joint-topic`` with ``--arm`` and ``--flange``).
+    """The pose of an arm's flange in its root frame from joint positions given by name:
+    what a robot log of joint states alone gives the tool pose by (`hcvae.bags`,
+    ``--joint-topic`` with ``--arm`` and ``--flange``). The arm is read by Drake, and
+    its forward kinematics is the controller's compiled chain
+    (`chain_kinematics.SerialChain`): a long log's million samples in one call, where
+    the plant's own calls cost tens of microseconds a sample.
 
     Called with the joint names (any order; names that are not the arm's joints, a
     gripper's, are ignored) and (K, n) positions [rad], it gives (K, 7) rows of x, y, z
@@ -310,8 +314,11 @@ class FlangeKinematics:
         self._plant.WeldFrames(self._plant.world_frame(), self._root)
         self._flange = self._plant.GetFrameByName(d.flange, instance)
         self._plant.Finalize()
-        self._context = self._plant.CreateDefaultContext()
-        self._joints = [self._plant.GetJointByName(j, instance) for j in d.joints]
+        self._chain = SerialChain.of(self._plant, self._flange)
+        # each chain joint's place in the plant's positions
+        self._position = np.array(
+            [self._plant.GetJointByName(j, instance).position_start() for j in d.joints]
+        )
 
     @property
     def joints(self) -> tuple[str, ...]:
@@ -332,13 +339,12 @@ class FlangeKinematics:
                 f"the joint states name {', '.join(names)}; the arm {d.name} also needs "
                 + ", ".join(missing)
             )
+        from scipy.spatial.transform import Rotation
+
         columns = [list(names).index(j) for j in d.joints]
         q = np.atleast_2d(np.asarray(q, dtype=float))[:, columns]
-        out = np.empty((len(q), 7))
-        for k, row in enumerate(q):
-            for joint, angle in zip(self._joints, row, strict=True):
-                joint.set_angle(self._context, angle)
-            X = self._flange.CalcPoseInWorld(self._context)
-            out[k, :3] = X.translation()
-            out[k, 3:] = X.rotation().ToQuaternion().wxyz()
-        return out
+        q_plant = np.zeros((len(q), self._plant.num_positions()))
+        q_plant[:, self._position] = q
+        X = self._chain.tip_kinematics(q_plant)[0]
+        xyzw = Rotation.from_matrix(X[:, :, :3]).as_quat()
+        return np.c_[X[:, :, 3], xyzw[:, 3], xyzw[:, :3]]

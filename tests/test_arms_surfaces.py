@@ -349,3 +349,33 @@ def test_a_7dof_arm_s_dob_is_coupled_where_its_diagonal_is_not_enough(arm):
     else:
         assert diagonal_gain > 5.0 and plan.gains.nominal_mass_matrix is not None
         np.testing.assert_allclose(used @ np.linalg.inv(M), np.eye(7), atol=1e-9)
+
+
+@pytest.mark.parametrize("arm", ["arm6", "iiwa", "panda"])
+def test_flange_kinematics_is_drakes_forward_kinematics(arm):
+    """The compiled chain's flange pose from named joint positions, in any order and
+    with names that are not the arm's, is the plant's own (CalcPoseInWorld)."""
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RigidTransform, RotationMatrix
+
+    from drake_systems.arm import ArmError
+    from drake_systems.station import FlangeKinematics
+
+    kinematics = FlangeKinematics(arm)
+    joints = list(kinematics.joints)
+    rng = np.random.default_rng(1)
+    q = rng.uniform(-1.5, 1.5, (20, len(joints)))
+    names = [*joints[::-1], "gripper_finger"]
+    got = kinematics(names, np.c_[q[:, ::-1], np.zeros(len(q))])
+    plant, flange = kinematics._plant, kinematics._flange
+    context = plant.CreateDefaultContext()
+    for row, pose in zip(q, got, strict=True):
+        for name, angle in zip(joints, row, strict=True):
+            plant.GetJointByName(name).set_angle(context, angle)
+        X = flange.CalcPoseInWorld(context)
+        mine = RigidTransform(
+            RotationMatrix(Quaternion(pose[3:] / np.linalg.norm(pose[3:]))), pose[:3]
+        )
+        assert np.allclose(mine.GetAsMatrix34(), X.GetAsMatrix34(), atol=1e-9)
+    with pytest.raises(ArmError, match=f"also needs {joints[-1]}"):
+        kinematics(joints[:-1], q[:, :-1])
