@@ -214,8 +214,12 @@ def read_svg(path: str | Path) -> tuple[list[RawPath], dict]:
                 out.append(RawPath(name, part, pts * [1.0, -1.0], closed))
     if not out:
         raise DrawingError(f"{path}: the SVG's shapes have no length to draw")
-    own = SVG_PX_M if _absolute_size(path) else None
-    return out, {"scale_m": own, "skipped": skipped}
+    # svgelements gives every length in CSS px through the viewBox: the drawing's own
+    # size where the root's width and height are in absolute units (its `values` keep
+    # them as written)
+    units = ("mm", "cm", "in", "pt", "pc")
+    own = all(str(svg.values.get(k, "")).strip().endswith(units) for k in ("width", "height"))
+    return out, {"scale_m": SVG_PX_M if own else None, "skipped": skipped}
 
 
 def _flatten(se, subpath, step: float) -> tuple[np.ndarray, bool]:
@@ -246,19 +250,6 @@ def _flatten(se, subpath, step: float) -> tuple[np.ndarray, bool]:
             1.0, float(np.ptp(pts, axis=0).max())
         )
     return pts, closed
-
-
-def _absolute_size(path: Path) -> bool:
-    """Whether the SVG's root gives its width and height in absolute units: then the
-    lengths svgelements gives (CSS px, through the viewBox) are the drawing's own."""
-    import xml.etree.ElementTree as ET
-
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError:
-        return False
-    units = ("mm", "cm", "in", "pt", "pc")
-    return all((root.get(k) or "").strip().endswith(units) for k in ("width", "height"))
 
 
 def read_path_file(path: str | Path) -> list[np.ndarray]:

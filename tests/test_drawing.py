@@ -133,6 +133,10 @@ def test_fit_keeps_the_aspect_centres_and_sizes(svg_file):
     assert fitted.size_from == "fit" and fitted.size_m[0] == pytest.approx(0.06, rel=1e-6)
     free = fit_drawing(paths, source="x", half_extent_m=HALF)
     assert free.size_m[1] <= DEFAULT_SIZE_M * (1 + 1e-9)
+    # a document sized in px (or not at all) has no size of its own to keep
+    unsized = svg_file.with_name("px.svg")
+    unsized.write_text(SVG.replace('width="100mm" height="50mm"', 'width="100" height="50"'))
+    assert read_svg(unsized)[1]["scale_m"] is None
 
 
 def test_a_drawing_too_large_gets_the_size_that_fits(svg_file):
