@@ -85,11 +85,13 @@ def read_bag(
             )
     finally:
         reader.close()
-    rotation = frames.pop("rotation", None)
-    if rotation is not None:  # the wrench's frame fixed on the tool: into the tool's
-        wrenches = np.c_[
-            wrenches[:, :1], wrenches[:, 1:4] @ rotation.T, wrenches[:, 4:7] @ rotation.T
-        ]
+    X = frames.pop("X_tool_wrench", None)
+    if X is not None:  # the wrench's frame fixed on the tool: into the tool's frame
+        R, p = X
+        force = wrenches[:, 1:4] @ R.T
+        # the moment about the tool frame's origin: the sensor's, plus its origin's lever
+        torque = wrenches[:, 4:7] @ R.T + np.cross(p, force)
+        wrenches = np.c_[wrenches[:, :1], force, torque]
     t, rows, numbers = synchronised(
         path, poses, wrenches, pose_topic=pose_topic, wrench_topic=wrench_topic
     )
@@ -103,18 +105,20 @@ def _first_frame_id(reader, topic: str) -> str:
     return ""
 
 
-def _static_transforms(reader) -> dict[tuple[str, str], np.ndarray]:
-    """``/tf_static``'s rotations R_parent_child (3, 3), by (parent, child)."""
+def _static_transforms(reader) -> dict[tuple[str, str], tuple[np.ndarray, np.ndarray]]:
+    """``/tf_static``'s transforms (R_parent_child (3, 3), p_parent_child (3,)), by
+    (parent, child)."""
     from scipy.spatial.transform import Rotation
 
     out = {}
     connections = [c for c in reader.connections if c.topic == TF_STATIC]
     for connection, _, raw in reader.messages(connections=connections):
         for tf in reader.deserialize(raw, connection.msgtype).transforms:
-            q = tf.transform.rotation
-            out[(tf.header.frame_id, tf.child_frame_id)] = Rotation.from_quat(
-                [q.x, q.y, q.z, q.w]
-            ).as_matrix()
+            q, p = tf.transform.rotation, tf.transform.translation
+            out[(tf.header.frame_id, tf.child_frame_id)] = (
+                Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix(),
+                np.array([p.x, p.y, p.z]),
+            )
     return out
 
 
@@ -124,8 +128,8 @@ def wrench_frame_from_headers(
     """Where a bag's wrench is expressed, from its header's ``frame_id``: the pose's own
     frame (the base; joint states name none, so only a given `tool_frame` or
     ``/tf_static`` places it there), the `tool_frame`, or a frame ``/tf_static`` fixes on
-    the tool (its parent there, or `tool_frame`), whose rotation turns the wrench into the
-    tool's frame."""
+    the tool (its parent there, or `tool_frame`), whose transform (``X_tool_wrench``:
+    R, p) turns the wrench into the tool's frame."""
     wrench_id = _first_frame_id(reader, wrench_topic)
     pose_id = _first_frame_id(reader, pose_topic) if pose_topic else None
     found = {"pose_frame_id": pose_id, "wrench_frame_id": wrench_id}
@@ -138,9 +142,9 @@ def wrench_frame_from_headers(
     if tool_frame is not None and wrench_id == tool_frame:
         return {**found, "wrench_frame": "tool", "tool_frame_id": tool_frame}
     static = _static_transforms(reader)
-    parents = [(p, R) for (p, c), R in static.items() if c == wrench_id]
+    parents = [(p, X) for (p, c), X in static.items() if c == wrench_id]
     if tool_frame is not None:
-        parents = [(p, R) for p, R in parents if p == tool_frame]
+        parents = [(p, X) for p, X in parents if p == tool_frame]
     if len(parents) != 1:
         where = f" under {tool_frame}" if tool_frame else ""
         known = ", ".join(f"{p}->{c}" for p, c in static) or "none"
@@ -149,12 +153,12 @@ def wrench_frame_from_headers(
             f"{TF_STATIC} places it{where} in {len(parents)} ways (its transforms: {known}); "
             "give --tool-frame or --wrench-frame base|tool"
         )
-    parent, R_tool_wrench = parents[0]
+    parent, X_tool_wrench = parents[0]
     return {
         **found,
         "wrench_frame": "tool",
         "tool_frame_id": parent,
-        "rotation": R_tool_wrench,
+        "X_tool_wrench": X_tool_wrench,
     }
 
 

@@ -5,6 +5,7 @@ rates, and one line for each broken bag."""
 import numpy as np
 import pytest
 
+import hcvae.bags as bags
 from hcvae.demonstrator import TOUCH_STYLES, touch_recording
 from hcvae.device_logs import robot_log
 from hcvae.importers import ROBOT_COLUMNS, RobotOptions, import_files
@@ -158,7 +159,6 @@ def test_the_bytes_fast_path_reads_what_deserializing_reads(tmp_path, log_rows, 
     """A plain stamped message's numbers are read straight from its bytes (checked
     against rosbags' deserializer on the first message); the same rows as deserializing
     every message."""
-    import hcvae.bags as bags
 
     rows, ns = log_rows
     bag = _write_bag(tmp_path / ("b.bag" if kind == "ros1" else "b"), rows, ns, kind)
@@ -268,9 +268,13 @@ def test_joint_states_through_the_cli(tmp_path, joint_rows, capsys):
     assert code == 2 and len(err) == 1 and "also needs joint6" in err[0], err
 
 
+SENSOR_OFFSET = np.array([0.01, -0.02, 0.05])  # the sensor frame's origin in the tool's
+
+
 def _write_framed_bag(path, rows, ns, *, wrench_id, R_TS=None, static=()):
-    """Poses in "base"; the wrench in `wrench_id`: the tool's wrench turned by R_TS
-    (the sensor's frame in the tool's) where given; /tf_static's transforms `static`."""
+    """Poses in "base"; the wrench in `wrench_id`: the tool's wrench as a sensor whose
+    frame is R_TS, at `SENSOR_OFFSET`, in the tool's reads it, where given;
+    /tf_static's transforms `static` (each at `SENSOR_OFFSET`)."""
     from rosbags.rosbag2 import Writer
     from rosbags.typesys import Stores, get_typestore
     from scipy.spatial.transform import Rotation
@@ -292,7 +296,9 @@ def _write_framed_bag(path, rows, ns, *, wrench_id, R_TS=None, static=()):
                     ),
                     child_frame_id=child,
                     transform=T["geometry_msgs/msg/Transform"](
-                        translation=Vector3(x=0.0, y=0.0, z=0.05),
+                        translation=Vector3(
+                            x=SENSOR_OFFSET[0], y=SENSOR_OFFSET[1], z=SENSOR_OFFSET[2]
+                        ),
                         rotation=Quat(x=q[0], y=q[1], z=q[2], w=q[3]),
                     ),
                 )
@@ -303,8 +309,10 @@ def _write_framed_bag(path, rows, ns, *, wrench_id, R_TS=None, static=()):
             wrench.header.frame_id = wrench_id
             if R_TS is not None:
                 w = wrench.wrench
-                f = R_TS.T @ [w.force.x, w.force.y, w.force.z]
-                m = R_TS.T @ [w.torque.x, w.torque.y, w.torque.z]
+                f_T = np.array([w.force.x, w.force.y, w.force.z])
+                m_T = np.array([w.torque.x, w.torque.y, w.torque.z])
+                # about the sensor's origin, in its frame
+                f, m = R_TS.T @ f_T, R_TS.T @ (m_T - np.cross(SENSOR_OFFSET, f_T))
                 w.force, w.torque = Vector3(x=f[0], y=f[1], z=f[2]), Vector3(x=m[0], y=m[1], z=m[2])
             writer.write(pc, t, store.serialize_cdr(pose, "geometry_msgs/msg/PoseStamped"))
             writer.write(wc, t, store.serialize_cdr(wrench, "geometry_msgs/msg/WrenchStamped"))
@@ -339,6 +347,10 @@ def test_the_wrench_frame_from_the_headers_and_tf_static(tmp_path):
         options = RobotOptions(wrench_frame="header", pose_topic=POSE, wrench_topic=WRENCH)
         got = import_files("robot", [bag], tmp_path / f"b_{frame}", options)
         _same_recording(got, results[frame])
+        # the wrench as read, the moment too, is the tool's (the recording's moment is
+        # its own, about W's origin: it does not show the log's)
+        read = bags.read_bag(bag, pose_topic=POSE, wrench_topic=WRENCH, wrench_frame="header")
+        np.testing.assert_allclose(read[1][:, 8:14], rows[:, 8:14], rtol=0, atol=1e-9)
         frames = next(iter(got.reports.values()))["frames"]
         assert frames["wrench_frame"] == frame
         if frame == "tool":
