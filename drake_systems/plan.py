@@ -172,9 +172,9 @@ def make_plan(scenario: Scenario) -> Plan:
     cell = make_cell(s.arm, s.flange, tuple(s.base_pose), s.surface, work_piece, tool.name)
     # the text laid out on the work piece, and each character's latent; or the drawing
     # fitted on it
-    order = _stroke_order(s, cell, models, touch, tool)
-    placements, letters, z_points, drawing = order[:4]
-    stroke_points, lines_per_stroke, glyph_of_stroke = order[4:]
+    (placements, letters, z_points, drawing, stroke_points, lines_per_stroke, glyph_of_stroke) = (
+        _stroke_order(s, cell, models, touch, tool)
+    )
     # the touch level's arguments: the commanded height in contact is the offset less the
     # tool's press depth; each pen-down stroke belongs to its character
     contact = s.height_offset_mm * 1e-3 - tool.press_depth_m

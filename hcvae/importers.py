@@ -538,9 +538,11 @@ def fit_surface(
             across_force = f_mean - (f_mean @ along) * along
             if np.linalg.norm(across_force) > 1e-9:
                 n, method = across_force / np.linalg.norm(across_force), "plane fit + force"
-        side = (free_points.mean(axis=0) - centroid) @ n if len(free_points) else f_mean @ n
+        # the force on the tool points out of the piece: the normal "force" has its side
         if method == "force":
-            side = 1.0  # the force on the tool points out of the piece
+            side = 1.0
+        else:
+            side = (free_points.mean(axis=0) - centroid) @ n if len(free_points) else f_mean @ n
         if side < 0:
             n = -n
     rotation = _frame_about(n)
@@ -612,14 +614,14 @@ def _log_rows(path: str, options: RobotOptions):
             wrench_frame=options.wrench_frame,
             tool_frame=options.tool_frame,
         )
-        wrench_frame = frames.get("wrench_frame", options.wrench_frame)
-    elif is_episode(path):
+        return raw, numbers, frames.get("wrench_frame", options.wrench_frame), frames
+    if is_episode(path):
         if not ((options.pose_column or options.joint_column) and options.wrench_column):
             raise RecordingError(
                 f"{path}: a LeRobot dataset needs --pose-column (or --joint-column) and "
                 "--wrench-column"
             )
-        raw, frames = read_episode(
+        raw, frame_index = read_episode(
             path,
             wrench_column=options.wrench_column,
             pose_column=options.pose_column,
@@ -627,12 +629,10 @@ def _log_rows(path: str, options: RobotOptions):
             joint_column=options.joint_column,
             tool_pose=options.tool_pose,
         )
-        numbers = frames + 1  # a frame is named by its frame_index, from 1 as rows are
-        frames, wrench_frame = {}, options.wrench_frame
+        numbers = frame_index + 1  # a frame is named by its frame_index, from 1 as rows are
     else:
         raw, numbers = read_columns(path, ROBOT_COLUMNS)
-        frames, wrench_frame = {}, options.wrench_frame
-    return raw, numbers, wrench_frame, frames
+    return raw, numbers, options.wrench_frame, {}
 
 
 def read_robot_log(path: str | os.PathLike, options: RobotOptions = RobotOptions()) -> RobotSamples:
