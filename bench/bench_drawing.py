@@ -40,15 +40,11 @@ def speed() -> dict:
     from drake_systems.plan import make_plan
     from drake_systems.scenario import Scenario
     from drake_systems.station import text_half_extent_m
-    from hcvae.drawing import fit_drawing, read_svg
+    from hcvae.drawing import svg_drawing
     from hcvae.generate import generate_drawing
 
     def logo():
-        paths, info = read_svg(LOGO)
-        d = fit_drawing(
-            paths, source=str(LOGO), half_extent_m=text_half_extent_m(), size_m=0.06,
-            own_scale_m=info["scale_m"],
-        )  # fmt: skip
+        d = svg_drawing(LOGO, half_extent_m=text_half_extent_m(), size_m=0.06)
         generate_drawing(d, "pen-short")
         return d
 

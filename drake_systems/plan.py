@@ -278,25 +278,12 @@ def load_drawing(s: Scenario, surface, half_extent_m: np.ndarray) -> Drawing:
     Raises:
         DrawingError: see `make_plan`.
     """
-    from hcvae.drawing import fit_drawing, polylines_as_paths, read_path_file, read_svg
+    from hcvae.drawing import fit_drawing, polylines_as_paths, read_path_file, svg_drawing
 
     hatch = None if s.hatch_mm is None else s.hatch_mm * 1e-3
     if s.svg is not None:
-        paths, info = read_svg(s.svg)
-        notes = [
-            f"{n} {kind} element(s) not drawn (only shapes are: convert text to paths)"
-            for kind, n in info["skipped"].items()
-        ]
         size = None if s.size_mm is None else s.size_mm * 1e-3
-        return fit_drawing(
-            paths,
-            source=s.svg,
-            half_extent_m=half_extent_m,
-            size_m=size,
-            own_scale_m=info["scale_m"],
-            hatch_m=hatch,
-            notes=tuple(notes),
-        )
+        return svg_drawing(s.svg, half_extent_m=half_extent_m, size_m=size, hatch_m=hatch)
     polylines, notes = [], []
     for k, rows in enumerate(read_path_file(s.path_on_surface), start=1):
         if rows.shape[1] == 3:  # 3D points: onto the surface along its normal

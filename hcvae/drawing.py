@@ -371,6 +371,35 @@ def order_strokes(paths: list[np.ndarray]) -> tuple[list[int], list[bool]]:
     return order, flipped
 
 
+def svg_drawing(
+    path: str | Path,
+    *,
+    half_extent_m: np.ndarray,
+    size_m: float | None = None,
+    hatch_m: float | None = None,
+) -> Drawing:
+    """An SVG file's drawing (`read_svg`) fitted on a work piece (`fit_drawing`), at its
+    own size where it has one; the elements not drawn (text, images) are in its notes.
+
+    Raises:
+        DrawingError: as `read_svg` and `fit_drawing`.
+    """
+    paths, info = read_svg(path)
+    notes = tuple(
+        f"{n} {kind} element(s) not drawn (only shapes are: convert text to paths)"
+        for kind, n in info["skipped"].items()
+    )
+    return fit_drawing(
+        paths,
+        source=str(path),
+        half_extent_m=half_extent_m,
+        size_m=size_m,
+        own_scale_m=info["scale_m"],
+        hatch_m=hatch_m,
+        notes=notes,
+    )
+
+
 def _scale(paths, source, half, size_m, own_scale_m, units_m) -> tuple[float, np.ndarray, str]:
     """`fit_drawing`'s scale [m per unit of the paths], the centre it scales about and
     how the size was chosen (`Drawing.size_from`)."""

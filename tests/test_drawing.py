@@ -336,6 +336,20 @@ def test_drawing_measures_of_marks():
     assert m["chamfer_ratio"] == pytest.approx(m["chamfer_m"] / 0.04)
 
 
+def test_generate_decodes_an_svg_for_a_plotter(tmp_path, svg_file, capsys):
+    """`hcvae-generate --svg` without a simulation: a plotter's file with one path per
+    line drawn (the command's stroke), and the text it did not draw named."""
+    from hcvae_app.commands.generate import main
+
+    out = tmp_path / "touch.svg"
+    args = ["--svg", str(svg_file), "--size-mm", "30", "--out", str(tmp_path / "d.png")]
+    assert main([*args, "--svg-out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "note: 1 text element(s) not drawn" in printed
+    d = fit_drawing(read_svg(svg_file)[0], source="x", half_extent_m=HALF, size_m=0.03)
+    assert out.read_text().count("<path ") == sum(d.lines_per_stroke)
+
+
 @pytest.mark.parametrize(
     "content, args, why",
     [

@@ -81,18 +81,15 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--size-mm must be positive, got {args.size_mm}")
         if args.svg is not None:
             from drake_systems.station import text_half_extent_m
-            from hcvae.drawing import fit_drawing, read_svg
+            from hcvae.drawing import svg_drawing
             from hcvae.generate import generate_drawing
 
             if args.force_n is not None and not args.force_n > 0:
                 raise ValueError(f"--force-n must be positive, got {args.force_n}")
-            paths, info = read_svg(args.svg)
-            drawing = fit_drawing(
-                paths,
-                source=str(args.svg),
+            drawing = svg_drawing(
+                args.svg,
                 half_extent_m=text_half_extent_m(),
                 size_m=None if args.size_mm is None else args.size_mm * 1e-3,
-                own_scale_m=info["scale_m"],
             )
             written = generate_drawing(
                 drawing,
@@ -142,6 +139,8 @@ def main(argv: list[str] | None = None) -> int:
             f"'{getattr(written, 'text', name)}' with {written.touch}: {len(written.strokes)} "
             f"strokes, {command.duration:.2f} s of command -> {out}"
         )
+        for note in drawing.notes if args.svg is not None else ():
+            print(f"note: {note}")
 
     return run_cli(run)
 
