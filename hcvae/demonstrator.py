@@ -31,6 +31,7 @@ import numpy as np
 from hcvae.letters import LETTERS, glyph_strokes
 from hcvae.recording import save_recording
 from hcvae.strokes import arc_length, at_fractions
+from hcvae.tool import TOOL_SPECS
 
 PERIOD_S = 0.008  # the paper's capture period
 HOVER_M = 0.008  # pen-up height
@@ -67,11 +68,17 @@ class TouchStyle:
     friction: float
 
 
+# each tool presses with its `ToolSpec.drawing_force_n`, the force a drawing is given
+_PEN_N, _GRINDER_N = TOOL_SPECS["pen"].drawing_force_n, TOOL_SPECS["grinder"].drawing_force_n
 TOUCH_STYLES: dict[str, TouchStyle] = {
-    "pen-short": TouchStyle("pen", (0.010, 0.026), 5, 1.6, 1.0, 0.12, 0.0016, 0.0002, 0.3),
-    "pen-long": TouchStyle("pen", (0.020, 0.056), 8, 2.6, 1.0, 0.12, 0.0020, 0.0003, 0.3),
-    "grinding-short": TouchStyle("grinding", (0.010, 0.026), 3, 2.0, 3.5, 0.2, 0.0004, 0.0040, 0.5),
-    "grinding-long": TouchStyle("grinding", (0.020, 0.056), 5, 3.2, 3.5, 0.2, 0.0005, 0.0060, 0.5),
+    "pen-short": TouchStyle("pen", (0.010, 0.026), 5, 1.6, _PEN_N, 0.12, 0.0016, 0.0002, 0.3),
+    "pen-long": TouchStyle("pen", (0.020, 0.056), 8, 2.6, _PEN_N, 0.12, 0.0020, 0.0003, 0.3),
+    "grinding-short": TouchStyle(
+        "grinding", (0.010, 0.026), 3, 2.0, _GRINDER_N, 0.2, 0.0004, 0.0040, 0.5
+    ),
+    "grinding-long": TouchStyle(
+        "grinding", (0.020, 0.056), 5, 3.2, _GRINDER_N, 0.2, 0.0005, 0.0060, 0.5
+    ),
 }
 TOUCH_ANGLES_DEG: tuple[float, ...] = (0.0, 45.0, 90.0)
 LETTER_REPETITIONS = 20
