@@ -7,8 +7,10 @@
   chamfer distance of the marks to its paths, the touch's own swing included (target
   <= 1.5 mm), the worst over the seeds.
 - Seam: docs/examples/seam_cylinder.csv (3D points on cylinder:0.05, projected onto it)
-  ground with grinding-short: the force RMSE along the surface normal (target <= 0.1 N),
-  the worst over the seeds.
+  ground with grinding-short and `--surface-following` (as a grinder on a part is run:
+  the force error integrated in contact, the surface's slope followed): the force RMSE
+  along the surface normal (target <= 0.1 N), the worst over the seeds. The same seam
+  with the paper's law alone (`seam_paper_law`) is recorded beside it.
 
 Writes bench/results/drawing.json and docs/figures/drawing_example.png (both marks).
 
@@ -80,9 +82,11 @@ def runs(seeds: list[int | None]) -> tuple[dict, dict]:
     from drake_systems.scenario import Scenario
     from hcvae_app.run import simulate
 
+    seam = dict(path_on_surface=str(SEAM), surface="cylinder:0.05", touch="grinding-short")
     scenarios = {
         "logo": dict(svg=str(LOGO), size_mm=60.0, surface="tilted:20", touch="pen-short"),
-        "seam": dict(path_on_surface=str(SEAM), surface="cylinder:0.05", touch="grinding-short"),
+        "seam": dict(**seam, surface_following=True),
+        "seam_paper_law": seam,
     }
     rows, last = [], {}
     for name, fields in scenarios.items():
@@ -111,12 +115,14 @@ def runs(seeds: list[int | None]) -> tuple[dict, dict]:
             last[name] = r
     logo = [r for r in rows if r["run"] == "logo"]
     seam = [r for r in rows if r["run"] == "seam"]
+    paper_law = [r for r in rows if r["run"] == "seam_paper_law"]
     worst = {
         "logo_chamfer_mm": max(r["chamfer_mm"] for r in logo),
         "logo_completeness_min": min(r["completeness"] for r in logo),
         "logo_precision_min": min(r["precision"] for r in logo),
         "seam_force_rmse_n": max(r["force_rmse_n"] for r in seam),
         "seam_chamfer_mm": max(r["chamfer_mm"] for r in seam),
+        "seam_paper_law_force_rmse_n": max(r["force_rmse_n"] for r in paper_law),
     }
     return {"runs": rows, "worst": worst}, last
 

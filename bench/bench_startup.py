@@ -1,0 +1,127 @@
+"""A run as a user waits for it: `hcvae-run --char A --touch short` as a whole process
+against its own simulation, and `hcvae-run --help`.
+
+Each command is a fresh process (as a user starts it), run `--repeats` times after one
+warm-up (the first run of a fresh checkout also compiles numba's caches). Recorded, as
+medians:
+
+- the whole process's wall time, and the simulation's own wall time inside it (the
+  run's `summary.json`, `wall_time_s`): their ratio is the figure (target < 1.6);
+- what the run spends outside the simulation, split into the imports (a process that
+  only imports what the run imports), planning and checking (`make_plan`,
+  `check_plan`), and the rest (building the diagram, reading the marks, writing the
+  files), each as a share of the whole;
+- `hcvae-run --help` (target < 1 s), against a process that only starts Python and
+  imports numpy (its reference in the same run).
+
+Usage: .venv/bin/python bench/bench_startup.py [--repeats 5] [--out bench/results/startup.json]
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+from hcvae.pipeline import machine_description
+from hcvae_common.atomic import atomic_write_text
+from hcvae_common.cli import ArgumentParser
+
+ROOT = Path(__file__).resolve().parents[1]
+ENTRY = Path(sys.executable).parent / "hcvae-run"
+TARGETS = {"whole_over_simulation": 1.6, "help_s": 1.0}
+# what a run imports before it plans (hcvae_app.commands.run_diagram.run and simulate)
+IMPORTS = "import drake_systems.plan, hcvae_app.run, hcvae_app.outputs"
+PLAN = """
+import time
+t0 = time.perf_counter()
+from drake_systems.plan import make_plan
+from drake_systems.scenario import Scenario
+from hcvae_app.run import check_plan
+t1 = time.perf_counter()
+check_plan(make_plan(Scenario(char="A", touch="pen-short")))
+print(time.perf_counter() - t1)
+"""
+
+
+def _wall(cmd: list[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    return time.perf_counter() - t0
+
+
+def whole_run(repeats: int) -> dict:
+    """The run as a process, its simulation, and its parts outside the simulation."""
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "run"
+        cmd = [str(ENTRY), "--char", "A", "--touch", "short", "--out", str(out)]
+        _wall(cmd)  # warm-up
+        for _ in range(repeats):
+            whole = _wall(cmd)
+            summary = json.loads((out / "summary.json").read_text())
+            imports = _wall([sys.executable, "-c", IMPORTS])
+            planned = subprocess.run(
+                [sys.executable, "-c", PLAN], check=True, cwd=ROOT, capture_output=True, text=True
+            )
+            plan_s = float(planned.stdout.strip().splitlines()[-1])
+            sim = summary["wall_time_s"]
+            rows.append(
+                {
+                    "whole_s": whole,
+                    "simulation_s": sim,
+                    "imports_s": imports,
+                    "plan_and_check_s": plan_s,
+                    "rest_s": whole - sim - imports - plan_s,
+                }
+            )
+            print(json.dumps(rows[-1]), flush=True)
+    median = {k: float(np.median([r[k] for r in rows])) for k in rows[0]}
+    ratio = float(np.median([r["whole_s"] / r["simulation_s"] for r in rows]))
+    return {
+        "runs": rows,
+        "median": median,
+        "whole_over_simulation": ratio,
+        "shares_of_whole": {k: median[k] / median["whole_s"] for k in median if k != "whole_s"},
+    }
+
+
+def help_time(repeats: int) -> dict:
+    _wall([str(ENTRY), "--help"])
+    help_s = float(np.median([_wall([str(ENTRY), "--help"]) for _ in range(repeats)]))
+    ref = float(np.median([_wall([sys.executable, "-c", "import numpy"]) for _ in range(repeats)]))
+    return {"help_s": help_s, "python_and_numpy_s": ref, "help_over_reference": help_s / ref}
+
+
+def main(argv=None) -> int:
+    p = ArgumentParser(description=__doc__)
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "startup.json")
+    args = p.parse_args(argv)
+    result = {
+        "command": f"bench/bench_startup.py --repeats {args.repeats}",
+        "date": datetime.now(UTC).strftime("%Y-%m-%d"),
+        "machine": machine_description(),
+        "targets": TARGETS,
+        "run": whole_run(args.repeats),
+        "help": help_time(args.repeats),
+    }
+    result["met"] = {
+        "whole_over_simulation": result["run"]["whole_over_simulation"]
+        < TARGETS["whole_over_simulation"],
+        "help_s": result["help"]["help_s"] < TARGETS["help_s"],
+    }
+    atomic_write_text(args.out, json.dumps(result, indent=1) + "\n")
+    print(json.dumps({k: result[k] for k in ("help", "met")}, indent=1))
+    print(json.dumps(result["run"]["median"]), result["run"]["whole_over_simulation"])
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
