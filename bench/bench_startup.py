@@ -52,7 +52,7 @@ print(time.perf_counter() - t1)
 
 def _wall(cmd: list[str]) -> float:
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    subprocess.run(cmd, check=True, cwd=ROOT, capture_output=True)
     return time.perf_counter() - t0
 
 
