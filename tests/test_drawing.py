@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import re
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -447,10 +448,12 @@ def test_a_seam_is_ground_along_the_surface_normal(tmp_path, surface):
         p = np.c_[x, 0.05 * np.sin(theta), 0.05 * np.cos(theta) - 0.05]
     seam = tmp_path / "seam.csv"
     np.savetxt(seam, p, delimiter=",")
-    plan = make_plan(Scenario(path_on_surface=str(seam), surface=surface, touch="grinding-short"))
+    # as README grinds a seam: with surface following
+    seam = Scenario(path_on_surface=str(seam), surface=surface, touch="grinding-short")
+    plan = make_plan(replace(seam, surface_following=True))
     r = simulate(plan, progress=False, record_html=False)
     s, m = r.summary, r.summary["drawing"]["measures"]
     assert s["completed"] and s["contact_fraction"] > 0.95
-    assert s["force_rmse_n"] < 0.2  # bench_drawing holds the 0.1 N target on the cylinder
+    assert s["force_rmse_n"] < 0.12  # bench_drawing holds the 0.1 N target on the cylinder
     assert s["mean_force_n"] == pytest.approx(3.5, abs=0.5)  # the grinder's drawing force
     assert m["chamfer_m"] < 1.5e-3 and m["completeness"] > 0.95
