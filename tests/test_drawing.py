@@ -449,8 +449,8 @@ def test_a_seam_is_ground_along_the_surface_normal(tmp_path, surface):
     seam = tmp_path / "seam.csv"
     np.savetxt(seam, p, delimiter=",")
     # as README grinds a seam: with surface following
-    seam = Scenario(path_on_surface=str(seam), surface=surface, touch="grinding-short")
-    plan = make_plan(replace(seam, surface_following=True))
+    scenario = Scenario(path_on_surface=str(seam), surface=surface, touch="grinding-short")
+    plan = make_plan(replace(scenario, surface_following=True))
     r = simulate(plan, progress=False, record_html=False)
     s, m = r.summary, r.summary["drawing"]["measures"]
     assert s["completed"] and s["contact_fraction"] > 0.95
