@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
@@ -77,6 +77,11 @@ class _Probe:
         )
         self.surface = make_surface(surface_spec)
         self.surface.add_to(plant)
+        # the tool's axis (its tip frame's z) along the inward normal at the centre
+        frame = self.surface.frames(np.zeros((1, 2)))[0]
+        self.normal = frame[:, 2]
+        self.R_WT = RotationMatrix(np.c_[frame[:, 0], -frame[:, 1], -frame[:, 2]])
+        self.centre = self.surface.point(np.zeros((1, 2)))[0]
         instance = _add_model(make_parser(plant), _tool_xml(tool, 1.0), "urdf")
         plant.Finalize()
         self.plant, self.diagram = plant, builder.Build()
@@ -86,11 +91,6 @@ class _Probe:
         self.X_BT = plant.CalcRelativeTransform(
             self.plant_context, self.body.body_frame(), plant.GetFrameByName("tip", instance)
         )
-        # the tool's axis (its tip frame's z) along the inward normal at the centre
-        frame = self.surface.frames(np.zeros((1, 2)))[0]
-        self.normal = frame[:, 2]
-        self.R_WT = RotationMatrix(np.c_[frame[:, 0], -frame[:, 1], -frame[:, 2]])
-        self.centre = self.surface.point(np.zeros((1, 2)))[0]
 
     def force(self, depth_m: float) -> float:
         """The normal force on the tool with its tip `depth_m` inside the surface."""
@@ -149,3 +149,27 @@ def derived_force_gain(kp_z: float, kd_z: float, stiffness_n_per_m: float) -> fl
     impedance alone is already that quick."""
     loop = (kd_z / (2 * FORCE_LOOP_DAMPING)) ** 2 - kp_z
     return max(loop, 0.0) / stiffness_n_per_m
+
+
+def scenario_force_gain(
+    gains, *, rule: str, force_control: bool, tool: str, surface: str, fz_command: np.ndarray
+):
+    """`gains` (a `ControllerGains`) with the normal force gain a scenario's `rule` asks
+    for (`Scenario.force_gain`), and what it came from (summary.json's
+    ``controller.force_gain``): Table II's (``gains.kf`` as given) for "table2" or with
+    force control off, or, for "contact", the one derived from the contact stiffness of
+    `tool` on `surface` (a `SurfaceSpec` text) at the mean of the commanded normal forces
+    `fz_command` in contact (`derived_force_gain`).
+
+    Raises:
+        ContactProbeError: the contact cannot be probed at that force.
+    """
+    if rule == "table2" or not force_control:
+        return gains, {"rule": rule if force_control else "off", "kf_z": gains.kf[2]}
+    pressing = fz_command[fz_command > 0]
+    if not len(pressing):  # no force commanded anywhere: the gain does not act
+        return gains, {"rule": "table2", "kf_z": gains.kf[2], "why": "no force commanded"}
+    probed = contact_stiffness(tool, surface, float(np.mean(pressing)))
+    kf_z = derived_force_gain(gains.kp[2], gains.kd[2], probed.stiffness_n_per_m)
+    kf = (*gains.kf[:2], kf_z, *gains.kf[3:])
+    return replace(gains, kf=kf), {"rule": "contact", "kf_z": kf_z, **probed.summary()}

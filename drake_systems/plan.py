@@ -10,13 +10,13 @@ once, then assemble).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_systems.command_samples import CommandSamples
-from drake_systems.contact_stiffness import contact_stiffness, derived_force_gain
+from drake_systems.contact_stiffness import scenario_force_gain
 from drake_systems.dynamics import resolved_gains, resolved_solver
 from drake_systems.reach import start_posture
 from drake_systems.scenario import ControllerGains, Scenario
@@ -32,10 +32,10 @@ from drake_systems.station import (
 from drake_systems.stroke_order_source import decode_points
 from drake_systems.touch_trajectory_source import command_samples
 from hcvae.adapters import StrokeOrderModel, TouchGenerator
+from hcvae.decode import latents_for_seed, line_end_force
 from hcvae.drawing import Drawing, DrawingError
-from hcvae.generate import latents_for_seed, line_end_force, place_text
 from hcvae.registry import text_models, touch_model
-from hcvae.text import Placement
+from hcvae.text import Placement, place_text
 from hcvae.tool import ToolSpec, tool_spec
 
 _FZ = index(Command, "fz")
@@ -194,7 +194,14 @@ def make_plan(scenario: Scenario) -> Plan:
     tip = cell.control_models.tip_frame
     q_start = start_posture(cell.control_plant, tip, cell.q_seed, command.at(0.0))
     # the controller's gains and the plant's contact solver, at the start posture
-    gains, force_gain = _force_gain(s, s.effective_gains(), tool, cell, command)
+    gains, force_gain = scenario_force_gain(
+        s.effective_gains(),
+        rule=s.force_gain,
+        force_control=s.force_control,
+        tool=tool.name,
+        surface=s.surface,
+        fz_command=command.values[:, _FZ],
+    )
     gains, inertia_from = resolved_gains(
         gains,
         shipped_arm=cell.arm.is_shipped,
@@ -310,20 +317,3 @@ def load_drawing(s: Scenario, surface, half_extent_m: np.ndarray) -> Drawing:
         hatch_m=hatch,
         notes=tuple(notes),
     )
-
-
-def _force_gain(s: Scenario, gains: ControllerGains, tool, cell, command):
-    """`gains` with the normal force gain the scenario asks for, and what it came from
-    (summary.json's ``controller.force_gain``): Table II's (gains.kf as given), or the one
-    derived from the contact stiffness of the tool on the work piece at the command's
-    mean normal force in contact (`contact_stiffness.derived_force_gain`)."""
-    if s.force_gain == "table2" or not s.force_control:
-        return gains, {"rule": s.force_gain if s.force_control else "off", "kf_z": gains.kf[2]}
-    fz = command.values[:, _FZ]
-    pressing = fz[fz > 0]
-    if not len(pressing):  # no force commanded anywhere: the gain does not act
-        return gains, {"rule": "table2", "kf_z": gains.kf[2], "why": "no force commanded"}
-    probed = contact_stiffness(tool.name, s.surface, float(np.mean(pressing)))
-    kf_z = derived_force_gain(gains.kp[2], gains.kd[2], probed.stiffness_n_per_m)
-    kf = (*gains.kf[:2], kf_z, *gains.kf[3:])
-    return replace(gains, kf=kf), {"rule": "contact", "kf_z": kf_z, **probed.summary()}

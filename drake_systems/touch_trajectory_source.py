@@ -18,7 +18,7 @@ from drake_systems.command_samples import CommandSamples
 from drake_systems.signals import Command, size
 from drake_systems.surfaces import Surface
 from hcvae.adapters import TouchGenerator
-from hcvae.generate import hierarchical_decode, latents_for_seed, stroke_pieces
+from hcvae.decode import hierarchical_decode, touch_latents
 from hcvae.robot_command import to_robot_command
 
 FRAME_CUTOFF_HZ = 2.0
@@ -49,7 +49,7 @@ class TouchTrajectorySource(LeafSystem):
     its last value after the end.
 
     The ``latent_seed`` parameter (one value) selects z_traj through
-    `hcvae.generate.latents_for_seed`; NaN decodes z_traj = 0.
+    `hcvae.decode.touch_latents`; NaN decodes z_traj = 0.
 
     The letter is drawn in the `surface`'s coordinates (u, v) (`drake_systems.surfaces`;
     the letter frame's origin at the surface's centre), and each sample is mapped to the
@@ -196,8 +196,7 @@ def command_samples(
     `stroke_points` and the latent `seed`: the strokes decoded with the touch, joined with
     pen-up travel and mapped onto the surface (heights: `TouchTrajectorySource`)."""
     points = np.asarray(stroke_points, dtype=float).reshape(-1, 6)
-    pieces = sum(stroke_pieces(points, touch))
-    z_traj = latents_for_seed(seed, touch=touch, num_pieces=pieces).z_traj
+    z_traj = touch_latents(seed, touch, points)
     strokes = hierarchical_decode(points, touch, z_traj=z_traj, lines_per_stroke=lines_per_stroke)
     cmd = to_robot_command(
         strokes, dt=dt, lift_m=lift_m, glyphs=glyph_of_stroke, approach_s=approach_s

@@ -21,9 +21,9 @@ _EXPORTS = {
     "stroke_order_model": "hcvae.registry",
     "touch_model": "hcvae.registry",
     "generate_letter": "hcvae.generate",
-    "hierarchical_decode": "hcvae.generate",
-    "latents_for_seed": "hcvae.generate",
-    "stroke_pieces": "hcvae.generate",
+    "hierarchical_decode": "hcvae.decode",
+    "latents_for_seed": "hcvae.decode",
+    "stroke_pieces": "hcvae.decode",
     "to_robot_command": "hcvae.robot_command",
 }
 __all__ = sorted(_EXPORTS)

@@ -129,7 +129,7 @@ class Drawing:
     def stroke_points(self, force_n: float) -> np.ndarray:
         """(M, 6) the lines (x_s, y_s, fz_s, x_e, y_e, fz_e) [m, N], stroke after stroke,
         with the force `force_n` at their ends (the touch adds its own along a line:
-        `hcvae.generate.line_end_force`)."""
+        `hcvae.decode.line_end_force`)."""
         rows = [
             np.r_[a, force_n, b, force_n]
             for s in self.strokes

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from hcvae.generate import Stroke, join_force
+from hcvae.decode import Stroke, join_force
 
 
 @dataclass

@@ -1,6 +1,6 @@
 """Text: characters laid out left to right in lines that fit the work piece.
 
-Each character is written by its own stroke-order model (`hcvae.generate`), scaled to
+Each character is written by its own stroke-order model (`hcvae.adapters`), scaled to
 the letter height asked for and placed in a line; a space is a gap; lines break between
 words (a word too long for a line breaks between its characters). The layout is in the
 work piece's frame, centred on its origin. Where no size is asked for, the largest that
@@ -107,6 +107,19 @@ def layout(
             f"height; it fits at up to {np.floor(fits * 1e4) / 10:g} mm (--size-mm)"
         )
     return placements
+
+
+def place_text(
+    text: str, letters: dict, *, size_m: float | None, half_extent_m: np.ndarray
+) -> list:
+    """Where each character of `text` goes (`layout`), each scaled by the box of its
+    model's z = 0 decode; `letters` as `hcvae.registry.text_models` gives them.
+
+    Raises:
+        TextError: an empty text, or one that does not fit at this size.
+    """
+    boxes = {c: box_of(m.decode()) for c, m in letters.items()}
+    return layout(text, boxes, size_m=size_m, half_extent_m=half_extent_m)
 
 
 def largest_size(text: str, boxes: dict, half_extent_m: np.ndarray) -> float:

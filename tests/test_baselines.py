@@ -13,7 +13,8 @@ from hcvae.baselines import (
     baseline_filename,
     load_baseline,
 )
-from hcvae.generate import generate_letter, hierarchical_decode, latents_for_seed, stroke_pieces
+from hcvae.decode import hierarchical_decode, latents_for_seed, stroke_pieces
+from hcvae.generate import generate_letter
 from hcvae.preprocess import touch_demos
 from hcvae.recording import load_folder
 from hcvae.registry import UnknownModelError, stroke_order_model, touch_model

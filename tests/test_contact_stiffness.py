@@ -97,3 +97,27 @@ def test_the_plan_derives_the_gain_at_the_touch_s_force():
     grinder = make_plan(Scenario(char="I", touch="grinding-short"))
     assert grinder.force_gain["probed_force_n"] > rule["probed_force_n"]
     assert grinder.gains.kf[2] < pen.gains.kf[2]
+
+
+def test_the_rule_gives_table_ii_s_gain_or_the_probed_one():
+    """scenario_force_gain: "table2" and force control off keep gains.kf; "contact"
+    derives Kf_z at the mean of the commanded forces in contact only, and, with no force
+    commanded, falls back to Table II's and says why."""
+    from drake_systems.contact_stiffness import scenario_force_gain
+
+    gains, fz = ControllerGains(), np.array([0.0, 0.5, 1.5, 0.0])
+    kw = dict(tool="pen", surface="plate", fz_command=fz)
+    same, why = scenario_force_gain(gains, rule="table2", force_control=True, **kw)
+    assert same is gains and why == {"rule": "table2", "kf_z": 0.15}
+    same, why = scenario_force_gain(gains, rule="contact", force_control=False, **kw)
+    assert same is gains and why["rule"] == "off"
+    derived, why = scenario_force_gain(gains, rule="contact", force_control=True, **kw)
+    probed = contact_stiffness("pen", "plate", 1.0)  # the mean of 0.5 and 1.5 N
+    assert why["probed_force_n"] == 1.0 and why["rule"] == "contact"
+    assert derived.kf[2] == pytest.approx(
+        derived_force_gain(gains.kp[2], gains.kd[2], probed.stiffness_n_per_m)
+    )
+    assert derived.kf[:2] == gains.kf[:2] and derived.kp == gains.kp
+    kw["fz_command"] = np.zeros(4)
+    same, why = scenario_force_gain(gains, rule="contact", force_control=True, **kw)
+    assert same is gains and why["why"] == "no force commanded"

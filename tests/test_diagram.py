@@ -14,7 +14,7 @@ from drake_systems.reach import Q_SEED, solve_tip_ik
 from drake_systems.scenario import TABLE_II_INERTIA, Scenario
 from drake_systems.signals import Command, Contact, index
 from drake_systems.station import make_control_plant, p_WPlate
-from hcvae.generate import latents_for_seed
+from hcvae.decode import latents_for_seed
 from hcvae.registry import stroke_order_model
 from hcvae_app.run import SimulationFailure, simulate
 

@@ -301,7 +301,7 @@ def test_a_drawing_plan_and_its_diagram(svg_file):
     from drake_systems.diagram import build_diagram
     from drake_systems.plan import make_plan
     from drake_systems.scenario import Scenario
-    from hcvae.generate import touch_force_rise
+    from hcvae.decode import touch_force_rise
     from hcvae.tool import tool_spec
 
     plan = make_plan(Scenario(svg=str(svg_file), size_mm=30.0))

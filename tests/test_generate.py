@@ -273,7 +273,7 @@ def test_robot_command_is_continuous_at_1ms():
 def test_one_seed_gives_the_latents_of_both_levels():
     """latents_for_seed: reproducible, z_point independent of how many touch pieces are
     drawn, z_traj one row per piece, and None for no seed."""
-    from hcvae.generate import latents_for_seed
+    from hcvae.decode import latents_for_seed
 
     letter, touch = stroke_order_model("A"), touch_model("pen-short")
     a = latents_for_seed(5, letter=letter, touch=touch, num_pieces=3)
@@ -286,7 +286,26 @@ def test_one_seed_gives_the_latents_of_both_levels():
     none = latents_for_seed(None, letter=letter, touch=touch, num_pieces=3)
     assert none.z_point is None and none.z_traj is None
     with pytest.raises(ValueError, match=r"z_traj has 2 rows for \d+ touch pieces"):
-        from hcvae.generate import hierarchical_decode
+        from hcvae.decode import hierarchical_decode
 
         points = stroke_order_model("A").decode()
         hierarchical_decode(points, touch, z_traj=a.z_traj[:2])
+
+
+def test_touch_latents_draw_one_row_per_touch_piece_of_the_points():
+    """touch_latents: the seed's z_traj for as many pieces as the points' strokes take
+    (a stroke longer than the touch's demonstrations is several), the rows the same as
+    latents_for_seed draws for that count, and None for no seed."""
+    from hcvae.decode import latents_for_seed, stroke_pieces, touch_latents
+
+    touch = touch_model("pen-short")
+    points = stroke_order_model("A").decode().copy()
+    points[0, 3:5] = points[0, :2] + [2.5 * touch.length_range_m[1], 0.0]  # a long line
+    pieces = stroke_pieces(points, touch)
+    assert pieces[0] >= 3 and sum(pieces) > len(points)
+    z = touch_latents(4, touch, points.ravel())  # a flat stroke-points vector, as a port
+    assert z.shape == (sum(pieces), len(touch.latent_mean))
+    np.testing.assert_array_equal(
+        z, latents_for_seed(4, touch=touch, num_pieces=sum(pieces)).z_traj
+    )
+    assert touch_latents(None, touch, points) is None

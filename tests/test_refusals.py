@@ -46,8 +46,8 @@ def test_a_long_text_is_refused_at_once_and_cut_in_the_message(tmp_path, capsys)
 
 
 def test_a_newline_in_a_text_starts_a_new_line():
-    from hcvae.generate import place_text
     from hcvae.registry import text_models
+    from hcvae.text import place_text
 
     half = np.array([0.13, 0.13])
     one = place_text("AB C", text_models("ABC"), size_m=0.02, half_extent_m=half)

@@ -22,7 +22,7 @@ from drake_systems.scenario import (
 from drake_systems.signals import Command, size
 from drake_systems.station import make_control_plant
 from drake_systems.wrist_force_sensor import GRAVITY_W
-from hcvae.generate import Stroke
+from hcvae.decode import Stroke
 from hcvae.robot_command import to_robot_command
 
 P_PLATE = np.array([0.45, 0.0, 0.1])

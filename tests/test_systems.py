@@ -21,7 +21,7 @@ from drake_systems.stroke_order_source import StrokeOrderSource
 from drake_systems.surfaces import make_surface
 from drake_systems.touch_trajectory_source import TouchTrajectorySource
 from drake_systems.wrist_force_sensor import WristForceSensor
-from hcvae.generate import hierarchical_decode, latents_for_seed, stroke_pieces
+from hcvae.decode import hierarchical_decode, latents_for_seed, stroke_pieces
 from hcvae.preprocess import CONTACT_THRESHOLD_N
 from hcvae.registry import stroke_order_model, touch_model
 from hcvae.robot_command import to_robot_command

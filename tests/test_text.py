@@ -8,8 +8,9 @@ import pytest
 
 from drake_systems.plan import make_plan
 from hcvae.adapters import join_lines
+from hcvae.decode import hierarchical_decode
 from hcvae.demonstrator import letter_recording
-from hcvae.generate import generate_letter, generate_text, hierarchical_decode
+from hcvae.generate import generate_letter, generate_text
 from hcvae.letters import GLYPHS, PAPER_LETTERS, glyph, glyph_strokes, lines_per_stroke
 from hcvae.preprocess import letter_lines, stroke_points
 from hcvae.recording import Recording
