@@ -146,9 +146,17 @@ def describe_arm(name_or_path: str = SHIPPED_ARM, flange: str | None = None) -> 
     path_joints = tree.path(root, chain_end)
     joints = tuple(j for j in path_joints if tree.joint_type(j) in _REVOLUTE)
     if not 6 <= len(joints) <= 7:
+        hint = ""
+        if len(joints) > 7:  # an arm with a hand or gripper: the flange is along the way
+            after = {k: tree.child(joints[k - 1]) for k in (6, 7)}
+            hint = (
+                f"; if it carries a hand or gripper, name the arm's flange with --flange "
+                f"(the link after the 6th revolute joint is {after[6]}, after the 7th "
+                f"{after[7]})"
+            )
         raise ArmError(
             f"--arm {name_or_path}: {len(joints)} revolute joints from {root} to {chain_end}; "
-            "a 6- or 7-DOF arm is needed"
+            f"a 6- or 7-DOF arm is needed{hint}"
         )
     held = tuple(j for j in tree.joints if j not in joints and tree.joint_type(j) in _MOVABLE)
     for j in held:

@@ -145,6 +145,14 @@ def test_an_arm_is_refused_for_too_few_joints_or_a_missing_flange(tmp_path):
         describe_arm(_urdf(tmp_path, 5))
     with pytest.raises(ArmError, match="--flange tool0: no such link"):
         describe_arm(_urdf(tmp_path, 6), "tool0")
+    # a 6-DOF arm with two gripper joints: the error names the flange candidates, and
+    # the arm's flange given, the gripper's joints are held
+    with pytest.raises(
+        ArmError,
+        match=r"8 revolute .* --flange \(the link after the 6th revolute joint is l6, after the 7th l7\)",
+    ):
+        describe_arm(_urdf(tmp_path, 8))
+    assert describe_arm(_urdf(tmp_path, 8), "l6").num_joints == 6
     with pytest.raises(ArmError, match="no such file"):
         describe_arm(str(tmp_path / "none.urdf"))
     bad = tmp_path / "bad.urdf"
