@@ -39,7 +39,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     add_scenario_arguments(parser)
     parser.add_argument(
-        "--out", type=Path, default=None, help="output folder (default: runs/<text>-<touch>)"
+        "--out",
+        type=Path,
+        default=None,
+        help="output folder, replaced whole (default: runs/<text>-<touch>, then what "
+        "differs from the defaults: arm, work piece, tool, seed, faults; never over "
+        "another scenario's run)",
     )
     parser.add_argument("--no-html", action="store_true", help="skip the Meshcat replay.html")
     parser.add_argument(
@@ -91,15 +96,18 @@ def run(args: argparse.Namespace) -> None:
     """Runs the scenario the arguments describe and reports it on stdout."""
     from drake_systems.plan import make_plan
     from hcvae_app.run import simulate
+    from hcvae_app.run_folder import run_folder, run_name
+    from hcvae_common.typed import dump_yaml
 
     scenario = scenario_from_args(args)
     plan = make_plan(scenario)  # every user error of the scenario, before anything is built
-    suffix = "" if scenario.touch_method == "cvae" else f"-{scenario.touch_method}"
-    out = args.out or Path("runs") / f"{scenario.label}-{plan.touch.name}{suffix}"
+    out = args.out
+    if out is None:  # never over another scenario's run (hcvae_app.run_folder)
+        name = run_name(scenario, plan.touch.name, hardware=args.hardware)
+        out = run_folder(name, dump_yaml(scenario))
     if args.hardware:
         from hcvae_app.hardware import run_hardware
 
-        out = args.out or Path("runs") / f"{scenario.label}-{plan.touch.name}{suffix}-hardware"
         result = run_hardware(
             plan,
             lcm_url="memq://" if args.with_stand_in else args.lcm_url,
