@@ -47,7 +47,9 @@ def _headless(window: tuple[int, int]) -> list[str]:
     if chromium is None:
         raise FileNotFoundError("no chromium on this machine (" + ", ".join(BROWSERS) + ")")
     return [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
-            "--enable-unsafe-swiftshader", f"--window-size={window[0]},{window[1]}"]  # fmt: skip
+            "--enable-unsafe-swiftshader", "--disable-background-networking",
+            "--disable-component-update", "--no-first-run",
+            f"--window-size={window[0]},{window[1]}"]  # fmt: skip
 
 
 def screenshot(
@@ -57,11 +59,16 @@ def screenshot(
     virtual_ms: int | None = None,
     wait_ms: int = 5000,
     window: tuple[int, int] = WINDOW,
-    timeout_s: float = 300.0,
+    timeout_s: float = 120.0,
+    attempts: int = 3,
 ) -> Path:
     """A screenshot of `url` into `png`: after `virtual_ms` of the page's virtual time (a
     static page: its animation runs that far, faster than real time), or after `wait_ms`
     of real time (a live page, whose socket holds virtual time still).
+
+    A Chromium that has not written it within `timeout_s` is stopped and a fresh one
+    started, up to `attempts` in all: headless Chromium's virtual time stalls now and
+    then (the same replay, 20 s of its virtual time, took from 5 s to over 300 s here).
 
     Raises:
         FileNotFoundError: no Chromium on this machine.
@@ -70,11 +77,17 @@ def screenshot(
     png = Path(png).resolve()
     timing = [f"--virtual-time-budget={virtual_ms}"] if virtual_ms else [f"--timeout={wait_ms}"]
     command = [*_headless(window), *timing, f"--screenshot={png}", url]
-    png.unlink(missing_ok=True)
-    subprocess.run(command, capture_output=True, timeout=timeout_s, cwd=png.parent)
-    if not png.is_file():
-        raise RuntimeError(f"chromium wrote no screenshot of {url}")
-    return png
+    for _ in range(attempts):
+        png.unlink(missing_ok=True)
+        try:
+            subprocess.run(command, capture_output=True, timeout=timeout_s, cwd=png.parent)
+        except subprocess.TimeoutExpired:
+            continue
+        if png.is_file():
+            return png
+    raise RuntimeError(
+        f"chromium wrote no screenshot of {url} in {attempts} tries of {timeout_s:g} s"
+    )
 
 
 def ink(png: Path) -> tuple[int, float]:
