@@ -148,11 +148,10 @@ def describe_arm(name_or_path: str = SHIPPED_ARM, flange: str | None = None) -> 
     if not 6 <= len(joints) <= 7:
         hint = ""
         if len(joints) > 7:  # an arm with a hand or gripper: the flange is along the way
-            after = {k: tree.child(joints[k - 1]) for k in (6, 7)}
             hint = (
                 f"; if it carries a hand or gripper, name the arm's flange with --flange "
-                f"(the link after the 6th revolute joint is {after[6]}, after the 7th "
-                f"{after[7]})"
+                f"(the link after the 6th revolute joint is {tree.child(joints[5])}, after "
+                f"the 7th {tree.child(joints[6])})"
             )
         raise ArmError(
             f"--arm {name_or_path}: {len(joints)} revolute joints from {root} to {chain_end}; "
