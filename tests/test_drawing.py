@@ -427,9 +427,12 @@ def test_an_svg_is_drawn_on_the_tilted_plate(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("surface", ["cylinder:0.05", "mesh"])
-def test_a_seam_is_ground_along_the_surface_normal(tmp_path, surface):
-    """3D points of a seam projected onto the work piece, ground with the grinding touch:
-    the force along the normal tracks its reference and the wear follows the seam."""
+@pytest.mark.parametrize("following, max_force_rmse_n", [(True, 0.12), (False, 0.2)])
+def test_a_seam_is_ground_along_the_surface_normal(tmp_path, surface, following, max_force_rmse_n):
+    """3D points of a seam projected onto the work piece, ground with the grinding touch,
+    as README grinds a seam (with surface following) and with the paper's law alone: the
+    force along the normal tracks its reference and the wear follows the seam
+    (bench_drawing holds the 0.1 N target on the cylinder with surface following)."""
     import trimesh
 
     from drake_systems.plan import make_plan
@@ -448,12 +451,11 @@ def test_a_seam_is_ground_along_the_surface_normal(tmp_path, surface):
         p = np.c_[x, 0.05 * np.sin(theta), 0.05 * np.cos(theta) - 0.05]
     seam = tmp_path / "seam.csv"
     np.savetxt(seam, p, delimiter=",")
-    # as README grinds a seam: with surface following
     scenario = Scenario(path_on_surface=str(seam), surface=surface, touch="grinding-short")
-    plan = make_plan(replace(scenario, surface_following=True))
+    plan = make_plan(replace(scenario, surface_following=following))
     r = simulate(plan, progress=False, record_html=False)
     s, m = r.summary, r.summary["drawing"]["measures"]
     assert s["completed"] and s["contact_fraction"] > 0.95
-    assert s["force_rmse_n"] < 0.12  # bench_drawing holds the 0.1 N target on the cylinder
+    assert s["force_rmse_n"] < max_force_rmse_n
     assert s["mean_force_n"] == pytest.approx(3.5, abs=0.5)  # the grinder's drawing force
     assert m["chamfer_m"] < 1.5e-3 and m["completeness"] > 0.95
