@@ -8,9 +8,12 @@ medians:
 - the whole process's wall time, and the simulation's own wall time inside it (the
   run's `summary.json`, `wall_time_s`): their ratio is the figure (target < 1.6);
 - what the run spends outside the simulation, split into the imports (a process that
-  only imports what the run imports), planning and checking (`make_plan`,
-  `check_plan`), and the rest (building the diagram, reading the marks, writing the
-  files), each as a share of the whole;
+  only imports what the run imports and ends as a command ends,
+  `hcvae_common.cli.exit_process`), planning and checking (`make_plan`, `check_plan`),
+  and the rest (building the diagram, reading the marks, writing the files), each as a
+  share of the whole;
+- the interpreter's teardown that a command's exit leaves out: the same imports ended
+  by the interpreter's usual exit, less the process above;
 - `hcvae-run --help` (target < 1 s), against a process that only starts Python and
   imports numpy (its reference in the same run).
 
@@ -38,6 +41,7 @@ ENTRY = Path(sys.executable).parent / "hcvae-run"
 TARGETS = {"whole_over_simulation": 1.6, "help_s": 1.0}
 # what a run imports before it plans (hcvae_app.commands.run_diagram.run and simulate)
 IMPORTS = "import drake_systems.plan, hcvae_app.run, hcvae_app.outputs"
+ENDED = "; from hcvae_common.cli import exit_process; exit_process(0)"  # as a command ends
 PLAN = """
 import time
 t0 = time.perf_counter()
@@ -66,7 +70,8 @@ def whole_run(repeats: int) -> dict:
         for _ in range(repeats):
             whole = _wall(cmd)
             summary = json.loads((out / "summary.json").read_text())
-            imports = _wall([sys.executable, "-c", IMPORTS])
+            imports = _wall([sys.executable, "-c", IMPORTS + ENDED])
+            usual_exit = _wall([sys.executable, "-c", IMPORTS])
             planned = subprocess.run(
                 [sys.executable, "-c", PLAN], check=True, cwd=ROOT, capture_output=True, text=True
             )
@@ -79,6 +84,7 @@ def whole_run(repeats: int) -> dict:
                     "imports_s": imports,
                     "plan_and_check_s": plan_s,
                     "rest_s": whole - sim - imports - plan_s,
+                    "teardown_left_out_s": usual_exit - imports,
                 }
             )
             print(json.dumps(rows[-1]), flush=True)
@@ -88,7 +94,10 @@ def whole_run(repeats: int) -> dict:
         "runs": rows,
         "median": median,
         "whole_over_simulation": ratio,
-        "shares_of_whole": {k: median[k] / median["whole_s"] for k in median if k != "whole_s"},
+        "shares_of_whole": {
+            k: median[k] / median["whole_s"]
+            for k in ("simulation_s", "imports_s", "plan_and_check_s", "rest_s")
+        },
     }
 
 

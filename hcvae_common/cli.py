@@ -4,9 +4,13 @@ code 2, never a traceback."""
 from __future__ import annotations
 
 import argparse
+import atexit
 import logging
+import os
 import sys
+import threading
 from collections.abc import Callable
+from typing import NoReturn
 
 # The errors a user's input causes. Each package's own user errors (a bad recording, an
 # unknown model, a checkpoint of another format, a point out of reach) subclass ValueError.
@@ -71,3 +75,44 @@ def run_cli(body: Callable[[], object], extra_errors: tuple[type[BaseException],
         print("interrupted", file=sys.stderr)
         return 130
     return code if isinstance(code, int) else 0
+
+
+def exit_process(code: int) -> NoReturn:
+    """Ends the process with exit status `code` as the interpreter's own exit does, less
+    its teardown: the exit handlers (`atexit`: logging's flush, temporary folders, Ray's
+    and multiprocessing's shutdown) run and the standard streams are flushed, and the
+    modules are then not torn down one by one. That teardown (torch's, Drake's and
+    scipy's objects and libraries freed, their C++ destructors) is a large part of a
+    single letter's run (bench/bench_startup.py gives its share), and nothing of a
+    command needs it: every file is written and closed before, atomically. Where another thread
+    that the interpreter would wait for is still running, or a tracer or profiler is set
+    (coverage, cProfile write their results at teardown), it exits as usual."""
+    waited_for = [
+        t
+        for t in threading.enumerate()
+        if t is not threading.main_thread() and not t.daemon and t.is_alive()
+    ]
+    run_exit_handlers = getattr(atexit, "_run_exitfuncs", None)  # CPython's own
+    if waited_for or sys.gettrace() or sys.getprofile() or run_exit_handlers is None:
+        sys.exit(code)
+    run_exit_handlers()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream: nothing more to say
+            pass
+    os._exit(code)
+
+
+def run_and_exit(main: Callable[[], object]) -> NoReturn:
+    """A command's process: runs `main` and ends with its exit status, whether returned
+    or raised (argparse's --help and refusals raise SystemExit), by `exit_process`. An
+    error that is not a user's goes out as a traceback, by the interpreter's own exit."""
+    try:
+        code = main()
+    except SystemExit as e:
+        code = e.code
+    if code is None or isinstance(code, int):
+        exit_process(code or 0)
+    print(code, file=sys.stderr)  # SystemExit("message"), as the interpreter shows it
+    exit_process(1)

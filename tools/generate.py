@@ -4,9 +4,7 @@ The same as the installed `hcvae-generate` entry point (`hcvae_app/commands/gene
 `--help` for its options.
 """
 
-import sys
-
-from hcvae_app.commands.generate import main
+from hcvae_app.commands.generate import entry
 
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -4,9 +4,7 @@ The same as the installed `hcvae-import` entry point (`hcvae_app/commands/import
 run with `--help` for its options.
 """
 
-import sys
-
-from hcvae_app.commands.import_recordings import main
+from hcvae_app.commands.import_recordings import entry
 
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

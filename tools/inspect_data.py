@@ -4,9 +4,7 @@ The same as the installed `hcvae-inspect` entry point (`hcvae_app/commands/inspe
 run with `--help` for its options.
 """
 
-import sys
-
-from hcvae_app.commands.inspect_data import main
+from hcvae_app.commands.inspect_data import entry
 
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -4,9 +4,7 @@ The same as the installed `hcvae-reproduce` entry point (`hcvae_app/commands/rep
 `--help` for its options.
 """
 
-import sys
-
-from hcvae_app.commands.reproduce_paper import main
+from hcvae_app.commands.reproduce_paper import entry
 
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -4,9 +4,7 @@ The same as the installed `hcvae-run` entry point (`hcvae_app/commands/run_diagr
 `--help` for its options.
 """
 
-import sys
-
-from hcvae_app.commands.run_diagram import main
+from hcvae_app.commands.run_diagram import entry
 
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

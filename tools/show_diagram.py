@@ -4,9 +4,7 @@ The same as the installed `hcvae-show-diagram` entry point (`hcvae_app/commands/
 `--help` for its options.
 """
 
-import sys
-
-from hcvae_app.commands.show_diagram import main
+from hcvae_app.commands.show_diagram import entry
 
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

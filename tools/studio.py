@@ -1,9 +1,7 @@
 """The studio (`hcvae-studio`, `hcvae_app/commands/studio.py`); run with `--help` for its
 options."""
 
-import sys
-
-from hcvae_app.commands.studio import main
+from hcvae_app.commands.studio import entry
 
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

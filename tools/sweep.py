@@ -4,9 +4,7 @@ The same as the installed `hcvae-sweep` entry point (`hcvae_app/commands/sweep.p
 with `--help` for its options.
 """
 
-import sys
-
-from hcvae_app.commands.sweep import main
+from hcvae_app.commands.sweep import entry
 
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -4,9 +4,7 @@ The same as the installed `hcvae-train` entry point (`hcvae_app/commands/train.p
 `--help` for its options.
 """
 
-import sys
-
-from hcvae_app.commands.train import main
+from hcvae_app.commands.train import entry
 
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -13,10 +13,10 @@ Examples:
 from __future__ import annotations
 
 import argparse
-import sys
+from functools import partial
 
 from hcvae_app.scenario_cli import add_scenario_arguments, scenario_from_args
-from hcvae_common.cli import ArgumentParser, run_cli
+from hcvae_common.cli import ArgumentParser, run_and_exit, run_cli
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -53,5 +53,7 @@ def run(args: argparse.Namespace) -> None:
     print(f"ran {t:.2f} s")
 
 
+entry = partial(run_and_exit, main)  # the console script
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -23,9 +23,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+from functools import partial
 from pathlib import Path
 
-from hcvae_common.cli import ArgumentParser, UsageError, run_cli
+from hcvae_common.cli import ArgumentParser, UsageError, run_and_exit, run_cli
 
 
 def _columns(text: str) -> tuple[tuple[str, str], ...]:
@@ -252,5 +253,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+entry = partial(run_and_exit, main)  # the console script
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

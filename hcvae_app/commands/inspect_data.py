@@ -16,10 +16,10 @@ Examples:
 from __future__ import annotations
 
 import argparse
-import sys
+from functools import partial
 from pathlib import Path
 
-from hcvae_common.cli import ArgumentParser, UsageError, run_cli
+from hcvae_common.cli import ArgumentParser, UsageError, run_and_exit, run_cli
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -58,5 +58,7 @@ def run(args: argparse.Namespace) -> None:
         raise UsageError(f"{failed[0].group}/{failed[0].name}: {failed[0].errors[0]}")
 
 
+entry = partial(run_and_exit, main)  # the console script
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

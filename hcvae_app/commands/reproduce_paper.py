@@ -10,10 +10,10 @@ Examples:
 from __future__ import annotations
 
 import argparse
-import sys
+from functools import partial
 from pathlib import Path
 
-from hcvae_common.cli import ArgumentParser
+from hcvae_common.cli import ArgumentParser, run_and_exit
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -43,5 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     return run_cli(run)
 
 
+entry = partial(run_and_exit, main)  # the console script
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -27,10 +27,11 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 from hcvae_app.scenario_cli import add_scenario_arguments, scenario_from_args
-from hcvae_common.cli import ArgumentParser, run_cli
+from hcvae_common.cli import ArgumentParser, run_and_exit, run_cli
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -163,5 +164,7 @@ def run(args: argparse.Namespace) -> None:
         print(f"note: {line}")
 
 
+entry = partial(run_and_exit, main)  # the console script
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -7,12 +7,12 @@ Example:
 from __future__ import annotations
 
 import argparse
-import sys
+from functools import partial
 from pathlib import Path
 
 from hcvae_app.graphviz import station_diagram_picture
 from hcvae_app.scenario_cli import add_scenario_arguments, scenario_from_args
-from hcvae_common.cli import ArgumentParser
+from hcvae_common.cli import ArgumentParser, run_and_exit
 
 MAX_DEPTH = 20  # deeper than the station's diagrams go
 
@@ -45,5 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     return run_cli(run)
 
 
+entry = partial(run_and_exit, main)  # the console script
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -10,10 +10,10 @@ Examples:
 from __future__ import annotations
 
 import argparse
-import sys
+from functools import partial
 from pathlib import Path
 
-from hcvae_common.cli import ArgumentParser, run_cli
+from hcvae_common.cli import ArgumentParser, run_and_exit, run_cli
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -49,5 +49,7 @@ def serve(args: argparse.Namespace) -> None:
         studio.close()
 
 
+entry = partial(run_and_exit, main)  # the console script
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -19,11 +19,11 @@ Examples:
 from __future__ import annotations
 
 import argparse
-import sys
 from dataclasses import fields
+from functools import partial
 from pathlib import Path
 
-from hcvae_common.cli import ArgumentParser, run_cli
+from hcvae_common.cli import ArgumentParser, run_and_exit, run_cli
 
 # The axes whose values may hold commas: one value per flag, the flag repeated
 _ONE_VALUE_PER_FLAG = ("text", "surface", "model_dir", "fault", "base_pose", "work_piece")
@@ -151,5 +151,7 @@ def run(args: argparse.Namespace) -> None:
         print(f"  {r['char']} {r['touch']} {r['fault']}: {r['failure']}")
 
 
+entry = partial(run_and_exit, main)  # the console script
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -27,9 +27,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+from functools import partial
 from pathlib import Path
 
-from hcvae_common.cli import ArgumentParser, run_cli
+from hcvae_common.cli import ArgumentParser, run_and_exit, run_cli
 
 _TARGET_NAMES = {
     "position_m": "held-out position",
@@ -188,5 +189,7 @@ def main(argv: list[str] | None = None) -> int:
     return run_cli(run)
 
 
+entry = partial(run_and_exit, main)  # the console script
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
