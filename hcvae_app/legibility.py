@@ -42,6 +42,8 @@ SAMPLE_M = 5e-4  # the reference strokes are sampled this finely [m]
 CELL_PAD_M = 0.004
 # shifts of the reference tried, to absorb where the decoded letter sits in its box [m]
 SHIFTS_M = (-0.0015, 0.0, 0.0015)
+# the cells the marks are gathered into for the lower bounds of `_nearest_two` [m]
+BOUND_CELL_M = 0.001
 # the marks around each mark that its centre-line is fitted through: this fraction of the
 # cell's height (chosen on one text's marks: a smaller radius leaves a touch's swing in, a
 # larger one cuts the bowls of 'B' and 'D')
@@ -111,11 +113,31 @@ def centreline(points: np.ndarray, radius_m: float) -> np.ndarray:
         return points.copy()
     tree = cKDTree(points)
     pairs = tree.sparse_distance_matrix(tree, radius_m, output_type="ndarray")
-    pairs = pairs[pairs["v"] < radius_m]  # within the radius (the point itself included)
-    order = np.argsort(pairs["i"], kind="stable")
-    neighbours = np.ascontiguousarray(pairs["j"][order], dtype=np.int64)
-    start = np.searchsorted(pairs["i"][order], np.arange(len(points) + 1))
-    return _onto_local_quadratics(points, start.astype(np.int64), neighbours, radius_m)
+    start, neighbours = _neighbours_of_each(
+        *(np.ascontiguousarray(pairs[k]) for k in ("i", "j", "v")), len(points), radius_m
+    )
+    return _onto_local_quadratics(points, start, neighbours, radius_m)
+
+
+@numba.njit(cache=True)
+def _neighbours_of_each(i, j, distance, n, radius_m):
+    """The pairs (i, j) nearer than the radius (the point itself included) grouped by i,
+    in their order within each group: point p's are ``neighbours[start[p]:start[p + 1]]``
+    (a counting sort: one pass to count, one to place, where a stable argsort of a
+    million pairs cost more than the fit itself)."""
+    start = np.zeros(n + 1, dtype=np.int64)
+    for k in range(len(i)):
+        if distance[k] < radius_m:
+            start[i[k] + 1] += 1
+    for p in range(n):
+        start[p + 1] += start[p]
+    fill = start[:-1].copy()
+    neighbours = np.empty(start[n], dtype=np.int64)
+    for k in range(len(i)):
+        if distance[k] < radius_m:
+            neighbours[fill[i[k]]] = j[k]
+            fill[i[k]] += 1
+    return start, neighbours
 
 
 @numba.njit(cache=True)
@@ -202,31 +224,67 @@ def read_glyph(
     if centreline_radius > 0:
         marks = centreline(marks, centreline_radius * (y1 - y0))
     centre = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
-    marks_tree = cKDTree(marks)
-    shifts = np.array([(dx, dy) for dx in SHIFTS_M for dy in SHIFTS_M])
     refs = {c: _reference(c, y1 - y0) + centre for c in candidates}
-    # the references' half of each score, to the marks (a few hundred queries a glyph),
-    # at each shift; the marks' half (thousands of queries) only where it can still
-    # change the nearest two: a glyph whose references' half alone exceeds the
-    # runner-up's whole score cannot be either (exact: the same two as scoring all)
-    to_marks = {
-        c: np.array([marks_tree.query(ref + shift)[0].mean() for shift in shifts])
-        for c, ref in refs.items()
-    }
-    bound = {c: float(v.min()) for c, v in to_marks.items()}
-    scores = {}
-    for c in sorted(candidates, key=bound.get):
-        known = sorted(scores.values())
-        if len(known) >= 2 and bound[c] > known[1]:
-            break
-        ref_tree = cKDTree(refs[c])
-        scores[c] = min(
-            float(to_marks[c][i] + ref_tree.query(marks - shift)[0].mean())
-            for i, shift in enumerate(shifts)  # the same pairs, shifted back
-        )
+    scores = _nearest_two(marks, refs)
     ranked = sorted(scores, key=lambda c: (scores[c], candidates.index(c)))
     second = ranked[1] if len(ranked) > 1 else ranked[0]
     return Reading(ranked[0], scores[ranked[0]], second, scores[second])
+
+
+SHIFTS = np.array([(dx, dy) for dx in SHIFTS_M for dy in SHIFTS_M])
+
+
+def _nearest_two(marks: np.ndarray, refs: dict[str, np.ndarray]) -> dict[str, float]:
+    """The chamfer distance of the marks (P, 2) to each glyph's reference points, the
+    lowest over the shifts `SHIFTS`: exact for the nearest two glyphs; the others'
+    are higher than the second's (or left out).
+
+    Branch and bound, because scoring every glyph at every shift (36 x 9 pairs of
+    nearest-neighbour queries, the marks' half thousands of points each) was most of a
+    run's legibility reading: the exact distances are taken in the order of their lower
+    bounds (`_lower_bounds`) until the next bound exceeds the runner-up's exact
+    distance. They are those of scoring every pair, to the last bit."""
+    marks_tree, ref_trees, scores = cKDTree(marks), {}, {}
+    for bound, c, i in sorted(_lower_bounds(marks, refs), key=lambda b: b[0]):
+        known = sorted(scores.values())
+        if len(known) >= 2 and bound > known[1]:
+            break
+        if c not in ref_trees:
+            ref_trees[c] = cKDTree(refs[c])
+        scores[c] = min(scores.get(c, np.inf), _chamfer(marks_tree, ref_trees[c], i))
+    return scores
+
+
+def _chamfer(marks_tree: cKDTree, ref_tree: cKDTree, shift: int) -> float:
+    """The symmetric chamfer distance of the marks to a glyph's reference moved by
+    `SHIFTS[shift]`."""
+    to_marks = marks_tree.query(ref_tree.data + SHIFTS[shift])[0].mean()
+    return float(to_marks + ref_tree.query(marks_tree.data - SHIFTS[shift])[0].mean())
+
+
+def _lower_bounds(marks: np.ndarray, refs: dict[str, np.ndarray]) -> list[tuple]:
+    """(bound, glyph, shift index) for each glyph and shift: a lower bound on its
+    `_chamfer`, from the marks gathered into cells of `BOUND_CELL_M`. A cell's centroid
+    and its marks' furthest distance from it (its reach) stand for its marks: no mark
+    is nearer to anything than its centroid less that reach. A few hundred centroids
+    are queried instead of thousands of marks, every shift of a glyph in one query."""
+    cell = np.floor(marks / BOUND_CELL_M).astype(np.int64)
+    _, of_cell, count = np.unique(cell, axis=0, return_inverse=True, return_counts=True)
+    of_cell = of_cell.ravel()
+    centroid = np.c_[np.bincount(of_cell, marks[:, 0]), np.bincount(of_cell, marks[:, 1])]
+    centroid /= count[:, None]
+    reach = np.zeros(len(count))
+    np.maximum.at(reach, of_cell, np.linalg.norm(marks - centroid[of_cell], axis=1))
+    reach += 1e-12  # a picometre more, for the rounding of the centroids' own sums
+    centroids, n = cKDTree(centroid), len(SHIFTS)
+    bounds = []
+    for c, ref in refs.items():
+        to_marks = centroids.query((ref[None] + SHIFTS[:, None]).reshape(-1, 2))[0]
+        to_marks = np.maximum(to_marks - reach.max(), 0.0).reshape(n, -1).mean(1)
+        to_ref = cKDTree(ref).query((centroid[None] - SHIFTS[:, None]).reshape(-1, 2))[0]
+        to_ref = np.maximum(to_ref.reshape(n, -1) - reach, 0.0) @ count / len(marks)
+        bounds += [(b, c, i) for i, b in enumerate(to_marks + to_ref)]
+    return bounds
 
 
 def glyph_boxes(stroke_points: np.ndarray, glyph_of_line: np.ndarray) -> dict[int, tuple]:

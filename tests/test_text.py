@@ -474,3 +474,46 @@ def test_the_reader_skips_only_glyphs_that_cannot_be_nearest(char):
     assert (reading.char, reading.runner_up) == (first, second)
     assert reading.distance_m == pytest.approx(every[first], rel=1e-12)
     assert reading.runner_up_m == pytest.approx(every[second], rel=1e-12)
+
+
+def _every_glyph_at_every_shift(marks, refs):
+    """The chamfer distance of each glyph, the lowest over the shifts, each scored."""
+    from scipy.spatial import cKDTree
+
+    from hcvae_app.legibility import SHIFTS_M
+
+    marks_tree, out = cKDTree(marks), {}
+    for c, ref in refs.items():
+        out[c] = min(
+            float(
+                marks_tree.query(ref + (dx, dy))[0].mean()
+                + cKDTree(ref).query(marks - (dx, dy))[0].mean()
+            )
+            for dx in SHIFTS_M
+            for dy in SHIFTS_M
+        )
+    return out
+
+
+@pytest.mark.parametrize("chars, swing_m", [("B", 2e-3), ("M", 1e-3), ("O0", 1e-3), ("", 0.0)])
+def test_the_bounds_give_the_nearest_two_glyphs_of_scoring_every_one(chars, swing_m):
+    """`_nearest_two` scores only where its lower bounds say a glyph could still be one
+    of the nearest two: those two, and their distances, are scoring every glyph's, to
+    the last bit, and every glyph it leaves out or scores in part is further. Marks of
+    one glyph, of two drawn over each other (near ties), or of none (scattered marks:
+    every glyph near every other)."""
+    from hcvae.letters import GLYPHS
+    from hcvae_app.legibility import _nearest_two
+
+    rng = np.random.default_rng(7)
+    marks = [_swinging_marks(c, 0.025, swing_m) + rng.normal(0, 3e-4, (1, 2)) for c in chars]
+    marks = np.vstack([*marks, rng.uniform(-0.012, 0.012, (40 if chars else 400, 2))])
+    refs = {c: _reference(c, 0.025) for c in GLYPHS}
+    full, bounded = _every_glyph_at_every_shift(marks, refs), _nearest_two(marks, refs)
+    rank = lambda s: sorted(s, key=lambda c: (s[c], GLYPHS.index(c)))  # noqa: E731
+    first, second = rank(full)[:2]
+    assert rank(bounded)[:2] == [first, second]
+    assert bounded[first] == full[first] and bounded[second] == full[second]
+    assert all(v > full[second] or c in (first, second) for c, v in bounded.items())
+    if chars:
+        assert len(bounded) < len(GLYPHS)  # the bounds did leave glyphs out
