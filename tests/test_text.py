@@ -517,3 +517,22 @@ def test_the_bounds_give_the_nearest_two_glyphs_of_scoring_every_one(chars, swin
     assert all(v > full[second] or c in (first, second) for c, v in bounded.items())
     if chars:
         assert len(bounded) < len(GLYPHS)  # the bounds did leave glyphs out
+
+
+@pytest.mark.parametrize("chars, swing_m", [("W", 2e-3), ("", 0.0)])
+def test_every_bound_is_below_its_glyphs_distance(chars, swing_m):
+    """`_lower_bounds` is a lower bound on each (glyph, shift)'s chamfer distance, and a
+    useful one: within a few millimetres of it."""
+    from scipy.spatial import cKDTree
+
+    from hcvae.letters import GLYPHS
+    from hcvae_app.legibility import _chamfer, _lower_bounds
+
+    rng = np.random.default_rng(3)
+    marks = [_swinging_marks(c, 0.025, swing_m) for c in chars]
+    marks = np.vstack([*marks, rng.uniform(-0.012, 0.012, (40 if chars else 400, 2))])
+    refs = {c: _reference(c, 0.025) for c in GLYPHS}
+    marks_tree = cKDTree(marks)
+    for bound, c, i in _lower_bounds(marks, refs):
+        exact = _chamfer(marks_tree, cKDTree(refs[c]), i)
+        assert exact - 2e-3 < bound <= exact, (c, i, bound, exact)
