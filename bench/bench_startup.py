@@ -15,7 +15,10 @@ medians:
 - the interpreter's teardown that a command's exit leaves out: the same imports ended
   by the interpreter's usual exit, less the process above;
 - `hcvae-run --help` (target < 1 s), against a process that only starts Python and
-  imports numpy (its reference in the same run).
+  imports numpy (its reference in the same run);
+- reading the marks' legibility (`hcvae_app.legibility.read_glyphs`) of the run's 'A',
+  `--repeats` times in one process after the run (target well under a second: < 0.5 s),
+  against the simulation's wall time in that process.
 
 Usage: .venv/bin/python bench/bench_startup.py [--repeats 5] [--out bench/results/startup.json]
 """
@@ -38,7 +41,7 @@ from hcvae_common.cli import ArgumentParser
 
 ROOT = Path(__file__).resolve().parents[1]
 ENTRY = Path(sys.executable).parent / "hcvae-run"
-TARGETS = {"whole_over_simulation": 1.6, "help_s": 1.0}
+TARGETS = {"whole_over_simulation": 1.6, "help_s": 1.0, "legibility_read_s": 0.5}
 # what a run imports before it plans (hcvae_app.commands.run_diagram.run and simulate)
 IMPORTS = "import drake_systems.plan, hcvae_app.run, hcvae_app.outputs"
 ENDED = "; from hcvae_common.cli import exit_process; exit_process(0)"  # as a command ends
@@ -51,6 +54,24 @@ from hcvae_app.run import check_plan
 t1 = time.perf_counter()
 check_plan(make_plan(Scenario(char="A", touch="pen-short")))
 print(time.perf_counter() - t1)
+"""
+
+LEGIBILITY = """
+import json, sys, time
+from drake_systems.plan import make_plan
+from drake_systems.scenario import Scenario
+from hcvae_app.legibility import read_glyphs
+from hcvae_app.marks import MarkImage
+from hcvae_app.run import simulate
+plan = make_plan(Scenario(char="A", touch="pen-short"))
+result = simulate(plan, progress=False, record_html=False)
+image = MarkImage.covering(result.marks)
+reads = []
+for _ in range(int(sys.argv[1])):
+    t0 = time.perf_counter()
+    read_glyphs(plan, plan.glyph_of_line, result.mark_image, image)
+    reads.append(time.perf_counter() - t0)
+print(json.dumps({"reads_s": reads, "simulation_s": result.summary["wall_time_s"]}))
 """
 
 
@@ -108,6 +129,24 @@ def help_time(repeats: int) -> dict:
     return {"help_s": help_s, "python_and_numpy_s": ref, "help_over_reference": help_s / ref}
 
 
+def legibility_read(repeats: int) -> dict:
+    """The run's legibility reading, `repeats` times after the run in one process."""
+    done = subprocess.run(
+        [sys.executable, "-c", LEGIBILITY, str(repeats)],
+        check=True,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    measured = json.loads(done.stdout.strip().splitlines()[-1])
+    read_s = float(np.median(measured["reads_s"]))
+    return {
+        **measured,
+        "read_s": read_s,
+        "read_over_simulation": read_s / measured["simulation_s"],
+    }
+
+
 def main(argv=None) -> int:
     p = ArgumentParser(description=__doc__)
     p.add_argument("--repeats", type=int, default=5)
@@ -120,14 +159,16 @@ def main(argv=None) -> int:
         "targets": TARGETS,
         "run": whole_run(args.repeats),
         "help": help_time(args.repeats),
+        "legibility": legibility_read(args.repeats),
     }
     result["met"] = {
         "whole_over_simulation": result["run"]["whole_over_simulation"]
         < TARGETS["whole_over_simulation"],
         "help_s": result["help"]["help_s"] < TARGETS["help_s"],
+        "legibility_read_s": result["legibility"]["read_s"] < TARGETS["legibility_read_s"],
     }
     atomic_write_text(args.out, json.dumps(result, indent=1) + "\n")
-    print(json.dumps({k: result[k] for k in ("help", "met")}, indent=1))
+    print(json.dumps({k: result[k] for k in ("help", "legibility", "met")}, indent=1))
     print(json.dumps(result["run"]["median"]), result["run"]["whole_over_simulation"])
     return 0
 
