@@ -42,6 +42,7 @@ SAMPLE_M = 5e-4  # the reference strokes are sampled this finely [m]
 CELL_PAD_M = 0.004
 # shifts of the reference tried, to absorb where the decoded letter sits in its box [m]
 SHIFTS_M = (-0.0015, 0.0, 0.0015)
+SHIFTS = np.array([(dx, dy) for dx in SHIFTS_M for dy in SHIFTS_M])  # (9, 2), x and y
 # the cells the marks are gathered into for the lower bounds of `_nearest_two` [m]
 BOUND_CELL_M = 0.001
 # the marks around each mark that its centre-line is fitted through: this fraction of the
@@ -229,9 +230,6 @@ def read_glyph(
     ranked = sorted(scores, key=lambda c: (scores[c], candidates.index(c)))
     second = ranked[1] if len(ranked) > 1 else ranked[0]
     return Reading(ranked[0], scores[ranked[0]], second, scores[second])
-
-
-SHIFTS = np.array([(dx, dy) for dx in SHIFTS_M for dy in SHIFTS_M])
 
 
 def _nearest_two(marks: np.ndarray, refs: dict[str, np.ndarray]) -> dict[str, float]:
