@@ -13,6 +13,8 @@ $(STAMP): pyproject.toml
 	# torch first, pinned: it takes the CPU build on this disk instead of a multi-GB CUDA build.
 	$(BIN)/pip install -q torch==2.13.0
 	$(BIN)/pip install -q -e '.[dev]'
+	# numba's kernels compiled into their cache once (hcvae_app/warm_up.py says why)
+	$(BIN)/python -m hcvae_app.warm_up
 	touch $(STAMP)
 
 setup: $(STAMP)
@@ -21,9 +23,9 @@ demo: setup
 	$(BIN)/hcvae-run --char A --touch short
 
 # the suite (under 3 minutes on 2 cores); the end-to-end runs are `make test-slow`.
-# Two test processes (pytest-xdist), one torch/OpenMP thread each: on 2 cores the suite
-# took 2:38 in one process, 1:24 this way, and 5:34 with two processes at torch's default
-# two threads each (oversubscribed). A test that asks for threads still gets them.
+# Two test processes (pytest-xdist), one torch/OpenMP thread each: on 2 cores the
+# fastest layout, where one process leaves a core idle and two at torch's default two
+# threads each oversubscribe the cores. A test that asks for threads still gets them.
 test: setup
 	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n 2
 
