@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -118,22 +119,34 @@ class MarkImage:
         """The image (rows along +y, columns along +x) of marks (K, `signals.Mark`):
         coverage for ``ink``, summed removed depth [m] for ``wear``. Each patch covers
         the pixels within its radius, at least the nearest pixel."""
+        if mode not in MODES:
+            raise ValueError(f"unknown mode {mode!r}; available: {', '.join(MODES)}")
         image = np.zeros((self.pixels, self.pixels))
-        coords = self.centres_m
-        for mark in marks[marks[:, _AMOUNT] > 0]:
-            x, y, amount = mark[_X], mark[_Y], mark[_AMOUNT]
-            r = max(mark[_RADIUS], 0.5 * self.pixel_m)
-            i0, i1 = np.searchsorted(coords, [x - r, x + r])
-            j0, j1 = np.searchsorted(coords, [y - r, y + r])
-            if i1 <= i0 or j1 <= j0:
-                continue
-            inside = (coords[None, i0:i1] - x) ** 2 + (coords[j0:j1, None] - y) ** 2 <= r * r
-            patch = image[j0:j1, i0:i1]
-            if mode == "ink":
-                patch[inside] = np.maximum(patch[inside], amount)
-            else:
-                patch[inside] += amount
+        columns = np.ascontiguousarray(
+            np.asarray(marks, dtype=float)[:, [_X, _Y, _RADIUS, _AMOUNT]]
+        )
+        _rasterize(image, self.centres_m, columns, 0.5 * self.pixel_m, mode == "ink")
         return image
+
+
+@numba.njit(cache=True)
+def _rasterize(image, coords, marks, min_radius_m, ink):
+    """`MarkImage.rasterize`'s loop, compiled: a text leaves a hundred thousand marks,
+    and a Python loop over them cost seconds. `marks` (K, 4): x, y, radius, amount;
+    each with an amount covers the pixels whose centres are within its radius (at least
+    `min_radius_m`), taking the larger amount (``ink``) or adding it (wear)."""
+    for k in range(marks.shape[0]):
+        x, y, radius, amount = marks[k, 0], marks[k, 1], marks[k, 2], marks[k, 3]
+        if not amount > 0:
+            continue
+        r = max(radius, min_radius_m)
+        i0, i1 = np.searchsorted(coords, x - r), np.searchsorted(coords, x + r)
+        j0, j1 = np.searchsorted(coords, y - r), np.searchsorted(coords, y + r)
+        for j in range(j0, j1):
+            dy2 = (coords[j] - y) ** 2
+            for i in range(i0, i1):
+                if (coords[i] - x) ** 2 + dy2 <= r * r:
+                    image[j, i] = max(image[j, i], amount) if ink else image[j, i] + amount
 
 
 def completeness(marks: np.ndarray, path_xy: np.ndarray, tolerance_m: float = 1e-3) -> float:

@@ -96,3 +96,30 @@ def test_force_tracking_recovers_the_gain_and_the_lag_of_an_oscillation():
     assert ft["lag_s"] == pytest.approx(0.02, abs=0.003) and ft["correlation"] > 0.9
     short = np.where((t > 0.5) & (t < 0.7), 0, -1)
     assert force_tracking({"t": t, "stroke": short, "fz": measured, "fz_cmd": ref}) is None
+
+
+@pytest.mark.parametrize("mode", ["ink", "wear"])
+def test_the_raster_is_every_pixel_within_each_marks_radius(mode):
+    """The compiled raster against numpy, pixel by pixel, on overlapping marks of
+    random sizes (some under half a pixel: the nearest pixel still) and amounts (some
+    0: no mark)."""
+    rng = np.random.default_rng(5)
+    image = MarkImage(size_m=0.02, pixels=80)
+    marks = np.zeros((300, size(Mark)))
+    marks[:, index(Mark, "x")], marks[:, index(Mark, "y")] = rng.uniform(-0.012, 0.012, (2, 300))
+    marks[:, index(Mark, "radius")] = rng.uniform(0, 1e-3, 300)
+    marks[:, index(Mark, "amount")] = rng.choice([0.0, 0.5, 1.0, 2e-6], 300)
+    c = image.centres_m
+    expected = np.zeros((image.pixels, image.pixels))
+    for m in marks[marks[:, index(Mark, "amount")] > 0]:
+        x, y, amount = m[index(Mark, "x")], m[index(Mark, "y")], m[index(Mark, "amount")]
+        r = max(m[index(Mark, "radius")], 0.5 * image.pixel_m)
+        inside = (c[None, :] - x) ** 2 + (c[:, None] - y) ** 2 <= r * r
+        if mode == "ink":
+            expected[inside] = np.maximum(expected[inside], amount)
+        else:
+            expected[inside] += amount
+    assert np.array_equal(image.rasterize(marks, mode), expected)
+    assert expected.any()
+    with pytest.raises(ValueError, match="unknown mode"):
+        image.rasterize(marks, "paint")

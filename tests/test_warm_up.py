@@ -11,6 +11,7 @@ KERNELS = {
     "drake_systems.command_samples": ("_commands_at",),
     "drake_systems.chain_kinematics": ("_tip_kinematics",),
     "hcvae_app.legibility": ("_onto_local_quadratics", "_neighbours_of_each"),
+    "hcvae_app.marks": ("_rasterize",),
 }
 CHECK = f"""
 import importlib, json
