@@ -242,13 +242,12 @@ def _nearest_two(marks: np.ndarray, refs: dict[str, np.ndarray]) -> dict[str, fl
     run's legibility reading: the exact distances are taken in the order of their lower
     bounds (`_lower_bounds`) until the next bound exceeds the runner-up's exact
     distance. They are those of scoring every pair, to the last bit."""
-    marks_tree, ref_trees, scores = cKDTree(marks), {}, {}
-    for bound, c, i in sorted(_lower_bounds(marks, refs), key=lambda b: b[0]):
+    marks_tree, scores = cKDTree(marks), {}
+    ref_trees = {c: cKDTree(ref) for c, ref in refs.items()}
+    for bound, c, i in sorted(_lower_bounds(marks, ref_trees), key=lambda b: b[0]):
         known = sorted(scores.values())
         if len(known) >= 2 and bound > known[1]:
             break
-        if c not in ref_trees:
-            ref_trees[c] = cKDTree(refs[c])
         scores[c] = min(scores.get(c, np.inf), _chamfer(marks_tree, ref_trees[c], i))
     return scores
 
@@ -260,8 +259,9 @@ def _chamfer(marks_tree: cKDTree, ref_tree: cKDTree, shift: int) -> float:
     return float(to_marks + ref_tree.query(marks_tree.data - SHIFTS[shift])[0].mean())
 
 
-def _lower_bounds(marks: np.ndarray, refs: dict[str, np.ndarray]) -> list[tuple]:
-    """(bound, glyph, shift index) for each glyph and shift: a lower bound on its
+def _lower_bounds(marks: np.ndarray, ref_trees: dict[str, cKDTree]) -> list[tuple]:
+    """(bound, glyph, shift index) for each glyph (its reference points' tree) and
+    shift: a lower bound on its
     `_chamfer`, from the marks gathered into cells of `BOUND_CELL_M`. A cell's centroid
     and its marks' furthest distance from it (its reach) stand for its marks: no mark
     is nearer to anything than its centroid less that reach. A few hundred centroids
@@ -274,12 +274,12 @@ def _lower_bounds(marks: np.ndarray, refs: dict[str, np.ndarray]) -> list[tuple]
     reach = np.zeros(len(count))
     np.maximum.at(reach, of_cell, np.linalg.norm(marks - centroid[of_cell], axis=1))
     reach += 1e-12  # a picometre more, for the rounding of the centroids' own sums
-    centroids, n = cKDTree(centroid), len(SHIFTS)
+    centroids, n, widest = cKDTree(centroid), len(SHIFTS), reach.max()
     bounds = []
-    for c, ref in refs.items():
-        to_marks = centroids.query((ref[None] + SHIFTS[:, None]).reshape(-1, 2))[0]
-        to_marks = np.maximum(to_marks - reach.max(), 0.0).reshape(n, -1).mean(1)
-        to_ref = cKDTree(ref).query((centroid[None] - SHIFTS[:, None]).reshape(-1, 2))[0]
+    for c, ref_tree in ref_trees.items():
+        moved = (ref_tree.data[None] + SHIFTS[:, None]).reshape(-1, 2)
+        to_marks = np.maximum(centroids.query(moved)[0] - widest, 0.0).reshape(n, -1).mean(1)
+        to_ref = ref_tree.query((centroid[None] - SHIFTS[:, None]).reshape(-1, 2))[0]
         to_ref = np.maximum(to_ref.reshape(n, -1) - reach, 0.0) @ count / len(marks)
         bounds += [(b, c, i) for i, b in enumerate(to_marks + to_ref)]
     return bounds

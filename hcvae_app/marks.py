@@ -122,9 +122,7 @@ class MarkImage:
         if mode not in MODES:
             raise ValueError(f"unknown mode {mode!r}; available: {', '.join(MODES)}")
         image = np.zeros((self.pixels, self.pixels))
-        columns = np.ascontiguousarray(
-            np.asarray(marks, dtype=float)[:, [_X, _Y, _RADIUS, _AMOUNT]]
-        )
+        columns = np.asarray(marks, dtype=float)[:, [_X, _Y, _RADIUS, _AMOUNT]]  # a copy
         _rasterize(image, self.centres_m, columns, 0.5 * self.pixel_m, mode == "ink")
         return image
 

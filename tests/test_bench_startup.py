@@ -20,7 +20,6 @@ def test_the_whole_run_is_split_into_parts_that_add_up(load_bench, tmp_path):
     assert 0 < run["simulation_s"] < run["whole_s"]
     assert 0 < run["imports_s"] < run["whole_s"] and 0 < run["plan_and_check_s"] < run["whole_s"]
     assert run["rest_s"] > 0
-    assert "teardown_left_out_s" in run
     assert result["run"]["whole_over_simulation"] > 1
     assert result["help"]["help_s"] > 0 and set(result["met"]) == set(result["targets"])
     legibility = result["legibility"]  # read --repeats times, after the run

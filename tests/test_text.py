@@ -526,13 +526,28 @@ def test_every_bound_is_below_its_glyphs_distance(chars, swing_m):
     from scipy.spatial import cKDTree
 
     from hcvae.letters import GLYPHS
-    from hcvae_app.legibility import _chamfer, _lower_bounds
+    from hcvae_app.legibility import _chamfer as chamfer_at_shift
+    from hcvae_app.legibility import _lower_bounds
 
     rng = np.random.default_rng(3)
     marks = [_swinging_marks(c, 0.025, swing_m) for c in chars]
     marks = np.vstack([*marks, rng.uniform(-0.012, 0.012, (40 if chars else 400, 2))])
-    refs = {c: _reference(c, 0.025) for c in GLYPHS}
+    ref_trees = {c: cKDTree(_reference(c, 0.025)) for c in GLYPHS}
     marks_tree = cKDTree(marks)
-    for bound, c, i in _lower_bounds(marks, refs):
-        exact = _chamfer(marks_tree, cKDTree(refs[c]), i)
+    for bound, c, i in _lower_bounds(marks, ref_trees):
+        exact = chamfer_at_shift(marks_tree, ref_trees[c], i)
         assert exact - 2e-3 < bound <= exact, (c, i, bound, exact)
+
+
+def test_a_bound_is_no_more_than_zero_where_the_marks_are_the_reference():
+    """Two marks in one cell, their centroid between them, and a reference through both
+    marks: its distance at no shift is 0, so its bound is 0; without either half's reach
+    the centroid's distance would make it 0.4 mm."""
+    from scipy.spatial import cKDTree
+
+    from hcvae_app.legibility import SHIFTS, _lower_bounds
+
+    marks = np.array([[1e-4, 5e-4], [9e-4, 5e-4]])  # one cell of BOUND_CELL_M = 1 mm
+    (at_rest,) = np.flatnonzero(~SHIFTS.any(axis=1))
+    bounds = {i: b for b, _, i in _lower_bounds(marks, {"ref": cKDTree(marks)})}
+    assert bounds[at_rest] == 0.0
