@@ -124,8 +124,8 @@ def centreline(points: np.ndarray, radius_m: float) -> np.ndarray:
 def _neighbours_of_each(i, j, distance, n, radius_m):
     """The pairs (i, j) nearer than the radius (the point itself included) grouped by i,
     in their order within each group: point p's are ``neighbours[start[p]:start[p + 1]]``
-    (a counting sort: one pass to count, one to place, where a stable argsort of a
-    million pairs cost more than the fit itself)."""
+    (a counting sort: one pass to count, one to place, linear in the million pairs where
+    a stable argsort is not)."""
     start = np.zeros(n + 1, dtype=np.int64)
     for k in range(len(i)):
         if distance[k] < radius_m:
@@ -237,9 +237,8 @@ def _nearest_two(marks: np.ndarray, refs: dict[str, np.ndarray]) -> dict[str, fl
     lowest over the shifts `SHIFTS`: exact for the nearest two glyphs; the others'
     are higher than the second's (or left out).
 
-    Branch and bound, because scoring every glyph at every shift (36 x 9 pairs of
-    nearest-neighbour queries, the marks' half thousands of points each) was most of a
-    run's legibility reading: the exact distances are taken in the order of their lower
+    Branch and bound, because scoring every glyph at every shift takes 36 x 9 pairs of
+    nearest-neighbour queries, the marks' half thousands of points each: the exact distances are taken in the order of their lower
     bounds (`_lower_bounds`) until the next bound exceeds the runner-up's exact
     distance. They are those of scoring every pair, to the last bit."""
     marks_tree, scores = cKDTree(marks), {}

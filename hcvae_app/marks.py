@@ -130,7 +130,8 @@ class MarkImage:
 @numba.njit(cache=True)
 def _rasterize(image, coords, marks, min_radius_m, ink):
     """`MarkImage.rasterize`'s loop, compiled: a text leaves a hundred thousand marks,
-    and a Python loop over them cost seconds. `marks` (K, 4): x, y, radius, amount;
+    each a few pixels, too many for a Python iteration each. `marks` (K, 4): x, y,
+    radius, amount;
     each with an amount covers the pixels whose centres are within its radius (at least
     `min_radius_m`), taking the larger amount (``ink``) or adding it (wear)."""
     for k in range(marks.shape[0]):
