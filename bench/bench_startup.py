@@ -14,6 +14,14 @@ medians:
   share of the whole;
 - the interpreter's teardown that a command's exit leaves out: the same imports ended
   by the interpreter's usual exit, less the process above;
+- the third-party libraries alone: a process that imports only the library modules the
+  run's imports bring in (numpy, Drake, torch, scipy, numba, matplotlib, ...), ended as a
+  command ends; and each package's share of the run's imports (`python -X importtime`,
+  one pass).
+  `floor_over_simulation`, (simulation + libraries) / simulation, is the ratio a run
+  would have if nothing but its libraries' imports came before the simulation and
+  nothing after it: where it is over the target, the target cannot be met while the run
+  uses those libraries;
 - `hcvae-run --help` (target < 1 s), against a process that only starts Python and
   imports numpy (its reference in the same run);
 - reading the marks' legibility (`hcvae_app.legibility.read_glyphs`) of the run's 'A',
@@ -75,6 +83,22 @@ print(json.dumps({"reads_s": reads, "simulation_s": result.summary["wall_time_s"
 """
 
 
+# the third-party modules the run's imports bring in, in the order they came
+LIBRARY_MODULES = (
+    "import json, sys, sysconfig\nbefore = set(sys.modules)\n"
+    + IMPORTS
+    + """
+site = tuple({sysconfig.get_paths()[k] for k in ("purelib", "platlib")})
+print(json.dumps([
+    name for name, module in list(sys.modules.items())
+    if name not in before and not name.startswith("__editable__")
+    and (getattr(module, "__file__", None) or "").startswith(site)
+]))
+"""
+)
+IMPORT_THESE = "import importlib, sys\n[importlib.import_module(name) for name in sys.argv[1:]]"
+
+
 def _wall(cmd: list[str]) -> float:
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, cwd=ROOT, capture_output=True)
@@ -88,11 +112,13 @@ def whole_run(repeats: int) -> dict:
         out = Path(tmp) / "run"
         cmd = [str(ENTRY), "--char", "A", "--touch", "short", "--out", str(out)]
         _wall(cmd)  # warm-up
+        libraries = [sys.executable, "-c", IMPORT_THESE + ENDED, *library_modules()]
         for _ in range(repeats):
             whole = _wall(cmd)
             summary = json.loads((out / "summary.json").read_text())
             imports = _wall([sys.executable, "-c", IMPORTS + ENDED])
             usual_exit = _wall([sys.executable, "-c", IMPORTS])
+            libraries_s = _wall(libraries)
             planned = subprocess.run(
                 [sys.executable, "-c", PLAN], check=True, cwd=ROOT, capture_output=True, text=True
             )
@@ -106,20 +132,56 @@ def whole_run(repeats: int) -> dict:
                     "plan_and_check_s": plan_s,
                     "rest_s": whole - sim - imports - plan_s,
                     "teardown_left_out_s": usual_exit - imports,
+                    "libraries_s": libraries_s,
                 }
             )
             print(json.dumps(rows[-1]), flush=True)
     median = {k: float(np.median([r[k] for r in rows])) for k in rows[0]}
     ratio = float(np.median([r["whole_s"] / r["simulation_s"] for r in rows]))
+    floor = float(np.median([1 + r["libraries_s"] / r["simulation_s"] for r in rows]))
     return {
         "runs": rows,
         "median": median,
         "whole_over_simulation": ratio,
+        "floor_over_simulation": floor,
+        "import_shares": import_shares(),
         "shares_of_whole": {
             k: median[k] / median["whole_s"]
             for k in ("simulation_s", "imports_s", "plan_and_check_s", "rest_s")
         },
     }
+
+
+def library_modules() -> list[str]:
+    """The modules of `LIBRARY_MODULES`, listed by a fresh process."""
+    listed = subprocess.run(
+        [sys.executable, "-c", LIBRARY_MODULES],
+        check=True,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    return json.loads(listed.stdout.strip().splitlines()[-1])
+
+
+def import_shares() -> dict[str, float]:
+    """Each top-level package's share of the run's imports (`-X importtime`'s own time of
+    every module, summed by its top-level package), largest first."""
+    timed = subprocess.run(
+        [sys.executable, "-X", "importtime", "-c", IMPORTS + ENDED],
+        check=True,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    own: dict[str, int] = {}
+    for line in timed.stderr.splitlines():
+        fields = line.removeprefix("import time:").split("|")
+        if len(fields) == 3 and fields[0].strip().isdigit():
+            top = fields[2].strip().split(".")[0]
+            own[top] = own.get(top, 0) + int(fields[0])
+    total = sum(own.values())
+    return {k: v / total for k, v in sorted(own.items(), key=lambda kv: -kv[1])}
 
 
 def help_time(repeats: int) -> dict:

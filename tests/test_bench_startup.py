@@ -21,6 +21,14 @@ def test_the_whole_run_is_split_into_parts_that_add_up(load_bench, tmp_path):
     assert 0 < run["imports_s"] < run["whole_s"] and 0 < run["plan_and_check_s"] < run["whole_s"]
     assert run["rest_s"] > 0
     assert result["run"]["whole_over_simulation"] > 1
+    # the libraries alone are imported by a process of their own, and the run's imports
+    # are split over their packages, the largest first
+    assert 0 < run["libraries_s"] < run["whole_s"]
+    assert result["run"]["floor_over_simulation"] > 1
+    shares = result["run"]["import_shares"]
+    assert sum(shares.values()) == pytest.approx(1.0)
+    assert {"torch", "pydrake", "drake_systems"} <= set(shares)
+    assert list(shares.values()) == sorted(shares.values(), reverse=True)
     assert result["help"]["help_s"] > 0 and set(result["met"]) == set(result["targets"])
     legibility = result["legibility"]  # read --repeats times, after the run
     assert len(legibility["reads_s"]) == 1 and legibility["read_s"] > 0
