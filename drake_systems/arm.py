@@ -154,7 +154,8 @@ def describe_arm(name_or_path: str = SHIPPED_ARM, flange: str | None = None) -> 
                 f"the 7th {tree.child(joints[6])})"
             )
         raise ArmError(
-            f"--arm {name_or_path}: {len(joints)} revolute joints from {root} to {chain_end}; "
+            f"--arm {name_or_path}: {len(joints)} revolute joint{'' if len(joints) == 1 else 's'} "
+            f"from {root} to {chain_end}; "
             f"a 6- or 7-DOF arm is needed{hint}"
         )
     held = tuple(j for j in tree.joints if j not in joints and tree.joint_type(j) in _MOVABLE)

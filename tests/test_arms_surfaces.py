@@ -143,6 +143,8 @@ def _urdf(tmp_path, joints: int, mesh: str | None = None) -> str:
 def test_an_arm_is_refused_for_too_few_joints_or_a_missing_flange(tmp_path):
     with pytest.raises(ArmError, match="5 revolute joints .* a 6- or 7-DOF arm is needed"):
         describe_arm(_urdf(tmp_path, 5))
+    with pytest.raises(ArmError, match="1 revolute joint from l0 to l1; a 6- or 7-DOF"):
+        describe_arm(_urdf(tmp_path, 1))
     with pytest.raises(ArmError, match="--flange tool0: no such link"):
         describe_arm(_urdf(tmp_path, 6), "tool0")
     # a 6-DOF arm with two gripper joints: the error names the flange candidates, and
