@@ -238,9 +238,10 @@ def _nearest_two(marks: np.ndarray, refs: dict[str, np.ndarray]) -> dict[str, fl
     are higher than the second's (or left out).
 
     Branch and bound, because scoring every glyph at every shift takes 36 x 9 pairs of
-    nearest-neighbour queries, the marks' half thousands of points each: the exact distances are taken in the order of their lower
-    bounds (`_lower_bounds`) until the next bound exceeds the runner-up's exact
-    distance. They are those of scoring every pair, to the last bit."""
+    nearest-neighbour queries, the marks' half thousands of points each: the exact
+    distances are taken in the order of their lower bounds (`_lower_bounds`) until the
+    next bound exceeds the runner-up's exact distance. They are those of scoring every
+    pair, to the last bit."""
     marks_tree, scores = cKDTree(marks), {}
     ref_trees = {c: cKDTree(ref) for c, ref in refs.items()}
     for bound, c, i in sorted(_lower_bounds(marks, ref_trees), key=lambda b: b[0]):
@@ -259,12 +260,12 @@ def _chamfer(marks_tree: cKDTree, ref_tree: cKDTree, shift: int) -> float:
 
 
 def _lower_bounds(marks: np.ndarray, ref_trees: dict[str, cKDTree]) -> list[tuple]:
-    """(bound, glyph, shift index) for each glyph (its reference points' tree) and
-    shift: a lower bound on its
-    `_chamfer`, from the marks gathered into cells of `BOUND_CELL_M`. A cell's centroid
-    and its marks' furthest distance from it (its reach) stand for its marks: no mark
-    is nearer to anything than its centroid less that reach. A few hundred centroids
-    are queried instead of thousands of marks, every shift of a glyph in one query."""
+    """(bound, glyph, shift index) for each glyph (its reference points' tree) and shift:
+    a lower bound on its `_chamfer`, from the marks gathered into cells of
+    `BOUND_CELL_M`. A cell's centroid and its marks' furthest distance from it (its
+    reach) stand for its marks: no mark is nearer to anything than its centroid less
+    that reach. A few hundred centroids are queried instead of thousands of marks, every
+    shift of a glyph in one query."""
     cell = np.floor(marks / BOUND_CELL_M).astype(np.int64)
     _, of_cell, count = np.unique(cell, axis=0, return_inverse=True, return_counts=True)
     of_cell = of_cell.ravel()

@@ -131,9 +131,9 @@ class MarkImage:
 def _rasterize(image, coords, marks, min_radius_m, ink):
     """`MarkImage.rasterize`'s loop, compiled: a text leaves a hundred thousand marks,
     each a few pixels, too many for a Python iteration each. `marks` (K, 4): x, y,
-    radius, amount;
-    each with an amount covers the pixels whose centres are within its radius (at least
-    `min_radius_m`), taking the larger amount (``ink``) or adding it (wear)."""
+    radius, amount; each with an amount covers the pixels whose centres are within its
+    radius (at least `min_radius_m`), taking the larger amount (``ink``) or adding it
+    (wear)."""
     for k in range(marks.shape[0]):
         x, y, radius, amount = marks[k, 0], marks[k, 1], marks[k, 2], marks[k, 3]
         if not amount > 0:

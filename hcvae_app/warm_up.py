@@ -4,10 +4,10 @@ runs it after installing.
 numba compiles a kernel the first time a process calls it and caches it beside its
 source for every later process; a fresh install's first `hcvae-run` would otherwise
 spend tens of seconds compiling the controller's steps, the command's samples, the
-arm's kinematics, the plate's raster and the legibility's fit before its progress bar shows. Simulating the
-shipped letter once, writing nothing, compiles each of them with the types a run gives
-them. A kernel that only another scenario uses (surface following, the hardware path)
-compiles on its first use."""
+arm's kinematics, the plate's raster and the legibility's centre-line before its
+progress bar shows. Simulating the shipped letter once, writing nothing, compiles each
+of them with the types a run gives them. A kernel that only another scenario uses
+(surface following, the hardware path) compiles on its first use."""
 
 from __future__ import annotations
 

@@ -84,9 +84,9 @@ def exit_process(code: int) -> NoReturn:
     modules are then not torn down one by one. That teardown (torch's, Drake's and
     scipy's objects and libraries freed, their C++ destructors) is a large part of a
     single letter's run (bench/bench_startup.py gives its share), and nothing of a
-    command needs it: every file is written and closed before, atomically. Where another thread
-    that the interpreter would wait for is still running, or a tracer or profiler is set
-    (coverage, cProfile write their results at teardown), it exits as usual."""
+    command needs it: every file is written and closed before, atomically. Where another
+    thread that the interpreter would wait for is still running, or a tracer or profiler
+    is set (coverage, cProfile write their results at teardown), it exits as usual."""
     waited_for = [
         t
         for t in threading.enumerate()
