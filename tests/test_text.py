@@ -446,10 +446,6 @@ def test_a_letter_from_real_tablet_handwriting_looks_like_the_writers(tmp_path):
 def test_the_reader_skips_only_glyphs_that_cannot_be_nearest(char):
     """The reader scores a glyph's marks' half only where the references' half leaves it
     a chance: its nearest two, and their distances, are those of scoring every glyph."""
-    from scipy.spatial import cKDTree
-
-    from hcvae_app.legibility import SHIFTS_M
-
     spec = MarkImage(size_m=0.06, pixels=200)
     box = _box(char, 0.025)
     image = _image_of(_swinging_marks(char, 0.025, 1.5e-3), spec)
@@ -460,16 +456,8 @@ def test_the_reader_skips_only_glyphs_that_cannot_be_nearest(char):
     inside = (
         np.abs(marks - centre) <= [(box[1] - box[0]) / 2 + 4e-3, (box[3] - box[2]) / 2 + 4e-3]
     ).all(1)
-    marks = marks[inside]
-    every = {}
-    for c in GLYPHS:  # every glyph scored, as by hand
-        ref = _reference(c, box[3] - box[2]) + centre
-        every[c] = min(
-            cKDTree(marks).query(ref + [dx, dy])[0].mean()
-            + cKDTree(ref).query(marks - [dx, dy])[0].mean()
-            for dx in SHIFTS_M
-            for dy in SHIFTS_M
-        )
+    refs = {c: _reference(c, box[3] - box[2]) + centre for c in GLYPHS}
+    every = _every_glyph_at_every_shift(marks[inside], refs)
     first, second = sorted(every, key=every.get)[:2]
     assert (reading.char, reading.runner_up) == (first, second)
     assert reading.distance_m == pytest.approx(every[first], rel=1e-12)
@@ -484,10 +472,11 @@ def _every_glyph_at_every_shift(marks, refs):
 
     marks_tree, out = cKDTree(marks), {}
     for c, ref in refs.items():
+        ref_tree = cKDTree(ref)
         out[c] = min(
             float(
                 marks_tree.query(ref + (dx, dy))[0].mean()
-                + cKDTree(ref).query(marks - (dx, dy))[0].mean()
+                + ref_tree.query(marks - (dx, dy))[0].mean()
             )
             for dx in SHIFTS_M
             for dy in SHIFTS_M
