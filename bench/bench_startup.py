@@ -16,12 +16,15 @@ medians:
   by the interpreter's usual exit, less the process above;
 - the third-party libraries alone: a process that imports only the library modules the
   run's imports bring in (numpy, Drake, torch, scipy, numba, matplotlib, ...), ended as a
-  command ends; and each package's share of the run's imports (`python -X importtime`,
-  one pass).
+  command ends; the same less torch's and scipy's modules (`other_libraries_s`: the
+  libraries a run without torch and scipy would still import, and which of torch's and
+  scipy's modules they import themselves); and each package's share
+  of the run's imports (`python -X importtime`, one pass; this project's packages
+  together).
   `floor_over_simulation`, (simulation + libraries) / simulation, is the ratio a run
   would have if nothing but its libraries' imports came before the simulation and
   nothing after it: where it is over the target, the target cannot be met while the run
-  uses those libraries;
+  uses those libraries (`other_floor_over_simulation`: nor without torch and scipy);
 - `hcvae-run --help` (target < 1 s), against a process that only starts Python and
   imports numpy (its reference in the same run);
 - reading the marks' legibility (`hcvae_app.legibility.read_glyphs`) of the run's 'A',
@@ -88,15 +91,38 @@ LIBRARY_MODULES = (
     "import json, sys, sysconfig\nbefore = set(sys.modules)\n"
     + IMPORTS
     + """
-site = tuple({sysconfig.get_paths()[k] for k in ("purelib", "platlib")})
-print(json.dumps([
-    name for name, module in list(sys.modules.items())
+site = tuple({sysconfig.get_paths()[k] + "/" for k in ("purelib", "platlib")})
+modules = {
+    name: (getattr(module, "__file__", None) or "") for name, module in list(sys.modules.items())
     if name not in before and not name.startswith("__editable__")
-    and (getattr(module, "__file__", None) or "").startswith(site)
+}
+print(json.dumps([  # each with the folder of site-packages it is in
+    (name, path.removeprefix(next(s for s in site if path.startswith(s))).split("/")[0])
+    for name, path in modules.items() if path.startswith(site)
 ]))
 """
 )
 IMPORT_THESE = "import importlib, sys\n[importlib.import_module(name) for name in sys.argv[1:]]"
+# the folders of torch and scipy in site-packages, left out of `other_libraries_s`
+TORCH_AND_SCIPY = ("torch", "torchgen", "functorch", "scipy", "scipy.libs")
+OURS = ("drake_systems", "hcvae", "hcvae_app", "hcvae_common")  # "this project"
+STILL_LOADED = (  # the modules of torch and scipy that the modules given import
+    IMPORT_THESE
+    + "\nimport json\n"
+    + f"print(json.dumps(sorted(n for n in sys.modules if n.split('.')[0] in {TORCH_AND_SCIPY!r})))"
+)
+
+
+def _python(*args: str) -> subprocess.CompletedProcess:
+    """A fresh `python *args` in the checkout, its output captured."""
+    return subprocess.run(
+        [sys.executable, *args], check=True, cwd=ROOT, capture_output=True, text=True
+    )
+
+
+def _printed(*args: str):
+    """The JSON value a fresh `python *args` prints last."""
+    return json.loads(_python(*args).stdout.strip().splitlines()[-1])
 
 
 def _wall(cmd: list[str]) -> float:
@@ -112,17 +138,19 @@ def whole_run(repeats: int) -> dict:
         out = Path(tmp) / "run"
         cmd = [str(ENTRY), "--char", "A", "--touch", "short", "--out", str(out)]
         _wall(cmd)  # warm-up
-        libraries = [sys.executable, "-c", IMPORT_THESE + ENDED, *library_modules()]
+        listed = _printed("-c", LIBRARY_MODULES)
+        modules = [name for name, _ in listed]
+        others = [name for name, folder in listed if folder not in TORCH_AND_SCIPY]
+        still_loaded = _printed("-c", STILL_LOADED, *others)
+        libraries = [sys.executable, "-c", IMPORT_THESE + ENDED, *modules]
+        other_libraries = [sys.executable, "-c", IMPORT_THESE + ENDED, *others]
         for _ in range(repeats):
             whole = _wall(cmd)
             summary = json.loads((out / "summary.json").read_text())
             imports = _wall([sys.executable, "-c", IMPORTS + ENDED])
             usual_exit = _wall([sys.executable, "-c", IMPORTS])
-            libraries_s = _wall(libraries)
-            planned = subprocess.run(
-                [sys.executable, "-c", PLAN], check=True, cwd=ROOT, capture_output=True, text=True
-            )
-            plan_s = float(planned.stdout.strip().splitlines()[-1])
+            libraries_s, other_libraries_s = _wall(libraries), _wall(other_libraries)
+            plan_s = float(_printed("-c", PLAN))
             sim = summary["wall_time_s"]
             rows.append(
                 {
@@ -133,17 +161,23 @@ def whole_run(repeats: int) -> dict:
                     "rest_s": whole - sim - imports - plan_s,
                     "teardown_left_out_s": usual_exit - imports,
                     "libraries_s": libraries_s,
+                    "other_libraries_s": other_libraries_s,
                 }
             )
             print(json.dumps(rows[-1]), flush=True)
     median = {k: float(np.median([r[k] for r in rows])) for k in rows[0]}
     ratio = float(np.median([r["whole_s"] / r["simulation_s"] for r in rows]))
-    floor = float(np.median([1 + r["libraries_s"] / r["simulation_s"] for r in rows]))
+    floor = {
+        k: float(np.median([1 + r[f"{k}libraries_s"] / r["simulation_s"] for r in rows]))
+        for k in ("", "other_")
+    }
     return {
         "runs": rows,
         "median": median,
         "whole_over_simulation": ratio,
-        "floor_over_simulation": floor,
+        "floor_over_simulation": floor[""],
+        "other_floor_over_simulation": floor["other_"],
+        "other_libraries_still_load": still_loaded,
         "import_shares": import_shares(),
         "shares_of_whole": {
             k: median[k] / median["whole_s"]
@@ -152,33 +186,16 @@ def whole_run(repeats: int) -> dict:
     }
 
 
-def library_modules() -> list[str]:
-    """The modules of `LIBRARY_MODULES`, listed by a fresh process."""
-    listed = subprocess.run(
-        [sys.executable, "-c", LIBRARY_MODULES],
-        check=True,
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
-    return json.loads(listed.stdout.strip().splitlines()[-1])
-
-
 def import_shares() -> dict[str, float]:
     """Each top-level package's share of the run's imports (`-X importtime`'s own time of
-    every module, summed by its top-level package), largest first."""
-    timed = subprocess.run(
-        [sys.executable, "-X", "importtime", "-c", IMPORTS + ENDED],
-        check=True,
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
+    every module, summed by its top-level package; this project's packages together),
+    largest first."""
     own: dict[str, int] = {}
-    for line in timed.stderr.splitlines():
+    for line in _python("-X", "importtime", "-c", IMPORTS + ENDED).stderr.splitlines():
         fields = line.removeprefix("import time:").split("|")
         if len(fields) == 3 and fields[0].strip().isdigit():
             top = fields[2].strip().split(".")[0]
+            top = "this project" if top in OURS else top
             own[top] = own.get(top, 0) + int(fields[0])
     total = sum(own.values())
     return {k: v / total for k, v in sorted(own.items(), key=lambda kv: -kv[1])}
@@ -193,14 +210,7 @@ def help_time(repeats: int) -> dict:
 
 def legibility_read(repeats: int) -> dict:
     """The run's legibility reading, `repeats` times after the run in one process."""
-    done = subprocess.run(
-        [sys.executable, "-c", LEGIBILITY, str(repeats)],
-        check=True,
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
-    measured = json.loads(done.stdout.strip().splitlines()[-1])
+    measured = _printed("-c", LEGIBILITY, str(repeats))
     read_s = float(np.median(measured["reads_s"]))
     return {
         **measured,

@@ -23,11 +23,14 @@ def test_the_whole_run_is_split_into_parts_that_add_up(load_bench, tmp_path):
     assert result["run"]["whole_over_simulation"] > 1
     # the libraries alone are imported by a process of their own, and the run's imports
     # are split over their packages, the largest first
-    assert 0 < run["libraries_s"] < run["whole_s"]
+    assert 0 < run["libraries_s"] < run["whole_s"] and 0 < run["other_libraries_s"] < run["whole_s"]
     assert result["run"]["floor_over_simulation"] > 1
+    assert result["run"]["other_floor_over_simulation"] > 1
+    # without torch's modules, nothing imports torch (numba imports scipy's base itself)
+    assert not any(m.startswith("torch") for m in result["run"]["other_libraries_still_load"])
     shares = result["run"]["import_shares"]
     assert sum(shares.values()) == pytest.approx(1.0)
-    assert {"torch", "pydrake", "drake_systems"} <= set(shares)
+    assert {"torch", "pydrake", "this project"} <= set(shares) and "drake_systems" not in shares
     assert list(shares.values()) == sorted(shares.values(), reverse=True)
     assert result["help"]["help_s"] > 0 and set(result["met"]) == set(result["targets"])
     legibility = result["legibility"]  # read --repeats times, after the run
